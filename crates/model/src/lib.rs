@@ -1,0 +1,41 @@
+//! # stresslet-model
+//!
+//! The physics layer of stresslet: parameters, homogeneous steady states, the local kinetics
+//! (stress and source terms evaluated on a grid) and the linear operator M(q) of each model,
+//! exactly as `shared/MODEL.md` states them. Steppers (spectral, finite-volume) are generic over
+//! the [`Model`] trait and never look at a model's parameters.
+//!
+//! | model | name | fields | MODEL.md |
+//! |---|---|---|---|
+//! | [`Mixture`] | `"mixture"` | ε, ρ, φ | M1, binary mixture on an elastomer |
+//!
+//! Conventions: periodic x ∈ [0, L); the mesh velocity solves `(1 − η∂xx) v = ∂x σ`; strain
+//! obeys `ε_t = ∂x v`; every density obeys `c_t = −∂x(c v) + D c_xx + s(ε, ρ, φ, x)`.
+#![allow(non_snake_case)]
+
+pub mod eig;
+pub mod linear;
+pub mod mixture;
+pub mod model;
+pub mod stepper;
+
+pub use linear::{LinearReport, Phase, WellPosedness};
+pub use mixture::{Mixture, MixtureParams, Unbinding};
+pub use model::{Mat3, Model, RateViolation};
+pub use stepper::{StepError, StepReport, StepStats, Stepper};
+
+/// Errors raised while building a model from parameters.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ModelError {
+    /// A parameter violates a constraint.
+    #[error("params.{key} = {value}: {constraint}")]
+    Invalid {
+        /// parameter name, as in MODEL.md
+        key: &'static str,
+        /// offending value
+        value: f64,
+        /// what the value must satisfy
+        constraint: &'static str,
+    },
+}

@@ -1,0 +1,360 @@
+//! Model M1: binary stresslet mixture on an active elastomer (MODEL.md, "M1").
+
+use crate::model::{Mat3, Model, RateViolation};
+use crate::ModelError;
+
+/// Form of the strain-dependent unbinding rates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unbinding {
+    /// `k_avg = k1 + k3 ε`, `k_rel = k2 + k4 ε` (the paper's numerics; can turn negative).
+    Linear,
+    /// The Hill/Arrhenius form before expansion: rates stay positive, same linearisation.
+    Exponential,
+}
+
+impl Unbinding {
+    /// The scene-file spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Unbinding::Linear => "linear",
+            Unbinding::Exponential => "exponential",
+        }
+    }
+}
+
+/// Parameters of M1, named as in MODEL.md.
+#[derive(Debug, Clone, PartialEq)]
+#[allow(missing_docs)]
+pub struct MixtureParams {
+    pub B: f64,
+    pub C: f64,
+    pub A: f64,
+    pub D: f64,
+    pub eta: f64,
+    pub chi0: f64,
+    pub chi1: f64,
+    pub chi2: f64,
+    pub chi3: f64,
+    pub zeta_avg: f64,
+    pub zeta_rel: f64,
+    pub k1: f64,
+    pub k2: f64,
+    pub k3: f64,
+    pub k4: f64,
+    pub kb_rel: f64,
+    pub unbinding: Unbinding,
+    pub turnover: bool,
+}
+
+impl Default for MixtureParams {
+    /// MODEL.md's "common unless stated" values with the S1 scene values for the rest.
+    fn default() -> Self {
+        MixtureParams {
+            B: 10.0,
+            C: 1.0,
+            A: 1.0,
+            D: 1.0,
+            eta: 1.0,
+            chi0: 1.0,
+            chi1: 0.01,
+            chi2: 0.001,
+            chi3: -0.001,
+            zeta_avg: 3.0,
+            zeta_rel: 2.0,
+            k1: 1.0,
+            k2: 0.0,
+            k3: 1.0,
+            k4: 2.0,
+            kb_rel: 0.0,
+            unbinding: Unbinding::Linear,
+            turnover: true,
+        }
+    }
+}
+
+/// Model M1 with its derived constants.
+#[derive(Debug, Clone)]
+pub struct Mixture {
+    p: MixtureParams,
+    c: f64,
+    bp: f64,
+    rho0: f64,
+    phi0: f64,
+    // exponential unbinding: k10, k20, a1, a2
+    k10: f64,
+    k20: f64,
+    a1: f64,
+    a2: f64,
+}
+
+const FIELDS: &[&str] = &["eps", "rho", "phi"];
+
+impl Mixture {
+    /// Validates the parameters and derives `C/A`, `Bp`, the steady state.
+    ///
+    /// # Errors
+    /// A [`ModelError::Invalid`] naming the parameter when a value is non-finite or violates
+    /// a constraint (`A ≠ 0`, `D ≥ 0`, `eta ≥ 0`, `k1² ≠ k2²`, positive exponential rates).
+    pub fn new(p: MixtureParams) -> Result<Self, ModelError> {
+        let named = [
+            ("B", p.B),
+            ("C", p.C),
+            ("A", p.A),
+            ("D", p.D),
+            ("eta", p.eta),
+            ("chi0", p.chi0),
+            ("chi1", p.chi1),
+            ("chi2", p.chi2),
+            ("chi3", p.chi3),
+            ("zeta_avg", p.zeta_avg),
+            ("zeta_rel", p.zeta_rel),
+            ("k1", p.k1),
+            ("k2", p.k2),
+            ("k3", p.k3),
+            ("k4", p.k4),
+            ("kb_rel", p.kb_rel),
+        ];
+        for (key, value) in named {
+            if !value.is_finite() {
+                return Err(ModelError::Invalid { key, value, constraint: "must be finite" });
+            }
+        }
+        let bad = |key, value, constraint| Err(ModelError::Invalid { key, value, constraint });
+        if p.A == 0.0 {
+            return bad("A", p.A, "must be non-zero (C/A appears everywhere)");
+        }
+        if p.D < 0.0 {
+            return bad("D", p.D, "must be >= 0");
+        }
+        if p.eta < 0.0 {
+            return bad("eta", p.eta, "must be >= 0");
+        }
+        let det = p.k1 * p.k1 - p.k2 * p.k2;
+        if p.turnover && det == 0.0 {
+            return bad("k2", p.k2, "k1^2 - k2^2 must be non-zero (steady state)");
+        }
+        let (k10, k20) = (p.k1 + p.k2, p.k1 - p.k2);
+        if p.unbinding == Unbinding::Exponential && (k10 <= 0.0 || k20 <= 0.0) {
+            return bad("k2", p.k2, "exponential unbinding needs k1 + k2 > 0 and k1 - k2 > 0");
+        }
+        let c = p.C / p.A;
+        let (rho0, phi0) = if det != 0.0 {
+            ((p.k1 - p.k2 * p.kb_rel) / det, (p.k1 * p.kb_rel - p.k2) / det)
+        } else {
+            (1.0, 0.0)
+        };
+        let (a1, a2) = if p.unbinding == Unbinding::Exponential {
+            ((p.k3 + p.k4) / k10, (p.k3 - p.k4) / k20)
+        } else {
+            (0.0, 0.0)
+        };
+        Ok(Mixture { c, bp: p.B - p.C * p.C / p.A, rho0, phi0, k10, k20, a1, a2, p })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &MixtureParams {
+        &self.p
+    }
+
+    /// `Z0 = zeta_avg rho0 + zeta_rel phi0`.
+    pub fn z0(&self) -> f64 {
+        self.p.zeta_avg * self.rho0 + self.p.zeta_rel * self.phi0
+    }
+
+    /// `Bt(Z) = Bp − 2 χ1 (C/A) Z`.
+    pub fn bt(&self, z: f64) -> f64 {
+        self.bp - 2.0 * self.p.chi1 * self.c * z
+    }
+
+    /// Upper edge of the segregation band (symmetric case, MODEL.md):
+    /// `2(ζ_avg/k1)(C/A + k3/k1) + 2(ζ_rel/k1)(k4/k1)`.
+    pub fn segregation_band_upper(&self) -> f64 {
+        let p = &self.p;
+        2.0 * (p.zeta_avg / p.k1) * (self.c + p.k3 / p.k1) + 2.0 * (p.zeta_rel / p.k1) * (p.k4 / p.k1)
+    }
+
+    /// Travelling-wave wave vector `q*_c = (k1/D)^(1/4)`.
+    pub fn q_star_c(&self) -> f64 {
+        (self.p.k1 / self.p.D).powf(0.25)
+    }
+
+    /// Average and relative unbinding rates at strain `eps`.
+    #[inline]
+    fn rates(&self, eps: f64) -> (f64, f64) {
+        let p = &self.p;
+        match p.unbinding {
+            Unbinding::Linear => (p.k1 + p.k3 * eps, p.k2 + p.k4 * eps),
+            Unbinding::Exponential => {
+                let e1 = self.k10 * (self.a1 * eps).exp();
+                let e2 = self.k20 * (self.a2 * eps).exp();
+                (0.5 * (e1 + e2), 0.5 * (e1 - e2))
+            }
+        }
+    }
+}
+
+impl Model for Mixture {
+    fn name(&self) -> &'static str {
+        "mixture"
+    }
+    fn field_names(&self) -> &'static [&'static str] {
+        FIELDS
+    }
+    fn has_strain(&self) -> bool {
+        true
+    }
+    fn eta(&self) -> f64 {
+        self.p.eta
+    }
+    fn diffusion(&self) -> f64 {
+        self.p.D
+    }
+    fn steady_state(&self) -> Vec<f64> {
+        vec![0.0, self.rho0, self.phi0]
+    }
+
+    fn stress(&self, f: &[&[f64]], out: &mut [f64]) {
+        let p = &self.p;
+        let (eps, rho, phi) = (f[0], f[1], f[2]);
+        let c = self.c;
+        // sig = 2 chi0 Z + Bp eps + Z (b1 eps + b2 eps^2 + b3 eps^3)
+        let b1 = -2.0 * p.chi1 * c;
+        let b2 = p.chi2 * c * c;
+        let b3 = -(p.chi3 / 3.0) * c * c * c;
+        let two_chi0 = 2.0 * p.chi0;
+        let (za, zr) = (p.zeta_avg, p.zeta_rel);
+        if b3 == 0.0 {
+            for j in 0..out.len() {
+                let (e, z) = (eps[j], za * rho[j] + zr * phi[j]);
+                out[j] = two_chi0 * z + self.bp * e + z * e * (b1 + b2 * e);
+            }
+        } else {
+            for j in 0..out.len() {
+                let (e, z) = (eps[j], za * rho[j] + zr * phi[j]);
+                out[j] = two_chi0 * z + self.bp * e + z * e * (b1 + e * (b2 + b3 * e));
+            }
+        }
+    }
+
+    fn has_sources(&self) -> bool {
+        self.p.turnover
+    }
+
+    fn sources(&self, _x: &[f64], f: &[&[f64]], out: &mut [&mut [f64]]) {
+        let (eps, rho, phi) = (f[0], f[1], f[2]);
+        let (c, kb) = (self.c, self.p.kb_rel);
+        let (orho, ophi) = out.split_at_mut(1);
+        let (orho, ophi) = (&mut *orho[0], &mut *ophi[0]);
+        let p = &self.p;
+        match p.unbinding {
+            Unbinding::Linear if p.k3 == 0.0 && p.k4 == 0.0 => {
+                for j in 0..eps.len() {
+                    let bind = 1.0 - c * eps[j];
+                    orho[j] = bind - p.k1 * rho[j] - p.k2 * phi[j];
+                    ophi[j] = kb * bind - p.k1 * phi[j] - p.k2 * rho[j];
+                }
+            }
+            _ => {
+                for j in 0..eps.len() {
+                    let bind = 1.0 - c * eps[j];
+                    let (ka, kr) = self.rates(eps[j]);
+                    orho[j] = bind - ka * rho[j] - kr * phi[j];
+                    ophi[j] = kb * bind - ka * phi[j] - kr * rho[j];
+                }
+            }
+        }
+    }
+
+    fn linear_matrix(&self, q: f64) -> Mat3 {
+        let p = &self.p;
+        let q2 = q * q;
+        let g = q2 / (1.0 + p.eta * q2);
+        let bt0 = self.bt(self.z0());
+        let re = [-g * bt0, -g * 2.0 * p.chi0 * p.zeta_avg, -g * 2.0 * p.chi0 * p.zeta_rel];
+        let (r0, f0) = (self.rho0, self.phi0);
+        let mut m = [[0.0; 3]; 3];
+        m[0] = re;
+        for i in 0..3 {
+            m[1][i] = -r0 * re[i];
+            m[2][i] = -f0 * re[i];
+        }
+        m[1][1] -= p.D * q2;
+        m[2][2] -= p.D * q2;
+        if p.turnover {
+            m[1][0] -= self.c + p.k3 * r0 + p.k4 * f0;
+            m[1][1] -= p.k1;
+            m[1][2] -= p.k2;
+            m[2][0] -= p.kb_rel * self.c + p.k3 * f0 + p.k4 * r0;
+            m[2][1] -= p.k2;
+            m[2][2] -= p.k1;
+        }
+        m
+    }
+
+    fn oscillation_band(&self) -> Option<f64> {
+        (self.p.D > 0.0 && self.p.k1 > 0.0).then(|| self.q_star_c())
+    }
+
+    fn bt0(&self) -> Option<f64> {
+        Some(self.bt(self.z0()))
+    }
+
+    fn rate_check(&self, f: &[&[f64]]) -> Option<RateViolation> {
+        if !self.p.turnover || self.p.unbinding == Unbinding::Exponential {
+            return None;
+        }
+        let p = &self.p;
+        // Species rates k^u_1 = k_avg + k_rel, k^u_2 = k_avg - k_rel, and the average.
+        let checks: [(&'static str, f64, f64); 3] = [
+            ("k_avg = k1 + k3*eps", p.k1, p.k3),
+            ("k_u1 = (k1 + k2) + (k3 + k4)*eps", p.k1 + p.k2, p.k3 + p.k4),
+            ("k_u2 = (k1 - k2) + (k3 - k4)*eps", p.k1 - p.k2, p.k3 - p.k4),
+        ];
+        let eps = f[0];
+        let mut worst: Option<RateViolation> = None;
+        for (rate, a, b) in checks {
+            for (j, &e) in eps.iter().enumerate() {
+                let k = a + b * e;
+                if k < 0.0 && worst.as_ref().is_none_or(|w| k < w.value) {
+                    worst = Some(RateViolation { rate, value: k, index: j });
+                }
+            }
+            if worst.is_some() {
+                break;
+            }
+        }
+        worst
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steady_state_is_a_fixed_point() {
+        let p = MixtureParams { k2: 0.3, kb_rel: 0.2, ..Default::default() };
+        let m = Mixture::new(p).unwrap();
+        let s = m.steady_state();
+        let f: Vec<Vec<f64>> = s.iter().map(|&v| vec![v; 4]).collect();
+        let fr: Vec<&[f64]> = f.iter().map(|v| v.as_slice()).collect();
+        let mut a = vec![0.0; 4];
+        let mut b = vec![0.0; 4];
+        m.sources(&[0.0; 4], &fr, &mut [&mut a, &mut b]);
+        assert!(a[0].abs() < 1e-14 && b[0].abs() < 1e-14, "{a:?} {b:?}");
+    }
+
+    #[test]
+    fn exponential_rates_linearise_to_linear_rates() {
+        let lin = Mixture::new(MixtureParams { k2: 0.2, ..Default::default() }).unwrap();
+        let exp = Mixture::new(MixtureParams { k2: 0.2, unbinding: Unbinding::Exponential, ..Default::default() })
+            .unwrap();
+        let h = 1e-6;
+        let (a0, r0) = exp.rates(0.0);
+        let (ap, rp) = exp.rates(h);
+        let (l0, lr0) = lin.rates(0.0);
+        assert!((a0 - l0).abs() < 1e-14 && (r0 - lr0).abs() < 1e-14);
+        assert!(((ap - a0) / h - lin.p.k3).abs() < 1e-5);
+        assert!(((rp - r0) / h - lin.p.k4).abs() < 1e-5);
+    }
+}

@@ -1,0 +1,59 @@
+//! The model interface the steppers are generic over.
+
+/// A small dense matrix; models with fewer than three fields use the top-left block.
+pub type Mat3 = [[f64; 3]; 3];
+
+/// First place where a physically meaningful rate went negative (MODEL.md asks the engine to
+/// report this instead of silently continuing).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RateViolation {
+    /// Which rate, e.g. `"k_avg = k1 + k3*eps"`.
+    pub rate: &'static str,
+    /// Its most negative value on the grid.
+    pub value: f64,
+    /// Grid index where it is most negative.
+    pub index: usize,
+}
+
+/// An active-mesh model in one dimension.
+///
+/// Fields are stored field-major: `fields[f][j]` is field `f` at grid point `j`. When
+/// [`Model::has_strain`] is true, field 0 is the strain ε and the remaining fields are densities
+/// advected by the mesh velocity. The kernels work on whole slices so that a model pays for
+/// its branches once per call, not once per point, and zero coefficients cost nothing.
+pub trait Model: Send + Sync {
+    /// The scene's `model` name.
+    fn name(&self) -> &'static str;
+    /// Field names, in storage order (`["eps", "rho", "phi"]` for the mixture).
+    fn field_names(&self) -> &'static [&'static str];
+    /// Number of fields.
+    fn n_fields(&self) -> usize {
+        self.field_names().len()
+    }
+    /// Whether field 0 is the strain (a mesh with memory) rather than a density.
+    fn has_strain(&self) -> bool;
+    /// Bulk viscosity η in `(1 − η∂xx) v = ∂x σ`.
+    fn eta(&self) -> f64;
+    /// Diffusion constant of the densities.
+    fn diffusion(&self) -> f64;
+    /// Homogeneous steady state, one value per field.
+    fn steady_state(&self) -> Vec<f64>;
+    /// Local stress σ(ε, ρ, φ) at every grid point.
+    fn stress(&self, fields: &[&[f64]], out: &mut [f64]);
+    /// Whether the densities have local source terms (turnover).
+    fn has_sources(&self) -> bool;
+    /// Local sources of the densities: `out[d]` for density `d` (field `d + 1` when there is a
+    /// strain). `x` are the grid coordinates (models with walls use them).
+    fn sources(&self, x: &[f64], fields: &[&[f64]], out: &mut [&mut [f64]]);
+    /// Linearisation M(q) about the homogeneous steady state (top-left `n_fields` block).
+    fn linear_matrix(&self, q: f64) -> Mat3;
+    /// The effective linear bulk modulus B̃0, where the model has one (contractile test).
+    fn bt0(&self) -> Option<f64>;
+    /// Upper end of the long-wavelength band used by the oscillation test of the phase table
+    /// (`q*_c = (k1/D)^(1/4)` for the mixture); `None` uses every mode.
+    fn oscillation_band(&self) -> Option<f64> {
+        None
+    }
+    /// The most negative physical rate on the grid, if any rate is negative.
+    fn rate_check(&self, fields: &[&[f64]]) -> Option<RateViolation>;
+}

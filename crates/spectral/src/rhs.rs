@@ -1,0 +1,161 @@
+//! The right-hand side in Fourier space: the full F(Y) assembled from the model's local
+//! kernels on the padded grid, and its explicit part N(Y) = F(Y) − L Y.
+
+use crate::grid::Grid;
+use crate::mat;
+use num_complex::Complex64 as C;
+use std::sync::Arc;
+use stresslet_model::{Mat3, Model};
+
+const ZERO: C = C::new(0.0, 0.0);
+
+/// Scratch and operators for evaluating the right-hand side; never allocates after `new`.
+pub struct Rhs {
+    pub(crate) model: Arc<dyn Model>,
+    pub(crate) grid: Grid,
+    /// number of fields
+    pub(crate) nf: usize,
+    /// stored coefficients per field
+    pub(crate) nk: usize,
+    /// modes that carry data (m < n/2)
+    nact: usize,
+    /// per-mode linear operator M(k_m)
+    pub(crate) lin: Vec<Mat3>,
+    /// i k / (1 + η k²) per mode
+    vel: Vec<f64>,
+    phys: Vec<Vec<f64>>,
+    sig: Vec<f64>,
+    v: Vec<f64>,
+    work: Vec<f64>,
+    src: Vec<Vec<f64>>,
+    cm: Vec<C>,
+    cm2: Vec<C>,
+    vhat: Vec<C>,
+    /// evaluations so far
+    pub(crate) evals: usize,
+}
+
+impl Rhs {
+    pub fn new(model: Arc<dyn Model>, grid: Grid) -> Self {
+        let nf = model.n_fields();
+        let nk = grid.nk();
+        let m = grid.m;
+        let mk = m / 2 + 1;
+        let eta = model.eta();
+        let lin = grid.k.iter().map(|&k| model.linear_matrix(k)).collect();
+        let vel = grid.k.iter().map(|&k| k / (1.0 + eta * k * k)).collect();
+        let nd = nf - usize::from(model.has_strain());
+        Rhs {
+            nf,
+            nk,
+            nact: grid.n / 2,
+            lin,
+            vel,
+            phys: vec![vec![0.0; m]; nf],
+            sig: vec![0.0; m],
+            v: vec![0.0; m],
+            work: vec![0.0; m],
+            src: vec![vec![0.0; m]; nd],
+            cm: vec![ZERO; mk],
+            cm2: vec![ZERO; mk],
+            vhat: vec![ZERO; nk],
+            evals: 0,
+            model,
+            grid,
+        }
+    }
+
+    /// Pads coefficients `c` (length nk) to the fine grid and transforms to grid values.
+    fn to_fine(grid: &Grid, nact: usize, c: &[C], cm: &mut [C], out: &mut [f64]) {
+        cm[..nact].copy_from_slice(&c[..nact]);
+        cm[0].im = 0.0;
+        for z in cm[nact..].iter_mut() {
+            *z = ZERO;
+        }
+        grid.c2r_m.process(cm, out).expect("fine inverse: sizes are set by Grid");
+    }
+
+    /// Transforms fine-grid values to coefficients (scaled, truncated to the active modes).
+    fn from_fine(grid: &Grid, u: &mut [f64], cm: &mut [C]) {
+        grid.r2c_m.process(u, cm).expect("fine forward: sizes are set by Grid");
+    }
+
+    /// Writes N(Y) = F(Y) − L Y into `out` (both field-major, `nf × nk`).
+    pub fn explicit(&mut self, y: &[C], out: &mut [C]) {
+        self.evals += 1;
+        let (nk, nact, nf) = (self.nk, self.nact, self.nf);
+        let grid = &self.grid;
+        let scale = 1.0 / grid.m as f64;
+        for f in 0..nf {
+            Self::to_fine(grid, nact, &y[f * nk..(f + 1) * nk], &mut self.cm, &mut self.phys[f]);
+        }
+        let strain = self.model.has_strain();
+        let d0 = usize::from(strain);
+        {
+            let fields: Vec<&[f64]> = self.phys.iter().map(|v| v.as_slice()).collect();
+            self.model.stress(&fields, &mut self.sig);
+        }
+        Self::from_fine(grid, &mut self.sig, &mut self.cm);
+        for m in 0..nact {
+            self.vhat[m] = self.cm[m] * C::new(0.0, self.vel[m] * scale);
+        }
+        for z in self.vhat[nact..].iter_mut() {
+            *z = ZERO;
+        }
+        if strain {
+            for m in 0..nact {
+                out[m] = self.vhat[m] * C::new(0.0, grid.k[m]);
+            }
+            out[nact..nk].fill(ZERO);
+        }
+        Self::to_fine(grid, nact, &self.vhat, &mut self.cm, &mut self.v);
+        let dcoef = self.model.diffusion();
+        let sources = self.model.has_sources();
+        if sources {
+            let fields: Vec<&[f64]> = self.phys.iter().map(|v| v.as_slice()).collect();
+            let mut outs: Vec<&mut [f64]> = self.src.iter_mut().map(|v| v.as_mut_slice()).collect();
+            self.model.sources(&grid.x_fine, &fields, &mut outs);
+        }
+        for f in d0..nf {
+            for ((w, a), b) in self.work.iter_mut().zip(&self.phys[f]).zip(&self.v) {
+                *w = a * b;
+            }
+            Self::from_fine(grid, &mut self.work, &mut self.cm);
+            let o = &mut out[f * nk..(f + 1) * nk];
+            let yf = &y[f * nk..(f + 1) * nk];
+            for m in 0..nact {
+                let k = grid.k[m];
+                o[m] = self.cm[m] * C::new(0.0, -k * scale) - yf[m] * (dcoef * k * k);
+            }
+            o[nact..].fill(ZERO);
+            if sources {
+                Self::from_fine(grid, &mut self.src[f - d0], &mut self.cm2);
+                for m in 0..nact {
+                    o[m] += self.cm2[m] * scale;
+                }
+            }
+        }
+        // subtract the implicit part
+        let mut ly = [ZERO; 3];
+        for m in 0..nact {
+            let l = &self.lin[m];
+            for (f, lyf) in ly.iter_mut().enumerate().take(nf) {
+                let mut s = ZERO;
+                for g in 0..nf {
+                    s += y[g * nk + m] * l[f][g];
+                }
+                *lyf = s;
+            }
+            for (f, lyf) in ly.iter().enumerate().take(nf) {
+                out[f * nk + m] -= *lyf;
+            }
+        }
+    }
+
+    /// `out = L y` per mode.
+    pub fn implicit(&self, y: &[C], out: &mut [C]) {
+        for m in 0..self.nk {
+            mat::apply(&self.lin[m], self.nf, y, self.nk, m, out);
+        }
+    }
+}

@@ -1,0 +1,11 @@
+//! # stresslet
+//!
+//! Facade over the stresslet workspace: models ([`model`]), scene files ([`scene`]), the
+//! spectral stepper ([`spectral`]), I/O ([`io`]) and the run driver ([`run`]).
+//! See the README for the command line and the scene-file reference.
+
+pub use stresslet_io as io;
+pub use stresslet_model as model;
+pub use stresslet_run as run;
+pub use stresslet_scene as scene;
+pub use stresslet_spectral as spectral;

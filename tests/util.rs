@@ -1,0 +1,80 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use std::sync::Arc;
+use stresslet::model::{Mixture, MixtureParams, Model, Stepper};
+use stresslet::spectral::{Scheme, SpectralConfig, SpectralStepper};
+
+/// SI Fig. S5 parameter sets (C = A = D = k1 = 1, k2 = 0, χ0 = χ′ = 1, η = 1).
+pub fn fig_s5(b: f64, zeta_avg: f64, k3: f64, zeta_rel: f64, k4: f64) -> MixtureParams {
+    MixtureParams {
+        B: b,
+        zeta_avg,
+        k3,
+        zeta_rel,
+        k4,
+        chi0: 1.0,
+        chi1: 1.0,
+        chi2: 0.0,
+        chi3: 0.0,
+        eta: 1.0,
+        ..MixtureParams::default()
+    }
+}
+
+/// S1 of MODEL.md.
+pub fn s1() -> MixtureParams {
+    MixtureParams::default()
+}
+
+pub fn mixture(p: MixtureParams) -> Arc<dyn Model> {
+    Arc::new(Mixture::new(p).expect("valid parameters"))
+}
+
+pub fn config(n: usize, l: f64, scheme: Scheme, dt: f64, tol: Option<f64>) -> SpectralConfig {
+    SpectralConfig { n, l, dealias: 2.0, scheme, dt, tol, dt_min: 1e-12, dt_max: 1.0 }
+}
+
+/// Homogeneous steady state plus `Σ amp cos(2π n x / L + phase)` on φ.
+pub fn modes_ic(model: &dyn Model, n: usize, l: f64, modes: &[(usize, f64, f64)]) -> Vec<Vec<f64>> {
+    let ss = model.steady_state();
+    let mut f: Vec<Vec<f64>> = ss.iter().map(|&v| vec![v; n]).collect();
+    let last = f.len() - 1;
+    for j in 0..n {
+        let x = l * j as f64 / n as f64;
+        for &(m, a, ph) in modes {
+            f[last][j] += a * (2.0 * std::f64::consts::PI * m as f64 * x / l + ph).cos();
+        }
+    }
+    f
+}
+
+/// The S1 deterministic initial condition of the core issue.
+pub fn s1_modes() -> Vec<(usize, f64, f64)> {
+    vec![(3, 0.05, 0.0), (5, 0.03, -1.2707963267948966), (2, 0.02, 1.0)]
+}
+
+/// Runs to `t_end` and returns the fields.
+pub fn run_to(st: &mut SpectralStepper, t_end: f64) -> Vec<Vec<f64>> {
+    while st.t() < t_end {
+        st.step(t_end).expect("step");
+    }
+    let mut out = vec![];
+    st.fields_into(&mut out);
+    out
+}
+
+/// Relative L2 difference of two grid functions.
+pub fn rel_l2(a: &[f64], b: &[f64]) -> f64 {
+    let num: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+    let den: f64 = b.iter().map(|y| y * y).sum();
+    (num / den).sqrt()
+}
+
+/// Samples a periodic grid function given by its values on `n_from` points at `n_to` points
+/// (spectral interpolation: n_to must divide n_from or vice versa; here n_from is a multiple).
+pub fn subsample(u: &[f64], n_to: usize) -> Vec<f64> {
+    let stride = u.len() / n_to;
+    assert_eq!(stride * n_to, u.len());
+    u.iter().step_by(stride).copied().collect()
+}
