@@ -1,1 +1,56 @@
-fn main() {}
+//! Criterion benches of the spectral stepper on S1 (deterministic modes initial condition,
+//! L = 35): one ARK4 step and one SBDF2 step at fixed dt, and one unit of simulated time with
+//! ARK4 at tol 1e-5 (the setting that meets the 1e-4 accuracy target at N = 512), for
+//! N = 256 … 16384. Single-threaded.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use std::sync::Arc;
+use stresslet::model::{Mixture, MixtureParams, Model, Stepper};
+use stresslet::spectral::{Scheme, SpectralConfig, SpectralStepper};
+
+fn stepper(n: usize, scheme: Scheme, dt: f64, tol: Option<f64>) -> SpectralStepper {
+    let l = 35.0;
+    let model: Arc<dyn Model> = Arc::new(Mixture::new(MixtureParams::default()).expect("S1"));
+    let ss = model.steady_state();
+    let mut f: Vec<Vec<f64>> = ss.iter().map(|&v| vec![v; n]).collect();
+    for j in 0..n {
+        let x = l * j as f64 / n as f64;
+        for (m, a, p) in [(3.0, 0.05, 0.0), (5.0, 0.03, -1.2707963267948966), (2.0, 0.02, 1.0)] {
+            f[2][j] += a * (2.0 * std::f64::consts::PI * m * x / l + p).cos();
+        }
+    }
+    let cfg = SpectralConfig { n, l, dealias: 2.0, scheme, dt, tol, dt_min: 1e-12, dt_max: 1.0 };
+    SpectralStepper::new(model, cfg, &f).expect("stepper")
+}
+
+const SIZES: [usize; 7] = [256, 512, 1024, 2048, 4096, 8192, 16384];
+
+fn one_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("one_step");
+    for n in SIZES {
+        for (name, scheme) in [("ark4", Scheme::Ark4), ("sbdf2", Scheme::Sbdf2)] {
+            let mut st = stepper(n, scheme, 1e-4, None);
+            g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| b.iter(|| st.step(f64::INFINITY).expect("step")));
+        }
+    }
+    g.finish();
+}
+
+fn unit_time(c: &mut Criterion) {
+    let mut g = c.benchmark_group("unit_time_ark4_tol1e-5");
+    g.sample_size(10);
+    for n in SIZES {
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, &n| {
+            b.iter(|| {
+                let mut st = stepper(n, Scheme::Ark4, 1e-3, Some(1e-5));
+                while st.t() < 1.0 {
+                    st.step(1.0).expect("step");
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, one_step, unit_time);
+criterion_main!(benches);

@@ -3,5 +3,7 @@
 mod util;
 
 mod conservation;
+mod convergence;
 mod linear_growth;
 mod linear_theory;
+mod scenes;

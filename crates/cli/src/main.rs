@@ -1,1 +1,276 @@
-fn main() {}
+//! `stresslet`: run scenes, linear stability, and (later) sweeps from the command line.
+//!
+//! Exit codes: 0 success, 2 bad input (scene, arguments, files), 3 the run diverged (its last
+//! good state is saved), 130 interrupted (SIGINT/SIGTERM), 1 any other failure.
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use stresslet_model::linear;
+
+#[derive(Parser)]
+#[command(name = "stresslet", version, about = "Active hydrodynamics of cytoskeletal stresslets")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scene: writes DIR/run.h5 and DIR/summary.json.
+    Run {
+        /// Scene file, or the name of a bundled scene (see `stresslet scenes`).
+        scene: String,
+        /// Override a scene key: --set params.B=8 --set domain.n=1024 (value parsed as TOML).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Output directory [default: out/<scene name>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an existing run in the output directory.
+        #[arg(long)]
+        force: bool,
+        /// Run even if the problem is ill posed (the answer is then set by the grid).
+        #[arg(long)]
+        allow_ill_posed: bool,
+        /// Also write a kymograph PNG of each field into the output directory.
+        #[arg(long)]
+        plot: bool,
+    },
+    /// Linear stability of a scene's homogeneous state: phase, fastest mode, dispersion curve.
+    Linear {
+        /// Scene file or bundled scene name.
+        scene: String,
+        /// Override a scene key.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Write the dispersion curve as a PNG.
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
+        /// Evaluate the dispersion curve on a continuum grid up to this q (default: the box modes).
+        #[arg(long)]
+        q_max: Option<f64>,
+        /// Points of the continuum grid.
+        #[arg(long, default_value_t = 400)]
+        nq: usize,
+    },
+    /// List the bundled scenes with their descriptions.
+    Scenes,
+}
+
+/// An error that is the user's input: exit code 2.
+#[derive(Debug)]
+struct InputError(String);
+impl std::fmt::Display for InputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for InputError {}
+
+fn input<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow::Error::new(InputError(e.to_string()))
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match dispatch(cli) {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err}");
+            for cause in err.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            if err.downcast_ref::<InputError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.cmd {
+        Cmd::Run { scene, set, out, force, allow_ill_posed, plot } => run(&scene, &set, out, force, allow_ill_posed, plot),
+        Cmd::Linear { scene, set, json, plot, q_max, nq } => linear_cmd(&scene, &set, json, plot.as_deref(), q_max, nq),
+        Cmd::Scenes => {
+            let mut out = String::new();
+            for name in stresslet_scene::bundled_names() {
+                let s = stresslet_scene::load(name, &[]).map_err(input)?;
+                out.push_str(&format!("{name:<8} {:<8} {}\n", s.model_name(), s.description));
+            }
+            print!("{out}");
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn run(scene: &str, set: &[String], out: Option<PathBuf>, force: bool, allow: bool, plot: bool) -> anyhow::Result<ExitCode> {
+    let scene = stresslet_scene::load(scene, set).map_err(input)?;
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
+    let prepared = stresslet_run::prepare(scene, allow).map_err(input)?;
+    let mut opts = stresslet_run::RunOptions::new(&out);
+    opts.force = force;
+    prepared.check_output(&opts).map_err(input)?;
+    let flag = Arc::new(AtomicBool::new(false));
+    {
+        let flag = flag.clone();
+        // SIGINT/SIGTERM finish the current step, write the files and exit 130.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    }
+    opts.interrupt = Some(flag);
+    let t_end = prepared.scene.t_end;
+    let bar = ProgressBar::new(1000);
+    if std::io::stderr().is_terminal() {
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} t = {msg} (ETA {eta})")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+    } else {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    let mut progress = |t: f64, t_end: f64| {
+        bar.set_position((1000.0 * t / t_end) as u64);
+        bar.set_message(format!("{t:.4}/{t_end}"));
+    };
+    opts.progress = Some(&mut progress);
+    let summary = prepared.execute(opts).context("run failed")?;
+    bar.finish_and_clear();
+    if plot {
+        kymographs(&out).context("plotting failed")?;
+    }
+    println!(
+        "{}: status {} at t = {:.6} of {t_end} ({} steps, {:.3} s); phi_max = {:.6}, eps_min = {:.6}; wrote {}",
+        out.display(),
+        summary.status,
+        summary.t_final,
+        summary.steps,
+        summary.wall_seconds,
+        summary.phi_max,
+        summary.eps_min,
+        out.join("run.h5").display()
+    );
+    for w in &summary.warnings {
+        eprintln!("warning: {}", w.get("message").and_then(|m| m.as_str()).unwrap_or_default());
+    }
+    if let Some(r) = &summary.reason {
+        eprintln!("{}: {r}", summary.status);
+    }
+    Ok(match summary.status.as_str() {
+        "completed" => ExitCode::SUCCESS,
+        "interrupted" => ExitCode::from(130),
+        _ => ExitCode::from(3),
+    })
+}
+
+fn kymographs(dir: &Path) -> anyhow::Result<()> {
+    let path = dir.join("run.h5");
+    let file = hdf5::File::open(&path)?;
+    let x: Vec<f64> = file.dataset("x")?.read_raw()?;
+    let t: Vec<f64> = file.dataset("t")?.read_raw()?;
+    for name in file.group("fields")?.member_names()? {
+        let raw: Vec<f64> = file.dataset(&format!("fields/{name}"))?.read_raw()?;
+        let rows: Vec<Vec<f64>> = raw.chunks(x.len()).map(<[f64]>::to_vec).collect();
+        let png = dir.join(format!("kymograph_{name}.png"));
+        stresslet_io::plot::kymograph(&png, &x, &t, &rows, &name, &format!("{name}(x, t)"))?;
+    }
+    Ok(())
+}
+
+fn c2(z: num_complex::Complex64) -> serde_json::Value {
+    serde_json::json!([z.re, z.im])
+}
+
+fn linear_cmd(scene: &str, set: &[String], json: bool, plot: Option<&Path>, q_max: Option<f64>, nq: usize) -> anyhow::Result<ExitCode> {
+    let scene = stresslet_scene::load(scene, set).map_err(input)?;
+    let model = scene.build_model().map_err(input)?;
+    let modes = linear::box_modes(scene.l, scene.n / 2);
+    let report = linear::analyse(&*model, &modes);
+    let (q, lam) = match q_max {
+        Some(qm) => {
+            if !(qm.is_finite() && qm > 0.0) || nq < 2 {
+                return Err(input(format!("--q-max {qm} / --nq {nq}: need q_max > 0 and nq >= 2")));
+            }
+            let q: Vec<f64> = (1..=nq).map(|i| qm * i as f64 / nq as f64).collect();
+            let lam = linear::dispersion(&*model, &q);
+            (q, lam)
+        }
+        None => (report.q.clone(), report.lambda.clone()),
+    };
+    let qscan = q.last().copied().unwrap_or(1.0).max(modes.last().copied().unwrap_or(1.0));
+    let eps = linear::exceptional_points(&*model, qscan * 1e-4, qscan, 4000);
+    let wp = &report.well_posedness;
+    let mixture = match &scene.model {
+        stresslet_scene::ModelSpec::Mixture(p) => stresslet_model::Mixture::new(p.clone()).ok(),
+    };
+    let n_fastest = (report.q_fastest * scene.l / (2.0 * std::f64::consts::PI)).round() as usize;
+    if let Some(path) = plot {
+        let re: Vec<f64> = lam.iter().map(|z| z.re).collect();
+        let im: Vec<f64> = lam.iter().map(|z| z.im).collect();
+        stresslet_io::plot::dispersion(path, &q, &re, &im, &format!("{}: {} (Bt0 = {:.3})", scene.name, report.phase.as_str(), report.bt0.unwrap_or(f64::NAN)))
+            .context("plotting failed")?;
+    }
+    if json {
+        let v = serde_json::json!({
+            "scene": scene.name,
+            "model": scene.model_name(),
+            "phase": report.phase.as_str(),
+            "bt0": report.bt0,
+            "q_fastest": report.q_fastest,
+            "n_fastest": n_fastest,
+            "lambda_fastest": c2(report.lambda_fastest),
+            "marginal": report.marginal,
+            "well_posed": wp.well_posed,
+            "well_posedness": wp.reason,
+            "a_inf_eigenvalues": wp.a_inf_eigenvalues.iter().map(|z| c2(*z)).collect::<Vec<_>>(),
+            "q_star_c": mixture.as_ref().map(|m| m.q_star_c()),
+            "segregation_band_upper": mixture.as_ref().map(|m| m.segregation_band_upper()),
+            "exceptional_points": eps,
+            "q": q,
+            "re": lam.iter().map(|z| z.re).collect::<Vec<_>>(),
+            "im": lam.iter().map(|z| z.im).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let mut s = String::new();
+    s.push_str(&format!("scene {} (model {})\n", scene.name, scene.model_name()));
+    s.push_str(&format!("phase: {}{}\n", report.phase.as_str(), if report.marginal { " (marginal)" } else { "" }));
+    if let Some(b) = report.bt0 {
+        s.push_str(&format!("Bt0 = {b:.6}\n"));
+    }
+    s.push_str(&format!(
+        "fastest mode: n = {n_fastest}, q = {:.6}, lambda = {:.6e} {:+.6e}i\n",
+        report.q_fastest, report.lambda_fastest.re, report.lambda_fastest.im
+    ));
+    if let Some(m) = &mixture {
+        s.push_str(&format!("q*_c = (k1/D)^(1/4) = {:.6}; segregation band (symmetric case): 0 < Bt0 < {:.6}\n", m.q_star_c(), m.segregation_band_upper()));
+    }
+    s.push_str(&format!("well-posedness: {}\n", wp.reason));
+    if !wp.well_posed {
+        s.push_str("WARNING: this scene is ILL POSED; `stresslet run` refuses it unless allowed explicitly\n");
+    }
+    s.push_str(&format!("exceptional points (q): {}\n", if eps.is_empty() { "none".to_string() } else { eps.iter().map(|q| format!("{q:.6}")).collect::<Vec<_>>().join(", ") }));
+    s.push_str("dispersion: q  Re(lambda_max)  Im(lambda_max)\n");
+    for (q, l) in q.iter().zip(&lam) {
+        s.push_str(&format!("{q:.6} {:.6e} {:.6e}\n", l.re, l.im));
+    }
+    print!("{s}");
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,1 +1,291 @@
-//! placeholder
+//! # stresslet-run
+//!
+//! The run driver shared by the CLI and the Python wheel: validates a scene completely before
+//! anything is written ([`prepare`]), then drives the stepper to exact output times, records
+//! per-step diagnostics, runs the observers, and writes `run.h5` and `summary.json`
+//! ([`Prepared::execute`]). A run that goes non-finite or loses time resolution stops itself
+//! with `status = "diverged"` and keeps its last good state.
+
+mod diagnostics;
+mod observer;
+
+pub use diagnostics::Diagnostics;
+pub use observer::{Control, Observer, StepView};
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+use stresslet_io::{RunWriter, Summary};
+use stresslet_model::{linear, Model, StepError, Stepper};
+use stresslet_scene::{initial_fields, Initial, Method, Scene, SceneError, SchemeName};
+use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
+
+/// Version written into run files.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Errors that stop a run before or while it executes.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    /// The scene is invalid.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The problem is ill posed and the user did not allow it.
+    #[error("{0}\nrefusing to run: set `allow_ill_posed = true` in the scene (or pass --allow-ill-posed) to study the grid-dependent answer")]
+    IllPosed(String),
+    /// The initial condition could not be built.
+    #[error("{key}: {message}")]
+    Initial {
+        /// key
+        key: String,
+        /// message
+        message: String,
+    },
+    /// The output location is not usable.
+    #[error("{path}: {message}")]
+    Output {
+        /// path
+        path: String,
+        /// message
+        message: String,
+    },
+    /// I/O failure while running.
+    #[error(transparent)]
+    Io(#[from] stresslet_io::IoError),
+}
+
+impl RunError {
+    /// Whether the error is the user's input (exit code 2) rather than a failure while running.
+    pub fn is_input_error(&self) -> bool {
+        !matches!(self, RunError::Io(_))
+    }
+}
+
+/// A validated run: model, stepper and initial state, nothing written yet.
+pub struct Prepared {
+    /// The scene.
+    pub scene: Scene,
+    /// The stepper, at t = 0 with the initial state.
+    pub stepper: Box<dyn Stepper>,
+    /// Warnings found while preparing (e.g. an ill-posed run that was allowed).
+    pub warnings: Vec<serde_json::Value>,
+}
+
+/// Builds the stepper for a scene from given initial fields.
+///
+/// # Errors
+/// [`RunError::Initial`] if the fields do not fit the grid.
+pub fn build_stepper(scene: &Scene, model: Arc<dyn Model>, fields: &[Vec<f64>]) -> Result<Box<dyn Stepper>, RunError> {
+    match scene.method {
+        Method::Spectral => {
+            let cfg = SpectralConfig {
+                n: scene.n,
+                l: scene.l,
+                dealias: scene.dealias,
+                scheme: match scene.scheme {
+                    SchemeName::Ark4 => Scheme::Ark4,
+                    SchemeName::Sbdf2 => Scheme::Sbdf2,
+                },
+                dt: scene.dt,
+                tol: scene.tol,
+                dt_min: scene.dt_min,
+                dt_max: scene.dt_max,
+            };
+            let st = SpectralStepper::new(model, cfg, fields)
+                .map_err(|e| RunError::Initial { key: "initial".into(), message: e.to_string() })?;
+            Ok(Box::new(st))
+        }
+    }
+}
+
+/// Validates everything a run needs (scene, well-posedness, initial condition) and builds the
+/// stepper. Writes nothing.
+///
+/// # Errors
+/// [`RunError`] describing the first problem.
+pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError> {
+    let model = scene.build_model()?;
+    let mut warnings: Vec<serde_json::Value> =
+        scene.notes.iter().map(|n| serde_json::json!({"kind": "scene", "message": n})).collect();
+    let wp = linear::well_posedness(&*model);
+    if !wp.well_posed {
+        if !(allow_ill_posed || scene.allow_ill_posed) {
+            return Err(RunError::IllPosed(wp.reason));
+        }
+        warnings.push(serde_json::json!({"kind": "ill_posed", "message": wp.reason}));
+    }
+    let names = model.field_names();
+    let x: Vec<f64> = (0..scene.n).map(|j| j as f64 * scene.l / scene.n as f64).collect();
+    let fields = match &scene.initial {
+        Initial::File { path, index } => {
+            let snap = stresslet_io::read_snapshot(Path::new(path), *index, names)
+                .map_err(|e| RunError::Initial { key: "initial.path".into(), message: e.to_string() })?;
+            if snap.x.len() != scene.n {
+                return Err(RunError::Initial {
+                    key: "initial.path".into(),
+                    message: format!("{path}: snapshot has {} grid points, domain.n = {}", snap.x.len(), scene.n),
+                });
+            }
+            let l_file = snap.x.get(1).map_or(0.0, |dx| dx * scene.n as f64);
+            if (l_file - scene.l).abs() > 1e-9 * scene.l {
+                return Err(RunError::Initial {
+                    key: "initial.path".into(),
+                    message: format!("{path}: snapshot domain length {l_file} differs from domain.L = {}", scene.l),
+                });
+            }
+            for (name, v) in &snap.fields {
+                if let Some(j) = v.iter().position(|z| !z.is_finite()) {
+                    return Err(RunError::Initial {
+                        key: "initial.path".into(),
+                        message: format!("{path}: field {name} is not finite at x = {}", snap.x[j]),
+                    });
+                }
+            }
+            snap.fields.into_iter().map(|(_, v)| v).collect()
+        }
+        other => initial_fields(other, names, &model.steady_state(), &x, scene.l).unwrap_or_default(),
+    };
+    let stepper = build_stepper(&scene, model, &fields)?;
+    Ok(Prepared { scene, stepper, warnings })
+}
+
+/// Where a run writes and how it reports progress.
+pub struct RunOptions<'a> {
+    /// Output directory (created).
+    pub out_dir: PathBuf,
+    /// Overwrite an existing `run.h5` in `out_dir`.
+    pub force: bool,
+    /// Called after each accepted step with (t, t_end).
+    pub progress: Option<&'a mut dyn FnMut(f64, f64)>,
+    /// Set to stop the run cleanly (status `interrupted`).
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Extra observers (diagnostics, detectors).
+    pub observers: Vec<Box<dyn Observer + 'a>>,
+}
+
+impl<'a> RunOptions<'a> {
+    /// Defaults: no progress, no interrupt flag, no observers, no overwrite.
+    pub fn new(out_dir: impl Into<PathBuf>) -> Self {
+        RunOptions { out_dir: out_dir.into(), force: false, progress: None, interrupt: None, observers: vec![] }
+    }
+}
+
+impl Prepared {
+    /// Checks the output directory can be used; creates nothing.
+    ///
+    /// # Errors
+    /// [`RunError::Output`] if a run already lives there (and `force` is off) or the path is not a directory.
+    pub fn check_output(&self, opts: &RunOptions) -> Result<(), RunError> {
+        let dir = &opts.out_dir;
+        let err = |message: String| RunError::Output { path: dir.display().to_string(), message };
+        if dir.exists() && !dir.is_dir() {
+            return Err(err("exists and is not a directory".into()));
+        }
+        if dir.join("run.h5").exists() && !opts.force {
+            return Err(err("already holds a run (run.h5); choose another --out or pass --force".into()));
+        }
+        Ok(())
+    }
+
+    /// Runs to `time.t_end`, writing `run.h5` and `summary.json` in `opts.out_dir`.
+    ///
+    /// # Errors
+    /// [`RunError::Output`]/[`RunError::Io`] on file-system failures. A diverging run is not an
+    /// error: it returns a summary with `status = "diverged"`.
+    pub fn execute(mut self, mut opts: RunOptions) -> Result<Summary, RunError> {
+        self.check_output(&opts)?;
+        let dir = opts.out_dir.clone();
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| RunError::Output { path: dir.display().to_string(), message: e.to_string() })?;
+        let st = &mut self.stepper;
+        let names: Vec<&'static str> = st.model().field_names().to_vec();
+        let mut diag = Diagnostics::new(&names);
+        let mut writer = RunWriter::create(&dir.join("run.h5"), st.x(), &names, &diag.names(), &self.scene.toml, VERSION)?;
+        let mut fields: Vec<Vec<f64>> = vec![];
+        st.fields_into(&mut fields);
+        writer.append_snapshot(0.0, &fields)?;
+        diag.record(0.0, 0.0, &fields, st.x(), st.model(), &st.integrals());
+        let mut warnings = std::mem::take(&mut self.warnings);
+        let (t_end, every) = (self.scene.t_end, self.scene.every);
+        let mut k_out: u64 = 1;
+        let next_out = |k: u64| (k as f64 * every).min(t_end);
+        let start = Instant::now();
+        let mut status = "completed".to_string();
+        let mut reason = None;
+        let mut diverged_at = None;
+        while st.t() < t_end {
+            if opts.interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+                status = "interrupted".into();
+                reason = Some(format!("interrupted at t = {}", st.t()));
+                break;
+            }
+            let target = next_out(k_out);
+            match st.step(target) {
+                Ok(rep) => {
+                    st.fields_into(&mut fields);
+                    diag.record(rep.t, rep.dt, &fields, st.x(), st.model(), &st.integrals());
+                    if let Some(w) = diag.rate_warning_once(rep.t, &fields, st.x(), st.model()) {
+                        warnings.push(w);
+                    }
+                    let mut stop = None;
+                    let view = StepView { t: rep.t, dt: rep.dt, x: st.x(), fields: &fields, names: &names };
+                    for o in opts.observers.iter_mut() {
+                        if let Control::Stop { status, reason } = o.on_step(&view) {
+                            stop = Some((status, reason));
+                        }
+                    }
+                    if rep.t >= target {
+                        writer.append_snapshot(rep.t, &fields)?;
+                        writer.append_diagnostics(&diag.drain())?;
+                        k_out += 1;
+                    } else if diag.pending() >= 512 {
+                        writer.append_diagnostics(&diag.drain())?;
+                    }
+                    if let Some(p) = opts.progress.as_deref_mut() {
+                        p(rep.t, t_end);
+                    }
+                    if let Some((s, r)) = stop {
+                        status = s;
+                        reason = Some(r);
+                        break;
+                    }
+                }
+                Err(e) => {
+                    status = "diverged".into();
+                    reason = Some(e.to_string());
+                    diverged_at = Some(match e {
+                        StepError::NonFinite { t, x, field } => serde_json::json!({"t": t, "x": x, "field": field}),
+                        StepError::StepSizeTooSmall { t, dt } => serde_json::json!({"t": t, "dt": dt}),
+                        other => serde_json::json!({"message": other.to_string()}),
+                    });
+                    st.fields_into(&mut fields);
+                    break;
+                }
+            }
+        }
+        writer.append_diagnostics(&diag.drain())?;
+        writer.finish(st.t(), &fields, &status)?;
+        let wall = start.elapsed().as_secs_f64();
+        let stats = st.stats();
+        let last = diag.last_state(&fields, st.model(), &st.integrals());
+        let summary = Summary {
+            status,
+            reason,
+            t_final: st.t(),
+            steps: stats.accepted,
+            rejected_steps: stats.rejected,
+            rhs_evals: stats.rhs_evals,
+            wall_seconds: wall,
+            phi_max: last.0,
+            eps_min: last.1,
+            mass_rho: last.2,
+            mass_phi: last.3,
+            snapshots: writer.snapshots(),
+            diverged_at,
+            warnings,
+        };
+        stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;
+        Ok(summary)
+    }
+}

@@ -329,7 +329,14 @@ impl SpectralStepper {
             }
             let mut u = std::mem::take(&mut self.phys);
             self.rhs.grid.inverse(&c, &mut u);
-            let j = u.iter().position(|v| !v.is_finite()).unwrap_or(0);
+            let mut j = u.iter().position(|v| !v.is_finite()).unwrap_or(0);
+            if u.iter().all(|v| !v.is_finite()) {
+                // the transform spread the bad value everywhere: point at the extreme of the
+                // last good state instead, where the run was going bad
+                self.rhs.grid.inverse(&self.y[f * nk..(f + 1) * nk], &mut u);
+                let mean = u.iter().sum::<f64>() / u.len() as f64;
+                j = u.iter().enumerate().max_by(|a, b| (a.1 - mean).abs().total_cmp(&(b.1 - mean).abs())).map_or(0, |(i, _)| i);
+            }
             self.phys = u;
             return StepError::NonFinite { t, x: self.rhs.grid.x[j], field: names[f] };
         }

@@ -1,0 +1,190 @@
+//! The HDF5 run file.
+
+use crate::IoError;
+use hdf5::types::VarLenUnicode;
+use ndarray::{s, ArrayView1, ArrayView2};
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+/// Appends snapshots and diagnostics to `run.h5`, flushing after each append.
+pub struct RunWriter {
+    file: hdf5::File,
+    path: PathBuf,
+    nx: usize,
+    names: Vec<String>,
+    diag_names: Vec<String>,
+    nt: usize,
+    nd: usize,
+}
+
+fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> IoError + '_ {
+    move |source| IoError::Hdf5 { path: path.display().to_string(), source }
+}
+
+fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
+    let v = VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
+    match loc.attr(name) {
+        Ok(a) => a.write_scalar(&v),
+        Err(_) => loc.new_attr::<VarLenUnicode>().shape(()).create(name)?.write_scalar(&v),
+    }
+}
+
+impl RunWriter {
+    /// Creates (truncates) the file and writes `/x` and the root attributes.
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] if the file cannot be created.
+    pub fn create(
+        path: &Path,
+        x: &[f64],
+        field_names: &[&str],
+        diag_names: &[&str],
+        scene_toml: &str,
+        version: &str,
+    ) -> Result<Self, IoError> {
+        let e = h5err(path);
+        let file = hdf5::File::create(path).map_err(&e)?;
+        let nx = x.len();
+        file.new_dataset::<f64>().shape(nx).create("x").map_err(&e)?.write(&ArrayView1::from(x)).map_err(&e)?;
+        file.new_dataset::<f64>().shape(0..).chunk(256).create("t").map_err(&e)?;
+        let fields = file.create_group("fields").map_err(&e)?;
+        for name in field_names {
+            fields.new_dataset::<f64>().shape((0.., nx)).chunk((1, nx)).create(*name).map_err(&e)?;
+        }
+        let diag = file.create_group("diagnostics").map_err(&e)?;
+        for name in diag_names {
+            diag.new_dataset::<f64>().shape(0..).chunk(1024).create(*name).map_err(&e)?;
+        }
+        write_str_attr(&file, "scene", scene_toml).map_err(&e)?;
+        write_str_attr(&file, "version", version).map_err(&e)?;
+        write_str_attr(&file, "status", "running").map_err(&e)?;
+        file.flush().map_err(&e)?;
+        Ok(RunWriter {
+            file,
+            path: path.to_path_buf(),
+            nx,
+            names: field_names.iter().map(|s| s.to_string()).collect(),
+            diag_names: diag_names.iter().map(|s| s.to_string()).collect(),
+            nt: 0,
+            nd: 0,
+        })
+    }
+
+    /// Number of snapshots written.
+    pub fn snapshots(&self) -> usize {
+        self.nt
+    }
+
+    /// Appends one snapshot (`fields[f]` has nx values).
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] on write failure.
+    pub fn append_snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), IoError> {
+        let e = h5err(&self.path);
+        let n = self.nt;
+        let tds = self.file.dataset("t").map_err(&e)?;
+        tds.resize(n + 1).map_err(&e)?;
+        tds.write_slice(&[t], s![n..n + 1]).map_err(&e)?;
+        for (name, f) in self.names.iter().zip(fields) {
+            let ds = self.file.dataset(&format!("fields/{name}")).map_err(&e)?;
+            ds.resize((n + 1, self.nx)).map_err(&e)?;
+            let view = ArrayView2::from_shape((1, self.nx), f).map_err(|err| IoError::Format {
+                path: self.path.display().to_string(),
+                message: err.to_string(),
+            })?;
+            ds.write_slice(view, s![n..n + 1, ..]).map_err(&e)?;
+        }
+        self.nt += 1;
+        self.file.flush().map_err(&e)
+    }
+
+    /// Appends diagnostic rows: `columns[i]` holds the values of `diag_names[i]`.
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] on write failure.
+    pub fn append_diagnostics(&mut self, columns: &[Vec<f64>]) -> Result<(), IoError> {
+        let e = h5err(&self.path);
+        let add = columns.first().map_or(0, Vec::len);
+        if add == 0 {
+            return Ok(());
+        }
+        let n = self.nd;
+        for (name, col) in self.diag_names.iter().zip(columns) {
+            let ds = self.file.dataset(&format!("diagnostics/{name}")).map_err(&e)?;
+            ds.resize(n + add).map_err(&e)?;
+            ds.write_slice(col.as_slice(), s![n..n + add]).map_err(&e)?;
+        }
+        self.nd += add;
+        self.file.flush().map_err(&e)
+    }
+
+    /// Writes the last good state to `/final` and the final status attribute.
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] on write failure.
+    pub fn finish(&mut self, t: f64, fields: &[Vec<f64>], status: &str) -> Result<(), IoError> {
+        let e = h5err(&self.path);
+        let g = match self.file.group("final") {
+            Ok(g) => g,
+            Err(_) => self.file.create_group("final").map_err(&e)?,
+        };
+        for (name, f) in self.names.iter().zip(fields) {
+            if g.dataset(name).is_err() {
+                g.new_dataset::<f64>().shape(self.nx).create(name.as_str()).map_err(&e)?;
+            }
+            g.dataset(name).map_err(&e)?.write(&ArrayView1::from(f.as_slice())).map_err(&e)?;
+        }
+        if g.attr("t").is_err() {
+            g.new_attr::<f64>().shape(()).create("t").map_err(&e)?;
+        }
+        g.attr("t").map_err(&e)?.write_scalar(&t).map_err(&e)?;
+        write_str_attr(&self.file, "status", status).map_err(&e)?;
+        self.file.flush().map_err(&e)
+    }
+}
+
+/// One snapshot read back from a run file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Its time.
+    pub t: f64,
+    /// Grid coordinates.
+    pub x: Vec<f64>,
+    /// `(name, values)` per field, in file order.
+    pub fields: Vec<(String, Vec<f64>)>,
+}
+
+/// Reads snapshot `index` of a run file (negative counts from the end; −1 is the last).
+/// `names` lists the fields wanted.
+///
+/// # Errors
+/// [`IoError::Hdf5`] if the file cannot be opened, [`IoError::Format`] if it is not a run file,
+/// lacks a field, or has no such snapshot.
+pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot, IoError> {
+    let e = h5err(path);
+    let fmt = |message: String| IoError::Format { path: path.display().to_string(), message };
+    let file = hdf5::File::open(path).map_err(&e)?;
+    let x: Vec<f64> = file
+        .dataset("x")
+        .map_err(|_| fmt("not a stresslet run file: no /x dataset".into()))?
+        .read_raw()
+        .map_err(&e)?;
+    let t: Vec<f64> = file.dataset("t").map_err(|_| fmt("no /t dataset".into()))?.read_raw().map_err(&e)?;
+    let nt = t.len() as i64;
+    let i = if index < 0 { nt + index } else { index };
+    if nt == 0 || i < 0 || i >= nt {
+        return Err(fmt(format!("snapshot index {index} out of range (file has {nt} snapshots)")));
+    }
+    let i = i as usize;
+    let mut fields = vec![];
+    for name in names {
+        let ds = file.dataset(&format!("fields/{name}")).map_err(|_| fmt(format!("no /fields/{name} dataset")))?;
+        let shape = ds.shape();
+        if shape.len() != 2 || shape[1] != x.len() || shape[0] <= i {
+            return Err(fmt(format!("/fields/{name} has shape {shape:?}, expected (nt >= {}, {})", i + 1, x.len())));
+        }
+        let row = ds.read_slice_1d::<f64, _>(s![i, ..]).map_err(&e)?;
+        fields.push((name.to_string(), row.to_vec()));
+    }
+    Ok(Snapshot { t: t[i], x, fields })
+}

@@ -1,0 +1,53 @@
+//! `summary.json`.
+
+use crate::IoError;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The run summary written next to `run.h5`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Summary {
+    /// `completed`, `diverged`, `interrupted` (later `blowup`).
+    pub status: String,
+    /// Why the run stopped early, if it did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// Time of the last good state.
+    pub t_final: f64,
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected step attempts.
+    pub rejected_steps: usize,
+    /// Right-hand-side evaluations.
+    pub rhs_evals: usize,
+    /// Wall-clock seconds of the time loop.
+    pub wall_seconds: f64,
+    /// max φ of the last good state.
+    pub phi_max: f64,
+    /// min ε of the last good state.
+    pub eps_min: f64,
+    /// ∫ρ of the last good state.
+    pub mass_rho: f64,
+    /// ∫φ of the last good state.
+    pub mass_phi: f64,
+    /// Snapshots written.
+    pub snapshots: usize,
+    /// Where and when the state first went bad, for `diverged` runs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diverged_at: Option<serde_json::Value>,
+    /// Things the user should know (negative rates seen, ill-posed runs allowed, …).
+    pub warnings: Vec<serde_json::Value>,
+}
+
+/// Writes pretty JSON to `path` through a temporary file and a rename, so a reader never sees a
+/// half-written file.
+///
+/// # Errors
+/// [`IoError::Os`] on any file-system error.
+pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), IoError> {
+    let os = |source| IoError::Os { path: path.display().to_string(), source };
+    let text = serde_json::to_string_pretty(value).map_err(|e| os(std::io::Error::other(e)))?;
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, text + "\n").map_err(os)?;
+    std::fs::rename(&tmp, path).map_err(os)
+}

@@ -1,0 +1,104 @@
+//! Per-step diagnostics recorded into `/diagnostics`.
+
+use stresslet_model::Model;
+
+/// Accumulates one row per accepted step: `t`, `dt`, then `<field>_max`, `<field>_min`,
+/// `mass_<field>` for each field, and `x_<last field>_max` (position of the peak).
+pub struct Diagnostics {
+    names: Vec<String>,
+    rows: Vec<Vec<f64>>,
+    warned_rate: bool,
+}
+
+impl Diagnostics {
+    /// For the given fields.
+    pub fn new(fields: &[&str]) -> Self {
+        let mut names = vec!["t".to_string(), "dt".to_string()];
+        for f in fields {
+            names.push(format!("{f}_max"));
+            names.push(format!("{f}_min"));
+        }
+        for f in fields {
+            names.push(format!("mass_{f}"));
+        }
+        if let Some(last) = fields.last() {
+            names.push(format!("x_{last}_max"));
+        }
+        let n = names.len();
+        Diagnostics { names, rows: vec![vec![]; n], warned_rate: false }
+    }
+
+    /// Column names.
+    pub fn names(&self) -> Vec<&str> {
+        self.names.iter().map(String::as_str).collect()
+    }
+
+    /// Rows not yet written.
+    pub fn pending(&self) -> usize {
+        self.rows[0].len()
+    }
+
+    /// Records one row.
+    pub fn record(&mut self, t: f64, dt: f64, fields: &[Vec<f64>], x: &[f64], _model: &dyn Model, integrals: &[f64]) {
+        let mut c = 0;
+        let mut push = |v: f64, rows: &mut Vec<Vec<f64>>| {
+            rows[c].push(v);
+            c += 1;
+        };
+        push(t, &mut self.rows);
+        push(dt, &mut self.rows);
+        for f in fields {
+            let (lo, hi) = min_max(f);
+            push(hi, &mut self.rows);
+            push(lo, &mut self.rows);
+        }
+        for &m in integrals {
+            push(m, &mut self.rows);
+        }
+        if let Some(last) = fields.last() {
+            let j = argmax(last);
+            push(x.get(j).copied().unwrap_or(f64::NAN), &mut self.rows);
+        }
+    }
+
+    /// Takes the pending rows (column-major).
+    pub fn drain(&mut self) -> Vec<Vec<f64>> {
+        self.rows.iter_mut().map(std::mem::take).collect()
+    }
+
+    /// The first time a physical rate goes negative, a warning to put in the summary.
+    pub fn rate_warning_once(&mut self, t: f64, fields: &[Vec<f64>], x: &[f64], model: &dyn Model) -> Option<serde_json::Value> {
+        if self.warned_rate {
+            return None;
+        }
+        let f: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
+        let v = model.rate_check(&f)?;
+        self.warned_rate = true;
+        Some(serde_json::json!({
+            "kind": "negative_unbinding_rate",
+            "message": format!("{} turned negative ({:.4}) first at t = {t}, x = {}; the linear unbinding law is unphysical there (consider unbinding = \"exponential\")", v.rate, v.value, x[v.index]),
+            "rate": v.rate,
+            "t": t,
+            "x": x[v.index],
+            "value": v.value,
+        }))
+    }
+
+    /// (φ_max, ε_min, ∫ρ, ∫φ) of a state of the mixture; NaN where the model lacks the field.
+    pub fn last_state(&self, fields: &[Vec<f64>], model: &dyn Model, integrals: &[f64]) -> (f64, f64, f64, f64) {
+        let names = model.field_names();
+        let idx = |n: &str| names.iter().position(|&m| m == n);
+        let phi_max = idx("phi").map_or(f64::NAN, |i| min_max(&fields[i]).1);
+        let eps_min = idx("eps").map_or(f64::NAN, |i| min_max(&fields[i]).0);
+        let mass = |n: &str| idx(n).and_then(|i| integrals.get(i).copied()).unwrap_or(f64::NAN);
+        (phi_max, eps_min, mass("rho"), mass("phi"))
+    }
+}
+
+fn min_max(v: &[f64]) -> (f64, f64) {
+    v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)))
+}
+
+fn argmax(v: &[f64]) -> usize {
+    v.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i)
+}

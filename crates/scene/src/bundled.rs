@@ -1,0 +1,19 @@
+//! Scenes shipped inside the binary, so `stresslet run s1` works from any directory.
+
+const SCENES: &[(&str, &str)] = &[
+    ("s1", include_str!("../../../configs/scenes/s1.toml")),
+    ("s2", include_str!("../../../configs/scenes/s2.toml")),
+    ("s3", include_str!("../../../configs/scenes/s3.toml")),
+    ("s4", include_str!("../../../configs/scenes/s4.toml")),
+    ("s5", include_str!("../../../configs/scenes/s5.toml")),
+];
+
+/// The text of a bundled scene.
+pub fn bundled(name: &str) -> Option<&'static str> {
+    SCENES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+/// Names of the bundled scenes.
+pub fn bundled_names() -> Vec<&'static str> {
+    SCENES.iter().map(|(n, _)| *n).collect()
+}

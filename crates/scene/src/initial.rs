@@ -1,0 +1,207 @@
+//! Initial conditions: the homogeneous steady state plus a perturbation.
+
+use crate::section::Section;
+use crate::SceneError;
+use toml::Value;
+
+/// One Fourier mode `amp cos(2π n x/L + phase)` added to a field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeSpec {
+    /// field name
+    pub field: String,
+    /// mode number
+    pub n: usize,
+    /// amplitude
+    pub amp: f64,
+    /// phase
+    pub phase: f64,
+}
+
+/// `[initial]`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Initial {
+    /// `kind = "steady"`: the homogeneous steady state, unperturbed.
+    Steady,
+    /// `kind = "noise"`: uniform white noise in [−amp, amp] at each grid point (SplitMix64 seeded
+    /// by `seed`) on the listed `fields`.
+    Noise {
+        /// amplitude
+        amp: f64,
+        /// fields perturbed
+        fields: Vec<String>,
+        /// RNG seed
+        seed: u64,
+    },
+    /// `kind = "modes"`: a list of `{field, n, amp, phase}`.
+    Modes(Vec<ModeSpec>),
+    /// `kind = "tanh_domain"`: φ = a[tanh(x′+w) − tanh(x′−w) − tanh(w)], ε = −φ, x′ = x − center
+    /// (SI Sec. 7 with w = 10).
+    TanhDomain {
+        /// half width w
+        width: f64,
+        /// centre of the domain
+        center: Option<f64>,
+        /// amplitude a
+        amp: f64,
+    },
+    /// `kind = "file"`: snapshot `index` (negative from the end) of an earlier run's HDF5.
+    File {
+        /// path to run.h5
+        path: String,
+        /// snapshot index
+        index: i64,
+    },
+}
+
+impl Initial {
+    pub(crate) fn from_section(s: &mut Section, fields: &[&str], n_grid: usize) -> Result<Self, SceneError> {
+        let kind = s.opt_str("kind")?.unwrap_or_else(|| "steady".into());
+        let field_ok = |key: String, f: &str| -> Result<(), SceneError> {
+            if fields.contains(&f) {
+                Ok(())
+            } else {
+                Err(SceneError::invalid(key, format!("\"{f}\": not a field of this model (fields: {})", fields.join(", "))))
+            }
+        };
+        match kind.as_str() {
+            "steady" => {
+                s.check_keys(&["kind"])?;
+                Ok(Initial::Steady)
+            }
+            "noise" => {
+                s.check_keys(&["kind", "amp", "fields", "seed"])?;
+                let amp = s.req_f64("amp")?;
+                if amp < 0.0 {
+                    return Err(SceneError::invalid(s.key("amp"), format!("{amp}: must be >= 0")));
+                }
+                let seed = match s.opt_i64("seed")? {
+                    None => 0,
+                    Some(i) => u64::try_from(i).map_err(|_| SceneError::invalid(s.key("seed"), format!("{i}: must be >= 0")))?,
+                };
+                let list = match s.value("fields") {
+                    None => vec!["phi".to_string()],
+                    Some(Value::Array(a)) => a
+                        .iter()
+                        .map(|v| {
+                            v.as_str().map(str::to_string).ok_or_else(|| {
+                                SceneError::invalid(s.key("fields"), format!("expected a list of field names, found {v}"))
+                            })
+                        })
+                        .collect::<Result<Vec<_>, _>>()?,
+                    Some(v) => return Err(SceneError::invalid(s.key("fields"), format!("expected a list of field names, found {v}"))),
+                };
+                for f in &list {
+                    field_ok(s.key("fields"), f)?;
+                }
+                Ok(Initial::Noise { amp, fields: list, seed })
+            }
+            "modes" => {
+                s.check_keys(&["kind", "modes"])?;
+                let arr = match s.value("modes") {
+                    Some(Value::Array(a)) => a.clone(),
+                    Some(v) => return Err(SceneError::invalid(s.key("modes"), format!("expected an array of tables, found {v}"))),
+                    None => return Err(SceneError::invalid(s.key("modes"), "required, missing")),
+                };
+                let mut out = vec![];
+                for (i, v) in arr.into_iter().enumerate() {
+                    let key = format!("{}[{i}]", s.key("modes"));
+                    let t = match v {
+                        Value::Table(t) => t,
+                        other => return Err(SceneError::invalid(key, format!("expected a table {{field, n, amp, phase}}, found {other}"))),
+                    };
+                    let m = Section::new(&key, t);
+                    m.check_keys(&["field", "n", "amp", "phase"])?;
+                    let field = m.req_str("field")?;
+                    field_ok(m.key("field"), &field)?;
+                    let n = m.req_usize("n")?;
+                    if n >= n_grid / 2 {
+                        return Err(SceneError::invalid(m.key("n"), format!("{n}: must be < domain.n/2 = {}", n_grid / 2)));
+                    }
+                    out.push(ModeSpec { field, n, amp: m.req_f64("amp")?, phase: m.opt_f64("phase")?.unwrap_or(0.0) });
+                }
+                Ok(Initial::Modes(out))
+            }
+            "tanh_domain" => {
+                s.check_keys(&["kind", "width", "center", "amp"])?;
+                let width = s.opt_f64("width")?.unwrap_or(10.0);
+                if width <= 0.0 {
+                    return Err(SceneError::invalid(s.key("width"), format!("{width}: must be > 0")));
+                }
+                Ok(Initial::TanhDomain { width, center: s.opt_f64("center")?, amp: s.opt_f64("amp")?.unwrap_or(1.0) })
+            }
+            "file" => {
+                s.check_keys(&["kind", "path", "index"])?;
+                Ok(Initial::File { path: s.req_str("path")?, index: s.opt_i64("index")?.unwrap_or(-1) })
+            }
+            other => Err(SceneError::invalid(
+                s.key("kind"),
+                format!("\"{other}\": unknown initial condition (known: steady, noise, modes, tanh_domain, file)"),
+            )),
+        }
+    }
+}
+
+/// SplitMix64 (Steele, Lea & Flood 2014): tiny, seedable, and stable across versions, so a
+/// seed reproduces the same noise forever.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [−1, 1).
+    fn symmetric(&mut self) -> f64 {
+        2.0 * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+    }
+}
+
+/// Grid values of the initial fields (steady state plus perturbation), field-major.
+/// `Initial::File` is resolved by the caller (it needs the HDF5 reader) and returns `None`.
+pub fn initial_fields(initial: &Initial, names: &[&str], steady: &[f64], x: &[f64], l: f64) -> Option<Vec<Vec<f64>>> {
+    let n = x.len();
+    let mut f: Vec<Vec<f64>> = steady.iter().map(|&v| vec![v; n]).collect();
+    let idx = |name: &str| names.iter().position(|&m| m == name);
+    match initial {
+        Initial::Steady => {}
+        Initial::Noise { amp, fields, seed } => {
+            let mut rng = SplitMix64(*seed);
+            for name in fields {
+                if let Some(i) = idx(name) {
+                    for v in f[i].iter_mut() {
+                        *v += amp * rng.symmetric();
+                    }
+                }
+            }
+        }
+        Initial::Modes(modes) => {
+            for m in modes {
+                if let Some(i) = idx(&m.field) {
+                    let q = 2.0 * std::f64::consts::PI * m.n as f64 / l;
+                    for (v, &xj) in f[i].iter_mut().zip(x) {
+                        *v += m.amp * (q * xj + m.phase).cos();
+                    }
+                }
+            }
+        }
+        Initial::TanhDomain { width, center, amp } => {
+            let c = center.unwrap_or(l / 2.0);
+            let (ie, ip) = (idx("eps"), idx("phi"));
+            for (j, &xj) in x.iter().enumerate() {
+                let xp = xj - c;
+                let phi = amp * ((xp + width).tanh() - (xp - width).tanh() - width.tanh());
+                if let Some(ip) = ip {
+                    f[ip][j] += phi;
+                }
+                if let Some(ie) = ie {
+                    f[ie][j] -= phi;
+                }
+            }
+        }
+        Initial::File { .. } => return None,
+    }
+    Some(f)
+}
