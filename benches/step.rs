@@ -3,7 +3,7 @@
 //! ARK4 at tol 1e-5 (the setting that meets the 1e-4 accuracy target at N = 512), for
 //! N = 256 … 16384. Single-threaded.
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::{criterion_main, BatchSize, BenchmarkId, Criterion};
 use std::sync::Arc;
 use stresslet::model::{Mixture, MixtureParams, Model, Stepper};
 use stresslet::spectral::{Scheme, SpectralConfig, SpectralStepper};
@@ -15,11 +15,24 @@ fn stepper(n: usize, scheme: Scheme, dt: f64, tol: Option<f64>) -> SpectralStepp
     let mut f: Vec<Vec<f64>> = ss.iter().map(|&v| vec![v; n]).collect();
     for j in 0..n {
         let x = l * j as f64 / n as f64;
-        for (m, a, p) in [(3.0, 0.05, 0.0), (5.0, 0.03, -1.2707963267948966), (2.0, 0.02, 1.0)] {
+        for (m, a, p) in [
+            (3.0, 0.05, 0.0),
+            (5.0, 0.03, -1.2707963267948966),
+            (2.0, 0.02, 1.0),
+        ] {
             f[2][j] += a * (2.0 * std::f64::consts::PI * m * x / l + p).cos();
         }
     }
-    let cfg = SpectralConfig { n, l, dealias: 2.0, scheme, dt, tol, dt_min: 1e-12, dt_max: 1.0 };
+    let cfg = SpectralConfig {
+        n,
+        l,
+        dealias: 2.0,
+        scheme,
+        dt,
+        tol,
+        dt_min: 1e-12,
+        dt_max: 1.0,
+    };
     SpectralStepper::new(model, cfg, &f).expect("stepper")
 }
 
@@ -29,8 +42,14 @@ fn one_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("one_step");
     for n in SIZES {
         for (name, scheme) in [("ark4", Scheme::Ark4), ("sbdf2", Scheme::Sbdf2)] {
-            let mut st = stepper(n, scheme, 1e-4, None);
-            g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| b.iter(|| st.step(f64::INFINITY).expect("step")));
+            // a fresh stepper per iteration (setup untimed), so the run never reaches the singularity
+            g.bench_with_input(BenchmarkId::new(name, n), &n, |b, &n| {
+                b.iter_batched(
+                    || stepper(n, scheme, 1e-4, None),
+                    |mut st| st.step(f64::INFINITY).expect("step").t,
+                    BatchSize::PerIteration,
+                )
+            });
         }
     }
     g.finish();
@@ -52,5 +71,9 @@ fn unit_time(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, one_step, unit_time);
+#[allow(missing_docs)]
+mod group {
+    criterion::criterion_group!(benches, super::one_step, super::unit_time);
+}
+use group::benches;
 criterion_main!(benches);

@@ -3,13 +3,19 @@
 //! for each scheme setting. Single-threaded. Run with
 //! `cargo run --release --example s1_speed_accuracy`.
 
+#![allow(clippy::print_stdout)]
+
 use std::sync::Arc;
 use std::time::Instant;
 use stresslet::model::{Mixture, MixtureParams, Model, Stepper};
 use stresslet::spectral::{Scheme, SpectralConfig, SpectralStepper};
 
 fn ic(model: &dyn Model, n: usize, l: f64) -> Vec<Vec<f64>> {
-    let modes = [(3.0, 0.05, 0.0), (5.0, 0.03, -1.2707963267948966), (2.0, 0.02, 1.0)];
+    let modes = [
+        (3.0, 0.05, 0.0),
+        (5.0, 0.03, -1.2707963267948966),
+        (2.0, 0.02, 1.0),
+    ];
     let ss = model.steady_state();
     let mut f: Vec<Vec<f64>> = ss.iter().map(|&v| vec![v; n]).collect();
     for j in 0..n {
@@ -25,7 +31,16 @@ fn solve(n: usize, scheme: Scheme, dt: f64, tol: Option<f64>) -> (Vec<f64>, f64,
     let l = 35.0;
     let model: Arc<dyn Model> = Arc::new(Mixture::new(MixtureParams::default()).expect("S1"));
     let init = ic(&*model, n, l);
-    let cfg = SpectralConfig { n, l, dealias: 2.0, scheme, dt, tol, dt_min: 1e-12, dt_max: 1.0 };
+    let cfg = SpectralConfig {
+        n,
+        l,
+        dealias: 2.0,
+        scheme,
+        dt,
+        tol,
+        dt_min: 1e-12,
+        dt_max: 1.0,
+    };
     let start = Instant::now();
     let mut st = SpectralStepper::new(model, cfg, &init).expect("stepper");
     while st.t() < 3.0 {
@@ -33,29 +48,52 @@ fn solve(n: usize, scheme: Scheme, dt: f64, tol: Option<f64>) -> (Vec<f64>, f64,
     }
     let mut out = vec![];
     st.fields_into(&mut out);
-    (out[2].clone(), start.elapsed().as_secs_f64(), st.stats().accepted)
+    (
+        out[2].clone(),
+        start.elapsed().as_secs_f64(),
+        st.stats().accepted,
+    )
 }
 
 fn main() {
     let (reference, _, _) = solve(1024, Scheme::Ark4, 1e-3, Some(1e-12));
     let reference: Vec<f64> = reference.iter().step_by(2).copied().collect();
     let err = |phi: &[f64]| {
-        let num: f64 = phi.iter().zip(&reference).map(|(a, b)| (a - b).powi(2)).sum();
+        let num: f64 = phi
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum();
         let den: f64 = reference.iter().map(|b| b * b).sum();
         (num / den).sqrt()
     };
     println!("| scheme | setting | N | steps | wall (ms) | rel. L2 error of phi |");
     println!("|---|---|---|---|---|---|");
     for tol in [1e-3, 1e-4, 1e-5, 1e-6, 1e-8] {
-        let (phi, w, s) = (0..3).map(|_| solve(512, Scheme::Ark4, 1e-3, Some(tol))).min_by(|a, b| a.1.total_cmp(&b.1)).expect("runs");
-        println!("| ark4 | tol = {tol:.0e} | 512 | {s} | {:.2} | {:.2e} |", w * 1e3, err(&phi));
+        let (phi, w, s) = (0..3)
+            .map(|_| solve(512, Scheme::Ark4, 1e-3, Some(tol)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .expect("runs");
+        println!(
+            "| ark4 | tol = {tol:.0e} | 512 | {s} | {:.2} | {:.2e} |",
+            w * 1e3,
+            err(&phi)
+        );
     }
     for dt in [0.1, 0.05, 0.02] {
         let (phi, w, s) = solve(512, Scheme::Ark4, dt, None);
-        println!("| ark4 | dt = {dt} | 512 | {s} | {:.2} | {:.2e} |", w * 1e3, err(&phi));
+        println!(
+            "| ark4 | dt = {dt} | 512 | {s} | {:.2} | {:.2e} |",
+            w * 1e3,
+            err(&phi)
+        );
     }
     for dt in [1e-2, 1e-3, 1e-4] {
         let (phi, w, s) = solve(512, Scheme::Sbdf2, dt, None);
-        println!("| sbdf2 | dt = {dt:.0e} | 512 | {s} | {:.2} | {:.2e} |", w * 1e3, err(&phi));
+        println!(
+            "| sbdf2 | dt = {dt:.0e} | 512 | {s} | {:.2} | {:.2e} |",
+            w * 1e3,
+            err(&phi)
+        );
     }
 }

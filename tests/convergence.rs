@@ -15,9 +15,15 @@ fn solve(n: usize, scheme: Scheme, dt: f64, t_end: f64) -> Vec<f64> {
 fn orders(scheme: Scheme, dts: &[f64], dt_ref: f64) -> Vec<f64> {
     let (n, t_end) = (64, 2.0);
     let reference = solve(n, Scheme::Ark4, dt_ref, t_end);
-    let errs: Vec<f64> = dts.iter().map(|&dt| rel_l2(&solve(n, scheme, dt, t_end), &reference)).collect();
+    let errs: Vec<f64> = dts
+        .iter()
+        .map(|&dt| rel_l2(&solve(n, scheme, dt, t_end), &reference))
+        .collect();
     eprintln!("{scheme:?}: dt {dts:?} -> errors {errs:?}");
-    errs.windows(2).zip(dts.windows(2)).map(|(e, d)| (e[0] / e[1]).ln() / (d[0] / d[1]).ln()).collect()
+    errs.windows(2)
+        .zip(dts.windows(2))
+        .map(|(e, d)| (e[0] / e[1]).ln() / (d[0] / d[1]).ln())
+        .collect()
 }
 
 #[test]

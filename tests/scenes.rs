@@ -11,7 +11,14 @@ fn stepper_for(scene: &str, set: &[&str]) -> (SpectralStepper, stresslet::scene:
     let sc = load(scene, &set).expect("scene");
     let model = sc.build_model().expect("model");
     let x: Vec<f64> = (0..sc.n).map(|j| j as f64 * sc.l / sc.n as f64).collect();
-    let ic = initial_fields(&sc.initial, model.field_names(), &model.steady_state(), &x, sc.l).expect("ic");
+    let ic = initial_fields(
+        &sc.initial,
+        model.field_names(),
+        &model.steady_state(),
+        &x,
+        sc.l,
+    )
+    .expect("ic");
     let cfg = config(sc.n, sc.l, stresslet::spectral::Scheme::Ark4, 1e-3, sc.tol);
     (SpectralStepper::new(model, cfg, &ic).expect("stepper"), sc)
 }
@@ -39,7 +46,12 @@ fn s1_from_noise_segregates_into_contracted_phi_domains() {
     let f_end = run_to(&mut st, 5.0);
     let (phi1, phi) = (&f1[2], &f_end[2]);
     // the pattern grew (about tenfold here) ...
-    assert!(rms_dev(phi) > 5.0 * rms_dev(phi1), "rms phi {} -> {}", rms_dev(phi1), rms_dev(phi));
+    assert!(
+        rms_dev(phi) > 5.0 * rms_dev(phi1),
+        "rms phi {} -> {}",
+        rms_dev(phi1),
+        rms_dev(phi)
+    );
     // ... into phi-rich domains that are contracted (strain anticorrelated with phi) ...
     let c = corr(phi, &f_end[0]);
     assert!(c < -0.95, "corr(phi, eps) = {c}");
@@ -60,7 +72,11 @@ fn s1_from_noise_segregates_into_contracted_phi_domains() {
     }
     let q = 2.0 * std::f64::consts::PI * best.0 as f64 / sc.l;
     let lam = linear::lambda_max(&*model, q);
-    assert!(lam.re > 0.0 && lam.im == 0.0, "dominant mode n = {} has lambda {lam}", best.0);
+    assert!(
+        lam.re > 0.0 && lam.im == 0.0,
+        "dominant mode n = {} has lambda {lam}",
+        best.0
+    );
 }
 
 #[test]
@@ -82,10 +98,16 @@ fn s3_s4_s5_decay_at_the_linear_rate_at_eta_1() {
         }
         let n = ts.len() as f64;
         let (mt, ml) = (ts.iter().sum::<f64>() / n, ls.iter().sum::<f64>() / n);
-        let slope = ts.iter().zip(&ls).map(|(t, l)| (t - mt) * (l - ml)).sum::<f64>()
+        let slope = ts
+            .iter()
+            .zip(&ls)
+            .map(|(t, l)| (t - mt) * (l - ml))
+            .sum::<f64>()
             / ts.iter().map(|t| (t - mt).powi(2)).sum::<f64>();
         let rel = (slope - slowest).abs() / slowest.abs();
-        eprintln!("{scene}: decay rate {slope:.5} vs slowest Re lambda {slowest:.5} (rel {rel:.2e})");
+        eprintln!(
+            "{scene}: decay rate {slope:.5} vs slowest Re lambda {slowest:.5} (rel {rel:.2e})"
+        );
         assert!(rel < 0.02, "{scene}: decay {slope} vs {slowest}");
     }
 }

@@ -32,7 +32,16 @@ pub fn mixture(p: MixtureParams) -> Arc<dyn Model> {
 }
 
 pub fn config(n: usize, l: f64, scheme: Scheme, dt: f64, tol: Option<f64>) -> SpectralConfig {
-    SpectralConfig { n, l, dealias: 2.0, scheme, dt, tol, dt_min: 1e-12, dt_max: 1.0 }
+    SpectralConfig {
+        n,
+        l,
+        dealias: 2.0,
+        scheme,
+        dt,
+        tol,
+        dt_min: 1e-12,
+        dt_max: 1.0,
+    }
 }
 
 /// Homogeneous steady state plus `Σ amp cos(2π n x / L + phase)` on φ.
@@ -51,7 +60,11 @@ pub fn modes_ic(model: &dyn Model, n: usize, l: f64, modes: &[(usize, f64, f64)]
 
 /// The S1 deterministic initial condition of the core issue.
 pub fn s1_modes() -> Vec<(usize, f64, f64)> {
-    vec![(3, 0.05, 0.0), (5, 0.03, -1.2707963267948966), (2, 0.02, 1.0)]
+    vec![
+        (3, 0.05, 0.0),
+        (5, 0.03, -1.2707963267948966),
+        (2, 0.02, 1.0),
+    ]
 }
 
 /// Runs to `t_end` and returns the fields.

@@ -3,6 +3,8 @@
 //! Exit codes: 0 success, 2 bad input (scene, arguments, files), 3 the run diverged (its last
 //! good state is saved), 130 interrupted (SIGINT/SIGTERM), 1 any other failure.
 
+#![allow(clippy::print_stdout)] // the CLI prints its results
+
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -14,7 +16,11 @@ use std::sync::Arc;
 use stresslet_model::linear;
 
 #[derive(Parser)]
-#[command(name = "stresslet", version, about = "Active hydrodynamics of cytoskeletal stresslets")]
+#[command(
+    name = "stresslet",
+    version,
+    about = "Active hydrodynamics of cytoskeletal stresslets"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -107,13 +113,31 @@ fn main() -> ExitCode {
 
 fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.cmd {
-        Cmd::Run { scene, set, out, force, allow_ill_posed, plot } => run(&scene, &set, out, force, allow_ill_posed, plot),
-        Cmd::Linear { scene, set, json, plot, q_max, nq } => linear_cmd(&scene, &set, json, plot.as_deref(), q_max, nq),
+        Cmd::Run {
+            scene,
+            set,
+            out,
+            force,
+            allow_ill_posed,
+            plot,
+        } => run(&scene, &set, out, force, allow_ill_posed, plot),
+        Cmd::Linear {
+            scene,
+            set,
+            json,
+            plot,
+            q_max,
+            nq,
+        } => linear_cmd(&scene, &set, json, plot.as_deref(), q_max, nq),
         Cmd::Scenes => {
             let mut out = String::new();
             for name in stresslet_scene::bundled_names() {
                 let s = stresslet_scene::load(name, &[]).map_err(input)?;
-                out.push_str(&format!("{name:<8} {:<8} {}\n", s.model_name(), s.description));
+                out.push_str(&format!(
+                    "{name:<8} {:<8} {}\n",
+                    s.model_name(),
+                    s.description
+                ));
             }
             print!("{out}");
             Ok(ExitCode::SUCCESS)
@@ -121,7 +145,14 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn run(scene: &str, set: &[String], out: Option<PathBuf>, force: bool, allow: bool, plot: bool) -> anyhow::Result<ExitCode> {
+fn run(
+    scene: &str,
+    set: &[String],
+    out: Option<PathBuf>,
+    force: bool,
+    allow: bool,
+    plot: bool,
+) -> anyhow::Result<ExitCode> {
     let scene = stresslet_scene::load(scene, set).map_err(input)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
     let prepared = stresslet_run::prepare(scene, allow).map_err(input)?;
@@ -139,8 +170,10 @@ fn run(scene: &str, set: &[String], out: Option<PathBuf>, force: bool, allow: bo
     let bar = ProgressBar::new(1000);
     if std::io::stderr().is_terminal() {
         bar.set_style(
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} t = {msg} (ETA {eta})")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:40} t = {msg} (ETA {eta})",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
     } else {
         bar.set_draw_target(ProgressDrawTarget::hidden());
@@ -167,7 +200,12 @@ fn run(scene: &str, set: &[String], out: Option<PathBuf>, force: bool, allow: bo
         out.join("run.h5").display()
     );
     for w in &summary.warnings {
-        eprintln!("warning: {}", w.get("message").and_then(|m| m.as_str()).unwrap_or_default());
+        eprintln!(
+            "warning: {}",
+            w.get("message")
+                .and_then(|m| m.as_str())
+                .unwrap_or_default()
+        );
     }
     if let Some(r) = &summary.reason {
         eprintln!("{}: {r}", summary.status);
@@ -197,7 +235,14 @@ fn c2(z: num_complex::Complex64) -> serde_json::Value {
     serde_json::json!([z.re, z.im])
 }
 
-fn linear_cmd(scene: &str, set: &[String], json: bool, plot: Option<&Path>, q_max: Option<f64>, nq: usize) -> anyhow::Result<ExitCode> {
+fn linear_cmd(
+    scene: &str,
+    set: &[String],
+    json: bool,
+    plot: Option<&Path>,
+    q_max: Option<f64>,
+    nq: usize,
+) -> anyhow::Result<ExitCode> {
     let scene = stresslet_scene::load(scene, set).map_err(input)?;
     let model = scene.build_model().map_err(input)?;
     let modes = linear::box_modes(scene.l, scene.n / 2);
@@ -205,7 +250,9 @@ fn linear_cmd(scene: &str, set: &[String], json: bool, plot: Option<&Path>, q_ma
     let (q, lam) = match q_max {
         Some(qm) => {
             if !(qm.is_finite() && qm > 0.0) || nq < 2 {
-                return Err(input(format!("--q-max {qm} / --nq {nq}: need q_max > 0 and nq >= 2")));
+                return Err(input(format!(
+                    "--q-max {qm} / --nq {nq}: need q_max > 0 and nq >= 2"
+                )));
             }
             let q: Vec<f64> = (1..=nq).map(|i| qm * i as f64 / nq as f64).collect();
             let lam = linear::dispersion(&*model, &q);
@@ -213,7 +260,11 @@ fn linear_cmd(scene: &str, set: &[String], json: bool, plot: Option<&Path>, q_ma
         }
         None => (report.q.clone(), report.lambda.clone()),
     };
-    let qscan = q.last().copied().unwrap_or(1.0).max(modes.last().copied().unwrap_or(1.0));
+    let qscan = q
+        .last()
+        .copied()
+        .unwrap_or(1.0)
+        .max(modes.last().copied().unwrap_or(1.0));
     let eps = linear::exceptional_points(&*model, qscan * 1e-4, qscan, 4000);
     let wp = &report.well_posedness;
     let mixture = match &scene.model {
@@ -223,8 +274,19 @@ fn linear_cmd(scene: &str, set: &[String], json: bool, plot: Option<&Path>, q_ma
     if let Some(path) = plot {
         let re: Vec<f64> = lam.iter().map(|z| z.re).collect();
         let im: Vec<f64> = lam.iter().map(|z| z.im).collect();
-        stresslet_io::plot::dispersion(path, &q, &re, &im, &format!("{}: {} (Bt0 = {:.3})", scene.name, report.phase.as_str(), report.bt0.unwrap_or(f64::NAN)))
-            .context("plotting failed")?;
+        stresslet_io::plot::dispersion(
+            path,
+            &q,
+            &re,
+            &im,
+            &format!(
+                "{}: {} (Bt0 = {:.3})",
+                scene.name,
+                report.phase.as_str(),
+                report.bt0.unwrap_or(f64::NAN)
+            ),
+        )
+        .context("plotting failed")?;
     }
     if json {
         let v = serde_json::json!({
@@ -250,8 +312,16 @@ fn linear_cmd(scene: &str, set: &[String], json: bool, plot: Option<&Path>, q_ma
         return Ok(ExitCode::SUCCESS);
     }
     let mut s = String::new();
-    s.push_str(&format!("scene {} (model {})\n", scene.name, scene.model_name()));
-    s.push_str(&format!("phase: {}{}\n", report.phase.as_str(), if report.marginal { " (marginal)" } else { "" }));
+    s.push_str(&format!(
+        "scene {} (model {})\n",
+        scene.name,
+        scene.model_name()
+    ));
+    s.push_str(&format!(
+        "phase: {}{}\n",
+        report.phase.as_str(),
+        if report.marginal { " (marginal)" } else { "" }
+    ));
     if let Some(b) = report.bt0 {
         s.push_str(&format!("Bt0 = {b:.6}\n"));
     }
@@ -260,13 +330,27 @@ fn linear_cmd(scene: &str, set: &[String], json: bool, plot: Option<&Path>, q_ma
         report.q_fastest, report.lambda_fastest.re, report.lambda_fastest.im
     ));
     if let Some(m) = &mixture {
-        s.push_str(&format!("q*_c = (k1/D)^(1/4) = {:.6}; segregation band (symmetric case): 0 < Bt0 < {:.6}\n", m.q_star_c(), m.segregation_band_upper()));
+        s.push_str(&format!(
+            "q*_c = (k1/D)^(1/4) = {:.6}; segregation band (symmetric case): 0 < Bt0 < {:.6}\n",
+            m.q_star_c(),
+            m.segregation_band_upper()
+        ));
     }
     s.push_str(&format!("well-posedness: {}\n", wp.reason));
     if !wp.well_posed {
         s.push_str("WARNING: this scene is ILL POSED; `stresslet run` refuses it unless allowed explicitly\n");
     }
-    s.push_str(&format!("exceptional points (q): {}\n", if eps.is_empty() { "none".to_string() } else { eps.iter().map(|q| format!("{q:.6}")).collect::<Vec<_>>().join(", ") }));
+    s.push_str(&format!(
+        "exceptional points (q): {}\n",
+        if eps.is_empty() {
+            "none".to_string()
+        } else {
+            eps.iter()
+                .map(|q| format!("{q:.6}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    ));
     s.push_str("dispersion: q  Re(lambda_max)  Im(lambda_max)\n");
     for (q, l) in q.iter().zip(&lam) {
         s.push_str(&format!("{q:.6} {:.6e} {:.6e}\n", l.re, l.im));

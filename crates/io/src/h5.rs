@@ -18,14 +18,22 @@ pub struct RunWriter {
 }
 
 fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> IoError + '_ {
-    move |source| IoError::Hdf5 { path: path.display().to_string(), source }
+    move |source| IoError::Hdf5 {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
-    let v = VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
+    let v =
+        VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
     match loc.attr(name) {
         Ok(a) => a.write_scalar(&v),
-        Err(_) => loc.new_attr::<VarLenUnicode>().shape(()).create(name)?.write_scalar(&v),
+        Err(_) => loc
+            .new_attr::<VarLenUnicode>()
+            .shape(())
+            .create(name)?
+            .write_scalar(&v),
     }
 }
 
@@ -45,15 +53,33 @@ impl RunWriter {
         let e = h5err(path);
         let file = hdf5::File::create(path).map_err(&e)?;
         let nx = x.len();
-        file.new_dataset::<f64>().shape(nx).create("x").map_err(&e)?.write(&ArrayView1::from(x)).map_err(&e)?;
-        file.new_dataset::<f64>().shape(0..).chunk(256).create("t").map_err(&e)?;
+        file.new_dataset::<f64>()
+            .shape(nx)
+            .create("x")
+            .map_err(&e)?
+            .write(&ArrayView1::from(x))
+            .map_err(&e)?;
+        file.new_dataset::<f64>()
+            .shape(0..)
+            .chunk(256)
+            .create("t")
+            .map_err(&e)?;
         let fields = file.create_group("fields").map_err(&e)?;
         for name in field_names {
-            fields.new_dataset::<f64>().shape((0.., nx)).chunk((1, nx)).create(*name).map_err(&e)?;
+            fields
+                .new_dataset::<f64>()
+                .shape((0.., nx))
+                .chunk((1, nx))
+                .create(*name)
+                .map_err(&e)?;
         }
         let diag = file.create_group("diagnostics").map_err(&e)?;
         for name in diag_names {
-            diag.new_dataset::<f64>().shape(0..).chunk(1024).create(*name).map_err(&e)?;
+            diag.new_dataset::<f64>()
+                .shape(0..)
+                .chunk(1024)
+                .create(*name)
+                .map_err(&e)?;
         }
         write_str_attr(&file, "scene", scene_toml).map_err(&e)?;
         write_str_attr(&file, "version", version).map_err(&e)?;
@@ -110,7 +136,10 @@ impl RunWriter {
         }
         let n = self.nd;
         for (name, col) in self.diag_names.iter().zip(columns) {
-            let ds = self.file.dataset(&format!("diagnostics/{name}")).map_err(&e)?;
+            let ds = self
+                .file
+                .dataset(&format!("diagnostics/{name}"))
+                .map_err(&e)?;
             ds.resize(n + add).map_err(&e)?;
             ds.write_slice(col.as_slice(), s![n..n + add]).map_err(&e)?;
         }
@@ -130,9 +159,15 @@ impl RunWriter {
         };
         for (name, f) in self.names.iter().zip(fields) {
             if g.dataset(name).is_err() {
-                g.new_dataset::<f64>().shape(self.nx).create(name.as_str()).map_err(&e)?;
+                g.new_dataset::<f64>()
+                    .shape(self.nx)
+                    .create(name.as_str())
+                    .map_err(&e)?;
             }
-            g.dataset(name).map_err(&e)?.write(&ArrayView1::from(f.as_slice())).map_err(&e)?;
+            g.dataset(name)
+                .map_err(&e)?
+                .write(&ArrayView1::from(f.as_slice()))
+                .map_err(&e)?;
         }
         if g.attr("t").is_err() {
             g.new_attr::<f64>().shape(()).create("t").map_err(&e)?;
@@ -162,26 +197,41 @@ pub struct Snapshot {
 /// lacks a field, or has no such snapshot.
 pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot, IoError> {
     let e = h5err(path);
-    let fmt = |message: String| IoError::Format { path: path.display().to_string(), message };
+    let fmt = |message: String| IoError::Format {
+        path: path.display().to_string(),
+        message,
+    };
     let file = hdf5::File::open(path).map_err(&e)?;
     let x: Vec<f64> = file
         .dataset("x")
         .map_err(|_| fmt("not a stresslet run file: no /x dataset".into()))?
         .read_raw()
         .map_err(&e)?;
-    let t: Vec<f64> = file.dataset("t").map_err(|_| fmt("no /t dataset".into()))?.read_raw().map_err(&e)?;
+    let t: Vec<f64> = file
+        .dataset("t")
+        .map_err(|_| fmt("no /t dataset".into()))?
+        .read_raw()
+        .map_err(&e)?;
     let nt = t.len() as i64;
     let i = if index < 0 { nt + index } else { index };
     if nt == 0 || i < 0 || i >= nt {
-        return Err(fmt(format!("snapshot index {index} out of range (file has {nt} snapshots)")));
+        return Err(fmt(format!(
+            "snapshot index {index} out of range (file has {nt} snapshots)"
+        )));
     }
     let i = i as usize;
     let mut fields = vec![];
     for name in names {
-        let ds = file.dataset(&format!("fields/{name}")).map_err(|_| fmt(format!("no /fields/{name} dataset")))?;
+        let ds = file
+            .dataset(&format!("fields/{name}"))
+            .map_err(|_| fmt(format!("no /fields/{name} dataset")))?;
         let shape = ds.shape();
         if shape.len() != 2 || shape[1] != x.len() || shape[0] <= i {
-            return Err(fmt(format!("/fields/{name} has shape {shape:?}, expected (nt >= {}, {})", i + 1, x.len())));
+            return Err(fmt(format!(
+                "/fields/{name} has shape {shape:?}, expected (nt >= {}, {})",
+                i + 1,
+                x.len()
+            )));
         }
         let row = ds.read_slice_1d::<f64, _>(s![i, ..]).map_err(&e)?;
         fields.push((name.to_string(), row.to_vec()));

@@ -45,7 +45,10 @@ pub struct Summary {
 /// # Errors
 /// [`IoError::Os`] on any file-system error.
 pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), IoError> {
-    let os = |source| IoError::Os { path: path.display().to_string(), source };
+    let os = |source| IoError::Os {
+        path: path.display().to_string(),
+        source,
+    };
     let text = serde_json::to_string_pretty(value).map_err(|e| os(std::io::Error::other(e)))?;
     let tmp = path.with_extension("json.tmp");
     std::fs::write(&tmp, text + "\n").map_err(os)?;

@@ -17,7 +17,8 @@ pub fn char_poly3(m: &Mat3) -> [f64; 3] {
 
 /// Determinant of a 3×3 matrix.
 pub fn det3(m: &Mat3) -> f64 {
-    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
@@ -37,7 +38,10 @@ fn quadratic(e: f64, f: f64) -> [Complex64; 2] {
             return [Complex64::new(0.0, 0.0); 2];
         }
         let (r1, r2) = (qq, f / qq);
-        [Complex64::new(r1.max(r2), 0.0), Complex64::new(r1.min(r2), 0.0)]
+        [
+            Complex64::new(r1.max(r2), 0.0),
+            Complex64::new(r1.min(r2), 0.0),
+        ]
     } else {
         let im = 0.5 * (-disc).sqrt();
         [Complex64::new(-0.5 * e, im), Complex64::new(-0.5 * e, -im)]
@@ -73,7 +77,10 @@ pub fn cubic_roots(p: [f64; 3]) -> [Complex64; 3] {
         let r = 2.0 * (-pp / 3.0).sqrt();
         let arg = (3.0 * qq / (pp * r)).clamp(-1.0, 1.0);
         let th = arg.acos() / 3.0;
-        let cands = [r * th.cos(), r * (th - 2.0 * std::f64::consts::PI / 3.0).cos()];
+        let cands = [
+            r * th.cos(),
+            r * (th - 2.0 * std::f64::consts::PI / 3.0).cos(),
+        ];
         if (cands[0] - a / 3.0).abs() >= (cands[1] - a / 3.0).abs() {
             cands[0]
         } else {
@@ -96,7 +103,11 @@ pub fn cubic_roots(p: [f64; 3]) -> [Complex64; 3] {
     }
     // deflate: λ³ + aλ² + bλ + c = (λ − r)(λ² + eλ + f)
     let e = a + r;
-    let f = if r.abs() > 1.0 && c != 0.0 { -c / r } else { b + e * r };
+    let f = if r.abs() > 1.0 && c != 0.0 {
+        -c / r
+    } else {
+        b + e * r
+    };
     let [q1, q2] = quadratic(e, f);
     let mut roots = [Complex64::new(r, 0.0), polish(p, q1), polish(p, q2)];
     if roots[1].im != 0.0 {
@@ -145,6 +156,43 @@ pub fn eigenvalues(m: &Mat3, n: usize) -> Vec<Complex64> {
     }
 }
 
+/// A right eigenvector of the top-left 3×3 block for the eigenvalue `lambda` (from the cross
+/// product of two rows of `M − λI`), normalised to unit 2-norm.
+pub fn eigenvector3(m: &Mat3, lambda: Complex64) -> [Complex64; 3] {
+    let row = |i: usize| -> [Complex64; 3] {
+        let mut r = [
+            Complex64::new(m[i][0], 0.0),
+            Complex64::new(m[i][1], 0.0),
+            Complex64::new(m[i][2], 0.0),
+        ];
+        r[i] -= lambda;
+        r
+    };
+    let cross = |a: [Complex64; 3], b: [Complex64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let cands = [
+        cross(row(0), row(1)),
+        cross(row(0), row(2)),
+        cross(row(1), row(2)),
+    ];
+    let norm = |v: &[Complex64; 3]| v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+    let best = cands
+        .iter()
+        .max_by(|a, b| norm(a).total_cmp(&norm(b)))
+        .copied()
+        .unwrap_or(cands[0]);
+    let s = norm(&best);
+    if s == 0.0 {
+        return best;
+    }
+    [best[0] / s, best[1] / s, best[2] / s]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -157,18 +205,44 @@ mod tests {
         let c = -(r1 * r2 * r3);
         let got = cubic_roots([a.re, b.re, c.re]);
         for r in roots {
-            let best = got.iter().map(|g| (g - r).norm()).fold(f64::INFINITY, f64::min);
-            assert!(best <= 1e-9 * (1.0 + r.norm()), "root {r} not found in {got:?}");
+            let best = got
+                .iter()
+                .map(|g| (g - r).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                best <= 1e-9 * (1.0 + r.norm()),
+                "root {r} not found in {got:?}"
+            );
         }
     }
 
     #[test]
     fn cubic_roots_recovered() {
-        check([Complex64::new(1.0, 0.0), Complex64::new(-2.0, 0.0), Complex64::new(-3.5, 0.0)]);
-        check([Complex64::new(-1.0, 0.0), Complex64::new(0.3, 2.0), Complex64::new(0.3, -2.0)]);
-        check([Complex64::new(-1e6, 0.0), Complex64::new(-0.01, 0.5), Complex64::new(-0.01, -0.5)]);
-        check([Complex64::new(-1e5, 0.0), Complex64::new(-2e5, 0.0), Complex64::new(0.5, 0.0)]);
-        check([Complex64::new(0.0, 0.0), Complex64::new(-1.0, 0.0), Complex64::new(2.0, 0.0)]);
+        check([
+            Complex64::new(1.0, 0.0),
+            Complex64::new(-2.0, 0.0),
+            Complex64::new(-3.5, 0.0),
+        ]);
+        check([
+            Complex64::new(-1.0, 0.0),
+            Complex64::new(0.3, 2.0),
+            Complex64::new(0.3, -2.0),
+        ]);
+        check([
+            Complex64::new(-1e6, 0.0),
+            Complex64::new(-0.01, 0.5),
+            Complex64::new(-0.01, -0.5),
+        ]);
+        check([
+            Complex64::new(-1e5, 0.0),
+            Complex64::new(-2e5, 0.0),
+            Complex64::new(0.5, 0.0),
+        ]);
+        check([
+            Complex64::new(0.0, 0.0),
+            Complex64::new(-1.0, 0.0),
+            Complex64::new(2.0, 0.0),
+        ]);
     }
 
     #[test]
@@ -178,25 +252,4 @@ mod tests {
         // (λ+1)(λ²+1)
         assert!(cubic_discriminant([1.0, 1.0, 1.0]) < 0.0);
     }
-}
-
-/// A right eigenvector of the top-left 3×3 block for the eigenvalue `lambda` (from the cross
-/// product of two rows of `M − λI`), normalised to unit 2-norm.
-pub fn eigenvector3(m: &Mat3, lambda: Complex64) -> [Complex64; 3] {
-    let row = |i: usize| -> [Complex64; 3] {
-        let mut r = [Complex64::new(m[i][0], 0.0), Complex64::new(m[i][1], 0.0), Complex64::new(m[i][2], 0.0)];
-        r[i] -= lambda;
-        r
-    };
-    let cross = |a: [Complex64; 3], b: [Complex64; 3]| {
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    };
-    let cands = [cross(row(0), row(1)), cross(row(0), row(2)), cross(row(1), row(2))];
-    let norm = |v: &[Complex64; 3]| v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
-    let best = cands.iter().max_by(|a, b| norm(a).total_cmp(&norm(b))).copied().unwrap_or(cands[0]);
-    let s = norm(&best);
-    if s == 0.0 {
-        return best;
-    }
-    [best[0] / s, best[1] / s, best[2] / s]
 }

@@ -69,7 +69,9 @@ pub struct LinearReport {
 
 /// The box's allowed modes `q_n = 2πn/L`, n = 1..=n_max.
 pub fn box_modes(l: f64, n_max: usize) -> Vec<f64> {
-    (1..=n_max).map(|n| 2.0 * std::f64::consts::PI * n as f64 / l).collect()
+    (1..=n_max)
+        .map(|n| 2.0 * std::f64::consts::PI * n as f64 / l)
+        .collect()
 }
 
 /// All eigenvalues of M(q), sorted by decreasing real part.
@@ -108,9 +110,15 @@ pub fn well_posedness(model: &dyn Model) -> WellPosedness {
     let ev = eigenvalues(&m, model.n_fields());
     let worst = ev.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
     let well_posed = worst <= 1e-9;
-    let list: Vec<String> = ev.iter().map(|z| format!("{:.3}{:+.3}i", z.re, z.im)).collect();
+    let list: Vec<String> = ev
+        .iter()
+        .map(|z| format!("{:.3}{:+.3}i", z.re, z.im))
+        .collect();
     let reason = if well_posed {
-        format!("eta = 0 but A_inf has eigenvalues [{}] with Re <= 0: well posed", list.join(", "))
+        format!(
+            "eta = 0 but A_inf has eigenvalues [{}] with Re <= 0: well posed",
+            list.join(", ")
+        )
     } else {
         format!(
             "ill posed: eta = 0 and A_inf = lim M(q)/q^2 has eigenvalues [{}]; growth rates rise \
@@ -118,7 +126,11 @@ pub fn well_posedness(model: &dyn Model) -> WellPosedness {
             list.join(", ")
         )
     };
-    WellPosedness { well_posed, a_inf_eigenvalues: ev, reason }
+    WellPosedness {
+        well_posed,
+        a_inf_eigenvalues: ev,
+        reason,
+    }
 }
 
 /// Classifies the linear phase on the wave vectors `q` (MODEL.md's table).
@@ -137,7 +149,10 @@ pub fn analyse(model: &dyn Model, q: &[f64]) -> LinearReport {
     let bt0 = model.bt0();
     let band = model.oscillation_band();
     let in_band = |qq: f64| band.is_none_or(|b| qq <= b);
-    let oscillates_in_band = q.iter().zip(&lambda).any(|(&qq, l)| in_band(qq) && l.im != 0.0);
+    let oscillates_in_band = q
+        .iter()
+        .zip(&lambda)
+        .any(|(&qq, l)| in_band(qq) && l.im != 0.0);
     let phase = if bt0.is_some_and(|b| b <= 0.0) {
         Phase::Contractile
     } else if lmax.re > 0.0 {

@@ -116,10 +116,20 @@ impl Mixture {
         ];
         for (key, value) in named {
             if !value.is_finite() {
-                return Err(ModelError::Invalid { key, value, constraint: "must be finite" });
+                return Err(ModelError::Invalid {
+                    key,
+                    value,
+                    constraint: "must be finite",
+                });
             }
         }
-        let bad = |key, value, constraint| Err(ModelError::Invalid { key, value, constraint });
+        let bad = |key, value, constraint| {
+            Err(ModelError::Invalid {
+                key,
+                value,
+                constraint,
+            })
+        };
         if p.A == 0.0 {
             return bad("A", p.A, "must be non-zero (C/A appears everywhere)");
         }
@@ -135,11 +145,18 @@ impl Mixture {
         }
         let (k10, k20) = (p.k1 + p.k2, p.k1 - p.k2);
         if p.unbinding == Unbinding::Exponential && (k10 <= 0.0 || k20 <= 0.0) {
-            return bad("k2", p.k2, "exponential unbinding needs k1 + k2 > 0 and k1 - k2 > 0");
+            return bad(
+                "k2",
+                p.k2,
+                "exponential unbinding needs k1 + k2 > 0 and k1 - k2 > 0",
+            );
         }
         let c = p.C / p.A;
         let (rho0, phi0) = if det != 0.0 {
-            ((p.k1 - p.k2 * p.kb_rel) / det, (p.k1 * p.kb_rel - p.k2) / det)
+            (
+                (p.k1 - p.k2 * p.kb_rel) / det,
+                (p.k1 * p.kb_rel - p.k2) / det,
+            )
         } else {
             (1.0, 0.0)
         };
@@ -148,7 +165,17 @@ impl Mixture {
         } else {
             (0.0, 0.0)
         };
-        Ok(Mixture { c, bp: p.B - p.C * p.C / p.A, rho0, phi0, k10, k20, a1, a2, p })
+        Ok(Mixture {
+            c,
+            bp: p.B - p.C * p.C / p.A,
+            rho0,
+            phi0,
+            k10,
+            k20,
+            a1,
+            a2,
+            p,
+        })
     }
 
     /// The parameters.
@@ -170,7 +197,8 @@ impl Mixture {
     /// `2(ζ_avg/k1)(C/A + k3/k1) + 2(ζ_rel/k1)(k4/k1)`.
     pub fn segregation_band_upper(&self) -> f64 {
         let p = &self.p;
-        2.0 * (p.zeta_avg / p.k1) * (self.c + p.k3 / p.k1) + 2.0 * (p.zeta_rel / p.k1) * (p.k4 / p.k1)
+        2.0 * (p.zeta_avg / p.k1) * (self.c + p.k3 / p.k1)
+            + 2.0 * (p.zeta_rel / p.k1) * (p.k4 / p.k1)
     }
 
     /// Travelling-wave wave vector `q*_c = (k1/D)^(1/4)`.
@@ -270,7 +298,11 @@ impl Model for Mixture {
         let q2 = q * q;
         let g = q2 / (1.0 + p.eta * q2);
         let bt0 = self.bt(self.z0());
-        let re = [-g * bt0, -g * 2.0 * p.chi0 * p.zeta_avg, -g * 2.0 * p.chi0 * p.zeta_rel];
+        let re = [
+            -g * bt0,
+            -g * 2.0 * p.chi0 * p.zeta_avg,
+            -g * 2.0 * p.chi0 * p.zeta_rel,
+        ];
         let (r0, f0) = (self.rho0, self.phi0);
         let mut m = [[0.0; 3]; 3];
         m[0] = re;
@@ -316,7 +348,11 @@ impl Model for Mixture {
             for (j, &e) in eps.iter().enumerate() {
                 let k = a + b * e;
                 if k < 0.0 && worst.as_ref().is_none_or(|w| k < w.value) {
-                    worst = Some(RateViolation { rate, value: k, index: j });
+                    worst = Some(RateViolation {
+                        rate,
+                        value: k,
+                        index: j,
+                    });
                 }
             }
             if worst.is_some() {
@@ -333,7 +369,11 @@ mod tests {
 
     #[test]
     fn steady_state_is_a_fixed_point() {
-        let p = MixtureParams { k2: 0.3, kb_rel: 0.2, ..Default::default() };
+        let p = MixtureParams {
+            k2: 0.3,
+            kb_rel: 0.2,
+            ..Default::default()
+        };
         let m = Mixture::new(p).unwrap();
         let s = m.steady_state();
         let f: Vec<Vec<f64>> = s.iter().map(|&v| vec![v; 4]).collect();
@@ -346,9 +386,17 @@ mod tests {
 
     #[test]
     fn exponential_rates_linearise_to_linear_rates() {
-        let lin = Mixture::new(MixtureParams { k2: 0.2, ..Default::default() }).unwrap();
-        let exp = Mixture::new(MixtureParams { k2: 0.2, unbinding: Unbinding::Exponential, ..Default::default() })
-            .unwrap();
+        let lin = Mixture::new(MixtureParams {
+            k2: 0.2,
+            ..Default::default()
+        })
+        .unwrap();
+        let exp = Mixture::new(MixtureParams {
+            k2: 0.2,
+            unbinding: Unbinding::Exponential,
+            ..Default::default()
+        })
+        .unwrap();
         let h = 1e-6;
         let (a0, r0) = exp.rates(0.0);
         let (ap, rp) = exp.rates(h);

@@ -25,7 +25,11 @@ impl Diagnostics {
             names.push(format!("x_{last}_max"));
         }
         let n = names.len();
-        Diagnostics { names, rows: vec![vec![]; n], warned_rate: false }
+        Diagnostics {
+            names,
+            rows: vec![vec![]; n],
+            warned_rate: false,
+        }
     }
 
     /// Column names.
@@ -39,7 +43,15 @@ impl Diagnostics {
     }
 
     /// Records one row.
-    pub fn record(&mut self, t: f64, dt: f64, fields: &[Vec<f64>], x: &[f64], _model: &dyn Model, integrals: &[f64]) {
+    pub fn record(
+        &mut self,
+        t: f64,
+        dt: f64,
+        fields: &[Vec<f64>],
+        x: &[f64],
+        _model: &dyn Model,
+        integrals: &[f64],
+    ) {
         let mut c = 0;
         let mut push = |v: f64, rows: &mut Vec<Vec<f64>>| {
             rows[c].push(v);
@@ -67,7 +79,13 @@ impl Diagnostics {
     }
 
     /// The first time a physical rate goes negative, a warning to put in the summary.
-    pub fn rate_warning_once(&mut self, t: f64, fields: &[Vec<f64>], x: &[f64], model: &dyn Model) -> Option<serde_json::Value> {
+    pub fn rate_warning_once(
+        &mut self,
+        t: f64,
+        fields: &[Vec<f64>],
+        x: &[f64],
+        model: &dyn Model,
+    ) -> Option<serde_json::Value> {
         if self.warned_rate {
             return None;
         }
@@ -85,20 +103,35 @@ impl Diagnostics {
     }
 
     /// (φ_max, ε_min, ∫ρ, ∫φ) of a state of the mixture; NaN where the model lacks the field.
-    pub fn last_state(&self, fields: &[Vec<f64>], model: &dyn Model, integrals: &[f64]) -> (f64, f64, f64, f64) {
+    pub fn last_state(
+        &self,
+        fields: &[Vec<f64>],
+        model: &dyn Model,
+        integrals: &[f64],
+    ) -> (f64, f64, f64, f64) {
         let names = model.field_names();
         let idx = |n: &str| names.iter().position(|&m| m == n);
         let phi_max = idx("phi").map_or(f64::NAN, |i| min_max(&fields[i]).1);
         let eps_min = idx("eps").map_or(f64::NAN, |i| min_max(&fields[i]).0);
-        let mass = |n: &str| idx(n).and_then(|i| integrals.get(i).copied()).unwrap_or(f64::NAN);
+        let mass = |n: &str| {
+            idx(n)
+                .and_then(|i| integrals.get(i).copied())
+                .unwrap_or(f64::NAN)
+        };
         (phi_max, eps_min, mass("rho"), mass("phi"))
     }
 }
 
 fn min_max(v: &[f64]) -> (f64, f64) {
-    v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)))
+    v.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+            (lo.min(x), hi.max(x))
+        })
 }
 
 fn argmax(v: &[f64]) -> usize {
-    v.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i)
+    v.iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |(i, _)| i)
 }

@@ -76,7 +76,11 @@ pub struct Prepared {
 ///
 /// # Errors
 /// [`RunError::Initial`] if the fields do not fit the grid.
-pub fn build_stepper(scene: &Scene, model: Arc<dyn Model>, fields: &[Vec<f64>]) -> Result<Box<dyn Stepper>, RunError> {
+pub fn build_stepper(
+    scene: &Scene,
+    model: Arc<dyn Model>,
+    fields: &[Vec<f64>],
+) -> Result<Box<dyn Stepper>, RunError> {
     match scene.method {
         Method::Spectral => {
             let cfg = SpectralConfig {
@@ -92,8 +96,10 @@ pub fn build_stepper(scene: &Scene, model: Arc<dyn Model>, fields: &[Vec<f64>]) 
                 dt_min: scene.dt_min,
                 dt_max: scene.dt_max,
             };
-            let st = SpectralStepper::new(model, cfg, fields)
-                .map_err(|e| RunError::Initial { key: "initial".into(), message: e.to_string() })?;
+            let st = SpectralStepper::new(model, cfg, fields).map_err(|e| RunError::Initial {
+                key: "initial".into(),
+                message: e.to_string(),
+            })?;
             Ok(Box::new(st))
         }
     }
@@ -106,8 +112,11 @@ pub fn build_stepper(scene: &Scene, model: Arc<dyn Model>, fields: &[Vec<f64>]) 
 /// [`RunError`] describing the first problem.
 pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError> {
     let model = scene.build_model()?;
-    let mut warnings: Vec<serde_json::Value> =
-        scene.notes.iter().map(|n| serde_json::json!({"kind": "scene", "message": n})).collect();
+    let mut warnings: Vec<serde_json::Value> = scene
+        .notes
+        .iter()
+        .map(|n| serde_json::json!({"kind": "scene", "message": n}))
+        .collect();
     let wp = linear::well_posedness(&*model);
     if !wp.well_posed {
         if !(allow_ill_posed || scene.allow_ill_posed) {
@@ -116,22 +125,36 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
         warnings.push(serde_json::json!({"kind": "ill_posed", "message": wp.reason}));
     }
     let names = model.field_names();
-    let x: Vec<f64> = (0..scene.n).map(|j| j as f64 * scene.l / scene.n as f64).collect();
+    let x: Vec<f64> = (0..scene.n)
+        .map(|j| j as f64 * scene.l / scene.n as f64)
+        .collect();
     let fields = match &scene.initial {
         Initial::File { path, index } => {
-            let snap = stresslet_io::read_snapshot(Path::new(path), *index, names)
-                .map_err(|e| RunError::Initial { key: "initial.path".into(), message: e.to_string() })?;
+            let snap =
+                stresslet_io::read_snapshot(Path::new(path), *index, names).map_err(|e| {
+                    RunError::Initial {
+                        key: "initial.path".into(),
+                        message: e.to_string(),
+                    }
+                })?;
             if snap.x.len() != scene.n {
                 return Err(RunError::Initial {
                     key: "initial.path".into(),
-                    message: format!("{path}: snapshot has {} grid points, domain.n = {}", snap.x.len(), scene.n),
+                    message: format!(
+                        "{path}: snapshot has {} grid points, domain.n = {}",
+                        snap.x.len(),
+                        scene.n
+                    ),
                 });
             }
             let l_file = snap.x.get(1).map_or(0.0, |dx| dx * scene.n as f64);
             if (l_file - scene.l).abs() > 1e-9 * scene.l {
                 return Err(RunError::Initial {
                     key: "initial.path".into(),
-                    message: format!("{path}: snapshot domain length {l_file} differs from domain.L = {}", scene.l),
+                    message: format!(
+                        "{path}: snapshot domain length {l_file} differs from domain.L = {}",
+                        scene.l
+                    ),
                 });
             }
             for (name, v) in &snap.fields {
@@ -144,10 +167,16 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
             }
             snap.fields.into_iter().map(|(_, v)| v).collect()
         }
-        other => initial_fields(other, names, &model.steady_state(), &x, scene.l).unwrap_or_default(),
+        other => {
+            initial_fields(other, names, &model.steady_state(), &x, scene.l).unwrap_or_default()
+        }
     };
     let stepper = build_stepper(&scene, model, &fields)?;
-    Ok(Prepared { scene, stepper, warnings })
+    Ok(Prepared {
+        scene,
+        stepper,
+        warnings,
+    })
 }
 
 /// Where a run writes and how it reports progress.
@@ -167,7 +196,13 @@ pub struct RunOptions<'a> {
 impl<'a> RunOptions<'a> {
     /// Defaults: no progress, no interrupt flag, no observers, no overwrite.
     pub fn new(out_dir: impl Into<PathBuf>) -> Self {
-        RunOptions { out_dir: out_dir.into(), force: false, progress: None, interrupt: None, observers: vec![] }
+        RunOptions {
+            out_dir: out_dir.into(),
+            force: false,
+            progress: None,
+            interrupt: None,
+            observers: vec![],
+        }
     }
 }
 
@@ -178,12 +213,17 @@ impl Prepared {
     /// [`RunError::Output`] if a run already lives there (and `force` is off) or the path is not a directory.
     pub fn check_output(&self, opts: &RunOptions) -> Result<(), RunError> {
         let dir = &opts.out_dir;
-        let err = |message: String| RunError::Output { path: dir.display().to_string(), message };
+        let err = |message: String| RunError::Output {
+            path: dir.display().to_string(),
+            message,
+        };
         if dir.exists() && !dir.is_dir() {
             return Err(err("exists and is not a directory".into()));
         }
         if dir.join("run.h5").exists() && !opts.force {
-            return Err(err("already holds a run (run.h5); choose another --out or pass --force".into()));
+            return Err(err(
+                "already holds a run (run.h5); choose another --out or pass --force".into(),
+            ));
         }
         Ok(())
     }
@@ -196,12 +236,21 @@ impl Prepared {
     pub fn execute(mut self, mut opts: RunOptions) -> Result<Summary, RunError> {
         self.check_output(&opts)?;
         let dir = opts.out_dir.clone();
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| RunError::Output { path: dir.display().to_string(), message: e.to_string() })?;
+        std::fs::create_dir_all(&dir).map_err(|e| RunError::Output {
+            path: dir.display().to_string(),
+            message: e.to_string(),
+        })?;
         let st = &mut self.stepper;
         let names: Vec<&'static str> = st.model().field_names().to_vec();
         let mut diag = Diagnostics::new(&names);
-        let mut writer = RunWriter::create(&dir.join("run.h5"), st.x(), &names, &diag.names(), &self.scene.toml, VERSION)?;
+        let mut writer = RunWriter::create(
+            &dir.join("run.h5"),
+            st.x(),
+            &names,
+            &diag.names(),
+            &self.scene.toml,
+            VERSION,
+        )?;
         let mut fields: Vec<Vec<f64>> = vec![];
         st.fields_into(&mut fields);
         writer.append_snapshot(0.0, &fields)?;
@@ -215,7 +264,11 @@ impl Prepared {
         let mut reason = None;
         let mut diverged_at = None;
         while st.t() < t_end {
-            if opts.interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+            if opts
+                .interrupt
+                .as_ref()
+                .is_some_and(|f| f.load(Ordering::Relaxed))
+            {
                 status = "interrupted".into();
                 reason = Some(format!("interrupted at t = {}", st.t()));
                 break;
@@ -229,7 +282,13 @@ impl Prepared {
                         warnings.push(w);
                     }
                     let mut stop = None;
-                    let view = StepView { t: rep.t, dt: rep.dt, x: st.x(), fields: &fields, names: &names };
+                    let view = StepView {
+                        t: rep.t,
+                        dt: rep.dt,
+                        x: st.x(),
+                        fields: &fields,
+                        names: &names,
+                    };
                     for o in opts.observers.iter_mut() {
                         if let Control::Stop { status, reason } = o.on_step(&view) {
                             stop = Some((status, reason));
@@ -255,8 +314,12 @@ impl Prepared {
                     status = "diverged".into();
                     reason = Some(e.to_string());
                     diverged_at = Some(match e {
-                        StepError::NonFinite { t, x, field } => serde_json::json!({"t": t, "x": x, "field": field}),
-                        StepError::StepSizeTooSmall { t, dt } => serde_json::json!({"t": t, "dt": dt}),
+                        StepError::NonFinite { t, x, field } => {
+                            serde_json::json!({"t": t, "x": x, "field": field})
+                        }
+                        StepError::StepSizeTooSmall { t, dt } => {
+                            serde_json::json!({"t": t, "dt": dt})
+                        }
                         other => serde_json::json!({"message": other.to_string()}),
                     });
                     st.fields_into(&mut fields);

@@ -54,22 +54,52 @@ pub enum Initial {
 }
 
 impl Initial {
-    pub(crate) fn from_section(s: &mut Section, fields: &[&str], n_grid: usize) -> Result<Self, SceneError> {
+    /// Parses `[initial]`. Keys of other kinds (left over when `--set initial.kind=...`
+    /// switches kind) are reported in `notes`, unknown keys are errors.
+    pub(crate) fn from_section(
+        s: &mut Section,
+        fields: &[&str],
+        n_grid: usize,
+        notes: &mut Vec<String>,
+    ) -> Result<Self, SceneError> {
+        const ALL: &[&str] = &[
+            "kind", "amp", "fields", "seed", "modes", "width", "center", "path", "index",
+        ];
+        s.check_keys(ALL)?;
         let kind = s.opt_str("kind")?.unwrap_or_else(|| "steady".into());
+        let own: &[&str] = match kind.as_str() {
+            "noise" => &["kind", "amp", "fields", "seed"],
+            "modes" => &["kind", "modes"],
+            "tanh_domain" => &["kind", "width", "center", "amp"],
+            "file" => &["kind", "path", "index"],
+            _ => &["kind"],
+        };
+        for k in ALL {
+            if !own.contains(k) && s.value(k).is_some() {
+                notes.push(format!(
+                    "{} is ignored: initial.kind = \"{kind}\" does not use it",
+                    s.key(k)
+                ));
+            }
+        }
         let field_ok = |key: String, f: &str| -> Result<(), SceneError> {
             if fields.contains(&f) {
                 Ok(())
             } else {
-                Err(SceneError::invalid(key, format!("\"{f}\": not a field of this model (fields: {})", fields.join(", "))))
+                Err(SceneError::invalid(
+                    key,
+                    format!(
+                        "\"{f}\": not a field of this model (fields: {})",
+                        fields.join(", ")
+                    ),
+                ))
             }
         };
         match kind.as_str() {
             "steady" => {
-                s.check_keys(&["kind"])?;
                 Ok(Initial::Steady)
             }
             "noise" => {
-                s.check_keys(&["kind", "amp", "fields", "seed"])?;
                 let amp = s.req_f64("amp")?;
                 if amp < 0.0 {
                     return Err(SceneError::invalid(s.key("amp"), format!("{amp}: must be >= 0")));
@@ -96,7 +126,6 @@ impl Initial {
                 Ok(Initial::Noise { amp, fields: list, seed })
             }
             "modes" => {
-                s.check_keys(&["kind", "modes"])?;
                 let arr = match s.value("modes") {
                     Some(Value::Array(a)) => a.clone(),
                     Some(v) => return Err(SceneError::invalid(s.key("modes"), format!("expected an array of tables, found {v}"))),
@@ -122,7 +151,6 @@ impl Initial {
                 Ok(Initial::Modes(out))
             }
             "tanh_domain" => {
-                s.check_keys(&["kind", "width", "center", "amp"])?;
                 let width = s.opt_f64("width")?.unwrap_or(10.0);
                 if width <= 0.0 {
                     return Err(SceneError::invalid(s.key("width"), format!("{width}: must be > 0")));
@@ -130,7 +158,6 @@ impl Initial {
                 Ok(Initial::TanhDomain { width, center: s.opt_f64("center")?, amp: s.opt_f64("amp")?.unwrap_or(1.0) })
             }
             "file" => {
-                s.check_keys(&["kind", "path", "index"])?;
                 Ok(Initial::File { path: s.req_str("path")?, index: s.opt_i64("index")?.unwrap_or(-1) })
             }
             other => Err(SceneError::invalid(
@@ -161,7 +188,13 @@ impl SplitMix64 {
 
 /// Grid values of the initial fields (steady state plus perturbation), field-major.
 /// `Initial::File` is resolved by the caller (it needs the HDF5 reader) and returns `None`.
-pub fn initial_fields(initial: &Initial, names: &[&str], steady: &[f64], x: &[f64], l: f64) -> Option<Vec<Vec<f64>>> {
+pub fn initial_fields(
+    initial: &Initial,
+    names: &[&str],
+    steady: &[f64],
+    x: &[f64],
+    l: f64,
+) -> Option<Vec<Vec<f64>>> {
     let n = x.len();
     let mut f: Vec<Vec<f64>> = steady.iter().map(|&v| vec![v; n]).collect();
     let idx = |name: &str| names.iter().position(|&m| m == name);

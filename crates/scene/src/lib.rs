@@ -52,7 +52,10 @@ pub enum SceneError {
 
 impl SceneError {
     pub(crate) fn invalid(key: impl Into<String>, message: impl Into<String>) -> Self {
-        SceneError::Invalid { key: key.into(), message: message.into() }
+        SceneError::Invalid {
+            key: key.into(),
+            message: message.into(),
+        }
     }
 }
 
@@ -120,12 +123,38 @@ pub struct Scene {
     pub notes: Vec<String>,
 }
 
-const TOP_KEYS: &[&str] =
-    &["name", "description", "model", "allow_ill_posed", "params", "domain", "space", "time", "initial", "output"];
+const TOP_KEYS: &[&str] = &[
+    "name",
+    "description",
+    "model",
+    "allow_ill_posed",
+    "params",
+    "domain",
+    "space",
+    "time",
+    "initial",
+    "output",
+];
 
 const MIXTURE_PARAMS: &[&str] = &[
-    "B", "C", "A", "D", "eta", "chi0", "chi1", "chi2", "chi3", "zeta_avg", "zeta_rel", "k1", "k2", "k3", "k4",
-    "kb_rel", "unbinding", "turnover",
+    "B",
+    "C",
+    "A",
+    "D",
+    "eta",
+    "chi0",
+    "chi1",
+    "chi2",
+    "chi3",
+    "zeta_avg",
+    "zeta_rel",
+    "k1",
+    "k2",
+    "k3",
+    "k4",
+    "kb_rel",
+    "unbinding",
+    "turnover",
 ];
 
 /// Reads a scene from a path, or a bundled scene by bare name (`s1`, …), and applies overrides.
@@ -135,16 +164,28 @@ const MIXTURE_PARAMS: &[&str] = &[
 pub fn load(path_or_name: &str, overrides: &[String]) -> Result<Scene, SceneError> {
     let p = Path::new(path_or_name);
     let (text, origin, stem) = if p.exists() {
-        let text = std::fs::read_to_string(p)
-            .map_err(|e| SceneError::Read { path: p.display().to_string(), message: e.to_string() })?;
-        let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let text = std::fs::read_to_string(p).map_err(|e| SceneError::Read {
+            path: p.display().to_string(),
+            message: e.to_string(),
+        })?;
+        let stem = p
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         (text, p.display().to_string(), stem)
     } else if let Some(text) = bundled(path_or_name) {
-        (text.to_string(), format!("bundled scene `{path_or_name}`"), path_or_name.to_string())
+        (
+            text.to_string(),
+            format!("bundled scene `{path_or_name}`"),
+            path_or_name.to_string(),
+        )
     } else {
         return Err(SceneError::Read {
             path: path_or_name.to_string(),
-            message: format!("no such file, and not a bundled scene (bundled: {})", bundled_names().join(", ")),
+            message: format!(
+                "no such file, and not a bundled scene (bundled: {})",
+                bundled_names().join(", ")
+            ),
         });
     };
     parse(&text, &origin, &stem, overrides)
@@ -154,9 +195,18 @@ pub fn load(path_or_name: &str, overrides: &[String]) -> Result<Scene, SceneErro
 ///
 /// # Errors
 /// [`SceneError`] naming the key on any problem.
-pub fn parse(text: &str, origin: &str, stem: &str, overrides: &[String]) -> Result<Scene, SceneError> {
-    let mut table: toml::Table =
-        text.parse().map_err(|e: toml::de::Error| SceneError::Parse { origin: origin.into(), message: e.message().into() })?;
+pub fn parse(
+    text: &str,
+    origin: &str,
+    stem: &str,
+    overrides: &[String],
+) -> Result<Scene, SceneError> {
+    let mut table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| SceneError::Parse {
+            origin: origin.into(),
+            message: e.message().into(),
+        })?;
     for o in overrides {
         apply_override(&mut table, o)?;
     }
@@ -171,7 +221,10 @@ pub fn parse(text: &str, origin: &str, stem: &str, overrides: &[String]) -> Resu
     let model = match model_name.as_str() {
         "mixture" => ModelSpec::Mixture(mixture_params(&mut params)?),
         other => {
-            return Err(SceneError::invalid("model", format!("\"{other}\": unknown model (known: mixture)")));
+            return Err(SceneError::invalid(
+                "model",
+                format!("\"{other}\": unknown model (known: mixture)"),
+            ));
         }
     };
     let domain = top.section("domain")?;
@@ -182,31 +235,53 @@ pub fn parse(text: &str, origin: &str, stem: &str, overrides: &[String]) -> Resu
     }
     let n = domain.req_usize("n")?;
     if n < 8 || n % 2 != 0 {
-        return Err(SceneError::invalid("domain.n", format!("{n}: must be even and >= 8")));
+        return Err(SceneError::invalid(
+            "domain.n",
+            format!("{n}: must be even and >= 8"),
+        ));
     }
     let space = top.section("space")?;
     space.check_keys(&["method", "dealias"])?;
     let method = match space.opt_str("method")?.as_deref().unwrap_or("spectral") {
         "spectral" => Method::Spectral,
         "fv" => {
-            return Err(SceneError::invalid("space.method", "\"fv\": the finite-volume stepper is not built yet (use \"spectral\")"));
+            return Err(SceneError::invalid(
+                "space.method",
+                "\"fv\": the finite-volume stepper is not built yet (use \"spectral\")",
+            ));
         }
-        other => return Err(SceneError::invalid("space.method", format!("\"{other}\": unknown method (known: spectral)"))),
+        other => {
+            return Err(SceneError::invalid(
+                "space.method",
+                format!("\"{other}\": unknown method (known: spectral)"),
+            ))
+        }
     };
     let dealias = space.opt_f64("dealias")?.unwrap_or(2.0);
     if !(1.0..=4.0).contains(&dealias) {
-        return Err(SceneError::invalid("space.dealias", format!("{dealias}: must be in [1, 4] (2 de-aliases cubic terms)")));
+        return Err(SceneError::invalid(
+            "space.dealias",
+            format!("{dealias}: must be in [1, 4] (2 de-aliases cubic terms)"),
+        ));
     }
     let time = top.section("time")?;
     time.check_keys(&["t_end", "scheme", "dt", "tol", "dt_min", "dt_max"])?;
     let t_end = time.req_f64("t_end")?;
     if t_end <= 0.0 {
-        return Err(SceneError::invalid("time.t_end", format!("{t_end}: must be > 0")));
+        return Err(SceneError::invalid(
+            "time.t_end",
+            format!("{t_end}: must be > 0"),
+        ));
     }
     let scheme = match time.opt_str("scheme")?.as_deref().unwrap_or("ark4") {
         "ark4" => SchemeName::Ark4,
         "sbdf2" => SchemeName::Sbdf2,
-        other => return Err(SceneError::invalid("time.scheme", format!("\"{other}\": unknown scheme (known: ark4, sbdf2)"))),
+        other => {
+            return Err(SceneError::invalid(
+                "time.scheme",
+                format!("\"{other}\": unknown scheme (known: ark4, sbdf2)"),
+            ))
+        }
     };
     let mut notes = vec![];
     let dt_given = time.opt_f64("dt")?;
@@ -218,7 +293,10 @@ pub fn parse(text: &str, origin: &str, stem: &str, overrides: &[String]) -> Resu
     }
     if let Some(tol) = tol_given {
         if tol <= 0.0 || tol >= 1.0 {
-            return Err(SceneError::invalid("time.tol", format!("{tol}: must be in (0, 1)")));
+            return Err(SceneError::invalid(
+                "time.tol",
+                format!("{tol}: must be in (0, 1)"),
+            ));
         }
     }
     let (dt, tol) = match scheme {
@@ -228,30 +306,46 @@ pub fn parse(text: &str, origin: &str, stem: &str, overrides: &[String]) -> Resu
         },
         SchemeName::Sbdf2 => {
             if let Some(tol) = tol_given {
-                notes.push(format!("time.tol = {tol} is ignored: sbdf2 is a fixed-step scheme (time.dt)"));
+                notes.push(format!(
+                    "time.tol = {tol} is ignored: sbdf2 is a fixed-step scheme (time.dt)"
+                ));
             }
-            (dt_given.ok_or_else(|| SceneError::invalid("time.dt", "sbdf2 needs a fixed step time.dt"))?, None)
+            (
+                dt_given.ok_or_else(|| {
+                    SceneError::invalid("time.dt", "sbdf2 needs a fixed step time.dt")
+                })?,
+                None,
+            )
         }
     };
     let dt_min = time.opt_f64("dt_min")?.unwrap_or(1e-10);
     if dt_min <= 0.0 {
-        return Err(SceneError::invalid("time.dt_min", format!("{dt_min}: must be > 0")));
+        return Err(SceneError::invalid(
+            "time.dt_min",
+            format!("{dt_min}: must be > 0"),
+        ));
     }
     let output = top.section("output")?;
     output.check_keys(&["every"])?;
     let every = output.opt_f64("every")?.unwrap_or(t_end / 100.0);
     if every <= 0.0 {
-        return Err(SceneError::invalid("output.every", format!("{every}: must be > 0")));
+        return Err(SceneError::invalid(
+            "output.every",
+            format!("{every}: must be > 0"),
+        ));
     }
     let dt_max = time.opt_f64("dt_max")?.unwrap_or(every.min(1.0));
     if dt_max <= 0.0 {
-        return Err(SceneError::invalid("time.dt_max", format!("{dt_max}: must be > 0")));
+        return Err(SceneError::invalid(
+            "time.dt_max",
+            format!("{dt_max}: must be > 0"),
+        ));
     }
     let field_names: &[&str] = match &model {
         ModelSpec::Mixture(_) => &["eps", "rho", "phi"],
     };
     let mut init = top.section("initial")?;
-    let initial = Initial::from_section(&mut init, field_names, n)?;
+    let initial = Initial::from_section(&mut init, field_names, n, &mut notes)?;
     let scene = Scene {
         name,
         description,
@@ -278,9 +372,11 @@ pub fn parse(text: &str, origin: &str, stem: &str, overrides: &[String]) -> Resu
 
 fn model_error(e: stresslet_model::ModelError) -> SceneError {
     match e {
-        stresslet_model::ModelError::Invalid { key, value, constraint } => {
-            SceneError::invalid(format!("params.{key}"), format!("{value}: {constraint}"))
-        }
+        stresslet_model::ModelError::Invalid {
+            key,
+            value,
+            constraint,
+        } => SceneError::invalid(format!("params.{key}"), format!("{value}: {constraint}")),
         other => SceneError::invalid("params", other.to_string()),
     }
 }
@@ -289,12 +385,22 @@ fn mixture_params(s: &mut Section) -> Result<MixtureParams, SceneError> {
     s.check_keys_for_model(MIXTURE_PARAMS, "mixture")?;
     let d = MixtureParams::default();
     let req = |k: &str| s.req_f64(k);
-    let (b, eta, za, zr, k3, k4) = (req("B")?, req("eta")?, req("zeta_avg")?, req("zeta_rel")?, req("k3")?, req("k4")?);
+    let (b, eta, za, zr, k3, k4) = (
+        req("B")?,
+        req("eta")?,
+        req("zeta_avg")?,
+        req("zeta_rel")?,
+        req("k3")?,
+        req("k4")?,
+    );
     let unbinding = match s.opt_str("unbinding")?.as_deref().unwrap_or("linear") {
         "linear" => Unbinding::Linear,
         "exponential" => Unbinding::Exponential,
         other => {
-            return Err(SceneError::invalid("params.unbinding", format!("\"{other}\": unknown (known: linear, exponential)")));
+            return Err(SceneError::invalid(
+                "params.unbinding",
+                format!("\"{other}\": unknown (known: linear, exponential)"),
+            ));
         }
     };
     let p = MixtureParams {
@@ -327,7 +433,9 @@ impl Scene {
     /// [`SceneError::Invalid`] naming the parameter if the model rejects it.
     pub fn build_model(&self) -> Result<Arc<dyn Model>, SceneError> {
         match &self.model {
-            ModelSpec::Mixture(p) => Mixture::new(p.clone()).map(|m| Arc::new(m) as Arc<dyn Model>).map_err(model_error),
+            ModelSpec::Mixture(p) => Mixture::new(p.clone())
+                .map(|m| Arc::new(m) as Arc<dyn Model>)
+                .map_err(model_error),
         }
     }
 

@@ -10,9 +10,12 @@ use toml::{Table, Value};
 /// # Errors
 /// [`SceneError::Invalid`] when the override is malformed or walks through a non-table.
 pub fn apply_override(table: &mut Table, spec: &str) -> Result<(), SceneError> {
-    let (key, raw) = spec
-        .split_once('=')
-        .ok_or_else(|| SceneError::invalid(spec, "an override must look like KEY=VALUE (e.g. params.B=8)"))?;
+    let (key, raw) = spec.split_once('=').ok_or_else(|| {
+        SceneError::invalid(
+            spec,
+            "an override must look like KEY=VALUE (e.g. params.B=8)",
+        )
+    })?;
     let key = key.trim();
     if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
         return Err(SceneError::invalid(spec, "empty key in override"));
@@ -21,21 +24,33 @@ pub fn apply_override(table: &mut Table, spec: &str) -> Result<(), SceneError> {
     let value = match format!("v = {raw}").parse::<Table>() {
         Ok(mut t) => t.remove("v").unwrap_or(Value::String(raw.into())),
         Err(e) => {
-            if !raw.is_empty() && raw.chars().all(|c| c.is_ascii_alphanumeric() || "_-./".contains(c)) {
+            if !raw.is_empty()
+                && raw
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_-./".contains(c))
+            {
                 Value::String(raw.into())
             } else {
-                return Err(SceneError::invalid(key, format!("value `{raw}` is not a TOML value: {}", e.message())));
+                return Err(SceneError::invalid(
+                    key,
+                    format!("value `{raw}` is not a TOML value: {}", e.message()),
+                ));
             }
         }
     };
     let parts: Vec<&str> = key.split('.').map(str::trim).collect();
     let mut cur = table;
     for (i, p) in parts[..parts.len() - 1].iter().enumerate() {
-        let entry = cur.entry(p.to_string()).or_insert_with(|| Value::Table(Table::new()));
+        let entry = cur
+            .entry(p.to_string())
+            .or_insert_with(|| Value::Table(Table::new()));
         cur = match entry {
             Value::Table(t) => t,
             _ => {
-                return Err(SceneError::invalid(parts[..=i].join("."), "is not a table, cannot set a key inside it"));
+                return Err(SceneError::invalid(
+                    parts[..=i].join("."),
+                    "is not a table, cannot set a key inside it",
+                ));
             }
         };
     }
@@ -51,7 +66,11 @@ mod tests {
         let mut t: Table = "[params]\nB = 1.0\n".parse().unwrap();
         apply_override(&mut t, "params.B=8").unwrap();
         apply_override(&mut t, "initial.kind=noise").unwrap();
-        apply_override(&mut t, "initial.modes=[{field=\"phi\",n=3,amp=1e-6,phase=0.0}]").unwrap();
+        apply_override(
+            &mut t,
+            "initial.modes=[{field=\"phi\",n=3,amp=1e-6,phase=0.0}]",
+        )
+        .unwrap();
         assert_eq!(t["params"]["B"].as_integer(), Some(8));
         assert_eq!(t["initial"]["kind"].as_str(), Some("noise"));
         assert!(t["initial"]["modes"].is_array());

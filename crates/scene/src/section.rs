@@ -22,7 +22,10 @@ fn type_name(v: &Value) -> &'static str {
 
 impl Section {
     pub fn new(prefix: &str, table: Table) -> Self {
-        Section { prefix: prefix.to_string(), table }
+        Section {
+            prefix: prefix.to_string(),
+            table,
+        }
     }
 
     pub fn key(&self, k: &str) -> String {
@@ -34,13 +37,19 @@ impl Section {
     }
 
     fn wrong(&self, k: &str, want: &str, v: &Value) -> SceneError {
-        SceneError::invalid(self.key(k), format!("expected {want}, found {} ({v})", type_name(v)))
+        SceneError::invalid(
+            self.key(k),
+            format!("expected {want}, found {} ({v})", type_name(v)),
+        )
     }
 
     pub fn check_keys(&self, allowed: &[&str]) -> Result<(), SceneError> {
         for k in self.table.keys() {
             if !allowed.contains(&k.as_str()) {
-                return Err(SceneError::invalid(self.key(k), format!("unknown key (allowed here: {})", allowed.join(", "))));
+                return Err(SceneError::invalid(
+                    self.key(k),
+                    format!("unknown key (allowed here: {})", allowed.join(", ")),
+                ));
             }
         }
         Ok(())
@@ -51,7 +60,10 @@ impl Section {
             if !allowed.contains(&k.as_str()) {
                 return Err(SceneError::invalid(
                     self.key(k),
-                    format!("not a parameter of model \"{model}\" (its parameters: {})", allowed.join(", ")),
+                    format!(
+                        "not a parameter of model \"{model}\" (its parameters: {})",
+                        allowed.join(", ")
+                    ),
                 ));
             }
         }
@@ -78,13 +90,17 @@ impl Section {
             Some(v) => return Err(self.wrong(k, "a number", v)),
         };
         if !v.is_finite() {
-            return Err(SceneError::invalid(self.key(k), format!("{v}: must be finite")));
+            return Err(SceneError::invalid(
+                self.key(k),
+                format!("{v}: must be finite"),
+            ));
         }
         Ok(Some(v))
     }
 
     pub fn req_f64(&self, k: &str) -> Result<f64, SceneError> {
-        self.opt_f64(k)?.ok_or_else(|| SceneError::invalid(self.key(k), "required, missing"))
+        self.opt_f64(k)?
+            .ok_or_else(|| SceneError::invalid(self.key(k), "required, missing"))
     }
 
     pub fn opt_i64(&self, k: &str) -> Result<Option<i64>, SceneError> {
@@ -96,8 +112,11 @@ impl Section {
     }
 
     pub fn req_usize(&self, k: &str) -> Result<usize, SceneError> {
-        let i = self.opt_i64(k)?.ok_or_else(|| SceneError::invalid(self.key(k), "required, missing"))?;
-        usize::try_from(i).map_err(|_| SceneError::invalid(self.key(k), format!("{i}: must be >= 0")))
+        let i = self
+            .opt_i64(k)?
+            .ok_or_else(|| SceneError::invalid(self.key(k), "required, missing"))?;
+        usize::try_from(i)
+            .map_err(|_| SceneError::invalid(self.key(k), format!("{i}: must be >= 0")))
     }
 
     pub fn opt_str(&self, k: &str) -> Result<Option<String>, SceneError> {
@@ -109,7 +128,8 @@ impl Section {
     }
 
     pub fn req_str(&self, k: &str) -> Result<String, SceneError> {
-        self.opt_str(k)?.ok_or_else(|| SceneError::invalid(self.key(k), "required, missing"))
+        self.opt_str(k)?
+            .ok_or_else(|| SceneError::invalid(self.key(k), "required, missing"))
     }
 
     pub fn opt_bool(&self, k: &str) -> Result<Option<bool>, SceneError> {

@@ -30,7 +30,10 @@ impl Grid {
     /// # Panics
     /// If `n` is odd or below 4, or `dealias < 1` (validated earlier by the scene).
     pub fn new(n: usize, l: f64, dealias: f64) -> Self {
-        assert!(n >= 4 && n % 2 == 0, "Grid: n = {n} must be even and >= 4");
+        assert!(
+            n >= 4 && n.is_multiple_of(2),
+            "Grid: n = {n} must be even and >= 4"
+        );
         assert!(dealias >= 1.0, "Grid: dealias = {dealias} < 1");
         let mut m = (dealias * n as f64).ceil() as usize;
         m += m % 2;
@@ -41,7 +44,9 @@ impl Grid {
             n,
             l,
             x: (0..n).map(|j| j as f64 * dx).collect(),
-            k: (0..=n / 2).map(|j| 2.0 * std::f64::consts::PI * j as f64 / l).collect(),
+            k: (0..=n / 2)
+                .map(|j| 2.0 * std::f64::consts::PI * j as f64 / l)
+                .collect(),
             m,
             x_fine: (0..m).map(|j| j as f64 * dxf).collect(),
             r2c_n: planner.plan_fft_forward(n),
@@ -59,7 +64,9 @@ impl Grid {
     /// Coefficients `c_m = FFT(u)/n` of grid values `u` (Nyquist set to zero).
     pub fn forward(&self, u: &[f64], out: &mut [C]) {
         let mut buf = u.to_vec();
-        self.r2c_n.process(&mut buf, out).expect("forward: buffer sizes are set by Grid");
+        self.r2c_n
+            .process(&mut buf, out)
+            .expect("forward: buffer sizes are set by Grid");
         let s = 1.0 / self.n as f64;
         for c in out.iter_mut() {
             *c *= s;
@@ -72,7 +79,9 @@ impl Grid {
         let mut buf = c.to_vec();
         buf[0].im = 0.0;
         buf[self.n / 2] = C::new(0.0, 0.0);
-        self.c2r_n.process(&mut buf, out).expect("inverse: buffer sizes are set by Grid");
+        self.c2r_n
+            .process(&mut buf, out)
+            .expect("inverse: buffer sizes are set by Grid");
     }
 }
 
@@ -82,7 +91,10 @@ mod tests {
     #[test]
     fn forward_inverse_roundtrip_and_derivative() {
         let g = Grid::new(64, 7.0, 2.0);
-        let u: Vec<f64> = g.x.iter().map(|&x| (2.0 * std::f64::consts::PI * 3.0 * x / 7.0).sin()).collect();
+        let u: Vec<f64> =
+            g.x.iter()
+                .map(|&x| (2.0 * std::f64::consts::PI * 3.0 * x / 7.0).sin())
+                .collect();
         let mut c = vec![C::new(0.0, 0.0); g.nk()];
         g.forward(&u, &mut c);
         let mut back = vec![0.0; 64];
@@ -91,7 +103,11 @@ mod tests {
             assert!((a - b).abs() < 1e-13);
         }
         // spectral derivative: i k c
-        let d: Vec<C> = c.iter().zip(&g.k).map(|(c, k)| c * C::new(0.0, *k)).collect();
+        let d: Vec<C> = c
+            .iter()
+            .zip(&g.k)
+            .map(|(c, k)| c * C::new(0.0, *k))
+            .collect();
         g.inverse(&d, &mut back);
         let kk = 2.0 * std::f64::consts::PI * 3.0 / 7.0;
         for (x, b) in g.x.iter().zip(&back) {

@@ -72,12 +72,16 @@ impl Rhs {
         for z in cm[nact..].iter_mut() {
             *z = ZERO;
         }
-        grid.c2r_m.process(cm, out).expect("fine inverse: sizes are set by Grid");
+        grid.c2r_m
+            .process(cm, out)
+            .expect("fine inverse: sizes are set by Grid");
     }
 
     /// Transforms fine-grid values to coefficients (scaled, truncated to the active modes).
     fn from_fine(grid: &Grid, u: &mut [f64], cm: &mut [C]) {
-        grid.r2c_m.process(u, cm).expect("fine forward: sizes are set by Grid");
+        grid.r2c_m
+            .process(u, cm)
+            .expect("fine forward: sizes are set by Grid");
     }
 
     /// Writes N(Y) = F(Y) − L Y into `out` (both field-major, `nf × nk`).
@@ -87,7 +91,13 @@ impl Rhs {
         let grid = &self.grid;
         let scale = 1.0 / grid.m as f64;
         for f in 0..nf {
-            Self::to_fine(grid, nact, &y[f * nk..(f + 1) * nk], &mut self.cm, &mut self.phys[f]);
+            Self::to_fine(
+                grid,
+                nact,
+                &y[f * nk..(f + 1) * nk],
+                &mut self.cm,
+                &mut self.phys[f],
+            );
         }
         let strain = self.model.has_strain();
         let d0 = usize::from(strain);

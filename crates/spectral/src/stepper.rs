@@ -112,7 +112,11 @@ impl SpectralStepper {
     ///
     /// # Errors
     /// [`SpectralError`] if the fields do not match the grid or are not finite.
-    pub fn new(model: Arc<dyn Model>, cfg: SpectralConfig, initial: &[Vec<f64>]) -> Result<Self, SpectralError> {
+    pub fn new(
+        model: Arc<dyn Model>,
+        cfg: SpectralConfig,
+        initial: &[Vec<f64>],
+    ) -> Result<Self, SpectralError> {
         let grid = Grid::new(cfg.n, cfg.l, cfg.dealias);
         let names = model.field_names();
         let nf = model.n_fields();
@@ -121,10 +125,17 @@ impl SpectralStepper {
         for (f, name) in names.iter().enumerate() {
             let u = initial.get(f).map(Vec::as_slice).unwrap_or(&[]);
             if u.len() != cfg.n {
-                return Err(SpectralError::InitialLength { field: name, got: u.len(), want: cfg.n });
+                return Err(SpectralError::InitialLength {
+                    field: name,
+                    got: u.len(),
+                    want: cfg.n,
+                });
             }
             if let Some(j) = u.iter().position(|v| !v.is_finite()) {
-                return Err(SpectralError::InitialNonFinite { field: name, x: grid.x[j] });
+                return Err(SpectralError::InitialNonFinite {
+                    field: name,
+                    x: grid.x[j],
+                });
             }
             grid.forward(u, &mut y[f * nk..(f + 1) * nk]);
         }
@@ -316,7 +327,9 @@ impl SpectralStepper {
     }
 
     fn ynew_finite(&self) -> bool {
-        self.ynew.iter().all(|z| z.re.is_finite() && z.im.is_finite())
+        self.ynew
+            .iter()
+            .all(|z| z.re.is_finite() && z.im.is_finite())
     }
 
     fn non_finite_error(&mut self, t: f64) -> StepError {
@@ -335,12 +348,24 @@ impl SpectralStepper {
                 // last good state instead, where the run was going bad
                 self.rhs.grid.inverse(&self.y[f * nk..(f + 1) * nk], &mut u);
                 let mean = u.iter().sum::<f64>() / u.len() as f64;
-                j = u.iter().enumerate().max_by(|a, b| (a.1 - mean).abs().total_cmp(&(b.1 - mean).abs())).map_or(0, |(i, _)| i);
+                j = u
+                    .iter()
+                    .enumerate()
+                    .max_by(|a, b| (a.1 - mean).abs().total_cmp(&(b.1 - mean).abs()))
+                    .map_or(0, |(i, _)| i);
             }
             self.phys = u;
-            return StepError::NonFinite { t, x: self.rhs.grid.x[j], field: names[f] };
+            return StepError::NonFinite {
+                t,
+                x: self.rhs.grid.x[j],
+                field: names[f],
+            };
         }
-        StepError::NonFinite { t, x: f64::NAN, field: names[0] }
+        StepError::NonFinite {
+            t,
+            x: f64::NAN,
+            field: names[0],
+        }
     }
 
     fn accept(&mut self, t_new: f64) {
@@ -389,7 +414,11 @@ impl Stepper for SpectralStepper {
                     return Err(self.non_finite_error(t0 + h));
                 }
                 self.accept(if clipped { t_stop } else { t0 + h });
-                Ok(StepReport { t: self.t, dt: h, rejected: 0 })
+                Ok(StepReport {
+                    t: self.t,
+                    dt: h,
+                    rejected: 0,
+                })
             }
             (Scheme::Sbdf2, _) => {
                 let (h, clipped) = self.fixed_h(t_stop);
@@ -404,7 +433,11 @@ impl Stepper for SpectralStepper {
                 self.t = if clipped { t_stop } else { t0 + h };
                 self.h_prev = Some(h);
                 self.stats.accepted += 1;
-                Ok(StepReport { t: self.t, dt: h, rejected: 0 })
+                Ok(StepReport {
+                    t: self.t,
+                    dt: h,
+                    rejected: 0,
+                })
             }
         };
         self.stats.rhs_evals = self.rhs.evals;
@@ -426,7 +459,9 @@ impl Stepper for SpectralStepper {
 
     fn integrals(&self) -> Vec<f64> {
         let nk = self.rhs.nk;
-        (0..self.rhs.nf).map(|f| self.y[f * nk].re * self.rhs.grid.l).collect()
+        (0..self.rhs.nf)
+            .map(|f| self.y[f * nk].re * self.rhs.grid.l)
+            .collect()
     }
 }
 
@@ -451,13 +486,25 @@ impl SpectralStepper {
                 };
                 self.err_prev = err.max(1e-4);
                 let proposal = h * factor;
-                self.h = if clipped && err < 0.5 { self.h.max(proposal) } else { proposal };
+                self.h = if clipped && err < 0.5 {
+                    self.h.max(proposal)
+                } else {
+                    proposal
+                };
                 self.accept(if clipped { t_stop } else { t0 + h });
                 self.stats.rejected += rejected;
-                return Ok(StepReport { t: self.t, dt: h, rejected });
+                return Ok(StepReport {
+                    t: self.t,
+                    dt: h,
+                    rejected,
+                });
             }
             rejected += 1;
-            let factor = if finite { (0.9 * err.powf(-0.25)).clamp(0.2, 0.9) } else { 0.25 };
+            let factor = if finite {
+                (0.9 * err.powf(-0.25)).clamp(0.2, 0.9)
+            } else {
+                0.25
+            };
             self.h = h * factor;
             if self.h < self.cfg.dt_min || rejected > 60 {
                 self.stats.rejected += rejected;
@@ -470,4 +517,3 @@ impl SpectralStepper {
         }
     }
 }
-

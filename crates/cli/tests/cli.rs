@@ -1,0 +1,301 @@
+//! End-to-end tests of the `stresslet` binary: bad input, the output contract, divergence,
+//! well-posedness.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn stresslet(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args(args)
+        .output()
+        .expect("run stresslet")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn bad_input_names_the_key_exits_2_and_writes_nothing() {
+    let cases: &[(&str, &str)] = &[
+        ("domain.foo=1", "domain.foo"),
+        ("params.mu=1", "params.mu"),
+        ("params.B=nan", "params.B"),
+        ("params.zeta_avg=inf", "params.zeta_avg"),
+        ("params.D=-1", "params.D"),
+        ("domain.n=4", "domain.n"),
+        ("domain.L=0", "domain.L"),
+        ("domain.L=-3", "domain.L"),
+        ("time.dt=-0.1", "time.dt"),
+        ("time.t_end=0", "time.t_end"),
+        ("time.scheme=rk9", "time.scheme"),
+        ("domain.n=\"big\"", "domain.n"),
+        ("initial.kind=magic", "initial.kind"),
+        ("output.every=0", "output.every"),
+    ];
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (i, (set, key)) in cases.iter().enumerate() {
+        let out = dir.path().join(format!("run{i}"));
+        let o = stresslet(&[
+            "run",
+            "s1",
+            "--set",
+            set,
+            "--out",
+            out.to_str().expect("utf8"),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{set}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(key),
+            "{set}: message does not name {key}: {}",
+            stderr(&o)
+        );
+        assert!(!out.exists(), "{set}: output directory left behind");
+    }
+    // an unknown scene file, and a malformed override
+    let o = stresslet(&["run", "no_such_scene.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no_such_scene.toml"));
+    let o = stresslet(&["run", "s1", "--set", "params.B"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn run_writes_the_output_contract() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("s1");
+    let o = stresslet(&[
+        "run",
+        "s1",
+        "--set",
+        "domain.n=64",
+        "--set",
+        "time.t_end=0.5",
+        "--set",
+        "output.every=0.1",
+        "--set",
+        "initial.kind=modes",
+        "--set",
+        "initial.modes=[{field=\"phi\",n=3,amp=1e-3,phase=0.0}]",
+        "--out",
+        out.to_str().expect("utf8"),
+        "--plot",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let f = hdf5::File::open(out.join("run.h5")).expect("open run.h5");
+    let x: Vec<f64> = f.dataset("x").expect("x").read_raw().expect("read");
+    assert_eq!(x.len(), 64);
+    let t: Vec<f64> = f.dataset("t").expect("t").read_raw().expect("read");
+    assert_eq!(t.len(), 6);
+    for (k, tk) in t.iter().enumerate() {
+        assert_eq!(*tk, (k as f64 * 0.1).min(0.5), "snapshot {k} at {tk}");
+    }
+    for name in ["eps", "rho", "phi"] {
+        assert_eq!(
+            f.dataset(&format!("fields/{name}")).expect("field").shape(),
+            vec![6, 64]
+        );
+    }
+    for name in [
+        "t", "dt", "phi_max", "phi_min", "eps_min", "mass_rho", "mass_phi",
+    ] {
+        let d: Vec<f64> = f
+            .dataset(&format!("diagnostics/{name}"))
+            .expect(name)
+            .read_raw()
+            .expect("read");
+        assert!(!d.is_empty(), "{name}");
+    }
+    let scene: hdf5::types::VarLenUnicode =
+        f.attr("scene").expect("scene").read_scalar().expect("read");
+    assert!(
+        scene.as_str().contains("n = 64"),
+        "scene attribute holds the overrides: {}",
+        scene.as_str()
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
+            .expect("json");
+    for key in [
+        "status",
+        "t_final",
+        "steps",
+        "wall_seconds",
+        "phi_max",
+        "eps_min",
+        "mass_rho",
+        "mass_phi",
+        "warnings",
+    ] {
+        assert!(s.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(s["status"], "completed");
+    assert_eq!(s["t_final"], 0.5);
+    assert!(out.join("kymograph_phi.png").exists());
+    // a second run into the same directory is refused without --force
+    let o = stresslet(&[
+        "run",
+        "s1",
+        "--set",
+        "domain.n=64",
+        "--set",
+        "time.t_end=0.1",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // the snapshot is a valid initial condition
+    let o = stresslet(&[
+        "run",
+        "s1",
+        "--set",
+        "domain.n=64",
+        "--set",
+        "time.t_end=0.1",
+        "--set",
+        "initial.kind=file",
+        "--set",
+        &format!("initial.path=\"{}\"", out.join("run.h5").display()),
+        "--out",
+        dir.path().join("cont").to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn non_finite_state_stops_as_diverged_keeping_the_last_good_state() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("div");
+    // S1 run into its singularity with a fixed-step scheme: the state overflows to non-finite
+    let o = stresslet(&[
+        "run",
+        "s1",
+        "--set",
+        "domain.n=128",
+        "--set",
+        "time.scheme=sbdf2",
+        "--set",
+        "time.dt=0.01",
+        "--set",
+        "time.t_end=8",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
+            .expect("json");
+    assert_eq!(s["status"], "diverged");
+    let at = &s["diverged_at"];
+    let (t_bad, x_bad) = (at["t"].as_f64().expect("t"), at["x"].as_f64().expect("x"));
+    assert!(
+        t_bad > s["t_final"].as_f64().expect("t_final") && (0.0..35.0).contains(&x_bad),
+        "{at}"
+    );
+    let f = hdf5::File::open(out.join("run.h5")).expect("file readable after an early stop");
+    let status: hdf5::types::VarLenUnicode = f
+        .attr("status")
+        .expect("status")
+        .read_scalar()
+        .expect("read");
+    assert_eq!(status.as_str(), "diverged");
+    for name in ["eps", "rho", "phi"] {
+        let v: Vec<f64> = f
+            .dataset(&format!("final/{name}"))
+            .expect("final")
+            .read_raw()
+            .expect("read");
+        assert!(v.iter().all(|z| z.is_finite()), "final/{name} not finite");
+    }
+    let t_final: f64 = f
+        .group("final")
+        .expect("final")
+        .attr("t")
+        .expect("t")
+        .read_scalar()
+        .expect("read");
+    assert_eq!(t_final, s["t_final"].as_f64().expect("t_final"));
+    // the negative linear unbinding rate was reported before the divergence
+    assert!(s["warnings"]
+        .as_array()
+        .expect("warnings")
+        .iter()
+        .any(|w| w["kind"] == "negative_unbinding_rate"));
+}
+
+#[test]
+fn ill_posed_scene_is_named_and_refused_unless_allowed() {
+    let o = stresslet(&["linear", "s3", "--set", "params.eta=0", "--json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["well_posed"], false);
+    assert!(v["well_posedness"]
+        .as_str()
+        .expect("text")
+        .contains("ill posed"));
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("ill");
+    let o = stresslet(&[
+        "run",
+        "s3",
+        "--set",
+        "params.eta=0",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("ill posed") && !out.exists());
+    let o = stresslet(&[
+        "run",
+        "s3",
+        "--set",
+        "params.eta=0",
+        "--set",
+        "domain.n=32",
+        "--set",
+        "time.t_end=0.05",
+        "--allow-ill-posed",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(
+        Path::new(&out.join("summary.json")).exists(),
+        "{}",
+        stderr(&o)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
+            .expect("json");
+    assert!(s["warnings"]
+        .as_array()
+        .expect("warnings")
+        .iter()
+        .any(|w| w["kind"] == "ill_posed"));
+}
+
+#[test]
+fn linear_json_reports_phase_and_dispersion() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let png = dir.path().join("disp.png");
+    let o = stresslet(&[
+        "linear",
+        "s1",
+        "--json",
+        "--plot",
+        png.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["phase"], "segregation");
+    assert!((v["bt0"].as_f64().expect("bt0") - 8.94).abs() < 1e-12);
+    assert_eq!(v["q"].as_array().expect("q").len(), 256);
+    assert_eq!(v["lambda_fastest"].as_array().expect("lambda").len(), 2);
+    assert!(png.exists());
+    for (scene, phase) in [("s3", "damped"), ("s4", "damped"), ("s5", "damped")] {
+        let o = stresslet(&["linear", scene, "--json"]);
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        assert_eq!(v["phase"], phase, "{scene}");
+    }
+    let o = stresslet(&["scenes"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("s5"));
+}
