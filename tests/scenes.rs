@@ -111,3 +111,34 @@ fn s3_s4_s5_decay_at_the_linear_rate_at_eta_1() {
         assert!(rel < 0.02, "{scene}: decay {slope} vs {slowest}");
     }
 }
+
+#[test]
+fn eta_zero_is_stiff_but_runs_and_matches_the_eta_to_zero_trend() {
+    // S1 at eta = 0 is well posed (MODEL.md); the elastic term is then stiff (∝ q²) and sits in
+    // the implicit part, so the adaptive ARK4 run completes with steps far above 1/(D k_max²).
+    let solve = |eta: f64| {
+        let (n, l) = (128, 35.0);
+        let model = mixture(stresslet::model::MixtureParams { eta, ..s1() });
+        let ic = modes_ic(&*model, n, l, &s1_modes());
+        let mut st = SpectralStepper::new(
+            model,
+            config(n, l, stresslet::spectral::Scheme::Ark4, 1e-3, Some(1e-8)),
+            &ic,
+        )
+        .expect("stepper");
+        let f = run_to(&mut st, 1.0);
+        (f[2].clone(), stresslet::model::Stepper::stats(&st).accepted)
+    };
+    let (phi0, steps0) = solve(0.0);
+    let kmax = std::f64::consts::PI * 128.0 / 35.0;
+    // an explicit scheme would need at least D k_max² t / 2 steps for the diffusion alone
+    assert!(
+        (steps0 as f64) < 0.5 * kmax * kmax,
+        "eta = 0 took {steps0} steps"
+    );
+    let d = |eta: f64| rel_l2(&solve(eta).0, &phi0);
+    let (d3, d2) = (d(1e-3), d(1e-2));
+    eprintln!("|phi(eta) - phi(0)|: eta = 1e-3 -> {d3:.2e}, 1e-2 -> {d2:.2e}");
+    // the eta -> 0+ limit is continuous and first order in eta
+    assert!(d3 < d2 && (d2 / d3 - 10.0).abs() < 3.0, "{d3} {d2}");
+}
