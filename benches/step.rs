@@ -6,23 +6,15 @@
 use criterion::{criterion_main, BatchSize, BenchmarkId, Criterion};
 use std::sync::Arc;
 use stresslet::model::{Mixture, MixtureParams, Model, Stepper};
+use stresslet::scene::Initial;
 use stresslet::spectral::{Scheme, SpectralConfig, SpectralStepper};
 
 fn stepper(n: usize, scheme: Scheme, dt: f64, tol: Option<f64>) -> SpectralStepper {
     let l = 35.0;
     let model: Arc<dyn Model> = Arc::new(Mixture::new(MixtureParams::default()).expect("S1"));
-    let ss = model.steady_state();
-    let mut f: Vec<Vec<f64>> = ss.iter().map(|&v| vec![v; n]).collect();
-    for j in 0..n {
-        let x = l * j as f64 / n as f64;
-        for (m, a, p) in [
-            (3.0, 0.05, 0.0),
-            (5.0, 0.03, -1.2707963267948966),
-            (2.0, 0.02, 1.0),
-        ] {
-            f[2][j] += a * (2.0 * std::f64::consts::PI * m * x / l + p).cos();
-        }
-    }
+    let f = Initial::s1_deterministic_modes()
+        .fields_on_grid(&*model, n, l)
+        .expect("modes");
     let cfg = SpectralConfig {
         n,
         l,

@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 use stresslet::model::{Mixture, MixtureParams, Model, Stepper};
+use stresslet::scene::{Initial, ModeSpec};
 use stresslet::spectral::{Scheme, SpectralConfig, SpectralStepper};
 
 /// SI Fig. S5 parameter sets (C = A = D = k1 = 1, k2 = 0, χ0 = χ′ = 1, η = 1).
@@ -46,25 +47,26 @@ pub fn config(n: usize, l: f64, scheme: Scheme, dt: f64, tol: Option<f64>) -> Sp
 
 /// Homogeneous steady state plus `Σ amp cos(2π n x / L + phase)` on φ.
 pub fn modes_ic(model: &dyn Model, n: usize, l: f64, modes: &[(usize, f64, f64)]) -> Vec<Vec<f64>> {
-    let ss = model.steady_state();
-    let mut f: Vec<Vec<f64>> = ss.iter().map(|&v| vec![v; n]).collect();
-    let last = f.len() - 1;
-    for j in 0..n {
-        let x = l * j as f64 / n as f64;
-        for &(m, a, ph) in modes {
-            f[last][j] += a * (2.0 * std::f64::consts::PI * m as f64 * x / l + ph).cos();
-        }
-    }
-    f
+    let specs = modes
+        .iter()
+        .map(|&(n, amp, phase)| ModeSpec {
+            field: "phi".into(),
+            n,
+            amp,
+            phase,
+        })
+        .collect();
+    Initial::Modes(specs)
+        .fields_on_grid(model, n, l)
+        .expect("modes")
 }
 
 /// The S1 deterministic initial condition of the core issue.
 pub fn s1_modes() -> Vec<(usize, f64, f64)> {
-    vec![
-        (3, 0.05, 0.0),
-        (5, 0.03, -1.2707963267948966),
-        (2, 0.02, 1.0),
-    ]
+    match Initial::s1_deterministic_modes() {
+        Initial::Modes(m) => m.iter().map(|s| (s.n, s.amp, s.phase)).collect(),
+        _ => unreachable!("s1_deterministic_modes is a list of modes"),
+    }
 }
 
 /// Runs to `t_end` and returns the fields.

@@ -238,3 +238,33 @@ pub fn initial_fields(
     }
     Some(f)
 }
+
+impl Initial {
+    /// The deterministic S1 initial condition of the core issue and the blow-up study:
+    /// φ modes n = 3, 5, 2 with amplitudes 0.05, 0.03, 0.02 and phases 0, −1.2708, 1.0.
+    pub fn s1_deterministic_modes() -> Self {
+        let m = |n, amp, phase| ModeSpec {
+            field: "phi".into(),
+            n,
+            amp,
+            phase,
+        };
+        Initial::Modes(vec![
+            m(3, 0.05, 0.0),
+            m(5, 0.03, -1.2707963267948966),
+            m(2, 0.02, 1.0),
+        ])
+    }
+
+    /// Grid values of this initial condition on `n` points of [0, L) for `model`
+    /// (`None` for `Initial::File`, which needs the HDF5 reader).
+    pub fn fields_on_grid(
+        &self,
+        model: &dyn stresslet_model::Model,
+        n: usize,
+        l: f64,
+    ) -> Option<Vec<Vec<f64>>> {
+        let x: Vec<f64> = (0..n).map(|j| j as f64 * l / n as f64).collect();
+        initial_fields(self, model.field_names(), &model.steady_state(), &x, l)
+    }
+}
