@@ -11,6 +11,11 @@ fn stresslet(args: &[&str]) -> Output {
         .expect("run stresslet")
 }
 
+fn summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary is JSON")
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -113,9 +118,7 @@ fn run_writes_the_output_contract() {
         "scene attribute holds the overrides: {}",
         scene.as_str()
     );
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
-            .expect("json");
+    let s = summary(&out);
     for key in [
         "status",
         "t_final",
@@ -182,9 +185,7 @@ fn non_finite_state_stops_as_diverged_keeping_the_last_good_state() {
         out.to_str().expect("utf8"),
     ]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
-            .expect("json");
+    let s = summary(&out);
     assert_eq!(s["status"], "diverged");
     let at = &s["diverged_at"];
     let (t_bad, x_bad) = (at["t"].as_f64().expect("t"), at["x"].as_f64().expect("x"));
@@ -263,9 +264,7 @@ fn ill_posed_scene_is_named_and_refused_unless_allowed() {
         "{}",
         stderr(&o)
     );
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
-            .expect("json");
+    let s = summary(&out);
     assert!(s["warnings"]
         .as_array()
         .expect("warnings")

@@ -57,6 +57,23 @@ pub struct SpectralConfig {
     pub dt_max: f64,
 }
 
+impl SpectralConfig {
+    /// Settings with the defaults a scene would get: de-aliasing factor 2, `dt_min = 1e-12`,
+    /// `dt_max = 1`.
+    pub fn new(n: usize, l: f64, scheme: Scheme, dt: f64, tol: Option<f64>) -> Self {
+        SpectralConfig {
+            n,
+            l,
+            dealias: 2.0,
+            scheme,
+            dt,
+            tol,
+            dt_min: 1e-12,
+            dt_max: 1.0,
+        }
+    }
+}
+
 /// Errors building a stepper.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
