@@ -1,9 +1,11 @@
 //! # stresslet
 //!
 //! Facade over the stresslet workspace: models ([`model`]), scene files ([`scene`]), the
-//! spectral stepper ([`spectral`]), I/O ([`io`]) and the run driver ([`run`]).
+//! spectral stepper ([`spectral`]), the blow-up detector ([`blowup`]), I/O ([`io`]) and the run
+//! driver ([`run`]).
 //! See the README for the command line and the scene-file reference.
 
+pub use stresslet_blowup as blowup;
 pub use stresslet_io as io;
 pub use stresslet_model as model;
 pub use stresslet_run as run;

@@ -2,6 +2,7 @@
 
 mod util;
 
+mod blowup;
 mod conservation;
 mod convergence;
 mod linear_growth;

@@ -1,7 +1,8 @@
 //! `stresslet`: run scenes, linear stability, and (later) sweeps from the command line.
 //!
 //! Exit codes: 0 success, 2 bad input (scene, arguments, files), 3 the run diverged (its last
-//! good state is saved), 130 interrupted (SIGINT/SIGTERM), 1 any other failure.
+//! good state is saved), 4 the blow-up detector stopped the run at a finite-time singularity
+//! (estimates in summary.json), 130 interrupted (SIGINT/SIGTERM), 1 any other failure.
 
 #![allow(clippy::print_stdout)] // the CLI prints its results
 
@@ -70,6 +71,24 @@ enum Cmd {
     },
     /// List the bundled scenes with their descriptions.
     Scenes,
+    /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
+    /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
+    Blowup {
+        /// The run file (DIR/run.h5).
+        run: PathBuf,
+        /// Field whose peak is analysed [default: the scene's blowup.field, else the last].
+        #[arg(long)]
+        field: Option<String>,
+        /// Fit only where the peak value lies in [LO, HI] (e.g. --range 1,8).
+        #[arg(long, value_name = "LO,HI", value_delimiter = ',')]
+        range: Option<Vec<f64>>,
+        /// Fit the last factor-WINDOW rise of the peak [default: the scene's blowup.window].
+        #[arg(long)]
+        window: Option<f64>,
+        /// Output directory [default: the run's directory].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// An error that is the user's input: exit code 2.
@@ -129,6 +148,13 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             q_max,
             nq,
         } => linear_cmd(&scene, &set, json, plot.as_deref(), q_max, nq),
+        Cmd::Blowup {
+            run,
+            field,
+            range,
+            window,
+            out,
+        } => blowup_cmd(&run, field, range, window, out),
         Cmd::Scenes => {
             let mut out = String::new();
             for name in stresslet_scene::bundled_names() {
@@ -213,20 +239,60 @@ fn run(
     Ok(match summary.status.as_str() {
         "completed" => ExitCode::SUCCESS,
         "interrupted" => ExitCode::from(130),
+        "blowup" => ExitCode::from(4),
         _ => ExitCode::from(3),
     })
 }
 
+fn blowup_cmd(
+    run: &Path,
+    field: Option<String>,
+    range: Option<Vec<f64>>,
+    window: Option<f64>,
+    out: Option<PathBuf>,
+) -> anyhow::Result<ExitCode> {
+    if !run.is_file() {
+        return Err(input(format!("{}: no such run file", run.display())));
+    }
+    let range = match range.as_deref() {
+        None => None,
+        Some(&[lo, hi]) if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi => {
+            Some((lo, hi))
+        }
+        Some(v) => return Err(input(format!("--range {v:?}: need 0 < LO < HI"))),
+    };
+    if let Some(w) = window.filter(|w| !(w.is_finite() && *w > 1.0)) {
+        return Err(input(format!("--window {w}: must be > 1")));
+    }
+    let opts = stresslet_run::BlowupOptions {
+        field,
+        range,
+        window,
+        out_dir: out,
+    };
+    let a = stresslet_run::analyse_blowup(run, &opts).map_err(input)?;
+    let e = &a.estimate;
+    println!(
+        "{}: {} peak diverges at t0 = {:.5} ± {:.1e} (linear check {:.5}), x0 = {:.4} ± {:.1e}; p = {:.3} ± {:.3}, r = {:.3} ± {:.3} ({} points, t in [{:.4}, {:.4}], growth ×{:.1})",
+        a.run, a.field, e.t0, e.t0_err, e.t0_linear, e.x0, e.x0_err, e.p, e.p_err, e.r, e.r_err,
+        e.points, e.t_first, e.t_last, e.growth
+    );
+    println!("wrote {}", a.files.join(", "));
+    Ok(ExitCode::SUCCESS)
+}
+
 fn kymographs(dir: &Path) -> anyhow::Result<()> {
-    let path = dir.join("run.h5");
-    let file = hdf5::File::open(&path)?;
-    let x: Vec<f64> = file.dataset("x")?.read_raw()?;
-    let t: Vec<f64> = file.dataset("t")?.read_raw()?;
-    for name in file.group("fields")?.member_names()? {
-        let raw: Vec<f64> = file.dataset(&format!("fields/{name}"))?.read_raw()?;
-        let rows: Vec<Vec<f64>> = raw.chunks(x.len()).map(<[f64]>::to_vec).collect();
+    let data = stresslet_io::read_run(&dir.join("run.h5"))?;
+    for (name, rows) in &data.fields {
         let png = dir.join(format!("kymograph_{name}.png"));
-        stresslet_io::plot::kymograph(&png, &x, &t, &rows, &name, &format!("{name}(x, t)"))?;
+        stresslet_io::plot::kymograph(
+            &png,
+            &data.x,
+            &data.t,
+            rows,
+            name,
+            &format!("{name}(x, t)"),
+        )?;
     }
     Ok(())
 }

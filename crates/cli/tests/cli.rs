@@ -169,10 +169,13 @@ fn run_writes_the_output_contract() {
 fn non_finite_state_stops_as_diverged_keeping_the_last_good_state() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("div");
-    // S1 run into its singularity with a fixed-step scheme: the state overflows to non-finite
+    // S1 run into its singularity with a fixed-step scheme and the blow-up detector off: the
+    // state overflows to non-finite
     let o = stresslet(&[
         "run",
         "s1",
+        "--set",
+        "blowup.enabled=false",
         "--set",
         "domain.n=128",
         "--set",
@@ -297,4 +300,40 @@ fn linear_json_reports_phase_and_dispersion() {
     }
     let o = stresslet(&["scenes"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("s5"));
+}
+
+#[test]
+fn blowup_run_exits_4_and_the_reanalysis_writes_its_products() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("bu");
+    let o = stresslet(&[
+        "run",
+        "s1_modes",
+        "--set",
+        "domain.n=256",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["status"], "blowup");
+    assert!(s["blowup"]["t0"].as_f64().expect("t0") > s["t_final"].as_f64().expect("t"));
+    let run_h5 = out.join("run.h5");
+    let o = stresslet(&["blowup", run_h5.to_str().expect("utf8"), "--range", "1,6"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("t0 = 4.0"), "{text}");
+    for f in ["blowup.json", "blowup.h5", "blowup.png"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let h5 = hdf5::File::open(out.join("blowup.h5")).expect("blowup.h5");
+    let xi = h5.dataset("collapse/xi").expect("collapse/xi");
+    assert_eq!(xi.shape()[1], 256);
+    // bad arguments are input errors
+    let o = stresslet(&["blowup", run_h5.to_str().expect("utf8"), "--range", "5,1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--range"), "{}", stderr(&o));
+    let o = stresslet(&["blowup", "/nonexistent/run.h5"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no such run file"), "{}", stderr(&o));
 }

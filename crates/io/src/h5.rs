@@ -238,3 +238,183 @@ pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot
     }
     Ok(Snapshot { t: t[i], x, fields })
 }
+
+/// A whole run file read back: every snapshot and every diagnostic column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunData {
+    /// grid
+    pub x: Vec<f64>,
+    /// snapshot times
+    pub t: Vec<f64>,
+    /// `(name, snapshots)` per field, `snapshots[k][j]`
+    pub fields: Vec<(String, Vec<Vec<f64>>)>,
+    /// `(name, values)` per diagnostic column
+    pub diagnostics: Vec<(String, Vec<f64>)>,
+    /// the scene TOML stored in the file
+    pub scene: String,
+    /// the status attribute
+    pub status: String,
+}
+
+impl RunData {
+    /// A field's snapshots by name.
+    pub fn field(&self, name: &str) -> Option<&[Vec<f64>]> {
+        self.fields
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+    }
+
+    /// A diagnostic column by name.
+    pub fn diagnostic(&self, name: &str) -> Option<&[f64]> {
+        self.diagnostics
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+    }
+}
+
+fn read_str_attr(loc: &hdf5::Location, name: &str) -> Option<String> {
+    loc.attr(name)
+        .ok()?
+        .read_scalar::<VarLenUnicode>()
+        .ok()
+        .map(|s| s.as_str().to_string())
+}
+
+/// Reads a complete run file (the snapshots that were complete when it was last flushed).
+///
+/// # Errors
+/// [`IoError::Hdf5`] if the file cannot be opened, [`IoError::Format`] if it is not a run file.
+pub fn read_run(path: &Path) -> Result<RunData, IoError> {
+    let e = h5err(path);
+    let fmt = |message: String| IoError::Format {
+        path: path.display().to_string(),
+        message,
+    };
+    let file = hdf5::File::open(path).map_err(&e)?;
+    let read1 = |name: &str| -> Result<Vec<f64>, IoError> {
+        file.dataset(name)
+            .map_err(|_| fmt(format!("not a stresslet run file: no /{name} dataset")))?
+            .read_raw()
+            .map_err(&e)
+    };
+    let x = read1("x")?;
+    let t = read1("t")?;
+    let mut fields = vec![];
+    let group = file
+        .group("fields")
+        .map_err(|_| fmt("not a stresslet run file: no /fields group".into()))?;
+    for name in group.member_names().map_err(&e)? {
+        let ds = group.dataset(&name).map_err(&e)?;
+        let shape = ds.shape();
+        if shape.len() != 2 || shape[1] != x.len() {
+            return Err(fmt(format!(
+                "/fields/{name} has shape {shape:?}, expected (nt, {})",
+                x.len()
+            )));
+        }
+        let nt = shape[0].min(t.len());
+        let raw: Vec<f64> = ds.read_raw().map_err(&e)?;
+        let snaps = raw.chunks(x.len()).take(nt).map(<[f64]>::to_vec).collect();
+        fields.push((name, snaps));
+    }
+    let mut diagnostics = vec![];
+    if let Ok(g) = file.group("diagnostics") {
+        for name in g.member_names().map_err(&e)? {
+            let v: Vec<f64> = g.dataset(&name).map_err(&e)?.read_raw().map_err(&e)?;
+            diagnostics.push((name, v));
+        }
+        let n = diagnostics.iter().map(|(_, v)| v.len()).min().unwrap_or(0);
+        for (_, v) in diagnostics.iter_mut() {
+            v.truncate(n);
+        }
+    }
+    Ok(RunData {
+        x,
+        t,
+        fields,
+        diagnostics,
+        scene: read_str_attr(&file, "scene").unwrap_or_default(),
+        status: read_str_attr(&file, "status").unwrap_or_default(),
+    })
+}
+
+/// Writes a small HDF5 file of named 1D and 2D datasets plus scalar attributes on `/`
+/// (used for analysis products such as `blowup.h5`). Written to a temporary name and renamed.
+///
+/// # Errors
+/// [`IoError`] on any failure.
+pub fn write_tables(
+    path: &Path,
+    attrs: &[(&str, f64)],
+    text_attrs: &[(&str, &str)],
+    vectors: &[(&str, &[f64])],
+    matrices: &[(&str, &[Vec<f64>])],
+) -> Result<(), IoError> {
+    let tmp = path.with_extension("h5.tmp");
+    let e = h5err(&tmp);
+    {
+        let file = hdf5::File::create(&tmp).map_err(&e)?;
+        for (name, v) in attrs {
+            file.new_attr::<f64>()
+                .shape(())
+                .create(*name)
+                .map_err(&e)?
+                .write_scalar(v)
+                .map_err(&e)?;
+        }
+        for (name, v) in text_attrs {
+            write_str_attr(&file, name, v).map_err(&e)?;
+        }
+        let names = vectors
+            .iter()
+            .map(|v| v.0)
+            .chain(matrices.iter().map(|m| m.0));
+        for name in names {
+            if let Some((dir, _)) = name.rsplit_once('/') {
+                let mut at = String::new();
+                for part in dir.split('/') {
+                    at = if at.is_empty() {
+                        part.to_string()
+                    } else {
+                        format!("{at}/{part}")
+                    };
+                    if file.group(&at).is_err() {
+                        file.create_group(&at).map_err(&e)?;
+                    }
+                }
+            }
+        }
+        for (name, v) in vectors {
+            file.new_dataset_builder()
+                .with_data(&ArrayView1::from(*v))
+                .create(*name)
+                .map_err(&e)?;
+        }
+        for (name, rows) in matrices {
+            let nr = rows.len();
+            let nc = rows.first().map_or(0, Vec::len);
+            if rows.iter().any(|r| r.len() != nc) {
+                return Err(IoError::Format {
+                    path: path.display().to_string(),
+                    message: format!("{name}: rows of unequal length"),
+                });
+            }
+            let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+            let view = ArrayView2::from_shape((nr, nc), &flat).map_err(|err| IoError::Format {
+                path: path.display().to_string(),
+                message: err.to_string(),
+            })?;
+            file.new_dataset_builder()
+                .with_data(&view)
+                .create(*name)
+                .map_err(&e)?;
+        }
+        file.flush().map_err(&e)?;
+    }
+    std::fs::rename(&tmp, path).map_err(|source| IoError::Os {
+        path: path.display().to_string(),
+        source,
+    })
+}

@@ -19,7 +19,7 @@ mod h5;
 pub mod plot;
 mod summary;
 
-pub use h5::{read_snapshot, RunWriter, Snapshot};
+pub use h5::{read_run, read_snapshot, write_tables, RunData, RunWriter, Snapshot};
 pub use summary::{write_json_atomic, Summary};
 
 /// Errors of the I/O layer.

@@ -206,3 +206,149 @@ pub fn kymograph(
     .map_err(|e| perr(path, e))?;
     root.present().map_err(|e| perr(path, e))
 }
+
+/// One curve of a collapse plot: ξ, rescaled field, and the snapshot time (for its colour).
+pub struct Curve<'a> {
+    /// abscissa
+    pub x: &'a [f64],
+    /// ordinate
+    pub y: &'a [f64],
+    /// snapshot time
+    pub t: f64,
+}
+
+/// The blow-up picture: left, the self-similar collapse (`curves`, ξ within ±`xi_max`);
+/// right, the peak value against `t0 − t` on log–log axes with the fitted power law
+/// `fit = (A, p, τ_lo, τ_hi)` drawn over the fitted range of `t0 − t`.
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+pub fn blowup(
+    path: &Path,
+    curves: &[Curve],
+    xi_max: f64,
+    tau: &[f64],
+    value: &[f64],
+    fit: (f64, f64, f64, f64),
+    labels: (&str, &str),
+    title: &str,
+) -> Result<(), IoError> {
+    ensure_font();
+    let root = BitMapBackend::new(path, (1300, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(path, e))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| perr(path, e))?;
+    let (left, right) = root.split_horizontally(650);
+    // collapse
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for c in curves {
+        for (&x, &y) in c.x.iter().zip(c.y) {
+            if x.abs() <= xi_max && y.is_finite() {
+                lo = lo.min(y);
+                hi = hi.max(y);
+            }
+        }
+    }
+    if !lo.is_finite() {
+        (lo, hi) = (0.0, 1.0);
+    }
+    let pad = 0.05 * (hi - lo).max(1e-12);
+    let mut ch = ChartBuilder::on(&left)
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-xi_max..xi_max, (lo - pad)..(hi + pad))
+        .map_err(|e| perr(path, e))?;
+    ch.configure_mesh()
+        .x_desc(labels.0)
+        .y_desc(labels.1)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    let (t_lo, t_hi) = curves
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, c| {
+            (a.0.min(c.t), a.1.max(c.t))
+        });
+    for c in curves {
+        let s = if t_hi > t_lo {
+            (c.t - t_lo) / (t_hi - t_lo)
+        } else {
+            1.0
+        };
+        let col = RGBColor((30.0 + 200.0 * s) as u8, 60, (220.0 - 180.0 * s) as u8);
+        let pts =
+            c.x.iter()
+                .zip(c.y)
+                .filter(|(x, y)| x.abs() <= xi_max && y.is_finite())
+                .map(|(&x, &y)| (x, y));
+        ch.draw_series(LineSeries::new(pts, col.stroke_width(2)))
+            .map_err(|e| perr(path, e))?;
+    }
+    // power law
+    let ok: Vec<(f64, f64)> = tau
+        .iter()
+        .zip(value)
+        .filter(|(a, b)| **a > 0.0 && **b > 0.0 && a.is_finite() && b.is_finite())
+        .map(|(&a, &b)| (a, b))
+        .collect();
+    let (tmin, tmax) = ok
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.0), a.1.max(p.0)));
+    let (vmin, vmax) = ok
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let (tmin, tmax) = if tmin < tmax {
+        (tmin, tmax)
+    } else {
+        (1e-3, 1.0)
+    };
+    let (vmin, vmax) = if vmin < vmax {
+        (vmin, vmax)
+    } else {
+        (1e-3, 1.0)
+    };
+    let mut cr = ChartBuilder::on(&right)
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(
+            (tmin * 0.8..tmax * 1.25).log_scale(),
+            (vmin * 0.8..vmax * 1.25).log_scale(),
+        )
+        .map_err(|e| perr(path, e))?;
+    cr.configure_mesh()
+        .x_desc("t0 − t")
+        .y_desc("peak value")
+        .x_labels(6)
+        .y_labels(6)
+        .x_label_formatter(&|v| format!("{v:.1e}"))
+        .y_label_formatter(&|v| format!("{v:.2}"))
+        .light_line_style(WHITE)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    cr.draw_series(ok.iter().map(|&p| Circle::new(p, 2, BLUE.filled())))
+        .map_err(|e| perr(path, e))?
+        .label("measured")
+        .legend(|(x, y)| Circle::new((x, y), 3, BLUE.filled()));
+    let (a, p, f_lo, f_hi) = fit;
+    let (f_lo, f_hi) = (f_lo.max(tmin), f_hi.min(tmax));
+    let line = (0..=60).map(|i| {
+        let s = f_lo * (f_hi / f_lo).powf(i as f64 / 60.0);
+        (s, a * s.powf(-p))
+    });
+    cr.draw_series(LineSeries::new(line, RED.stroke_width(2)))
+        .map_err(|e| perr(path, e))?
+        .label(format!("fit A (t0 − t)^(−p), p = {p:.3}"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(2)));
+    cr.configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    root.present().map_err(|e| perr(path, e))
+}

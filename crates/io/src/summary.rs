@@ -7,7 +7,7 @@ use std::path::Path;
 /// The run summary written next to `run.h5`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
-    /// `completed`, `diverged`, `interrupted` (later `blowup`).
+    /// `completed`, `diverged`, `interrupted` or `blowup`.
     pub status: String,
     /// Why the run stopped early, if it did.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -37,6 +37,9 @@ pub struct Summary {
     pub diverged_at: Option<serde_json::Value>,
     /// Things the user should know (negative rates seen, ill-posed runs allowed, …).
     pub warnings: Vec<serde_json::Value>,
+    /// Observers' reports, one key each (e.g. `blowup`: the detector's estimates).
+    #[serde(flatten)]
+    pub reports: serde_json::Map<String, serde_json::Value>,
 }
 
 /// Writes pretty JSON to `path` through a temporary file and a rename, so a reader never sees a

@@ -17,11 +17,13 @@ pub mod eig;
 pub mod linear;
 pub mod mixture;
 pub mod model;
+pub mod observer;
 pub mod stepper;
 
 pub use linear::{LinearReport, Phase, WellPosedness};
 pub use mixture::{Mixture, MixtureParams, Unbinding};
 pub use model::{Mat3, Model, RateViolation};
+pub use observer::{Control, Observer, StepView};
 pub use stepper::{StepError, StepReport, StepStats, Stepper};
 
 /// Errors raised while building a model from parameters.

@@ -70,4 +70,9 @@ pub trait Stepper: Send {
     fn stats(&self) -> StepStats;
     /// Integral of each field over the domain.
     fn integrals(&self) -> Vec<f64>;
+    /// A resolution indicator for field `f`, where the discretisation has one: for spectral
+    /// steppers the fraction of the field's spectral energy in the top third of the modes.
+    fn tail_fraction(&self, _f: usize) -> Option<f64> {
+        None
+    }
 }

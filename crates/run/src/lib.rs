@@ -6,11 +6,13 @@
 //! ([`Prepared::execute`]). A run that goes non-finite or loses time resolution stops itself
 //! with `status = "diverged"` and keeps its last good state.
 
+mod blowup;
 mod diagnostics;
-mod observer;
+
+pub use blowup::{analyse_blowup, BlowupAnalysis, BlowupOptions};
 
 pub use diagnostics::Diagnostics;
-pub use observer::{Control, Observer, StepView};
+pub use stresslet_model::{Control, Observer, StepView};
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -256,6 +258,13 @@ impl Prepared {
         writer.append_snapshot(0.0, &fields)?;
         diag.record(0.0, 0.0, &fields, st.x(), st.model(), &st.integrals());
         let mut warnings = std::mem::take(&mut self.warnings);
+        if self.scene.blowup.enabled {
+            opts.observers
+                .push(Box::new(stresslet_blowup::Detector::new(
+                    self.scene.blowup.clone(),
+                    Some(self.scene.l),
+                )));
+        }
         let (t_end, every) = (self.scene.t_end, self.scene.every);
         let mut k_out: u64 = 1;
         let next_out = |k: u64| (k as f64 * every).min(t_end);
@@ -263,6 +272,7 @@ impl Prepared {
         let mut status = "completed".to_string();
         let mut reason = None;
         let mut diverged_at = None;
+        let mut extra_out: Option<f64> = None;
         while st.t() < t_end {
             if opts
                 .interrupt
@@ -273,7 +283,29 @@ impl Prepared {
                 reason = Some(format!("interrupted at t = {}", st.t()));
                 break;
             }
-            let target = next_out(k_out);
+            // The regular cadence, or an earlier time an observer asks for (the blow-up
+            // detector densifies output on the approach to a singularity).
+            // A requested time is held until reached, so it cannot run ahead of the steps.
+            let regular = next_out(k_out);
+            let requested = match extra_out {
+                Some(r) if r > st.t() => r,
+                _ => opts
+                    .observers
+                    .iter()
+                    .filter_map(|o| o.next_output(st.t()))
+                    .fold(f64::INFINITY, f64::min),
+            };
+            extra_out = requested.is_finite().then_some(requested);
+            let min_gap = 1e-9 * every;
+            let (target, write_anyway) = if requested < regular {
+                if requested > st.t() + min_gap {
+                    (requested, false)
+                } else {
+                    (regular, true)
+                }
+            } else {
+                (regular, false)
+            };
             match st.step(target) {
                 Ok(rep) => {
                     st.fields_into(&mut fields);
@@ -288,16 +320,19 @@ impl Prepared {
                         x: st.x(),
                         fields: &fields,
                         names: &names,
+                        stepper: &**st,
                     };
                     for o in opts.observers.iter_mut() {
                         if let Control::Stop { status, reason } = o.on_step(&view) {
                             stop = Some((status, reason));
                         }
                     }
-                    if rep.t >= target {
+                    if rep.t >= target || write_anyway || stop.is_some() {
                         writer.append_snapshot(rep.t, &fields)?;
                         writer.append_diagnostics(&diag.drain())?;
-                        k_out += 1;
+                        if rep.t >= regular {
+                            k_out += 1;
+                        }
                     } else if diag.pending() >= 512 {
                         writer.append_diagnostics(&diag.drain())?;
                     }
@@ -311,8 +346,10 @@ impl Prepared {
                     }
                 }
                 Err(e) => {
-                    status = "diverged".into();
-                    reason = Some(e.to_string());
+                    let claimed = opts.observers.iter_mut().find_map(|o| o.on_failure(&e));
+                    let (s, r) = claimed.unwrap_or_else(|| ("diverged".into(), e.to_string()));
+                    status = s;
+                    reason = Some(r);
                     diverged_at = Some(match e {
                         StepError::NonFinite { t, x, field } => {
                             serde_json::json!({"t": t, "x": x, "field": field})
@@ -347,6 +384,7 @@ impl Prepared {
             snapshots: writer.snapshots(),
             diverged_at,
             warnings,
+            reports: opts.observers.iter().filter_map(|o| o.report()).collect(),
         };
         stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;
         Ok(summary)

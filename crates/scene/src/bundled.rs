@@ -2,6 +2,10 @@
 
 const SCENES: &[(&str, &str)] = &[
     ("s1", include_str!("../../../configs/scenes/s1.toml")),
+    (
+        "s1_modes",
+        include_str!("../../../configs/scenes/s1_modes.toml"),
+    ),
     ("s2", include_str!("../../../configs/scenes/s2.toml")),
     ("s3", include_str!("../../../configs/scenes/s3.toml")),
     ("s4", include_str!("../../../configs/scenes/s4.toml")),

@@ -18,6 +18,7 @@ pub use overrides::apply_override;
 use section::Section;
 use std::path::Path;
 use std::sync::Arc;
+use stresslet_blowup::BlowupConfig;
 use stresslet_model::{Mixture, MixtureParams, Model, Unbinding};
 
 /// Errors reading or validating a scene. All are the user's to fix (exit code 2).
@@ -117,6 +118,8 @@ pub struct Scene {
     pub initial: Initial,
     /// `output.every`
     pub every: f64,
+    /// `[blowup]`: the blow-up detector's policies.
+    pub blowup: BlowupConfig,
     /// The scene as TOML after overrides (stored in run files).
     pub toml: String,
     /// Things the user should know about how the scene was read (e.g. ignored keys).
@@ -134,6 +137,7 @@ const TOP_KEYS: &[&str] = &[
     "time",
     "initial",
     "output",
+    "blowup",
 ];
 
 const MIXTURE_PARAMS: &[&str] = &[
@@ -346,6 +350,7 @@ pub fn parse(
     };
     let mut init = top.section("initial")?;
     let initial = Initial::from_section(&mut init, field_names, n, &mut notes)?;
+    let blowup = blowup_config(&top.section("blowup")?, field_names)?;
     let scene = Scene {
         name,
         description,
@@ -363,11 +368,74 @@ pub fn parse(
         dt_max,
         initial,
         every,
+        blowup,
         toml: toml_text,
         notes,
     };
     scene.build_model()?;
     Ok(scene)
+}
+
+fn blowup_config(s: &Section, fields: &[&str]) -> Result<BlowupConfig, SceneError> {
+    s.check_keys(&[
+        "enabled",
+        "field",
+        "min_cells",
+        "max_tail",
+        "max_value",
+        "t0_margin",
+        "window",
+        "min_growth",
+        "cadence",
+    ])?;
+    let d = BlowupConfig::default();
+    let positive = |k: &str, v: Option<f64>| -> Result<Option<f64>, SceneError> {
+        match v {
+            Some(x) if x <= 0.0 => Err(SceneError::invalid(s.key(k), format!("{x}: must be > 0"))),
+            other => Ok(other),
+        }
+    };
+    let field = s.opt_str("field")?;
+    if let Some(f) = &field {
+        if !fields.contains(&f.as_str()) {
+            return Err(SceneError::invalid(
+                s.key("field"),
+                format!("\"{f}\": not a field of this model ({})", fields.join(", ")),
+            ));
+        }
+    }
+    let window = positive("window", s.opt_f64("window")?)?.unwrap_or(d.window);
+    if window <= 1.0 {
+        return Err(SceneError::invalid(
+            s.key("window"),
+            format!("{window}: must be > 1"),
+        ));
+    }
+    let min_growth = positive("min_growth", s.opt_f64("min_growth")?)?.unwrap_or(d.min_growth);
+    if min_growth <= 1.0 {
+        return Err(SceneError::invalid(
+            s.key("min_growth"),
+            format!("{min_growth}: must be > 1"),
+        ));
+    }
+    let cadence = positive("cadence", s.opt_f64("cadence")?)?.unwrap_or(d.cadence);
+    if cadence >= 1.0 {
+        return Err(SceneError::invalid(
+            s.key("cadence"),
+            format!("{cadence}: must be in (0, 1)"),
+        ));
+    }
+    Ok(BlowupConfig {
+        enabled: s.opt_bool("enabled")?.unwrap_or(d.enabled),
+        field,
+        min_cells: positive("min_cells", s.opt_f64("min_cells")?)?.unwrap_or(d.min_cells),
+        max_tail: positive("max_tail", s.opt_f64("max_tail")?)?.unwrap_or(d.max_tail),
+        max_value: positive("max_value", s.opt_f64("max_value")?)?,
+        t0_margin: positive("t0_margin", s.opt_f64("t0_margin")?)?,
+        window,
+        min_growth,
+        cadence,
+    })
 }
 
 fn model_error(e: stresslet_model::ModelError) -> SceneError {

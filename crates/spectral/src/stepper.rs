@@ -480,6 +480,10 @@ impl Stepper for SpectralStepper {
             .map(|f| self.y[f * nk].re * self.rhs.grid.l)
             .collect()
     }
+
+    fn tail_fraction(&self, f: usize) -> Option<f64> {
+        (f < self.rhs.nf).then(|| self.tail_energy_fraction(f))
+    }
 }
 
 impl SpectralStepper {

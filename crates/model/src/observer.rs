@@ -1,0 +1,56 @@
+//! Observers see every accepted step and may stop the run, ask for extra output times, or
+//! reclassify a failure (the blow-up detector does all three). Shaped like ripgrep's `Sink`:
+//! the run driver owns the loop, observers only look.
+
+use crate::{StepError, Stepper};
+
+/// What an observer sees after an accepted step.
+pub struct StepView<'a> {
+    /// time
+    pub t: f64,
+    /// step just taken
+    pub dt: f64,
+    /// grid
+    pub x: &'a [f64],
+    /// fields on the grid, field-major
+    pub fields: &'a [Vec<f64>],
+    /// field names
+    pub names: &'a [&'static str],
+    /// the stepper (for discretisation-specific indicators such as the spectral tail)
+    pub stepper: &'a dyn Stepper,
+}
+
+/// Continue, or stop with a status and a reason.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Control {
+    /// keep going
+    Continue,
+    /// stop the run
+    Stop {
+        /// summary status (e.g. `blowup`)
+        status: String,
+        /// one sentence
+        reason: String,
+    },
+}
+
+/// A run observer.
+pub trait Observer {
+    /// Called after each accepted step.
+    fn on_step(&mut self, view: &StepView) -> Control;
+    /// An output time the observer wants before the regular one (e.g. a denser cadence while
+    /// a singularity approaches); `None` for the regular cadence.
+    fn next_output(&self, _t: f64) -> Option<f64> {
+        None
+    }
+    /// The stepper failed with `err`; an observer that understands why may return the status
+    /// and reason the run should end with (e.g. `blowup` when the step size collapsed at a
+    /// singularity it was tracking).
+    fn on_failure(&mut self, _err: &StepError) -> Option<(String, String)> {
+        None
+    }
+    /// A named entry for `summary.json` (e.g. `("blowup", {...})`), if the observer has one.
+    fn report(&self) -> Option<(String, serde_json::Value)> {
+        None
+    }
+}
