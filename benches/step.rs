@@ -15,16 +15,7 @@ fn stepper(n: usize, scheme: Scheme, dt: f64, tol: Option<f64>) -> SpectralStepp
     let f = Initial::s1_deterministic_modes()
         .fields_on_grid(&*model, n, l)
         .expect("modes");
-    let cfg = SpectralConfig {
-        n,
-        l,
-        dealias: 2.0,
-        scheme,
-        dt,
-        tol,
-        dt_min: 1e-12,
-        dt_max: 1.0,
-    };
+    let cfg = SpectralConfig::new(n, l, scheme, dt, tol);
     SpectralStepper::new(model, cfg, &f).expect("stepper")
 }
 

@@ -17,16 +17,7 @@ fn solve(n: usize, scheme: Scheme, dt: f64, tol: Option<f64>) -> (Vec<f64>, f64,
     let init = Initial::s1_deterministic_modes()
         .fields_on_grid(&*model, n, l)
         .expect("modes");
-    let cfg = SpectralConfig {
-        n,
-        l,
-        dealias: 2.0,
-        scheme,
-        dt,
-        tol,
-        dt_min: 1e-12,
-        dt_max: 1.0,
-    };
+    let cfg = SpectralConfig::new(n, l, scheme, dt, tol);
     let start = Instant::now();
     let mut st = SpectralStepper::new(model, cfg, &init).expect("stepper");
     while st.t() < 3.0 {

@@ -7,4 +7,5 @@ mod conservation;
 mod convergence;
 mod linear_growth;
 mod linear_theory;
+mod models;
 mod scenes;

@@ -33,16 +33,7 @@ pub fn mixture(p: MixtureParams) -> Arc<dyn Model> {
 }
 
 pub fn config(n: usize, l: f64, scheme: Scheme, dt: f64, tol: Option<f64>) -> SpectralConfig {
-    SpectralConfig {
-        n,
-        l,
-        dealias: 2.0,
-        scheme,
-        dt,
-        tol,
-        dt_min: 1e-12,
-        dt_max: 1.0,
-    }
+    SpectralConfig::new(n, l, scheme, dt, tol)
 }
 
 /// Homogeneous steady state plus `Σ amp cos(2π n x / L + phase)` on φ.

@@ -82,7 +82,7 @@ impl Detector {
         let Some(last) = self.samples.last().copied() else {
             return;
         };
-        self.fitted_at = last.value;
+        self.fitted_at = last.height();
         self.steps_since_fit = 0;
         let t = last.t;
         let diverging = est.filter(|e| {
@@ -95,10 +95,10 @@ impl Detector {
             self.est = Some(e);
             if !self.suspected {
                 self.suspected = true;
-                self.suspected_value = last.value;
+                self.suspected_value = last.height();
                 self.detected_at.get_or_insert(t);
             }
-        } else if self.suspected && last.value < 0.5 * self.suspected_value {
+        } else if self.suspected && last.height() < 0.5 * self.suspected_value {
             // the peak relaxed: it was not a singularity after all
             self.suspected = false;
         }
@@ -147,6 +147,7 @@ impl Observer for Detector {
         self.samples.push(Sample {
             t: view.t,
             value: pk.value,
+            base: pk.mean,
             x: pk.x,
             width: pk.width,
         });

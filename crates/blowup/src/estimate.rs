@@ -10,13 +10,16 @@ pub struct Sample {
     pub t: f64,
     /// peak value (φ_max)
     pub value: f64,
+    /// the background the peak stands on (the field's mean); the fits use `value − base`
+    pub base: f64,
     /// peak position
     pub x: f64,
     /// full width at half maximum (NaN if undefined)
     pub width: f64,
 }
 
-/// Estimated singularity `u_max ≈ A (t0 − t)^(−p)`, width `∝ (t0 − t)^r`, at `x0`.
+/// Estimated singularity `u_max − ū ≈ A (t0 − t)^(−p)` (the peak's height above the field's
+/// mean ū, which is φ_max itself for a field of zero mean), width `∝ (t0 − t)^r`, at `x0`.
 ///
 /// Errors combine the statistical standard error of the fit with the change of the estimate
 /// when only the later half of the window (the upper half of its rise, in ln u_max) is used:
@@ -57,6 +60,13 @@ pub struct Estimate {
     pub growth: f64,
 }
 
+impl Sample {
+    /// Height of the peak above the background.
+    pub fn height(&self) -> f64 {
+        self.value - self.base
+    }
+}
+
 /// Start index of the fit window: the samples since the peak value last stood below
 /// `v_last / factor` (the last factor-`factor` rise).
 pub fn window_start(v: &[f64], factor: f64) -> usize {
@@ -93,12 +103,12 @@ pub fn estimate(
     max_points: usize,
     period: Option<f64>,
 ) -> Option<Estimate> {
-    let v: Vec<f64> = samples.iter().map(|s| s.value).collect();
+    let v: Vec<f64> = samples.iter().map(Sample::height).collect();
     let lo = window_start(&v, factor);
     let fit_from = |lo: usize| {
         let idx = thin(lo, samples.len(), max_points.max(8));
         let t: Vec<f64> = idx.iter().map(|&i| samples[i].t).collect();
-        let y: Vec<f64> = idx.iter().map(|&i| samples[i].value).collect();
+        let y: Vec<f64> = idx.iter().map(|&i| samples[i].height()).collect();
         fit::power_law(&t, &y).map(|f| (f, idx, t, y))
     };
     let mut first = fit_from(lo)?;
@@ -139,7 +149,7 @@ pub fn estimate(
         let (lx, lw): (Vec<f64>, Vec<f64>) = idx
             .iter()
             .map(|&i| samples[i])
-            .filter(|s| s.width.is_finite() && s.width > 0.0 && s.t < t0 && keep(s.value))
+            .filter(|s| s.width.is_finite() && s.width > 0.0 && s.t < t0 && keep(s.height()))
             .map(|s| ((t0 - s.t).ln(), s.width.ln()))
             .unzip();
         let n = lx.len();
@@ -157,7 +167,7 @@ pub fn estimate(
     let xs: Vec<f64> = idx
         .iter()
         .map(|&i| samples[i])
-        .filter(|s| s.value >= mid && s.x.is_finite())
+        .filter(|s| s.height() >= mid && s.x.is_finite())
         .map(|s| wrap(s.x - last.x, period))
         .collect();
     let xm = xs.iter().sum::<f64>() / xs.len().max(1) as f64;

@@ -65,7 +65,8 @@ impl Default for BlowupConfig {
     }
 }
 
-/// The self-similar collapse of snapshots: `u (t0 − t)^p` against `ξ = (x − x0)/(t0 − t)^r`.
+/// The self-similar collapse of snapshots: `(u − ū)(t0 − t)^p` against
+/// `ξ = (x − x0)/(t0 − t)^r` (ū the snapshot's mean).
 pub struct Collapse {
     /// snapshot times used
     pub t: Vec<f64>,
@@ -96,6 +97,7 @@ pub fn collapse(
             continue;
         }
         let tau = e.t0 - tk;
+        let mean = fields[k].iter().sum::<f64>() / fields[k].len().max(1) as f64;
         let mut pts: Vec<(f64, f64)> = x
             .iter()
             .zip(&fields[k])
@@ -104,7 +106,7 @@ pub fn collapse(
                 if let Some(l) = period {
                     d = (d + 0.5 * l).rem_euclid(l) - 0.5 * l;
                 }
-                (d / tau.powf(r), u * tau.powf(e.p))
+                (d / tau.powf(r), (u - mean) * tau.powf(e.p))
             })
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));

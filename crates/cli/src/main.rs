@@ -193,6 +193,7 @@ fn run(
     }
     opts.interrupt = Some(flag);
     let t_end = prepared.scene.t_end;
+    let prepared_fields: Vec<&'static str> = prepared.scene.model.field_names().to_vec();
     let bar = ProgressBar::new(1000);
     if std::io::stderr().is_terminal() {
         bar.set_style(
@@ -214,15 +215,26 @@ fn run(
     if plot {
         kymographs(&out).context("plotting failed")?;
     }
+    // the last density's maximum (phi for mixtures, rho for single species) and eps_min
+    let last = prepared_fields.last().copied().unwrap_or("phi");
+    let mut extrema = format!(
+        "{last}_max = {:.6}",
+        summary
+            .last_state
+            .get(&format!("{last}_max"))
+            .copied()
+            .unwrap_or(f64::NAN)
+    );
+    if let Some(e) = summary.last_state.get("eps_min") {
+        extrema.push_str(&format!(", eps_min = {e:.6}"));
+    }
     println!(
-        "{}: status {} at t = {:.6} of {t_end} ({} steps, {:.3} s); phi_max = {:.6}, eps_min = {:.6}; wrote {}",
+        "{}: status {} at t = {:.6} of {t_end} ({} steps, {:.3} s); {extrema}; wrote {}",
         out.display(),
         summary.status,
         summary.t_final,
         summary.steps,
         summary.wall_seconds,
-        summary.phi_max,
-        summary.eps_min,
         out.join("run.h5").display()
     );
     for w in &summary.warnings {
@@ -333,9 +345,7 @@ fn linear_cmd(
         .max(modes.last().copied().unwrap_or(1.0));
     let eps = linear::exceptional_points(&*model, qscan * 1e-4, qscan, 4000);
     let wp = &report.well_posedness;
-    let mixture = match &scene.model {
-        stresslet_scene::ModelSpec::Mixture(p) => stresslet_model::Mixture::new(p.clone()).ok(),
-    };
+    let summary_numbers = model.linear_summary();
     let n_fastest = (report.q_fastest * scene.l / (2.0 * std::f64::consts::PI)).round() as usize;
     if let Some(path) = plot {
         let re: Vec<f64> = lam.iter().map(|z| z.re).collect();
@@ -367,13 +377,17 @@ fn linear_cmd(
             "well_posed": wp.well_posed,
             "well_posedness": wp.reason,
             "a_inf_eigenvalues": wp.a_inf_eigenvalues.iter().map(|z| c2(*z)).collect::<Vec<_>>(),
-            "q_star_c": mixture.as_ref().map(|m| m.q_star_c()),
-            "segregation_band_upper": mixture.as_ref().map(|m| m.segregation_band_upper()),
             "exceptional_points": eps,
             "q": q,
             "re": lam.iter().map(|z| z.re).collect::<Vec<_>>(),
             "im": lam.iter().map(|z| z.im).collect::<Vec<_>>(),
         });
+        let mut v = v;
+        if let Some(obj) = v.as_object_mut() {
+            for (k, x, _) in &summary_numbers {
+                obj.insert(k.to_string(), serde_json::json!(x));
+            }
+        }
         println!("{}", serde_json::to_string(&v)?);
         return Ok(ExitCode::SUCCESS);
     }
@@ -395,12 +409,8 @@ fn linear_cmd(
         "fastest mode: n = {n_fastest}, q = {:.6}, lambda = {:.6e} {:+.6e}i\n",
         report.q_fastest, report.lambda_fastest.re, report.lambda_fastest.im
     ));
-    if let Some(m) = &mixture {
-        s.push_str(&format!(
-            "q*_c = (k1/D)^(1/4) = {:.6}; segregation band (symmetric case): 0 < Bt0 < {:.6}\n",
-            m.q_star_c(),
-            m.segregation_band_upper()
-        ));
+    for (_, x, meaning) in &summary_numbers {
+        s.push_str(&format!("{meaning}: {x:.6}\n"));
     }
     s.push_str(&format!("well-posedness: {}\n", wp.reason));
     if !wp.well_posed {

@@ -117,8 +117,9 @@ fn diverging(v: f64) -> RGBColor {
     }
 }
 
-/// Kymograph of a field: x horizontally, t vertically (upwards), colour centred on the mean,
-/// with a colour bar.
+/// Kymograph of a field: x horizontally, t vertically (upwards), colour centred on the mean
+/// and scaled to the 99.5th percentile of the deviation (a singular spike saturates instead of
+/// washing out the pattern), with a colour bar.
 ///
 /// # Errors
 /// [`IoError::Plot`] if drawing or encoding fails.
@@ -147,7 +148,21 @@ pub fn kymograph(
         cnt += 1;
     }
     let mean = if cnt > 0 { sum / cnt as f64 } else { 0.0 };
-    let half = (hi - mean).abs().max((mean - lo).abs()).max(1e-12);
+    // colour range: the 99.5th percentile of |u − mean|, so one singular spike does not wash
+    // out the pattern (values beyond saturate)
+    let mut dev: Vec<f64> = field
+        .iter()
+        .flatten()
+        .filter(|v| v.is_finite())
+        .map(|v| (v - mean).abs())
+        .collect();
+    let half = if dev.is_empty() {
+        (hi - mean).abs().max((mean - lo).abs())
+    } else {
+        let k = ((dev.len() - 1) as f64 * 0.995) as usize;
+        *dev.select_nth_unstable_by(k, f64::total_cmp).1
+    }
+    .max(1e-12);
     let mut chart = ChartBuilder::on(&main)
         .caption(title, ("sans-serif", 22))
         .margin(12)

@@ -32,6 +32,9 @@ pub struct Summary {
     pub mass_phi: f64,
     /// Snapshots written.
     pub snapshots: usize,
+    /// `<field>_max`, `<field>_min` and `mass_<field>` of the last good state, for every field
+    /// of the model (the four keys above are the mixture's, null where a model lacks them).
+    pub last_state: std::collections::BTreeMap<String, f64>,
     /// Where and when the state first went bad, for `diverged` runs.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub diverged_at: Option<serde_json::Value>,

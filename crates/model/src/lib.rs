@@ -8,6 +8,9 @@
 //! | model | name | fields | MODEL.md |
 //! |---|---|---|---|
 //! | [`Mixture`] | `"mixture"` | ε, ρ, φ | M1, binary mixture on an elastomer |
+//! | [`Single`] | `"single"` | ε, ρ | M2, one species on an elastomer |
+//! | [`Fluid`] | `"fluid"` | ρ | M3, one species in a fluid |
+//! | [`Wetting`] | `"wetting"` | ε, ρ, φ | M4, M1 with a wetting wall at x = 0 (closed box) |
 //!
 //! Conventions: periodic x ∈ [0, L); the mesh velocity solves `(1 − η∂xx) v = ∂x σ`; strain
 //! obeys `ε_t = ∂x v`; every density obeys `c_t = −∂x(c v) + D c_xx + s(ε, ρ, φ, x)`.
@@ -18,13 +21,17 @@ pub mod linear;
 pub mod mixture;
 pub mod model;
 pub mod observer;
+pub mod single;
 pub mod stepper;
+pub mod wetting;
 
 pub use linear::{LinearReport, Phase, WellPosedness};
 pub use mixture::{Mixture, MixtureParams, Unbinding};
 pub use model::{Mat3, Model, RateViolation};
 pub use observer::{Control, Observer, StepView};
+pub use single::{ActiveStress, Fluid, FluidParams, Single, SingleParams};
 pub use stepper::{StepError, StepReport, StepStats, Stepper};
+pub use wetting::{Wetting, WettingParams};
 
 /// Errors raised while building a model from parameters.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]

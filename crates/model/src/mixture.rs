@@ -201,6 +201,11 @@ impl Mixture {
             + 2.0 * (p.zeta_rel / p.k1) * (p.k4 / p.k1)
     }
 
+    /// `C/A`.
+    pub fn c_over_a(&self) -> f64 {
+        self.c
+    }
+
     /// Travelling-wave wave vector `q*_c = (k1/D)^(1/4)`.
     pub fn q_star_c(&self) -> f64 {
         (self.p.k1 / self.p.D).powf(0.25)
@@ -321,6 +326,25 @@ impl Model for Mixture {
             m[2][2] -= p.k1;
         }
         m
+    }
+
+    fn linear_summary(&self) -> Vec<(&'static str, f64, &'static str)> {
+        let mut v = vec![(
+            "segregation_band_upper",
+            self.segregation_band_upper(),
+            "segregation band (symmetric case): 0 < Bt0 < this",
+        )];
+        if self.p.D > 0.0 && self.p.k1 > 0.0 {
+            v.insert(
+                0,
+                (
+                    "q_star_c",
+                    self.q_star_c(),
+                    "q*_c = (k1/D)^(1/4), the travelling-wave wave vector",
+                ),
+            );
+        }
+        v
     }
 
     fn oscillation_band(&self) -> Option<f64> {

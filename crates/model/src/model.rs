@@ -54,6 +54,11 @@ pub trait Model: Send + Sync {
     fn oscillation_band(&self) -> Option<f64> {
         None
     }
+    /// Named numbers of the model's linear theory worth printing next to the dispersion curve
+    /// (band edges, critical wave vectors), each with a one-line meaning.
+    fn linear_summary(&self) -> Vec<(&'static str, f64, &'static str)> {
+        vec![]
+    }
     /// The most negative physical rate on the grid, if any rate is negative.
     fn rate_check(&self, fields: &[&[f64]]) -> Option<RateViolation>;
 }

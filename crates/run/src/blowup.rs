@@ -11,7 +11,7 @@ use stresslet_io::{plot, read_run, write_json_atomic, write_tables, IoError};
 pub struct BlowupOptions {
     /// The field whose peak is analysed (default: the scene's `blowup.field`, else the last).
     pub field: Option<String>,
-    /// Fit only samples whose peak value lies in `[lo, hi]` (default: the last
+    /// Fit only samples whose peak height above the mean lies in `[lo, hi]` (default: the last
     /// factor-`window` rise, as the online detector does).
     pub range: Option<(f64, f64)>,
     /// Window factor (default: the scene's `blowup.window`).
@@ -53,7 +53,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
     let data = read_run(run)?;
     let scene = stresslet_scene::parse(&data.scene, &run.display().to_string(), "run", &[]).ok();
     let cfg = scene.as_ref().map(|s| s.blowup.clone()).unwrap_or_default();
-    let period = scene.as_ref().map(|s| s.l);
+    let period = scene.as_ref().filter(|s| !s.walls).map(|s| s.l);
     let field = opts
         .field
         .clone()
@@ -80,10 +80,13 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
         data.diagnostic(&format!("{field}_max")),
     ) {
         let xs = data.diagnostic(&format!("x_{field}_max"));
+        let mass = data.diagnostic(&format!("mass_{field}"));
+        let l = period.unwrap_or_else(|| data.x.len() as f64 * (data.x[1] - data.x[0]));
         for i in 0..t.len().min(v.len()) {
             samples.push(Sample {
                 t: t[i],
                 value: v[i],
+                base: mass.map_or(0.0, |m| m[i] / l),
                 x: xs.map_or(f64::NAN, |xs| xs[i]),
                 width: f64::NAN,
             });
@@ -94,6 +97,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
             samples.push(Sample {
                 t: tk,
                 value: pk.value,
+                base: pk.mean,
                 x: pk.x,
                 width: pk.width,
             });
@@ -110,7 +114,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
             samples
                 .iter()
                 .copied()
-                .filter(|s| s.value >= lo && s.value <= hi)
+                .filter(|s| s.height() >= lo && s.height() <= hi)
                 .collect::<Vec<_>>(),
             f64::INFINITY,
         ),
@@ -149,7 +153,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
         period,
     );
     let tau: Vec<f64> = samples.iter().map(|s| e.t0 - s.t).collect();
-    let vals: Vec<f64> = samples.iter().map(|s| s.value).collect();
+    let vals: Vec<f64> = samples.iter().map(Sample::height).collect();
     let ts: Vec<f64> = samples.iter().map(|s| s.t).collect();
     let fitted: Vec<f64> = samples
         .iter()
@@ -223,7 +227,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
         (e.a, e.p, e.t0 - e.t_last, e.t0 - e.t_first),
         (
             &format!("ξ = (x − x0)/(t0 − t)^{r:.3}"),
-            &format!("{field} · (t0 − t)^{:.3}", e.p),
+            &format!("({field} − mean) · (t0 − t)^{:.3}", e.p),
         ),
         &format!(
             "{field}: t0 = {:.4} ± {:.1e}, x0 = {:.3}, p = {:.3} ± {:.3}, r = {:.3} ± {:.3}",

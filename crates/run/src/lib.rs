@@ -97,6 +97,7 @@ pub fn build_stepper(
                 tol: scene.tol,
                 dt_min: scene.dt_min,
                 dt_max: scene.dt_max,
+                walls: scene.walls,
             };
             let st = SpectralStepper::new(model, cfg, fields).map_err(|e| RunError::Initial {
                 key: "initial".into(),
@@ -127,9 +128,7 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
         warnings.push(serde_json::json!({"kind": "ill_posed", "message": wp.reason}));
     }
     let names = model.field_names();
-    let x: Vec<f64> = (0..scene.n)
-        .map(|j| j as f64 * scene.l / scene.n as f64)
-        .collect();
+    let x = scene.grid();
     let fields = match &scene.initial {
         Initial::File { path, index } => {
             let snap =
@@ -149,7 +148,10 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
                     ),
                 });
             }
-            let l_file = snap.x.get(1).map_or(0.0, |dx| dx * scene.n as f64);
+            let l_file = snap
+                .x
+                .get(1)
+                .map_or(0.0, |x1| (x1 - snap.x[0]) * scene.n as f64);
             if (l_file - scene.l).abs() > 1e-9 * scene.l {
                 return Err(RunError::Initial {
                     key: "initial.path".into(),
@@ -382,6 +384,21 @@ impl Prepared {
             mass_rho: last.2,
             mass_phi: last.3,
             snapshots: writer.snapshots(),
+            last_state: names
+                .iter()
+                .enumerate()
+                .flat_map(|(i, n)| {
+                    let f = &fields[i];
+                    let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    let lo = f.iter().copied().fold(f64::INFINITY, f64::min);
+                    let mass = st.integrals().get(i).copied().unwrap_or(f64::NAN);
+                    [
+                        (format!("{n}_max"), hi),
+                        (format!("{n}_min"), lo),
+                        (format!("mass_{n}"), mass),
+                    ]
+                })
+                .collect(),
             diverged_at,
             warnings,
             reports: opts.observers.iter().filter_map(|o| o.report()).collect(),

@@ -10,6 +10,10 @@ const SCENES: &[(&str, &str)] = &[
     ("s3", include_str!("../../../configs/scenes/s3.toml")),
     ("s4", include_str!("../../../configs/scenes/s4.toml")),
     ("s5", include_str!("../../../configs/scenes/s5.toml")),
+    ("s6", include_str!("../../../configs/scenes/s6.toml")),
+    ("s7", include_str!("../../../configs/scenes/s7.toml")),
+    ("s8", include_str!("../../../configs/scenes/s8.toml")),
+    ("s9", include_str!("../../../configs/scenes/s9.toml")),
 ];
 
 /// The text of a bundled scene.

@@ -19,7 +19,10 @@ use section::Section;
 use std::path::Path;
 use std::sync::Arc;
 use stresslet_blowup::BlowupConfig;
-use stresslet_model::{Mixture, MixtureParams, Model, Unbinding};
+use stresslet_model::{
+    ActiveStress, Fluid, FluidParams, Mixture, MixtureParams, Model, Single, SingleParams,
+    Unbinding, Wetting, WettingParams,
+};
 
 /// Errors reading or validating a scene. All are the user's to fix (exit code 2).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -79,8 +82,43 @@ pub enum SchemeName {
 /// The model a scene names, with its parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ModelSpec {
-    /// M1.
+    /// M1, `model = "mixture"`.
     Mixture(MixtureParams),
+    /// M2, `model = "single"`.
+    Single(SingleParams),
+    /// M3, `model = "fluid"`.
+    Fluid(FluidParams),
+    /// M4, `model = "wetting"`.
+    Wetting(WettingParams),
+}
+
+/// The models a scene can name, with their field names.
+pub const MODELS: &[(&str, &[&str])] = &[
+    ("mixture", &["eps", "rho", "phi"]),
+    ("single", &["eps", "rho"]),
+    ("fluid", &["rho"]),
+    ("wetting", &["eps", "rho", "phi"]),
+];
+
+impl ModelSpec {
+    /// The scene's `model` name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ModelSpec::Mixture(_) => "mixture",
+            ModelSpec::Single(_) => "single",
+            ModelSpec::Fluid(_) => "fluid",
+            ModelSpec::Wetting(_) => "wetting",
+        }
+    }
+
+    /// Field names in storage order.
+    pub fn field_names(&self) -> &'static [&'static str] {
+        let name = self.name();
+        MODELS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map_or(&[], |(_, f)| f)
+    }
 }
 
 /// A validated scene.
@@ -98,6 +136,9 @@ pub struct Scene {
     pub l: f64,
     /// `domain.n`
     pub n: usize,
+    /// `domain.boundary = "walls"`: closed walls at x = 0 and x = L (v = 0, no flux);
+    /// otherwise periodic.
+    pub walls: bool,
     /// `space.method`
     pub method: Method,
     /// `space.dealias`
@@ -139,6 +180,14 @@ const TOP_KEYS: &[&str] = &[
     "output",
     "blowup",
 ];
+
+const SINGLE_PARAMS: &[&str] = &[
+    "B", "C", "A", "D", "eta", "chi0", "chi1", "chi2", "chi3", "z1", "z2", "z3", "ku", "alpha",
+];
+
+const FLUID_PARAMS: &[&str] = &["D", "eta", "z1", "z2", "z3", "kb", "ku"];
+
+const WETTING_EXTRA: &[&str] = &["wetting", "eps_w", "x_w"];
 
 const MIXTURE_PARAMS: &[&str] = &[
     "B",
@@ -222,17 +271,53 @@ pub fn parse(
     let model_name = top.req_str("model")?;
     let allow_ill_posed = top.opt_bool("allow_ill_posed")?.unwrap_or(false);
     let mut params = top.section("params")?;
-    let model = match model_name.as_str() {
-        "mixture" => ModelSpec::Mixture(mixture_params(&mut params)?),
+    let mut model = match model_name.as_str() {
+        "mixture" => {
+            params.check_keys_for_model(MIXTURE_PARAMS, "mixture")?;
+            ModelSpec::Mixture(mixture_params(&mut params)?)
+        }
+        "single" => ModelSpec::Single(single_params(&mut params)?),
+        "fluid" => ModelSpec::Fluid(fluid_params(&mut params)?),
+        "wetting" => {
+            let allowed: Vec<&str> = MIXTURE_PARAMS
+                .iter()
+                .chain(WETTING_EXTRA)
+                .copied()
+                .collect();
+            params.check_keys_for_model(&allowed, "wetting")?;
+            let wetting = match params.opt_i64("wetting")? {
+                Some(w @ (1 | 2)) => w as u8,
+                Some(w) => {
+                    return Err(SceneError::invalid(
+                        "params.wetting",
+                        format!("{w}: must be 1 or 2 (the species that wets the wall)"),
+                    ))
+                }
+                None => {
+                    return Err(SceneError::invalid(
+                        "params.wetting",
+                        "required, missing (1 or 2)",
+                    ))
+                }
+            };
+            ModelSpec::Wetting(WettingParams {
+                mixture: mixture_params(&mut params)?,
+                wetting,
+                eps_w: params.opt_f64("eps_w")?.unwrap_or(1.0),
+                x_w: params.opt_f64("x_w")?.unwrap_or(1.0),
+                l: f64::NAN,
+            })
+        }
         other => {
+            let known: Vec<&str> = MODELS.iter().map(|m| m.0).collect();
             return Err(SceneError::invalid(
                 "model",
-                format!("\"{other}\": unknown model (known: mixture)"),
+                format!("\"{other}\": unknown model (known: {})", known.join(", ")),
             ));
         }
     };
     let domain = top.section("domain")?;
-    domain.check_keys(&["L", "n"])?;
+    domain.check_keys(&["L", "n", "boundary"])?;
     let l = domain.req_f64("L")?;
     if l <= 0.0 {
         return Err(SceneError::invalid("domain.L", format!("{l}: must be > 0")));
@@ -243,6 +328,27 @@ pub fn parse(
             "domain.n",
             format!("{n}: must be even and >= 8"),
         ));
+    }
+    let wetting = matches!(model, ModelSpec::Wetting(_));
+    let walls = match domain.opt_str("boundary")?.as_deref() {
+        None => wetting,
+        Some("walls") => true,
+        Some("periodic") if wetting => {
+            return Err(SceneError::invalid(
+                "domain.boundary",
+                "\"periodic\": model \"wetting\" has a wall at x = 0 (use \"walls\")",
+            ))
+        }
+        Some("periodic") => false,
+        Some(other) => {
+            return Err(SceneError::invalid(
+                "domain.boundary",
+                format!("\"{other}\": unknown (known: periodic, walls)"),
+            ))
+        }
+    };
+    if let ModelSpec::Wetting(w) = &mut model {
+        w.l = l;
     }
     let space = top.section("space")?;
     space.check_keys(&["method", "dealias"])?;
@@ -345,9 +451,7 @@ pub fn parse(
             format!("{dt_max}: must be > 0"),
         ));
     }
-    let field_names: &[&str] = match &model {
-        ModelSpec::Mixture(_) => &["eps", "rho", "phi"],
-    };
+    let field_names = model.field_names();
     let mut init = top.section("initial")?;
     let initial = Initial::from_section(&mut init, field_names, n, &mut notes)?;
     let blowup = blowup_config(&top.section("blowup")?, field_names)?;
@@ -358,6 +462,7 @@ pub fn parse(
         allow_ill_posed,
         l,
         n,
+        walls,
         method,
         dealias,
         t_end,
@@ -449,8 +554,45 @@ fn model_error(e: stresslet_model::ModelError) -> SceneError {
     }
 }
 
+fn active_stress(s: &Section) -> Result<ActiveStress, SceneError> {
+    Ok(ActiveStress {
+        z1: s.req_f64("z1")?,
+        z2: s.opt_f64("z2")?.unwrap_or(0.0),
+        z3: s.opt_f64("z3")?.unwrap_or(0.0),
+    })
+}
+
+fn single_params(s: &mut Section) -> Result<SingleParams, SceneError> {
+    s.check_keys_for_model(SINGLE_PARAMS, "single")?;
+    let d = SingleParams::default();
+    Ok(SingleParams {
+        B: s.req_f64("B")?,
+        eta: s.req_f64("eta")?,
+        z: active_stress(s)?,
+        ku: s.req_f64("ku")?,
+        alpha: s.req_f64("alpha")?,
+        C: s.opt_f64("C")?.unwrap_or(d.C),
+        A: s.opt_f64("A")?.unwrap_or(d.A),
+        D: s.opt_f64("D")?.unwrap_or(d.D),
+        chi0: s.opt_f64("chi0")?.unwrap_or(d.chi0),
+        chi1: s.opt_f64("chi1")?.unwrap_or(0.01),
+        chi2: s.opt_f64("chi2")?.unwrap_or(d.chi2),
+        chi3: s.opt_f64("chi3")?.unwrap_or(d.chi3),
+    })
+}
+
+fn fluid_params(s: &mut Section) -> Result<FluidParams, SceneError> {
+    s.check_keys_for_model(FLUID_PARAMS, "fluid")?;
+    Ok(FluidParams {
+        eta: s.req_f64("eta")?,
+        z: active_stress(s)?,
+        kb: s.req_f64("kb")?,
+        ku: s.req_f64("ku")?,
+        D: s.opt_f64("D")?.unwrap_or(1.0),
+    })
+}
+
 fn mixture_params(s: &mut Section) -> Result<MixtureParams, SceneError> {
-    s.check_keys_for_model(MIXTURE_PARAMS, "mixture")?;
     let d = MixtureParams::default();
     let req = |k: &str| s.req_f64(k);
     let (b, eta, za, zr, k3, k4) = (
@@ -500,17 +642,25 @@ impl Scene {
     /// # Errors
     /// [`SceneError::Invalid`] naming the parameter if the model rejects it.
     pub fn build_model(&self) -> Result<Arc<dyn Model>, SceneError> {
-        match &self.model {
-            ModelSpec::Mixture(p) => Mixture::new(p.clone())
-                .map(|m| Arc::new(m) as Arc<dyn Model>)
-                .map_err(model_error),
-        }
+        let m: Arc<dyn Model> = match &self.model {
+            ModelSpec::Mixture(p) => Arc::new(Mixture::new(p.clone()).map_err(model_error)?),
+            ModelSpec::Single(p) => Arc::new(Single::new(p.clone()).map_err(model_error)?),
+            ModelSpec::Fluid(p) => Arc::new(Fluid::new(p.clone()).map_err(model_error)?),
+            ModelSpec::Wetting(p) => Arc::new(Wetting::new(p.clone()).map_err(model_error)?),
+        };
+        Ok(m)
     }
 
     /// The model's name.
     pub fn model_name(&self) -> &'static str {
-        match self.model {
-            ModelSpec::Mixture(_) => "mixture",
-        }
+        self.model.name()
+    }
+
+    /// Grid coordinates of the output: `j L/n` (periodic) or the cell centres `(j + ½) L/n`
+    /// (walls).
+    pub fn grid(&self) -> Vec<f64> {
+        let dx = self.l / self.n as f64;
+        let off = if self.walls { 0.5 * dx } else { 0.0 };
+        (0..self.n).map(|j| off + j as f64 * dx).collect()
     }
 }

@@ -10,7 +10,7 @@ pub struct Grid {
     pub n: usize,
     /// Domain length.
     pub l: f64,
-    /// Grid coordinates `x_j = j L/n`.
+    /// Grid coordinates `x_j = x_0 + j L/n` (`x_0 = 0` unless built with an offset).
     pub x: Vec<f64>,
     /// Wave numbers `k_m = 2π m/L`, m = 0..=n/2.
     pub k: Vec<f64>,
@@ -30,6 +30,15 @@ impl Grid {
     /// # Panics
     /// If `n` is odd or below 4, or `dealias < 1` (validated earlier by the scene).
     pub fn new(n: usize, l: f64, dealias: f64) -> Self {
+        Self::with_offset(n, l, dealias, 0.0)
+    }
+
+    /// As [`Grid::new`], with grid points at `offset + j L/n` (the coefficients then describe
+    /// `u(x − offset)`; products and sources see the shifted coordinates).
+    ///
+    /// # Panics
+    /// As [`Grid::new`].
+    pub fn with_offset(n: usize, l: f64, dealias: f64, offset: f64) -> Self {
         assert!(
             n >= 4 && n.is_multiple_of(2),
             "Grid: n = {n} must be even and >= 4"
@@ -43,12 +52,12 @@ impl Grid {
         Grid {
             n,
             l,
-            x: (0..n).map(|j| j as f64 * dx).collect(),
+            x: (0..n).map(|j| offset + j as f64 * dx).collect(),
             k: (0..=n / 2)
                 .map(|j| 2.0 * std::f64::consts::PI * j as f64 / l)
                 .collect(),
             m,
-            x_fine: (0..m).map(|j| j as f64 * dxf).collect(),
+            x_fine: (0..m).map(|j| offset + j as f64 * dxf).collect(),
             r2c_n: planner.plan_fft_forward(n),
             c2r_n: planner.plan_fft_inverse(n),
             r2c_m: planner.plan_fft_forward(m),

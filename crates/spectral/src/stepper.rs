@@ -55,6 +55,10 @@ pub struct SpectralConfig {
     pub dt_min: f64,
     /// Largest step an adaptive run takes.
     pub dt_max: f64,
+    /// Closed walls at x = 0 and x = L (v = 0, no flux): solved as the mirror-even extension
+    /// on a periodic box of length 2L with 2n points at the cell centres `(j + ½) L/n`
+    /// (MODEL.md, M4). Otherwise periodic on `j L/n`.
+    pub walls: bool,
 }
 
 impl SpectralConfig {
@@ -70,6 +74,7 @@ impl SpectralConfig {
             tol,
             dt_min: 1e-12,
             dt_max: 1.0,
+            walls: false,
         }
     }
 }
@@ -122,6 +127,10 @@ pub struct SpectralStepper {
     n_cur: Vec<C>,
     h_prev: Option<f64>,
     phys: Vec<f64>,
+    /// output grid (the physical half with walls)
+    x_out: Vec<f64>,
+    /// e^{−i k_m x_0}: with walls, a mirror-even field has real `c_m e^{−i k_m x_0}`
+    mirror_phase: Option<Vec<C>>,
 }
 
 impl SpectralStepper {
@@ -134,11 +143,17 @@ impl SpectralStepper {
         cfg: SpectralConfig,
         initial: &[Vec<f64>],
     ) -> Result<Self, SpectralError> {
-        let grid = Grid::new(cfg.n, cfg.l, cfg.dealias);
+        let (ng, lg, off) = if cfg.walls {
+            (2 * cfg.n, 2.0 * cfg.l, 0.5 * cfg.l / cfg.n as f64)
+        } else {
+            (cfg.n, cfg.l, 0.0)
+        };
+        let grid = Grid::with_offset(ng, lg, cfg.dealias, off);
         let names = model.field_names();
         let nf = model.n_fields();
         let nk = grid.nk();
         let mut y = vec![ZERO; nf * nk];
+        let mut ext = vec![0.0; ng];
         for (f, name) in names.iter().enumerate() {
             let u = initial.get(f).map(Vec::as_slice).unwrap_or(&[]);
             if u.len() != cfg.n {
@@ -154,8 +169,19 @@ impl SpectralStepper {
                     x: grid.x[j],
                 });
             }
-            grid.forward(u, &mut y[f * nk..(f + 1) * nk]);
+            // with walls every field (ε, densities) is mirror-even: u(2L − x) = u(x)
+            for j in 0..ng {
+                ext[j] = if j < cfg.n { u[j] } else { u[ng - 1 - j] };
+            }
+            grid.forward(&ext, &mut y[f * nk..(f + 1) * nk]);
         }
+        let x_out = grid.x[..cfg.n].to_vec();
+        let mirror_phase = cfg.walls.then(|| {
+            grid.k
+                .iter()
+                .map(|&k| C::from_polar(1.0, -k * off))
+                .collect()
+        });
         let size = nf * nk;
         let rhs = Rhs::new(model, grid);
         Ok(SpectralStepper {
@@ -178,6 +204,8 @@ impl SpectralStepper {
             n_cur: vec![ZERO; size],
             h_prev: None,
             phys: vec![0.0; rhs.grid.n],
+            x_out,
+            mirror_phase,
             rhs,
         })
     }
@@ -371,10 +399,16 @@ impl SpectralStepper {
                     .max_by(|a, b| (a.1 - mean).abs().total_cmp(&(b.1 - mean).abs()))
                     .map_or(0, |(i, _)| i);
             }
+            let n = self.x_out.len();
+            let j = if j >= n {
+                (u.len() - 1 - j).min(n - 1)
+            } else {
+                j
+            };
             self.phys = u;
             return StepError::NonFinite {
                 t,
-                x: self.rhs.grid.x[j],
+                x: self.x_out[j],
                 field: names[f],
             };
         }
@@ -385,8 +419,24 @@ impl SpectralStepper {
         }
     }
 
+    /// With walls, projects the state onto mirror-even fields (removes the round-off that
+    /// would otherwise seed asymmetric modes).
+    fn symmetrize(&mut self) {
+        let Some(ph) = &self.mirror_phase else {
+            return;
+        };
+        let nk = self.rhs.nk;
+        for f in 0..self.rhs.nf {
+            for (c, p) in self.y[f * nk..(f + 1) * nk].iter_mut().zip(ph) {
+                let a = (*c * p).re;
+                *c = C::new(a, 0.0) * p.conj();
+            }
+        }
+    }
+
     fn accept(&mut self, t_new: f64) {
         std::mem::swap(&mut self.y, &mut self.ynew);
+        self.symmetrize();
         self.t = t_new;
         self.n1_valid = false;
         self.stats.accepted += 1;
@@ -413,7 +463,7 @@ impl Stepper for SpectralStepper {
     }
 
     fn x(&self) -> &[f64] {
-        &self.rhs.grid.x
+        &self.x_out
     }
 
     fn model(&self) -> &dyn Model {
@@ -447,6 +497,7 @@ impl Stepper for SpectralStepper {
                 std::mem::swap(&mut self.n_prev, &mut self.n_cur);
                 // y_prev now holds the old state; move ynew into y
                 std::mem::swap(&mut self.y, &mut self.ynew);
+                self.symmetrize();
                 self.t = if clipped { t_stop } else { t0 + h };
                 self.h_prev = Some(h);
                 self.stats.accepted += 1;
@@ -464,10 +515,16 @@ impl Stepper for SpectralStepper {
     fn fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
         let (nf, nk, n) = (self.rhs.nf, self.rhs.nk, self.rhs.grid.n);
         out.resize_with(nf, Vec::new);
+        let mut full = std::mem::take(&mut self.phys);
+        full.resize(n, 0.0);
         for (f, o) in out.iter_mut().enumerate() {
-            o.resize(n, 0.0);
-            self.rhs.grid.inverse(&self.y[f * nk..(f + 1) * nk], o);
+            self.rhs
+                .grid
+                .inverse(&self.y[f * nk..(f + 1) * nk], &mut full);
+            o.clear();
+            o.extend_from_slice(&full[..self.x_out.len()]);
         }
+        self.phys = full;
     }
 
     fn stats(&self) -> StepStats {
@@ -477,7 +534,7 @@ impl Stepper for SpectralStepper {
     fn integrals(&self) -> Vec<f64> {
         let nk = self.rhs.nk;
         (0..self.rhs.nf)
-            .map(|f| self.y[f * nk].re * self.rhs.grid.l)
+            .map(|f| self.y[f * nk].re * self.cfg.l)
             .collect()
     }
 
