@@ -6,7 +6,8 @@
 //!   `c_m = FFT(u)/N`, m = 0..N/2 with the Nyquist coefficient kept at zero. Products are
 //!   evaluated on a grid padded by `dealias` (2 by default: quadratic and cubic terms exactly
 //!   de-aliased) and truncated back. `(1 − η∂xx) v = ∂x σ` is inverted exactly per mode.
-//! * **Time**: the per-mode linearisation M(q) of the model (3×3, it couples the fields; with
+//! * **Time** (the schemes live in `stresslet-imex`, shared with the finite-volume stepper):
+//!   the per-mode linearisation M(q) of the model (3×3, it couples the fields; with
 //!   η = 0 the elastic and active terms are stiff, ∝ q²) is treated implicitly, the remainder
 //!   explicitly:
 //!   - [`Scheme::Ark4`] — ARK4(3)6L[2]SA (Kennedy & Carpenter, Appl. Numer. Math. 44, 2003),
@@ -18,11 +19,9 @@
 //! Parallelism: none inside a stepper (`Par::Seq`); sweeps parallelise over runs.
 #![allow(non_snake_case)]
 
-mod ark;
 mod grid;
-mod mat;
 mod rhs;
 mod stepper;
 
 pub use grid::Grid;
-pub use stepper::{Scheme, SpectralConfig, SpectralError, SpectralStepper};
+pub use stepper::{Pseudospectral, Scheme, SpectralConfig, SpectralError, SpectralStepper};

@@ -2,7 +2,6 @@
 //! kernels on the padded grid, and its explicit part N(Y) = F(Y) − L Y.
 
 use crate::grid::Grid;
-use crate::mat;
 use num_complex::Complex64 as C;
 use std::sync::Arc;
 use stresslet_model::{Mat3, Model};
@@ -159,13 +158,6 @@ impl Rhs {
             for (f, lyf) in ly.iter().enumerate().take(nf) {
                 out[f * nk + m] -= *lyf;
             }
-        }
-    }
-
-    /// `out = L y` per mode.
-    pub fn implicit(&self, y: &[C], out: &mut [C]) {
-        for m in 0..self.nk {
-            mat::apply(&self.lin[m], self.nf, y, self.nk, m, out);
         }
     }
 }

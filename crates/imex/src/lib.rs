@@ -1,0 +1,23 @@
+//! # stresslet-imex
+//!
+//! The time integrators shared by the spectral and finite-volume steppers. A discretisation
+//! ([`Discretization`]) stores its state as Fourier coefficients of its grid values (field-major,
+//! `nk` per field), provides the per-mode linear operator `L(k)` (the model's M(q) with the
+//! discretisation's own symbols) and the explicit remainder `N(Y) = F(Y) − L Y`. The
+//! [`ImexStepper`] treats `L` implicitly (an exact 3×3 solve per mode) and `N` explicitly:
+//!
+//! - [`Scheme::Ark4`] — ARK4(3)6L[2]SA (Kennedy & Carpenter, Appl. Numer. Math. 44, 2003),
+//!   L-stable ESDIRK + ERK, 4th order with an embedded 3rd-order estimate; adaptive under a
+//!   tolerance with a PI controller, or fixed step.
+//! - [`Scheme::Sbdf2`] — IMEX SBDF2 in its variable-step form (output times are hit exactly),
+//!   SBDF1 first step.
+//!
+//! A discretisation may cap the step (an advective CFL bound) and veto a step (positivity);
+//! a vetoed or non-finite step is retried smaller. The state after an error is the last good one.
+#![allow(non_snake_case)]
+
+mod ark;
+pub mod mat;
+mod stepper;
+
+pub use stepper::{Discretization, ImexStepper, Scheme, TimeConfig};
