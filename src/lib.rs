@@ -6,6 +6,8 @@
 //! See the README for the command line and the scene-file reference.
 
 pub use stresslet_blowup as blowup;
+pub use stresslet_fv as fv;
+pub use stresslet_imex as imex;
 pub use stresslet_io as io;
 pub use stresslet_model as model;
 pub use stresslet_run as run;

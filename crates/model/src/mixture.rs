@@ -347,6 +347,15 @@ impl Model for Mixture {
         v
     }
 
+    fn species(&self) -> Vec<Vec<f64>> {
+        vec![vec![1.0, 1.0], vec![1.0, -1.0]]
+    }
+
+    fn keeps_species_positive(&self, f: &[&[f64]]) -> bool {
+        !self.p.turnover
+            || (self.p.kb_rel.abs() <= 1.0 && f[0].iter().all(|&e| 1.0 - self.c * e >= 0.0))
+    }
+
     fn oscillation_band(&self) -> Option<f64> {
         (self.p.D > 0.0 && self.p.k1 > 0.0).then(|| self.q_star_c())
     }

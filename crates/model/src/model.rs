@@ -59,6 +59,20 @@ pub trait Model: Send + Sync {
     fn linear_summary(&self) -> Vec<(&'static str, f64, &'static str)> {
         vec![]
     }
+    /// The species densities as linear combinations of the density fields (rows over the
+    /// densities): each must stay non-negative. Default: each density itself. The mixture's
+    /// species are ρ1 = ρ + φ and ρ2 = ρ − φ.
+    fn species(&self) -> Vec<Vec<f64>> {
+        let nd = self.n_fields() - usize::from(self.has_strain());
+        (0..nd)
+            .map(|i| (0..nd).map(|j| f64::from(u8::from(i == j))).collect())
+            .collect()
+    }
+    /// Whether the exact dynamics keeps the species non-negative from this state (binding
+    /// rates non-negative everywhere); when it does not, positivity is not enforced.
+    fn keeps_species_positive(&self, _fields: &[&[f64]]) -> bool {
+        true
+    }
     /// The most negative physical rate on the grid, if any rate is negative.
     fn rate_check(&self, fields: &[&[f64]]) -> Option<RateViolation>;
 }

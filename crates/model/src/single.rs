@@ -235,6 +235,9 @@ impl Model for Single {
     fn bt0(&self) -> Option<f64> {
         Some(self.bt0_value())
     }
+    fn keeps_species_positive(&self, f: &[&[f64]]) -> bool {
+        f[0].iter().all(|&e| 1.0 - self.c * e >= 0.0)
+    }
     fn linear_summary(&self) -> Vec<(&'static str, f64, &'static str)> {
         vec![(
             "segregation_band_upper",

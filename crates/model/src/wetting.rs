@@ -142,6 +142,12 @@ impl Model for Wetting {
     fn linear_summary(&self) -> Vec<(&'static str, f64, &'static str)> {
         self.m.linear_summary()
     }
+    fn species(&self) -> Vec<Vec<f64>> {
+        self.m.species()
+    }
+    fn keeps_species_positive(&self, f: &[&[f64]]) -> bool {
+        self.m.keeps_species_positive(f)
+    }
     fn rate_check(&self, f: &[&[f64]]) -> Option<RateViolation> {
         self.m.rate_check(f)
     }

@@ -18,9 +18,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
+use stresslet_fv::{FvConfig, FvStepper, Limiter};
+use stresslet_imex::TimeConfig;
 use stresslet_io::{RunWriter, Summary};
 use stresslet_model::{linear, Model, StepError, Stepper};
-use stresslet_scene::{initial_fields, Initial, Method, Scene, SceneError, SchemeName};
+use stresslet_scene::{initial_fields, FvLimiter, Initial, Method, Scene, SceneError, SchemeName};
 use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
 
 /// Version written into run files.
@@ -83,26 +85,51 @@ pub fn build_stepper(
     model: Arc<dyn Model>,
     fields: &[Vec<f64>],
 ) -> Result<Box<dyn Stepper>, RunError> {
+    let scheme = match scene.scheme {
+        SchemeName::Ark4 => Scheme::Ark4,
+        SchemeName::Sbdf2 => Scheme::Sbdf2,
+    };
+    let initial_error = |e: &dyn std::fmt::Display| RunError::Initial {
+        key: "initial".into(),
+        message: e.to_string(),
+    };
     match scene.method {
         Method::Spectral => {
             let cfg = SpectralConfig {
                 n: scene.n,
                 l: scene.l,
                 dealias: scene.dealias,
-                scheme: match scene.scheme {
-                    SchemeName::Ark4 => Scheme::Ark4,
-                    SchemeName::Sbdf2 => Scheme::Sbdf2,
-                },
+                scheme,
                 dt: scene.dt,
                 tol: scene.tol,
                 dt_min: scene.dt_min,
                 dt_max: scene.dt_max,
                 walls: scene.walls,
             };
-            let st = SpectralStepper::new(model, cfg, fields).map_err(|e| RunError::Initial {
-                key: "initial".into(),
-                message: e.to_string(),
-            })?;
+            let st = SpectralStepper::new(model, cfg, fields).map_err(|e| initial_error(&e))?;
+            Ok(Box::new(st))
+        }
+        Method::Fv { limiter, cfl } => {
+            let cfg = FvConfig {
+                n: scene.n,
+                l: scene.l,
+                walls: scene.walls,
+                limiter: match limiter {
+                    FvLimiter::Minmod => Limiter::Minmod,
+                    FvLimiter::VanLeer => Limiter::VanLeer,
+                    FvLimiter::Mc => Limiter::Mc,
+                    FvLimiter::Upwind => Limiter::Upwind,
+                },
+                cfl,
+                time: TimeConfig {
+                    scheme,
+                    dt: scene.dt,
+                    tol: scene.tol,
+                    dt_min: scene.dt_min,
+                    dt_max: scene.dt_max,
+                },
+            };
+            let st = FvStepper::new(model, cfg, fields).map_err(|e| initial_error(&e))?;
             Ok(Box::new(st))
         }
     }

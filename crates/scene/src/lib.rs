@@ -64,10 +64,30 @@ impl SceneError {
 }
 
 /// Spatial method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Method {
-    /// Pseudo-spectral (periodic).
+    /// Pseudo-spectral (`space.method = "spectral"`).
     Spectral,
+    /// Finite volume (`space.method = "fv"`): `space.limiter`, `space.cfl`.
+    Fv {
+        /// `minmod`, `vanleer` (default), `mc` or `upwind`
+        limiter: FvLimiter,
+        /// largest advective Courant number (default 0.5, which keeps species positive)
+        cfl: f64,
+    },
+}
+
+/// Slope limiter of the finite-volume reconstruction, as named in the scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FvLimiter {
+    /// minmod
+    Minmod,
+    /// van Leer
+    VanLeer,
+    /// monotonised central
+    Mc,
+    /// first-order upwind
+    Upwind,
 }
 
 /// Time scheme as named in the scene.
@@ -350,20 +370,52 @@ pub fn parse(
     if let ModelSpec::Wetting(w) = &mut model {
         w.l = l;
     }
+    let mut notes = vec![];
     let space = top.section("space")?;
-    space.check_keys(&["method", "dealias"])?;
+    space.check_keys(&["method", "dealias", "limiter", "cfl"])?;
     let method = match space.opt_str("method")?.as_deref().unwrap_or("spectral") {
-        "spectral" => Method::Spectral,
+        "spectral" => {
+            for k in ["limiter", "cfl"] {
+                if space.value(k).is_some() {
+                    notes.push(format!(
+                        "{} is ignored: only space.method = \"fv\" uses it",
+                        space.key(k)
+                    ));
+                }
+            }
+            Method::Spectral
+        }
         "fv" => {
-            return Err(SceneError::invalid(
-                "space.method",
-                "\"fv\": the finite-volume stepper is not built yet (use \"spectral\")",
-            ));
+            let limiter = match space.opt_str("limiter")?.as_deref().unwrap_or("vanleer") {
+                "minmod" => FvLimiter::Minmod,
+                "vanleer" => FvLimiter::VanLeer,
+                "mc" => FvLimiter::Mc,
+                "upwind" => FvLimiter::Upwind,
+                other => {
+                    return Err(SceneError::invalid(
+                        "space.limiter",
+                        format!("\"{other}\": unknown (known: minmod, vanleer, mc, upwind)"),
+                    ))
+                }
+            };
+            let cfl = space.opt_f64("cfl")?.unwrap_or(0.5);
+            if !(cfl > 0.0 && cfl <= 1.0) {
+                return Err(SceneError::invalid(
+                    "space.cfl",
+                    format!("{cfl}: must be in (0, 1] (0.5 keeps species positive)"),
+                ));
+            }
+            if space.value("dealias").is_some() {
+                notes.push(
+                    "space.dealias is ignored: only space.method = \"spectral\" uses it".into(),
+                );
+            }
+            Method::Fv { limiter, cfl }
         }
         other => {
             return Err(SceneError::invalid(
                 "space.method",
-                format!("\"{other}\": unknown method (known: spectral)"),
+                format!("\"{other}\": unknown method (known: spectral, fv)"),
             ))
         }
     };
@@ -393,7 +445,6 @@ pub fn parse(
             ))
         }
     };
-    let mut notes = vec![];
     let dt_given = time.opt_f64("dt")?;
     let tol_given = time.opt_f64("tol")?;
     if let Some(dt) = dt_given {
@@ -656,11 +707,12 @@ impl Scene {
         self.model.name()
     }
 
-    /// Grid coordinates of the output: `j L/n` (periodic) or the cell centres `(j + ½) L/n`
-    /// (walls).
+    /// Grid coordinates of the output: `j L/n` (periodic spectral) or the cell centres
+    /// `(j + ½) L/n` (walls, or finite volumes).
     pub fn grid(&self) -> Vec<f64> {
         let dx = self.l / self.n as f64;
-        let off = if self.walls { 0.5 * dx } else { 0.0 };
+        let centred = self.walls || matches!(self.method, Method::Fv { .. });
+        let off = if centred { 0.5 * dx } else { 0.0 };
         (0..self.n).map(|j| off + j as f64 * dx).collect()
     }
 }
