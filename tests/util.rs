@@ -84,3 +84,74 @@ pub fn subsample(u: &[f64], n_to: usize) -> Vec<f64> {
     assert_eq!(stride * n_to, u.len());
     u.iter().step_by(stride).copied().collect()
 }
+
+/// A scene (bundled name or path) with overrides.
+pub fn scene(name: &str, set: &[&str]) -> stresslet::scene::Scene {
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    stresslet::scene::load(name, &set).expect("scene")
+}
+
+/// The initial fields of a scene on its own grid.
+pub fn scene_initial(sc: &stresslet::scene::Scene) -> Vec<Vec<f64>> {
+    let model = sc.build_model().expect("model");
+    stresslet::scene::initial_fields(
+        &sc.initial,
+        model.field_names(),
+        &model.steady_state(),
+        &sc.grid(),
+        sc.l,
+    )
+    .expect("initial fields")
+}
+
+/// The scene's own stepper (spectral or finite volume, as it says).
+pub fn scene_stepper(sc: &stresslet::scene::Scene) -> Box<dyn Stepper> {
+    let model = sc.build_model().expect("model");
+    stresslet::run::build_stepper(sc, model, &scene_initial(sc)).expect("stepper")
+}
+
+/// A spectral stepper for the scene (whatever its method), for reference solutions.
+pub fn spectral_for(sc: &stresslet::scene::Scene) -> SpectralStepper {
+    let mut sc = sc.clone();
+    sc.method = stresslet::scene::Method::Spectral;
+    let model = sc.build_model().expect("model");
+    let mut cfg = SpectralConfig::new(
+        sc.n,
+        sc.l,
+        match sc.scheme_name() {
+            "sbdf2" => Scheme::Sbdf2,
+            _ => Scheme::Ark4,
+        },
+        sc.dt,
+        sc.tol,
+    );
+    cfg.walls = sc.walls;
+    SpectralStepper::new(model, cfg, &scene_initial(&sc)).expect("spectral stepper")
+}
+
+/// Values of field `f` of a spectral state at arbitrary points (exact Fourier interpolation).
+pub fn spectral_at(st: &SpectralStepper, f: usize, xs: &[f64]) -> Vec<f64> {
+    let g = st.grid();
+    let c = st.coefficients(f);
+    let x0 = g.x[0];
+    let nact = g.n / 2;
+    xs.iter()
+        .map(|&x| {
+            let mut s = c[0].re;
+            for m in 1..nact {
+                s += 2.0 * (c[m] * num_complex::Complex64::from_polar(1.0, g.k[m] * (x - x0))).re;
+            }
+            s
+        })
+        .collect()
+}
+
+/// Steps any stepper to `t_end` and returns its fields.
+pub fn advance(st: &mut dyn Stepper, t_end: f64) -> Vec<Vec<f64>> {
+    while st.t() < t_end {
+        st.step(t_end).expect("step");
+    }
+    let mut out = vec![];
+    st.fields_into(&mut out);
+    out
+}

@@ -449,18 +449,20 @@ impl Discretization for FiniteVolume {
             }
         }
         self.species_of_cells();
-        let old_ok: Vec<bool> = self
-            .sp
-            .iter()
-            .map(|s| s.iter().all(|&v| v >= 0.0))
-            .collect();
+        let old_ok: Vec<bool> = self.sp.iter().map(|s| non_negative(s)).collect();
         self.load_cells(y_new);
         self.species_of_cells();
         self.sp
             .iter()
             .zip(&old_ok)
-            .all(|(s, &ok)| !ok || s.iter().all(|&v| v >= 0.0))
+            .all(|(s, &ok)| !ok || non_negative(s))
     }
+}
+
+/// Non-negative up to round-off of the transform (1e-12 of the largest value).
+fn non_negative(s: &[f64]) -> bool {
+    let scale = s.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    s.iter().all(|&v| v >= -1e-12 * scale)
 }
 
 /// Finite-volume stepper (see the crate documentation).
@@ -508,7 +510,8 @@ impl FvStepper {
         disc.load_cells(&y);
         disc.species_of_cells();
         for (k, s) in disc.sp.iter().enumerate() {
-            if let Some(j) = s.iter().position(|&v| v < 0.0) {
+            let scale = s.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if let Some(j) = s.iter().position(|&v| v < -1e-12 * scale) {
                 return Err(FvError::InitialNegative {
                     species: k + 1,
                     value: s[j],

@@ -351,6 +351,34 @@ impl Model for Mixture {
         vec![vec![1.0, 1.0], vec![1.0, -1.0]]
     }
 
+    fn principal_symbol(&self, u: &[f64]) -> Option<Mat3> {
+        if self.p.eta > 0.0 {
+            return None;
+        }
+        let p = &self.p;
+        let c = self.c;
+        let (e, rho, phi) = (u[0], u[1], u[2]);
+        let (b1, b2, b3) = (
+            -2.0 * p.chi1 * c,
+            p.chi2 * c * c,
+            -(p.chi3 / 3.0) * c * c * c,
+        );
+        let z = p.zeta_avg * rho + p.zeta_rel * phi;
+        // ε_t = ∂xx σ, c_t = −c ∂xx σ + D c_xx + lower order
+        let s_e = self.bp + z * (b1 + e * (2.0 * b2 + 3.0 * b3 * e));
+        let g = 2.0 * p.chi0 + e * (b1 + e * (b2 + b3 * e));
+        let s = [s_e, p.zeta_avg * g, p.zeta_rel * g];
+        let mut a = [[0.0; 3]; 3];
+        for j in 0..3 {
+            a[0][j] = -s[j];
+            a[1][j] = rho * s[j];
+            a[2][j] = phi * s[j];
+        }
+        a[1][1] -= p.D;
+        a[2][2] -= p.D;
+        Some(a)
+    }
+
     fn keeps_species_positive(&self, f: &[&[f64]]) -> bool {
         !self.p.turnover
             || (self.p.kb_rel.abs() <= 1.0 && f[0].iter().all(|&e| 1.0 - self.c * e >= 0.0))
@@ -415,6 +443,35 @@ mod tests {
         let mut b = vec![0.0; 4];
         m.sources(&[0.0; 4], &fr, &mut [&mut a, &mut b]);
         assert!(a[0].abs() < 1e-14 && b[0].abs() < 1e-14, "{a:?} {b:?}");
+    }
+
+    #[test]
+    fn principal_symbol_at_the_steady_state_is_a_inf() {
+        for p in [
+            MixtureParams {
+                eta: 0.0,
+                ..Default::default()
+            },
+            MixtureParams {
+                eta: 0.0,
+                k2: 0.3,
+                kb_rel: 0.2,
+                zeta_rel: -2.0,
+                ..Default::default()
+            },
+        ] {
+            let m = Mixture::new(p).unwrap();
+            let a = m.principal_symbol(&m.steady_state()).unwrap();
+            let q = 1e6;
+            let mq = m.linear_matrix(q);
+            for i in 0..3 {
+                for j in 0..3 {
+                    assert!((mq[i][j] / (q * q) - a[i][j]).abs() < 1e-9, "{i}{j}");
+                }
+            }
+        }
+        let viscous = Mixture::new(MixtureParams::default()).unwrap();
+        assert!(viscous.principal_symbol(&viscous.steady_state()).is_none());
     }
 
     #[test]

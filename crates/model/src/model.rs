@@ -73,6 +73,13 @@ pub trait Model: Send + Sync {
     fn keeps_species_positive(&self, _fields: &[&[f64]]) -> bool {
         true
     }
+    /// The local principal symbol `A∞(u) = lim M_u(q)/q²` of the equations linearised about the
+    /// local state `u` (one value per field), when the highest derivatives are unbounded in q:
+    /// only for η = 0 (with η > 0 every rate is bounded and this is `None`). An eigenvalue with
+    /// positive real part means the evolution is locally ill posed there.
+    fn principal_symbol(&self, _state: &[f64]) -> Option<Mat3> {
+        None
+    }
     /// The most negative physical rate on the grid, if any rate is negative.
     fn rate_check(&self, fields: &[&[f64]]) -> Option<RateViolation>;
 }

@@ -238,6 +238,28 @@ impl Model for Single {
     fn keeps_species_positive(&self, f: &[&[f64]]) -> bool {
         f[0].iter().all(|&e| 1.0 - self.c * e >= 0.0)
     }
+    fn principal_symbol(&self, u: &[f64]) -> Option<Mat3> {
+        if self.p.eta > 0.0 {
+            return None;
+        }
+        let p = &self.p;
+        let c = self.c;
+        let (e, rho) = (u[0], u[1]);
+        let (b1, b2, b3) = (
+            -p.chi1 * c,
+            0.5 * p.chi2 * c * c,
+            -(p.chi3 / 6.0) * c * c * c,
+        );
+        let z = p.z.z(rho);
+        let s_e = self.bp + z * (b1 + e * (2.0 * b2 + 3.0 * b3 * e));
+        let s_r = p.z.dz(rho) * (p.chi0 + e * (b1 + e * (b2 + b3 * e)));
+        let mut a = [[0.0; 3]; 3];
+        a[0][0] = -s_e;
+        a[0][1] = -s_r;
+        a[1][0] = rho * s_e;
+        a[1][1] = rho * s_r - p.D;
+        Some(a)
+    }
     fn linear_summary(&self) -> Vec<(&'static str, f64, &'static str)> {
         vec![(
             "segregation_band_upper",
@@ -381,6 +403,14 @@ impl Model for Fluid {
     }
     fn bt0(&self) -> Option<f64> {
         None
+    }
+    fn principal_symbol(&self, u: &[f64]) -> Option<Mat3> {
+        // ρ_t = −∂x(ρ ∂x z(ρ)) + Dρ_xx has principal part (D − ρ z′(ρ)) ρ_xx: A∞ = ρ z′ − D
+        (self.p.eta == 0.0).then(|| {
+            let mut a = [[0.0; 3]; 3];
+            a[0][0] = u[0] * self.p.z.dz(u[0]) - self.p.D;
+            a
+        })
     }
     fn linear_summary(&self) -> Vec<(&'static str, f64, &'static str)> {
         vec![(

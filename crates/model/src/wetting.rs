@@ -145,6 +145,9 @@ impl Model for Wetting {
     fn species(&self) -> Vec<Vec<f64>> {
         self.m.species()
     }
+    fn principal_symbol(&self, u: &[f64]) -> Option<Mat3> {
+        self.m.principal_symbol(u)
+    }
     fn keeps_species_positive(&self, f: &[&[f64]]) -> bool {
         self.m.keeps_species_positive(f)
     }

@@ -8,11 +8,13 @@
 
 mod blowup;
 mod diagnostics;
+mod wellposed;
 
 pub use blowup::{analyse_blowup, BlowupAnalysis, BlowupOptions};
 
 pub use diagnostics::Diagnostics;
 pub use stresslet_model::{Control, Observer, StepView};
+pub use wellposed::LocalWellPosedness;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -74,6 +76,8 @@ pub struct Prepared {
     pub stepper: Box<dyn Stepper>,
     /// Warnings found while preparing (e.g. an ill-posed run that was allowed).
     pub warnings: Vec<serde_json::Value>,
+    /// The user allowed an ill-posed run (`--allow-ill-posed`).
+    pub allowed_ill_posed: bool,
 }
 
 /// Builds the stepper for a scene from given initial fields.
@@ -207,6 +211,7 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
         scene,
         stepper,
         warnings,
+        allowed_ill_posed: allow_ill_posed,
     })
 }
 
@@ -287,6 +292,11 @@ impl Prepared {
         writer.append_snapshot(0.0, &fields)?;
         diag.record(0.0, 0.0, &fields, st.x(), st.model(), &st.integrals());
         let mut warnings = std::mem::take(&mut self.warnings);
+        if st.model().eta() == 0.0 {
+            let allow = self.scene.allow_ill_posed || self.allowed_ill_posed;
+            opts.observers
+                .push(Box::new(LocalWellPosedness::new(allow)));
+        }
         if self.scene.blowup.enabled {
             opts.observers
                 .push(Box::new(stresslet_blowup::Detector::new(

@@ -34,7 +34,7 @@ pub enum Initial {
     },
     /// `kind = "modes"`: a list of `{field, n, amp, phase}`.
     Modes(Vec<ModeSpec>),
-    /// `kind = "tanh_domain"`: φ = a[tanh(x′+w) − tanh(x′−w) − tanh(w)], ε = −φ, x′ = x − center
+    /// `kind = "tanh_domain"`: φ = a[tanh((x′+w)/δ) − tanh((x′−w)/δ) − tanh(w/δ)], ε = −φ shifted to zero mean (a periodic or pinned u needs ∫ε = 0), x′ = x − center, δ = `front`
     /// (SI Sec. 7 with w = 10).
     TanhDomain {
         /// half width w
@@ -43,6 +43,8 @@ pub enum Initial {
         center: Option<f64>,
         /// amplitude a
         amp: f64,
+        /// front width δ (default 1, the paper's profile)
+        front: f64,
     },
     /// `kind = "file"`: snapshot `index` (negative from the end) of an earlier run's HDF5.
     File {
@@ -63,14 +65,14 @@ impl Initial {
         notes: &mut Vec<String>,
     ) -> Result<Self, SceneError> {
         const ALL: &[&str] = &[
-            "kind", "amp", "fields", "seed", "modes", "width", "center", "path", "index",
+            "kind", "amp", "fields", "seed", "modes", "width", "center", "front", "path", "index",
         ];
         s.check_keys(ALL)?;
         let kind = s.opt_str("kind")?.unwrap_or_else(|| "steady".into());
         let own: &[&str] = match kind.as_str() {
             "noise" => &["kind", "amp", "fields", "seed"],
             "modes" => &["kind", "modes"],
-            "tanh_domain" => &["kind", "width", "center", "amp"],
+            "tanh_domain" => &["kind", "width", "center", "amp", "front"],
             "file" => &["kind", "path", "index"],
             _ => &["kind"],
         };
@@ -155,7 +157,11 @@ impl Initial {
                 if width <= 0.0 {
                     return Err(SceneError::invalid(s.key("width"), format!("{width}: must be > 0")));
                 }
-                Ok(Initial::TanhDomain { width, center: s.opt_f64("center")?, amp: s.opt_f64("amp")?.unwrap_or(1.0) })
+                let front = s.opt_f64("front")?.unwrap_or(1.0);
+                if front <= 0.0 {
+                    return Err(SceneError::invalid(s.key("front"), format!("{front}: must be > 0")));
+                }
+                Ok(Initial::TanhDomain { width, center: s.opt_f64("center")?, amp: s.opt_f64("amp")?.unwrap_or(1.0), front })
             }
             "file" => {
                 Ok(Initial::File { path: s.req_str("path")?, index: s.opt_i64("index")?.unwrap_or(-1) })
@@ -220,12 +226,20 @@ pub fn initial_fields(
                 }
             }
         }
-        Initial::TanhDomain { width, center, amp } => {
+        Initial::TanhDomain {
+            width,
+            center,
+            amp,
+            front,
+        } => {
             let c = center.unwrap_or(l / 2.0);
             let (ie, ip) = (idx("eps"), idx("phi"));
             for (j, &xj) in x.iter().enumerate() {
                 let xp = xj - c;
-                let phi = amp * ((xp + width).tanh() - (xp - width).tanh() - width.tanh());
+                let phi = amp
+                    * (((xp + width) / front).tanh()
+                        - ((xp - width) / front).tanh()
+                        - (width / front).tanh());
                 if let Some(ip) = ip {
                     f[ip][j] += phi;
                 }
@@ -235,6 +249,14 @@ pub fn initial_fields(
             }
         }
         Initial::File { .. } => return None,
+    }
+    // ε = ∂x u with u periodic (or pinned at both walls) has zero mean: remove any mean a
+    // profile such as ε = −φ brings (MODEL.md: ∫ε = 0 always)
+    if let Some(ie) = idx("eps") {
+        let mean = f[ie].iter().sum::<f64>() / n.max(1) as f64;
+        for v in f[ie].iter_mut() {
+            *v -= mean;
+        }
     }
     Some(f)
 }

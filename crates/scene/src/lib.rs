@@ -702,6 +702,14 @@ impl Scene {
         Ok(m)
     }
 
+    /// The time scheme as the engine names it (`"ark4"`, `"sbdf2"`).
+    pub fn scheme_name(&self) -> &'static str {
+        match self.scheme {
+            SchemeName::Ark4 => "ark4",
+            SchemeName::Sbdf2 => "sbdf2",
+        }
+    }
+
     /// The model's name.
     pub fn model_name(&self) -> &'static str {
         self.model.name()
