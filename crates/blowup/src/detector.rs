@@ -1,12 +1,14 @@
 //! The online detector: an [`Observer`] that tracks the peak after every accepted step.
 
 use crate::estimate::{estimate, Estimate, Sample};
-use crate::profile::peak;
+use crate::profile::extreme_peak;
 use crate::BlowupConfig;
 use stresslet_model::{Control, Observer, StepError, StepView};
 
 /// Points used by each online fit (the window is thinned to this many).
 const FIT_POINTS: usize = 200;
+/// A suspected divergence must exceed the largest earlier peak height by this factor.
+const ALL_TIME_FACTOR: f64 = 1.5;
 /// Refit after the peak has grown by this factor since the last fit.
 const REFIT_GROWTH: f64 = 1.03;
 
@@ -85,8 +87,26 @@ impl Detector {
         self.fitted_at = last.height();
         self.steps_since_fit = 0;
         let t = last.t;
+        // an oscillation's rising half-cycle can look like a divergence: require the peak to
+        // stand well above every height it had before the fitted window
+        let before = self
+            .samples
+            .iter()
+            .take_while(|s| est.is_some_and(|e| s.t < e.t_first))
+            .map(Sample::height)
+            .fold(0.0f64, f64::max);
+        // ... and to have risen without falling back (by more than 10 %) within the window
+        let mut run_max = 0.0f64;
+        let monotone = est.is_some_and(|e| {
+            self.samples.iter().filter(|s| s.t >= e.t_first).all(|s| {
+                run_max = run_max.max(s.height());
+                s.height() >= 0.9 * run_max
+            })
+        });
         let diverging = est.filter(|e| {
-            e.p > 0.0
+            monotone
+                && last.height() >= ALL_TIME_FACTOR * before
+                && e.p > 0.0
                 && e.p_err < 0.5 * e.p
                 && e.growth >= self.cfg.min_growth
                 && e.t0 - t <= e.t_last - e.t_first
@@ -139,7 +159,7 @@ impl Observer for Detector {
         let Some(pk) = view
             .fields
             .get(fi)
-            .and_then(|u| peak(u, view.x, self.period.is_some()))
+            .and_then(|u| extreme_peak(u, view.x, self.period.is_some()))
         else {
             return Control::Continue;
         };
@@ -184,7 +204,7 @@ impl Observer for Detector {
             // (once the field has been resolved: a white-noise start is not).
             // Only a nonlinear pattern (peak 10 % above the mean, on the field's scale) counts:
             // the spectrum of a small, decaying perturbation says nothing about resolution.
-            let contrast = pk.value - pk.mean;
+            let contrast = (pk.value - pk.mean).abs();
             let tail = at.tail.filter(|_| contrast > 0.1 * pk.mean.abs().max(1.0));
             match tail {
                 Some(tail) if tail <= self.cfg.max_tail => self.resolved_once = true,

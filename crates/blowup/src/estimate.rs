@@ -61,9 +61,9 @@ pub struct Estimate {
 }
 
 impl Sample {
-    /// Height of the peak above the background.
+    /// Height of the peak above (or depth below) the background.
     pub fn height(&self) -> f64 {
-        self.value - self.base
+        (self.value - self.base).abs()
     }
 }
 

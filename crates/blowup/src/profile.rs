@@ -89,6 +89,29 @@ pub fn peak(u: &[f64], x: &[f64], periodic: bool) -> Option<Peak> {
     })
 }
 
+/// The largest deviation of `u` from its mean, of either sign: the peak of `u` or of `−u`,
+/// whichever stands further from the mean. `value` is the signed extreme (a minimum for a
+/// downward spike); `width` and `x` are those of the deviation.
+pub fn extreme_peak(u: &[f64], x: &[f64], periodic: bool) -> Option<Peak> {
+    let n = u.len().max(1) as f64;
+    let mean = u.iter().sum::<f64>() / n;
+    let (lo, hi) = u
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if mean - lo > hi - mean {
+        let neg: Vec<f64> = u.iter().map(|v| -v).collect();
+        peak(&neg, x, periodic).map(|p| Peak {
+            value: -p.value,
+            mean: -p.mean,
+            ..p
+        })
+    } else {
+        peak(u, x, periodic)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -109,6 +132,18 @@ mod tests {
         // half maximum above the mean: exp(-d²/2s²) = (1 + mean/5)/2
         let want = 2.0 * s * (-2.0 * ((1.0 + mean / 5.0) / 2.0).ln()).sqrt();
         assert!((p.width - want).abs() < 0.01, "{} vs {want}", p.width);
+    }
+
+    #[test]
+    fn a_downward_spike_is_the_extreme() {
+        let x: Vec<f64> = (0..200).map(|j| j as f64 * 0.1).collect();
+        let u: Vec<f64> = x
+            .iter()
+            .map(|&xi| 0.3 * xi.sin() - 4.0 * (-(xi - 7.0).powi(2) / 0.1).exp())
+            .collect();
+        let p = extreme_peak(&u, &x, true).unwrap();
+        assert!(p.value < -3.5 && (p.x - 7.0).abs() < 0.05, "{p:?}");
+        assert!(p.width > 0.3 && p.width < 0.7, "{p:?}");
     }
 
     #[test]

@@ -71,6 +71,24 @@ enum Cmd {
     },
     /// List the bundled scenes with their descriptions.
     Scenes,
+    /// Measure the speed/accuracy trade of a scene: a refinement ladder per method against a
+    /// converged spectral reference (writes convergence.{csv,md,json,png}).
+    Convergence {
+        /// Scene file or bundled scene name (its initial condition must not be noise).
+        scene: String,
+        /// Override a scene key.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Compare at this time.
+        #[arg(long)]
+        t_end: f64,
+        /// Methods to include.
+        #[arg(long, value_delimiter = ',', default_value = "spectral,fv")]
+        methods: Vec<String>,
+        /// Output directory [default: out/<scene name>-convergence].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
     /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
     Blowup {
@@ -148,6 +166,13 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             q_max,
             nq,
         } => linear_cmd(&scene, &set, json, plot.as_deref(), q_max, nq),
+        Cmd::Convergence {
+            scene,
+            set,
+            t_end,
+            methods,
+            out,
+        } => convergence_cmd(&scene, &set, t_end, &methods, out),
         Cmd::Blowup {
             run,
             field,
@@ -254,6 +279,58 @@ fn run(
         "blowup" => ExitCode::from(4),
         _ => ExitCode::from(3),
     })
+}
+
+fn progress_bar(len: u64) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    if std::io::stderr().is_terminal() {
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} (ETA {eta})",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+    } else {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    bar
+}
+
+fn convergence_cmd(
+    scene: &str,
+    set: &[String],
+    t_end: f64,
+    methods: &[String],
+    out: Option<PathBuf>,
+) -> anyhow::Result<ExitCode> {
+    let scene = stresslet_scene::load(scene, set).map_err(input)?;
+    for m in methods {
+        if m != "spectral" && m != "fv" {
+            return Err(input(format!(
+                "--methods {m}: unknown (known: spectral, fv)"
+            )));
+        }
+    }
+    let methods: Vec<&str> = methods.iter().map(String::as_str).collect();
+    let out =
+        out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-convergence", scene.name)));
+    let bar = progress_bar(1);
+    let mut progress = |i: usize, n: usize| {
+        bar.set_length(n as u64);
+        bar.set_position(i as u64);
+    };
+    let c = stresslet_run::convergence(&scene, t_end, &methods, &mut progress).map_err(|e| {
+        if e.is_input_error() {
+            input(e)
+        } else {
+            anyhow::Error::new(e)
+        }
+    })?;
+    bar.finish_and_clear();
+    c.write(&out).context("writing the convergence table")?;
+    print!("{}", c.markdown());
+    println!("wrote {}/convergence.{{csv,md,json,png}}", out.display());
+    Ok(ExitCode::SUCCESS)
 }
 
 fn blowup_cmd(

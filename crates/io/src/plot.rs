@@ -367,3 +367,87 @@ pub fn blowup(
         .map_err(|e| perr(path, e))?;
     root.present().map_err(|e| perr(path, e))
 }
+
+/// Named point series on log–log axes with a legend; each series' Pareto front (the best
+/// error reached at or below each cost) is joined by a line.
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+pub fn scatter_loglog(
+    path: &Path,
+    series: &[(String, Vec<(f64, f64)>)],
+    labels: (&str, &str),
+    title: &str,
+) -> Result<(), IoError> {
+    ensure_font();
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(path, e))?;
+    let pts = series
+        .iter()
+        .flat_map(|s| s.1.iter())
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0);
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if x0.is_nan() || x1.is_nan() || x0 >= x1 {
+        (x0, x1) = (1e-3, 1.0);
+    }
+    if y0.is_nan() || y1.is_nan() || y0 >= y1 {
+        (y0, y1) = (1e-6, 1.0);
+    }
+    let mut ch = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d(
+            (x0 / 1.5..x1 * 1.5).log_scale(),
+            (y0 / 3.0..y1 * 3.0).log_scale(),
+        )
+        .map_err(|e| perr(path, e))?;
+    ch.configure_mesh()
+        .x_desc(labels.0)
+        .y_desc(labels.1)
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    let palette = [
+        BLUE,
+        RED,
+        RGBColor(0, 140, 60),
+        RGBColor(200, 120, 0),
+        MAGENTA,
+        BLACK,
+    ];
+    for (i, (name, p)) in series.iter().enumerate() {
+        let col = palette[i % palette.len()];
+        let mut p = p.clone();
+        p.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut front: Vec<(f64, f64)> = vec![];
+        for &q in &p {
+            if front.last().is_none_or(|l| q.1 < l.1) {
+                front.push(q);
+            }
+        }
+        ch.draw_series(LineSeries::new(front, col.stroke_width(2)))
+            .map_err(|e| perr(path, e))?;
+        ch.draw_series(p.iter().map(|&q| Circle::new(q, 4, col.filled())))
+            .map_err(|e| perr(path, e))?
+            .label(name.clone())
+            .legend(move |(x, y)| Circle::new((x, y), 4, col.filled()));
+    }
+    ch.configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    root.present().map_err(|e| perr(path, e))
+}

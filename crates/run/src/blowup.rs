@@ -3,7 +3,7 @@
 
 use crate::RunError;
 use std::path::{Path, PathBuf};
-use stresslet_blowup::{collapse, estimate, profile::peak, Estimate, Sample};
+use stresslet_blowup::{collapse, estimate, profile::extreme_peak, Estimate, Sample};
 use stresslet_io::{plot, read_run, write_json_atomic, write_tables, IoError};
 
 /// Options of the re-analysis.
@@ -75,11 +75,21 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
     let periodic = period.is_some();
     // every accepted step from the diagnostics (value, position), widths from the snapshots
     let mut samples: Vec<Sample> = vec![];
+    // the side of the extreme (a peak of u, or a downward spike) as the last snapshot shows it
+    let downward = snaps
+        .last()
+        .and_then(|u| extreme_peak(u, x, periodic))
+        .is_some_and(|p| p.value < p.mean);
+    let column = if downward { "min" } else { "max" };
     if let (Some(t), Some(v)) = (
         data.diagnostic("t"),
-        data.diagnostic(&format!("{field}_max")),
+        data.diagnostic(&format!("{field}_{column}")),
     ) {
-        let xs = data.diagnostic(&format!("x_{field}_max"));
+        let xs = if downward {
+            None
+        } else {
+            data.diagnostic(&format!("x_{field}_max"))
+        };
         let mass = data.diagnostic(&format!("mass_{field}"));
         let l = period.unwrap_or_else(|| data.x.len() as f64 * (data.x[1] - data.x[0]));
         for i in 0..t.len().min(v.len()) {
@@ -93,7 +103,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
         }
     }
     for (k, &tk) in data.t.iter().enumerate() {
-        if let Some(pk) = peak(&snaps[k], x, periodic) {
+        if let Some(pk) = extreme_peak(&snaps[k], x, periodic) {
             samples.push(Sample {
                 t: tk,
                 value: pk.value,

@@ -7,10 +7,12 @@
 //! with `status = "diverged"` and keeps its last good state.
 
 mod blowup;
+mod convergence;
 mod diagnostics;
 mod wellposed;
 
 pub use blowup::{analyse_blowup, BlowupAnalysis, BlowupOptions};
+pub use convergence::{convergence, Convergence, LadderRun};
 
 pub use diagnostics::Diagnostics;
 pub use stresslet_model::{Control, Observer, StepView};
