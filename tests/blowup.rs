@@ -154,3 +154,19 @@ fn damped_and_stable_scenes_raise_no_false_alarm() {
         assert!((s.t_final - 300.0).abs() < 1e-9);
     }
 }
+
+#[test]
+fn the_finite_volume_stepper_is_stopped_at_the_same_singularity() {
+    // no spectral tail here: the width policy stops it
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = run("s1_modes", &["space.method=\"fv\""], dir.path());
+    let (t0, x0, p) = assert_clean_blowup(&s, dir.path());
+    assert!((4.0..4.06).contains(&t0), "t0 = {t0}");
+    assert!((x0 - 0.38).abs() < 0.1, "x0 = {x0}");
+    assert!((p - 1.0).abs() < 0.3, "p = {p}");
+    assert!(s
+        .reason
+        .as_deref()
+        .unwrap_or("")
+        .contains("grid cells wide"));
+}

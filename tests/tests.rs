@@ -5,6 +5,7 @@ mod util;
 mod blowup;
 mod conservation;
 mod convergence;
+mod extremes;
 mod fv;
 mod linear_growth;
 mod linear_theory;

@@ -7,6 +7,8 @@ use stresslet_model::{Control, Observer, StepError, StepView};
 
 /// Points used by each online fit (the window is thinned to this many).
 const FIT_POINTS: usize = 200;
+/// Values beyond this (relative to the field's scale) end any run as diverged.
+const SANITY: f64 = 1e12;
 /// A suspected divergence must exceed the largest earlier peak height by this factor.
 const ALL_TIME_FACTOR: f64 = 1.5;
 /// Refit after the peak has grown by this factor since the last fit.
@@ -36,6 +38,7 @@ pub struct Detector {
     suspected: bool,
     suspected_value: f64,
     resolved_once: bool,
+    resolved_steps: usize,
     steps_since_fit: usize,
     stop: Option<(String, AtStop)>,
     last: Option<AtStop>,
@@ -56,6 +59,7 @@ impl Detector {
             suspected: false,
             suspected_value: 0.0,
             resolved_once: false,
+            resolved_steps: 0,
             steps_since_fit: 0,
             stop: None,
             last: None,
@@ -182,8 +186,17 @@ impl Observer for Detector {
         };
         self.last = Some(at);
         let name = view.names.get(fi).copied().unwrap_or("field");
+        if pk.value.abs() > SANITY * pk.mean.abs().max(1.0) {
+            return Control::Stop {
+                status: "diverged".into(),
+                reason: format!(
+                    "{name} reached {:.3e}, beyond any meaningful value: the solution is no longer resolved",
+                    pk.value
+                ),
+            };
+        }
         if let Some(bound) = self.cfg.max_value {
-            if pk.value > bound {
+            if pk.value.abs() > bound {
                 return self.stop_with(
                     format!(
                         "{name}_max = {:.4e} exceeded blowup.max_value = {bound}",
@@ -194,8 +207,8 @@ impl Observer for Detector {
             }
         }
         self.steps_since_fit += 1;
-        let changed =
-            !(pk.value < REFIT_GROWTH * self.fitted_at && pk.value * REFIT_GROWTH > self.fitted_at);
+        let h = (pk.value - pk.mean).abs();
+        let changed = !(h < REFIT_GROWTH * self.fitted_at && h * REFIT_GROWTH > self.fitted_at);
         if self.samples.len() >= 8 && (changed || self.steps_since_fit >= 200) {
             self.refit();
         }
@@ -205,7 +218,29 @@ impl Observer for Detector {
             // Only a nonlinear pattern (peak 10 % above the mean, on the field's scale) counts:
             // the spectrum of a small, decaying perturbation says nothing about resolution.
             let contrast = (pk.value - pk.mean).abs();
-            let tail = at.tail.filter(|_| contrast > 0.1 * pk.mean.abs().max(1.0));
+            let nonlinear = contrast > 0.1 * pk.mean.abs().max(1.0);
+            // resolved = 20 consecutive steps with the peak at least min_cells wide (a noisy
+            // start has single wide bumps by chance)
+            if at.tail.is_none() && nonlinear {
+                if at.width_cells >= self.cfg.min_cells {
+                    self.resolved_steps += 1;
+                    self.resolved_once |= self.resolved_steps >= 20;
+                } else {
+                    self.resolved_steps = 0;
+                }
+            }
+            if at.tail.is_none() && nonlinear && self.resolved_once && at.width_cells < 2.0 {
+                // no spectrum to look at (finite volumes): a nonlinear peak narrower than two
+                // cells is no longer resolved
+                return Control::Stop {
+                    status: "diverged".into(),
+                    reason: format!(
+                        "lost resolution: the {name} peak is {:.2} grid cells wide and no finite-time singularity is in sight; raise domain.n",
+                        at.width_cells
+                    ),
+                };
+            }
+            let tail = at.tail.filter(|_| nonlinear);
             match tail {
                 Some(tail) if tail <= self.cfg.max_tail => self.resolved_once = true,
                 Some(tail) if self.resolved_once => {

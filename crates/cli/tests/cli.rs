@@ -337,3 +337,57 @@ fn blowup_run_exits_4_and_the_reanalysis_writes_its_products() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no such run file"), "{}", stderr(&o));
 }
+
+#[test]
+fn convergence_writes_the_table_and_refuses_noise() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("conv");
+    let o = stresslet(&[
+        "convergence",
+        "s1_modes",
+        "--set",
+        "domain.n=64",
+        "--t-end",
+        "1.0",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for f in [
+        "convergence.csv",
+        "convergence.md",
+        "convergence.json",
+        "convergence.png",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(out.join("convergence.csv")).expect("csv");
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert!(
+        rows.iter().any(|r| r.starts_with("fv,"))
+            && rows.iter().any(|r| r.starts_with("spectral,"))
+    );
+    // the finest FV run is more accurate than the coarsest (second order)
+    let fv: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.starts_with("fv,"))
+        .map(|r| {
+            r.split(',')
+                .nth(5)
+                .expect("error column")
+                .parse()
+                .expect("number")
+        })
+        .collect();
+    assert!(fv[fv.len() - 1] < fv[0] / 30.0, "{fv:?}");
+    let o = stresslet(&[
+        "convergence",
+        "s1",
+        "--t-end",
+        "1.0",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("initial.kind"), "{}", stderr(&o));
+}
