@@ -359,3 +359,36 @@ fn a_scene_may_only_give_parameters_its_model_uses() {
     let e = err("s1", &["model=\"nonsense\""]);
     assert!(e.contains("unknown model") && e.contains("wetting"), "{e}");
 }
+
+#[test]
+fn exponential_unbinding_keeps_rates_positive_and_removes_the_t_4_singularity() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = |law: &str, sub: &str| {
+        let sc = load(
+            "s1_modes",
+            &[
+                format!("params.unbinding=\"{law}\""),
+                "time.t_end=6.0".to_string(),
+            ],
+        )
+        .expect("scene");
+        prepare(sc, false)
+            .expect("prepare")
+            .execute(RunOptions::new(dir.path().join(sub)))
+            .expect("run")
+    };
+    let lin = run("linear", "lin");
+    assert_eq!(lin.status, "blowup");
+    assert!(lin.t_final < 4.05);
+    assert!(lin
+        .warnings
+        .iter()
+        .any(|w| w["kind"] == "negative_unbinding_rate"));
+    let exp = run("exponential", "exp");
+    assert_eq!(exp.status, "completed", "{:?}", exp.reason);
+    assert!(!exp
+        .warnings
+        .iter()
+        .any(|w| w["kind"] == "negative_unbinding_rate"));
+    assert!(exp.phi_max < 5.0, "phi_max = {}", exp.phi_max);
+}

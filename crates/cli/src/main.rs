@@ -182,10 +182,12 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         } => blowup_cmd(&run, field, range, window, out),
         Cmd::Scenes => {
             let mut out = String::new();
-            for name in stresslet_scene::bundled_names() {
+            let names = stresslet_scene::bundled_names();
+            let w = names.iter().map(|n| n.len()).max().unwrap_or(8);
+            for name in names {
                 let s = stresslet_scene::load(name, &[]).map_err(input)?;
                 out.push_str(&format!(
-                    "{name:<8} {:<8} {}\n",
+                    "{name:<w$} {:<8} {}\n",
                     s.model_name(),
                     s.description
                 ));
