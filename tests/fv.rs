@@ -264,3 +264,66 @@ fn s1_at_eta_zero_turns_locally_ill_posed_near_t_2_36_and_the_run_says_so() {
     assert_eq!(s.status, "completed");
     assert!(s.reports.contains_key("locally_ill_posed"));
 }
+
+#[test]
+fn s3_at_eta_zero_with_the_papers_upwind_scheme_breaks_down_sooner_on_finer_grids() {
+    // MODEL.md: S3 at eta = 0 is ill posed. With the paper's procedure (first-order upwind,
+    // dx = 0.2, here from a smooth single mode) the run loses resolution, and it does so sooner
+    // when dx is halved (grid-scale growth rates rise as 1/dx²); at eta = 1 the same runs
+    // agree between the grids
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = |eta: f64, n: usize, k: usize| {
+        let sc = scene(
+            "s3",
+            &[
+                &format!("params.eta={eta}"),
+                "space.method=\"fv\"",
+                "space.limiter=\"upwind\"",
+                &format!("domain.n={n}"),
+                "time.scheme=\"sbdf2\"",
+                "time.dt=0.001",
+                "time.t_end=10.0",
+                "output.every=1.0",
+                "initial.kind=\"modes\"",
+                "initial.modes=[{field=\"phi\",n=3,amp=0.2,phase=0.0}]",
+            ],
+        );
+        if eta == 0.0 {
+            assert!(
+                stresslet::run::prepare(sc.clone(), false).is_err(),
+                "refused unless allowed"
+            );
+        }
+        stresslet::run::prepare(sc, true)
+            .expect("allowed")
+            .execute(stresslet::run::RunOptions::new(
+                dir.path().join(format!("r{k}")),
+            ))
+            .expect("run")
+    };
+    let (a, b) = (run(0.0, 176, 0), run(0.0, 350, 1));
+    for s in [&a, &b] {
+        assert_eq!(s.status, "diverged", "{:?}", s.reason);
+        assert!(s
+            .reason
+            .as_deref()
+            .unwrap_or("")
+            .contains("lost resolution"));
+        assert!(s.reports.contains_key("locally_ill_posed"));
+    }
+    assert!(
+        b.t_final < 0.7 * a.t_final,
+        "dx = 0.2: {}, dx = 0.1: {}",
+        a.t_final,
+        b.t_final
+    );
+    let (c, d) = (run(1.0, 176, 2), run(1.0, 350, 3));
+    assert_eq!(c.status, "completed");
+    assert_eq!(d.status, "completed");
+    assert!(
+        (c.phi_max - d.phi_max).abs() < 0.02 * d.phi_max,
+        "{} vs {}",
+        c.phi_max,
+        d.phi_max
+    );
+}

@@ -122,8 +122,11 @@ impl Detector {
                 self.suspected_value = last.height();
                 self.detected_at.get_or_insert(t);
             }
-        } else if self.suspected && last.height() < 0.5 * self.suspected_value {
-            // the peak relaxed: it was not a singularity after all
+        } else if self.suspected
+            && (last.height() < 0.5 * self.suspected_value
+                || self.est.is_some_and(|e| t > e.t0 + 3.0 * e.t0_err))
+        {
+            // the peak relaxed, or outlived its estimated t0: not a singularity after all
             self.suspected = false;
         }
     }
