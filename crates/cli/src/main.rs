@@ -89,6 +89,33 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a parameter sweep: DIR/points.csv (one row per point, appended as each finishes),
+    /// DIR/sweep.h5 and DIR/phase_diagram.png.
+    Sweep {
+        /// The sweep file (see configs/sweeps/).
+        sweep: PathBuf,
+        /// Output directory [default: out/<sweep file stem>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue a sweep in DIR, skipping the points already finished.
+        #[arg(long)]
+        resume: bool,
+        /// Run only part I of N disjoint parts (for job arrays), e.g. --shard 3/8.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Worker threads [default: one per core].
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+    /// Join the parts of a sharded sweep into one result.
+    SweepMerge {
+        /// The part directories.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
     /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
     Blowup {
@@ -166,6 +193,25 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             q_max,
             nq,
         } => linear_cmd(&scene, &set, json, plot.as_deref(), q_max, nq),
+        Cmd::Sweep {
+            sweep,
+            out,
+            resume,
+            shard,
+            threads,
+        } => sweep_cmd(&sweep, out, resume, shard.as_deref(), threads),
+        Cmd::SweepMerge { parts, out } => {
+            let parts: Vec<&Path> = parts.iter().map(PathBuf::as_path).collect();
+            let n = stresslet_sweep::merge(&parts, &out).map_err(|e| {
+                if e.is_input_error() {
+                    input(e)
+                } else {
+                    anyhow::Error::new(e)
+                }
+            })?;
+            println!("{}: {n} points merged", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
         Cmd::Convergence {
             scene,
             set,
@@ -296,6 +342,71 @@ fn progress_bar(len: u64) -> ProgressBar {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
     bar
+}
+
+fn sweep_cmd(
+    path: &Path,
+    out: Option<PathBuf>,
+    resume: bool,
+    shard: Option<&str>,
+    threads: usize,
+) -> anyhow::Result<ExitCode> {
+    let spec = stresslet_sweep::SweepSpec::load(path).map_err(input)?;
+    let shard = match shard {
+        None => None,
+        Some(s) => {
+            let parsed = s
+                .split_once('/')
+                .and_then(|(i, n)| Some((i.parse::<usize>().ok()?, n.parse::<usize>().ok()?)))
+                .filter(|&(i, n)| i >= 1 && i <= n);
+            Some(
+                parsed
+                    .ok_or_else(|| input(format!("--shard {s}: expected I/N with 1 <= I <= N")))?,
+            )
+        }
+    };
+    let out = out.unwrap_or_else(|| {
+        PathBuf::from("out").join(
+            path.file_stem()
+                .map_or_else(|| "sweep".into(), |s| s.to_string_lossy().into_owned()),
+        )
+    });
+    let flag = Arc::new(AtomicBool::new(false));
+    {
+        let flag = flag.clone();
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    }
+    let bar = progress_bar(spec.len() as u64);
+    let progress = |done: usize, total: usize, failed: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(format!("{failed} failed"));
+    };
+    let opts = stresslet_sweep::SweepOptions {
+        threads,
+        resume,
+        shard,
+        progress: Some(&progress),
+        interrupt: Some(flag.clone()),
+    };
+    let n = stresslet_sweep::run_sweep(&spec, &out, &opts).map_err(|e| {
+        if e.is_input_error() {
+            input(e)
+        } else {
+            anyhow::Error::new(e)
+        }
+    })?;
+    bar.finish_and_clear();
+    println!(
+        "{}: {n} points computed ({} in the sweep); wrote points.csv, sweep.h5, phase_diagram.png",
+        out.display(),
+        spec.len()
+    );
+    if flag.load(Ordering::Relaxed) {
+        eprintln!("interrupted: resume with --resume");
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn convergence_cmd(

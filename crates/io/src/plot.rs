@@ -451,3 +451,98 @@ pub fn scatter_loglog(
         .map_err(|e| perr(path, e))?;
     root.present().map_err(|e| perr(path, e))
 }
+
+/// The colour of a sweep class.
+fn class_colour(c: &str) -> RGBColor {
+    match c {
+        "stable" => RGBColor(190, 190, 190),
+        "damped" => RGBColor(120, 170, 230),
+        "segregation" => RGBColor(60, 160, 80),
+        "growing_oscillation" => RGBColor(240, 170, 40),
+        "travelling" => RGBColor(230, 120, 30),
+        "swap" => RGBColor(160, 90, 200),
+        "coexistence" => RGBColor(220, 90, 160),
+        "contractile" => RGBColor(200, 40, 40),
+        "blowup" => RGBColor(90, 30, 30),
+        _ => RGBColor(30, 30, 30),
+    }
+}
+
+/// A phase diagram: one rectangle per state point `(x, y, class)` on the grid `xs × ys`,
+/// coloured by class, with a legend; axes labelled with the parameter names.
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+pub fn phase_diagram(
+    path: &Path,
+    xs: &[f64],
+    ys: &[f64],
+    cells: &[(f64, f64, String)],
+    labels: (&str, &str),
+    title: &str,
+) -> Result<(), IoError> {
+    ensure_font();
+    let root = BitMapBackend::new(path, (980, 720)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(path, e))?;
+    let (main, legend) = root.split_horizontally(800);
+    let edges = |v: &[f64]| -> Vec<f64> {
+        let mut s = v.to_vec();
+        s.sort_by(f64::total_cmp);
+        s.dedup();
+        if s.len() == 1 {
+            return vec![s[0] - 0.5, s[0] + 0.5];
+        }
+        let mut e = vec![s[0] - 0.5 * (s[1] - s[0])];
+        for w in s.windows(2) {
+            e.push(0.5 * (w[0] + w[1]));
+        }
+        let n = s.len();
+        e.push(s[n - 1] + 0.5 * (s[n - 1] - s[n - 2]));
+        e
+    };
+    let (ex, ey) = (edges(xs), edges(ys));
+    let (mut sx, mut sy) = (xs.to_vec(), ys.to_vec());
+    sx.sort_by(f64::total_cmp);
+    sx.dedup();
+    sy.sort_by(f64::total_cmp);
+    sy.dedup();
+    let mut ch = ChartBuilder::on(&main)
+        .caption(title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(ex[0]..ex[ex.len() - 1], ey[0]..ey[ey.len() - 1])
+        .map_err(|e| perr(path, e))?;
+    ch.configure_mesh()
+        .disable_mesh()
+        .x_desc(labels.0)
+        .y_desc(labels.1)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    let find = |s: &[f64], v: f64| s.iter().position(|&a| a == v);
+    ch.draw_series(cells.iter().filter_map(|(x, y, c)| {
+        let (i, j) = (find(&sx, *x)?, find(&sy, *y)?);
+        Some(Rectangle::new(
+            [(ex[i], ey[j]), (ex[i + 1], ey[j + 1])],
+            class_colour(c).filled(),
+        ))
+    }))
+    .map_err(|e| perr(path, e))?;
+    let mut present: Vec<&str> = cells.iter().map(|c| c.2.as_str()).collect();
+    present.sort_unstable();
+    present.dedup();
+    for (k, c) in present.iter().enumerate() {
+        let y = 60 + 34 * k as i32;
+        legend
+            .draw(&Rectangle::new(
+                [(10, y), (34, y + 22)],
+                class_colour(c).filled(),
+            ))
+            .map_err(|e| perr(path, e))?;
+        legend
+            .draw(&Text::new(c.to_string(), (42, y + 3), ("sans-serif", 16)))
+            .map_err(|e| perr(path, e))?;
+    }
+    root.present().map_err(|e| perr(path, e))
+}

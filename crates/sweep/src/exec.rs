@@ -1,0 +1,550 @@
+//! Running a sweep: points on a rayon pool, each finished point appended to `points.csv` at
+//! once (one `write` of a whole line, then a flush and fsync), resume, shards, merge, outputs.
+
+use crate::classify::{classify, Classified};
+use crate::spec::{Kind, SweepSpec};
+use crate::SweepError;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+use stresslet_model::linear;
+
+/// How a sweep runs.
+#[derive(Default)]
+pub struct SweepOptions<'a> {
+    /// worker threads (0: rayon's default, one per core)
+    pub threads: usize,
+    /// skip points already in `points.csv`
+    pub resume: bool,
+    /// run only part `i` (1-based) of `n` disjoint parts (points with `id % n == i − 1`)
+    pub shard: Option<(usize, usize)>,
+    /// called with (points done, points to do, failures)
+    pub progress: Option<&'a (dyn Fn(usize, usize, usize) + Sync)>,
+    /// set to stop after the points in flight
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+/// One finished point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointResult {
+    /// point index in the full sweep
+    pub id: usize,
+    /// axis values
+    pub values: Vec<f64>,
+    /// repeat index
+    pub repeat: usize,
+    /// class
+    pub class: String,
+    /// the numbers behind it, by column name
+    pub numbers: Vec<(String, f64)>,
+    /// run status (`completed`, `blowup`, …; `linear` for linear points; `error: …`)
+    pub status: String,
+    /// wall-clock seconds
+    pub wall_seconds: f64,
+}
+
+const LINEAR_COLUMNS: &[&str] = &[
+    "bt0",
+    "lambda_re",
+    "lambda_im",
+    "q_fastest",
+    "q_exceptional",
+];
+const NONLINEAR_COLUMNS: &[&str] = &[
+    "amplitude",
+    "growth",
+    "mode",
+    "omega",
+    "speed",
+    "period",
+    "t_final",
+];
+
+fn columns(kind: Kind) -> &'static [&'static str] {
+    match kind {
+        Kind::Linear => LINEAR_COLUMNS,
+        Kind::Nonlinear => NONLINEAR_COLUMNS,
+    }
+}
+
+/// The CSV header of a sweep's `points.csv`.
+pub fn header(spec: &SweepSpec) -> String {
+    let mut h = vec!["id".to_string()];
+    h.extend(spec.axes.iter().map(|a| a.key.clone()));
+    h.push("repeat".into());
+    h.push("class".into());
+    h.extend(columns(spec.kind).iter().map(|s| s.to_string()));
+    h.push("status".into());
+    h.push("wall_seconds".into());
+    h.join(",")
+}
+
+fn csv_line(r: &PointResult) -> String {
+    let mut f: Vec<String> = vec![r.id.to_string()];
+    f.extend(r.values.iter().map(|v| format!("{v}")));
+    f.push(r.repeat.to_string());
+    f.push(r.class.clone());
+    f.extend(r.numbers.iter().map(|(_, v)| format!("{v}")));
+    f.push(format!(
+        "\"{}\"",
+        r.status.replace('"', "'").replace('\n', " ")
+    ));
+    f.push(format!("{}", r.wall_seconds));
+    f.join(",")
+}
+
+fn overrides(spec: &SweepSpec, id: usize) -> Vec<String> {
+    let (vals, rep) = spec.point(id);
+    let mut set = spec.set.clone();
+    for (a, v) in spec.axes.iter().zip(&vals) {
+        set.push(format!("{}={v:?}", a.key));
+    }
+    if rep > 0 {
+        set.push(format!("initial.seed={}", rep));
+    }
+    set
+}
+
+/// Computes one point (never panics outward: a panic is recorded as `failed`).
+pub fn run_point(spec: &SweepSpec, id: usize) -> PointResult {
+    let (values, repeat) = spec.point(id);
+    let start = Instant::now();
+    let outcome = std::panic::catch_unwind(|| compute(spec, id));
+    let (class, numbers, status) = match outcome {
+        Ok(Ok(x)) => x,
+        Ok(Err(e)) => (
+            "failed".to_string(),
+            columns(spec.kind)
+                .iter()
+                .map(|c| (c.to_string(), f64::NAN))
+                .collect(),
+            format!("error: {e}"),
+        ),
+        Err(_) => (
+            "failed".to_string(),
+            columns(spec.kind)
+                .iter()
+                .map(|c| (c.to_string(), f64::NAN))
+                .collect(),
+            "error: the point panicked".to_string(),
+        ),
+    };
+    PointResult {
+        id,
+        values,
+        repeat,
+        class,
+        numbers,
+        status,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
+type Computed = (String, Vec<(String, f64)>, String);
+
+fn compute(spec: &SweepSpec, id: usize) -> Result<Computed, SweepError> {
+    let scene = stresslet_scene::load(&spec.scene, &overrides(spec, id))?;
+    let model = scene.build_model()?;
+    match spec.kind {
+        Kind::Linear => {
+            let modes = linear::box_modes(scene.l, scene.n / 2);
+            let r = linear::analyse(&*model, &modes);
+            let qmax = modes.last().copied().unwrap_or(1.0);
+            let ep = linear::exceptional_points(&*model, qmax * 1e-3, qmax, 400);
+            let nums = vec![
+                ("bt0".to_string(), r.bt0.unwrap_or(f64::NAN)),
+                ("lambda_re".into(), r.lambda_fastest.re),
+                ("lambda_im".into(), r.lambda_fastest.im),
+                ("q_fastest".into(), r.q_fastest),
+                (
+                    "q_exceptional".into(),
+                    ep.first().copied().unwrap_or(f64::NAN),
+                ),
+            ];
+            Ok((r.phase.as_str().to_string(), nums, "linear".into()))
+        }
+        Kind::Nonlinear => {
+            let bt0 = model.bt0();
+            let l = scene.l;
+            let (t_end, every) = (scene.t_end, scene.every);
+            let wp = linear::well_posedness(&*model);
+            if !wp.well_posed && !scene.allow_ill_posed {
+                return Err(SweepError::Invalid {
+                    key: "params".into(),
+                    message: wp.reason,
+                });
+            }
+            let prepared = stresslet_run::prepare(scene.clone(), scene.allow_ill_posed)
+                .map_err(|e| SweepError::Run(e.to_string()))?;
+            let mut st = prepared.stepper;
+            let field = st.model().n_fields() - 1;
+            let mut detector = scene
+                .blowup
+                .enabled
+                .then(|| stresslet_blowup::Detector::new(scene.blowup.clone(), Some(l)));
+            let names: Vec<&'static str> = st.model().field_names().to_vec();
+            let mut fields = vec![];
+            st.fields_into(&mut fields);
+            let (mut times, mut snaps) = (vec![0.0], vec![fields[field].clone()]);
+            let mut status = "completed".to_string();
+            let mut k = 1u64;
+            'run: while st.t() < t_end {
+                let target = (k as f64 * every).min(t_end);
+                while st.t() < target {
+                    match st.step(target) {
+                        Ok(rep) => {
+                            if let Some(d) = detector.as_mut() {
+                                st.fields_into(&mut fields);
+                                let view = stresslet_model::StepView {
+                                    t: rep.t,
+                                    dt: rep.dt,
+                                    x: st.x(),
+                                    fields: &fields,
+                                    names: &names,
+                                    stepper: &*st,
+                                };
+                                if let stresslet_model::Control::Stop { status: s, .. } =
+                                    stresslet_model::Observer::on_step(d, &view)
+                                {
+                                    status = s;
+                                    break 'run;
+                                }
+                            }
+                        }
+                        Err(e) => {
+                            status = detector
+                                .as_mut()
+                                .and_then(|d| stresslet_model::Observer::on_failure(d, &e))
+                                .map_or("diverged".to_string(), |(s, _)| s);
+                            break 'run;
+                        }
+                    }
+                }
+                st.fields_into(&mut fields);
+                times.push(st.t());
+                snaps.push(fields[field].clone());
+                k += 1;
+            }
+            let c: Classified = classify(&times, &snaps, l, &status, bt0);
+            let nums = vec![
+                ("amplitude".to_string(), c.amplitude),
+                ("growth".into(), c.growth),
+                ("mode".into(), c.mode as f64),
+                ("omega".into(), c.omega),
+                ("speed".into(), c.speed),
+                ("period".into(), c.period),
+                ("t_final".into(), st.t()),
+            ];
+            Ok((c.class.to_string(), nums, status))
+        }
+    }
+}
+
+/// Reads the ids already in a `points.csv` (complete lines only).
+fn finished_ids(path: &Path, header: &str) -> Result<Vec<usize>, SweepError> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(vec![]);
+    };
+    let mut lines = text.lines();
+    match lines.next() {
+        Some(h) if h == header => {}
+        Some(_) => {
+            return Err(SweepError::Invalid {
+                key: "--resume".into(),
+                message: format!(
+                    "{} was written by a different sweep (its header differs)",
+                    path.display()
+                ),
+            })
+        }
+        None => return Ok(vec![]),
+    }
+    let ncol = header.split(',').count();
+    Ok(lines
+        .filter(|l| split_csv(l).len() == ncol)
+        .filter_map(|l| l.split(',').next()?.parse().ok())
+        .collect())
+}
+
+fn split_csv(line: &str) -> Vec<String> {
+    let mut out = vec![];
+    let mut cur = String::new();
+    let mut quoted = false;
+    for ch in line.chars() {
+        match ch {
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut cur)),
+            c => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
+
+/// A parsed row back to a CSV line (the status, second to last, quoted).
+fn row_line(f: &[String]) -> String {
+    f.iter()
+        .enumerate()
+        .map(|(i, v)| {
+            if i + 2 == f.len() {
+                format!("\"{v}\"")
+            } else {
+                v.clone()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+fn io(path: &Path, e: std::io::Error) -> SweepError {
+    SweepError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Runs a sweep into `dir` (`points.csv`, then `sweep.h5` and `phase_diagram.png`).
+/// Returns the number of points computed by this call.
+///
+/// # Errors
+/// [`SweepError`] on bad input or file-system failures (a failing point is a row, not an error).
+pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<usize, SweepError> {
+    if let Some((i, n)) = opts.shard {
+        if n == 0 || i == 0 || i > n {
+            return Err(SweepError::Invalid {
+                key: "--shard".into(),
+                message: format!("{i}/{n}: need 1 <= I <= N"),
+            });
+        }
+    }
+    // validate the scene and every override once, before anything is written
+    for id in [0, spec.len().saturating_sub(1)] {
+        stresslet_scene::load(&spec.scene, &overrides(spec, id))?;
+    }
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let csv = dir.join("points.csv");
+    let header = header(spec);
+    let done: Vec<usize> = if opts.resume {
+        finished_ids(&csv, &header)?
+    } else {
+        if csv.exists() {
+            return Err(SweepError::Invalid {
+                key: "--out".into(),
+                message: format!(
+                    "{} already holds a sweep: pass --resume to continue it, or choose another --out",
+                    dir.display()
+                ),
+            });
+        }
+        vec![]
+    };
+    std::fs::write(dir.join("sweep.toml"), &spec.text).map_err(|e| io(dir, e))?;
+    if !csv.exists() || done.is_empty() {
+        // (a resumed file keeps its lines; a fresh or empty one gets the header)
+        let keep = std::fs::read_to_string(&csv).unwrap_or_default();
+        if keep.lines().count() <= 1 {
+            std::fs::write(&csv, format!("{header}\n")).map_err(|e| io(&csv, e))?;
+        }
+    }
+    let todo: Vec<usize> = (0..spec.len())
+        .filter(|id| opts.shard.is_none_or(|(i, n)| id % n == i - 1))
+        .filter(|id| !done.contains(id))
+        .collect();
+    let file = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&csv)
+        .map_err(|e| io(&csv, e))?;
+    let sink = Mutex::new((file, 0usize, 0usize));
+    let total = todo.len();
+    let work = |id: &usize| -> Result<(), SweepError> {
+        if opts
+            .interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed))
+        {
+            return Ok(());
+        }
+        let r = run_point(spec, *id);
+        let line = format!("{}\n", csv_line(&r));
+        let mut g = sink
+            .lock()
+            .map_err(|_| SweepError::Run("a worker panicked".into()))?;
+        g.0.write_all(line.as_bytes()).map_err(|e| io(&csv, e))?;
+        g.0.flush().map_err(|e| io(&csv, e))?;
+        g.0.sync_data().map_err(|e| io(&csv, e))?;
+        g.1 += 1;
+        if r.class == "failed" {
+            g.2 += 1;
+        }
+        if let Some(p) = opts.progress {
+            p(g.1, total, g.2);
+        }
+        Ok(())
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| SweepError::Run(e.to_string()))?;
+    pool.install(|| todo.par_iter().try_for_each(work))?;
+    let computed = sink.lock().map(|g| g.1).unwrap_or(0);
+    finish(spec, dir)?;
+    Ok(computed)
+}
+
+/// All rows of a `points.csv`, by id (the last line wins for a duplicated id).
+pub fn read_points(path: &Path) -> Result<(String, BTreeMap<usize, Vec<String>>), SweepError> {
+    let text = std::fs::read_to_string(path).map_err(|e| io(path, e))?;
+    let mut lines = text.lines();
+    let header = lines.next().unwrap_or_default().to_string();
+    let ncol = header.split(',').count();
+    let mut rows = BTreeMap::new();
+    for l in lines {
+        let f = split_csv(l);
+        if f.len() != ncol {
+            continue;
+        }
+        if let Ok(id) = f[0].parse::<usize>() {
+            rows.insert(id, f);
+        }
+    }
+    Ok((header, rows))
+}
+
+/// Writes `points.csv` sorted by id, `sweep.h5` and `phase_diagram.png` from the rows found.
+///
+/// # Errors
+/// [`SweepError`] on file-system or plotting failures.
+pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
+    let csv = dir.join("points.csv");
+    let (header, rows) = read_points(&csv)?;
+    // rewrite sorted through a temporary file and a rename
+    let mut text = format!("{header}\n");
+    for f in rows.values() {
+        text.push_str(&row_line(f));
+        text.push('\n');
+    }
+    let tmp = dir.join("points.csv.tmp");
+    std::fs::write(&tmp, text).map_err(|e| io(&tmp, e))?;
+    std::fs::rename(&tmp, &csv).map_err(|e| io(&csv, e))?;
+    let names: Vec<&str> = header.split(',').collect();
+    let class_col = names.iter().position(|&n| n == "class").unwrap_or(0);
+    let mut classes: Vec<String> = vec![];
+    let mut vectors: Vec<(String, Vec<f64>)> = names
+        .iter()
+        .enumerate()
+        .filter(|(i, n)| *i != class_col && **n != "status")
+        .map(|(_, n)| (n.to_string(), vec![]))
+        .collect();
+    let mut class_index = vec![];
+    for f in rows.values() {
+        let c = f[class_col].clone();
+        let k = classes.iter().position(|x| *x == c).unwrap_or_else(|| {
+            classes.push(c.clone());
+            classes.len() - 1
+        });
+        class_index.push(k as f64);
+        let mut j = 0;
+        for (i, n) in names.iter().enumerate() {
+            if i == class_col || *n == "status" {
+                continue;
+            }
+            vectors[j].1.push(f[i].parse().unwrap_or(f64::NAN));
+            j += 1;
+        }
+    }
+    let mut vec_refs: Vec<(&str, &[f64])> = vectors
+        .iter()
+        .map(|(n, v)| (n.as_str(), v.as_slice()))
+        .collect();
+    vec_refs.push(("class_index", &class_index));
+    let class_list = classes.join(",");
+    stresslet_io::write_tables(
+        &dir.join("sweep.h5"),
+        &[],
+        &[("classes", &class_list), ("sweep", &spec.text)],
+        &vec_refs,
+        &[],
+    )
+    .map_err(|e| SweepError::Run(e.to_string()))?;
+    // the picture: first two axes
+    if let Some(a0) = spec.axes.first() {
+        let (xkey, xs) = (a0.key.as_str(), &a0.values);
+        let (ykey, ys): (&str, Vec<f64>) = match spec.axes.get(1) {
+            Some(a1) => (a1.key.as_str(), a1.values.clone()),
+            None => ("", vec![0.0]),
+        };
+        let col = |key: &str| names.iter().position(|&n| n == key);
+        let (cx, cy) = (col(xkey), col(ykey));
+        let cells: Vec<(f64, f64, String)> = rows
+            .values()
+            .filter(|f| {
+                f.get(names.iter().position(|&n| n == "repeat").unwrap_or(0))
+                    .is_some_and(|r| r == "0")
+            })
+            .map(|f| {
+                let x = cx.and_then(|c| f[c].parse().ok()).unwrap_or(0.0);
+                let y = cy.and_then(|c| f[c].parse().ok()).unwrap_or(0.0);
+                (x, y, f[class_col].clone())
+            })
+            .collect();
+        stresslet_io::plot::phase_diagram(
+            &dir.join("phase_diagram.png"),
+            xs,
+            &ys,
+            &cells,
+            (xkey, ykey),
+            &format!(
+                "{}: {} sweep of {}",
+                spec.scene,
+                match spec.kind {
+                    Kind::Linear => "linear",
+                    Kind::Nonlinear => "nonlinear",
+                },
+                rows.len()
+            ),
+        )
+        .map_err(|e| SweepError::Run(e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// Joins the `points.csv` of sharded runs into `out` (the union by point id).
+///
+/// # Errors
+/// [`SweepError`] if the parts come from different sweeps or files cannot be read/written.
+pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, SweepError> {
+    let first = parts.first().ok_or_else(|| SweepError::Invalid {
+        key: "DIR".into(),
+        message: "give at least one sweep directory".into(),
+    })?;
+    let text = std::fs::read_to_string(first.join("sweep.toml")).map_err(|e| io(first, e))?;
+    let spec = SweepSpec::parse(&text)?;
+    let mut all: BTreeMap<usize, Vec<String>> = BTreeMap::new();
+    let mut header = String::new();
+    for p in parts {
+        let t = std::fs::read_to_string(p.join("sweep.toml")).map_err(|e| io(p, e))?;
+        if t != text {
+            return Err(SweepError::Invalid {
+                key: p.display().to_string(),
+                message: "this part comes from a different sweep file".into(),
+            });
+        }
+        let (h, rows) = read_points(&p.join("points.csv"))?;
+        header = h;
+        all.extend(rows);
+    }
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    std::fs::write(out.join("sweep.toml"), &text).map_err(|e| io(out, e))?;
+    let mut csv = format!("{header}\n");
+    for f in all.values() {
+        csv.push_str(&row_line(f));
+        csv.push('\n');
+    }
+    std::fs::write(out.join("points.csv"), csv).map_err(|e| io(out, e))?;
+    finish(&spec, out)?;
+    Ok(all.len())
+}

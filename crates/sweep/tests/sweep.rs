@@ -1,0 +1,204 @@
+//! Sweeps: linear diagrams against the closed forms of MODEL.md, the classifier on real runs,
+//! resume after an interruption, shards merged, failures recorded.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use stresslet_sweep::{merge, read_points, run_point, run_sweep, SweepOptions, SweepSpec};
+
+fn repo(p: &str) -> String {
+    format!("{}/../../{p}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn rows(dir: &Path) -> Vec<Vec<String>> {
+    let (_, r) = read_points(&dir.join("points.csv")).expect("points.csv");
+    // everything but the wall time
+    r.into_values()
+        .map(|mut f| {
+            f.pop();
+            f
+        })
+        .collect()
+}
+
+fn col(spec: &SweepSpec, name: &str) -> usize {
+    stresslet_sweep::header(spec)
+        .split(',')
+        .position(|c| c == name)
+        .expect("column")
+}
+
+#[test]
+fn fig1a_segregation_exactly_where_zeta_rel_k4_is_positive_inside_the_band() {
+    let spec = SweepSpec::load(Path::new(&repo("configs/sweeps/fig1a.toml"))).expect("sweep");
+    let dir = tempfile::tempdir().expect("tempdir");
+    run_sweep(&spec, dir.path(), &SweepOptions::default()).expect("sweep");
+    let (zr, k4, class) = (
+        col(&spec, "params.zeta_rel"),
+        col(&spec, "params.k4"),
+        col(&spec, "class"),
+    );
+    let r = rows(dir.path());
+    assert_eq!(r.len(), 81 * 81);
+    for f in &r {
+        let p: f64 = f[zr].parse::<f64>().expect("zr") * f[k4].parse::<f64>().expect("k4");
+        // band (MODEL.md): 0 < Bt0 = 5 < 2 zeta_avg (C/A + k3) + 2 zeta_rel k4 = 4 + 2 p
+        let c = f[class].as_str();
+        if p > 0.8 {
+            assert_eq!(c, "segregation", "zeta_rel k4 = {p}");
+        } else if p < 0.3 {
+            assert_ne!(c, "segregation", "zeta_rel k4 = {p}");
+        }
+        if p < -0.3 {
+            assert_eq!(c, "damped", "zeta_rel k4 = {p}: oscillatory side");
+        }
+    }
+    assert!(dir.path().join("phase_diagram.png").exists() && dir.path().join("sweep.h5").exists());
+}
+
+#[test]
+fn fig1b_orders_stable_segregation_contractile_with_zeta_avg() {
+    let spec = SweepSpec::load(Path::new(&repo("configs/sweeps/fig1b.toml"))).expect("sweep");
+    let dir = tempfile::tempdir().expect("tempdir");
+    run_sweep(&spec, dir.path(), &SweepOptions::default()).expect("sweep");
+    let (b, za, class) = (
+        col(&spec, "params.B"),
+        col(&spec, "params.zeta_avg"),
+        col(&spec, "class"),
+    );
+    let r = rows(dir.path());
+    let rank = |c: &str| match c {
+        "stable" | "damped" => 0,
+        "segregation" | "growing_oscillation" => 1,
+        "contractile" => 2,
+        other => panic!("unexpected class {other}"),
+    };
+    let mut by_b: std::collections::BTreeMap<String, Vec<(f64, usize)>> = Default::default();
+    for f in &r {
+        let (bv, z): (f64, f64) = (f[b].parse().expect("B"), f[za].parse().expect("za"));
+        // contractile exactly when Bt0 = B − 1 − 2 chi1 zeta_avg rho0 <= 0 (chi1 = 1)
+        let bt0 = bv - 1.0 - 2.0 * z;
+        assert_eq!(
+            f[class] == "contractile",
+            bt0 <= 0.0,
+            "B = {bv}, zeta_avg = {z}"
+        );
+        by_b.entry(f[b].clone())
+            .or_default()
+            .push((z, rank(&f[class])));
+    }
+    let mut saw_segregation = false;
+    for (_, mut v) in by_b {
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        assert!(
+            v.windows(2).all(|w| w[0].1 <= w[1].1),
+            "ordering along zeta_avg: {v:?}"
+        );
+        saw_segregation |= v.iter().any(|x| x.1 == 1);
+    }
+    assert!(saw_segregation);
+}
+
+fn point_class(text: &str) -> (String, Vec<(String, f64)>) {
+    let spec = SweepSpec::parse(text).expect("sweep");
+    let r = run_point(&spec, 0);
+    (r.class, r.numbers)
+}
+
+#[test]
+fn the_classifier_names_real_runs() {
+    let (c, _) = point_class(
+        "scene = \"s1\"\nset = { \"time.t_end\" = 5.0 }\n[[axis]]\nkey = \"params.B\"\nvalues = [10.0]\n",
+    );
+    assert_eq!(c, "segregation");
+    // SI Fig. S5 damped set
+    let (c, nums) = point_class(
+        "scene = \"s3\"\nset = { \"domain.n\" = 128, \"time.t_end\" = 60.0, \"params.B\" = 8.0, \"params.zeta_avg\" = 1.0, \"params.chi1\" = 1.0, \"params.chi2\" = 0.0, \"params.chi3\" = 0.0 }\n[[axis]]\nkey = \"params.k4\"\nvalues = [3.0]\n",
+    );
+    assert_eq!(c, "damped", "{nums:?}");
+    let (c, nums) = point_class(
+        "scene = \"travelling\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 1500.0 }\n[[axis]]\nkey = \"params.B\"\nvalues = [4.0]\n",
+    );
+    assert_eq!(c, "travelling", "{nums:?}");
+    let speed = nums.iter().find(|n| n.0 == "speed").expect("speed").1;
+    assert!((speed + 1.28).abs() < 0.05, "speed {speed}");
+    let (c, _) = point_class(
+        "scene = \"s1\"\nset = { \"time.t_end\" = 8.0 }\n[[axis]]\nkey = \"params.B\"\nvalues = [10.0]\n",
+    );
+    assert_eq!(c, "blowup");
+}
+
+const SMALL: &str = "scene = \"s3\"\nkind = \"nonlinear\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 20.0 }\n[[axis]]\nkey = \"params.zeta_avg\"\nvalues = [1.0, 2.0, 3.0, 3.6]\n[[axis]]\nkey = \"params.eta\"\nvalues = [1.0, 0.0]\n";
+
+#[test]
+fn an_interrupted_sweep_resumes_to_the_uninterrupted_result_and_failures_are_rows() {
+    let spec = SweepSpec::parse(SMALL).expect("sweep");
+    let full = tempfile::tempdir().expect("tempdir");
+    run_sweep(&spec, full.path(), &SweepOptions::default()).expect("sweep");
+    let want = rows(full.path());
+    assert_eq!(want.len(), 8);
+    // eta = 0 is ill posed for S3 at zeta_avg >= 2: recorded as failed, the sweep goes on
+    let (eta, class, status) = (
+        col(&spec, "params.eta"),
+        col(&spec, "class"),
+        col(&spec, "status"),
+    );
+    let ill: Vec<&Vec<String>> = want
+        .iter()
+        .filter(|f| f[status].contains("ill posed"))
+        .collect();
+    assert_eq!(ill.len(), 3);
+    assert!(ill.iter().all(|f| f[class] == "failed" && f[eta] == "0"));
+    assert!(want
+        .iter()
+        .filter(|f| f[eta] == "1")
+        .take(3)
+        .all(|f| f[class] == "damped"));
+    // interrupt after 3 points (one worker, so "after 3" is exact), then resume
+    let part = tempfile::tempdir().expect("tempdir");
+    let flag = Arc::new(AtomicBool::new(false));
+    let f2 = flag.clone();
+    let stop = move |done: usize, _: usize, _: usize| {
+        if done >= 3 {
+            f2.store(true, Ordering::Relaxed);
+        }
+    };
+    let opts = SweepOptions {
+        threads: 1,
+        progress: Some(&stop),
+        interrupt: Some(flag),
+        ..SweepOptions::default()
+    };
+    run_sweep(&spec, part.path(), &opts).expect("first part");
+    assert_eq!(rows(part.path()).len(), 3);
+    // without --resume the directory is refused
+    assert!(run_sweep(&spec, part.path(), &SweepOptions::default()).is_err());
+    let resumed = SweepOptions {
+        resume: true,
+        ..SweepOptions::default()
+    };
+    let n = run_sweep(&spec, part.path(), &resumed).expect("resume");
+    assert_eq!(n, 5);
+    assert_eq!(rows(part.path()), want);
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_sweep() {
+    let spec = SweepSpec::parse(SMALL).expect("sweep");
+    let full = tempfile::tempdir().expect("tempdir");
+    run_sweep(&spec, full.path(), &SweepOptions::default()).expect("sweep");
+    let parts: Vec<tempfile::TempDir> = (0..3)
+        .map(|_| tempfile::tempdir().expect("tempdir"))
+        .collect();
+    for (i, p) in parts.iter().enumerate() {
+        let o = SweepOptions {
+            shard: Some((i + 1, 3)),
+            ..SweepOptions::default()
+        };
+        run_sweep(&spec, p.path(), &o).expect("shard");
+    }
+    let out = tempfile::tempdir().expect("tempdir");
+    let paths: Vec<&Path> = parts.iter().map(|p| p.path()).collect();
+    assert_eq!(merge(&paths, out.path()).expect("merge"), 8);
+    assert_eq!(rows(out.path()), rows(full.path()));
+}
