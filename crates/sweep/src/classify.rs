@@ -6,7 +6,8 @@
 //! 2. `blowup` — the run was stopped by the blow-up detector; `failed` — it diverged, became
 //!    ill posed or could not run.
 //! 3. Decay: the pattern's RMS amplitude `A(t)` falls by at least half over the last half of
-//!    the run and still falls over the last quarter (or ends below 1e-6 of its maximum). Then `damped` if the dominant Fourier mode oscillates while it
+//!    the run and still falls over the last quarter; or it keeps falling through the last half
+//!    and ends below a tenth of its maximum; or it ends below 1e-6 of its maximum. Then `damped` if the dominant Fourier mode oscillates while it
 //!    decays (its phase turns by more than π/2, or its projection changes sign at least twice),
 //!    otherwise `stable`.
 //! 4. Sustained pattern, judged on the last half of the run, from the dominant mode's
@@ -162,7 +163,11 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: &str, bt0: Option<f64
     let a_max = amp.iter().copied().fold(0.0, f64::max);
     let q3 = 3 * nt / 4;
     // decaying: the amplitude halves (at least) over the last half and still falls at the end
-    if (a_end < 0.5 * amp[half] && a_end < amp[q3]) || a_end < 1e-6 * a_max {
+    let falling = a_end < amp[q3] && amp[q3] < amp[half];
+    if (a_end < 0.5 * amp[half] && a_end < amp[q3])
+        || (falling && a_end < 0.1 * a_max)
+        || a_end < 1e-6 * a_max
+    {
         // decaying: does it oscillate on the way down?
         let from = amp
             .iter()
