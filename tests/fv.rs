@@ -85,6 +85,10 @@ fn wall_problem_spectral_mirror_and_fv_agree_to_second_order() {
     let e = fv_errors("s8", &[], &[256, 512, 1024], 1024, 1.0);
     assert_second_order("S8 walls", &e);
     assert!(e[2] < 5e-4, "{e:?}");
+    // S9: the stratified profile (species 2 at the wall, species 1 in the next layer)
+    let e = fv_errors("s9", &[], &[256, 512, 1024], 1024, 1.0);
+    assert_second_order("S9 walls", &e);
+    assert!(e[2] < 1e-3, "{e:?}");
 }
 
 #[test]
