@@ -391,3 +391,82 @@ fn convergence_writes_the_table_and_refuses_noise() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("initial.kind"), "{}", stderr(&o));
 }
+
+/// points.csv rows without the wall-time column, sorted by id.
+fn sweep_rows(dir: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("points.csv")).expect("points.csv");
+    let mut rows: Vec<String> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
+        .collect();
+    rows.sort_by_key(|r| r.split(',').next().and_then(|i| i.parse::<usize>().ok()));
+    rows
+}
+
+#[test]
+fn a_sweep_killed_with_sigkill_resumes_to_the_uninterrupted_result() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = dir.path().join("small.toml");
+    std::fs::write(
+        &spec,
+        "scene = \"s3\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 300.0 }\n[[axis]]\nkey = \"params.zeta_avg\"\nvalues = [1.0, 1.5, 2.0, 2.5, 3.0, 3.2]\n[[axis]]\nkey = \"params.B\"\nvalues = [4.0, 6.0]\n",
+    )
+    .expect("write sweep");
+    let full = dir.path().join("full");
+    let o = stresslet(&[
+        "sweep",
+        spec.to_str().expect("utf8"),
+        "--out",
+        full.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let want = sweep_rows(&full);
+    assert_eq!(want.len(), 12);
+    // kill -9 once a few points are written, at whatever moment that is
+    let part = dir.path().join("part");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args([
+            "sweep",
+            spec.to_str().expect("utf8"),
+            "--threads",
+            "1",
+            "--out",
+            part.to_str().expect("utf8"),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let csv = part.join("points.csv");
+    let start = std::time::Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count());
+        if lines >= 4 || start.elapsed().as_secs() > 60 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().expect("SIGKILL");
+    let _ = child.wait();
+    let done = sweep_rows(&part).len();
+    assert!((3..12).contains(&done), "{done} points before the kill");
+    let o = stresslet(&[
+        "sweep",
+        spec.to_str().expect("utf8"),
+        "--resume",
+        "--out",
+        part.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(sweep_rows(&part), want);
+    // a sweep directory is not silently overwritten
+    let o = stresslet(&[
+        "sweep",
+        spec.to_str().expect("utf8"),
+        "--out",
+        part.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+}

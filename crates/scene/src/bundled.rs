@@ -14,6 +14,7 @@ const SCENES: &[(&str, &str)] = &[
     ("s7", include_str!("../../../configs/scenes/s7.toml")),
     ("s8", include_str!("../../../configs/scenes/s8.toml")),
     ("s9", include_str!("../../../configs/scenes/s9.toml")),
+    ("swap", include_str!("../../../configs/scenes/swap.toml")),
     (
         "travelling",
         include_str!("../../../configs/scenes/travelling.toml"),

@@ -101,7 +101,12 @@ fn overrides(spec: &SweepSpec, id: usize) -> Vec<String> {
     let (vals, rep) = spec.point(id);
     let mut set = spec.set.clone();
     for (a, v) in spec.axes.iter().zip(&vals) {
-        set.push(format!("{}={v:?}", a.key));
+        // whole numbers as TOML integers, so integer keys (domain.n) can be swept too
+        if v.fract() == 0.0 && v.abs() < 1e15 {
+            set.push(format!("{}={}", a.key, *v as i64));
+        } else {
+            set.push(format!("{}={v:?}", a.key));
+        }
     }
     if rep > 0 {
         set.push(format!("initial.seed={}", rep));
@@ -329,6 +334,13 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
     let csv = dir.join("points.csv");
     let header = header(spec);
     let done: Vec<usize> = if opts.resume {
+        // a line cut by a crash (no final newline) is dropped before appending
+        if let Ok(text) = std::fs::read_to_string(&csv) {
+            if !text.is_empty() && !text.ends_with('\n') {
+                let keep = text.rfind('\n').map_or(0, |i| i + 1);
+                std::fs::write(&csv, &text[..keep]).map_err(|e| io(&csv, e))?;
+            }
+        }
         finished_ids(&csv, &header)?
     } else {
         if csv.exists() {
@@ -350,6 +362,7 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
             std::fs::write(&csv, format!("{header}\n")).map_err(|e| io(&csv, e))?;
         }
     }
+    let done: std::collections::HashSet<usize> = done.into_iter().collect();
     let todo: Vec<usize> = (0..spec.len())
         .filter(|id| opts.shard.is_none_or(|(i, n)| id % n == i - 1))
         .filter(|id| !done.contains(id))
@@ -360,26 +373,25 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
         .map_err(|e| io(&csv, e))?;
     let sink = Mutex::new((file, 0usize, 0usize));
     let total = todo.len();
-    let work = |id: &usize| -> Result<(), SweepError> {
-        if opts
-            .interrupt
+    let interrupted = || {
+        opts.interrupt
             .as_ref()
             .is_some_and(|f| f.load(Ordering::Relaxed))
-        {
-            return Ok(());
-        }
-        let r = run_point(spec, *id);
-        let line = format!("{}\n", csv_line(&r));
+    };
+    // one write of whole lines, then flush and fsync: a crash keeps every recorded point
+    let record = |results: Vec<PointResult>| -> Result<(), SweepError> {
+        let text: String = results
+            .iter()
+            .map(|r| format!("{}\n", csv_line(r)))
+            .collect();
         let mut g = sink
             .lock()
             .map_err(|_| SweepError::Run("a worker panicked".into()))?;
-        g.0.write_all(line.as_bytes()).map_err(|e| io(&csv, e))?;
+        g.0.write_all(text.as_bytes()).map_err(|e| io(&csv, e))?;
         g.0.flush().map_err(|e| io(&csv, e))?;
         g.0.sync_data().map_err(|e| io(&csv, e))?;
-        g.1 += 1;
-        if r.class == "failed" {
-            g.2 += 1;
-        }
+        g.1 += results.len();
+        g.2 += results.iter().filter(|r| r.class == "failed").count();
         if let Some(p) = opts.progress {
             p(g.1, total, g.2);
         }
@@ -389,7 +401,30 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
         .num_threads(opts.threads)
         .build()
         .map_err(|e| SweepError::Run(e.to_string()))?;
-    pool.install(|| todo.par_iter().try_for_each(work))?;
+    pool.install(|| -> Result<(), SweepError> {
+        match spec.kind {
+            // runs: each point is recorded the moment it finishes
+            Kind::Nonlinear => todo.par_iter().try_for_each(|id| {
+                if interrupted() {
+                    return Ok(());
+                }
+                record(vec![run_point(spec, *id)])
+            }),
+            // linear points take ~0.1 ms: they are computed and recorded in blocks of 1024
+            // (the block in flight is what a crash can lose), so fsync does not dominate
+            Kind::Linear => {
+                for block in todo.chunks(1024) {
+                    if interrupted() {
+                        break;
+                    }
+                    let rs: Vec<PointResult> =
+                        block.par_iter().map(|id| run_point(spec, *id)).collect();
+                    record(rs)?;
+                }
+                Ok(())
+            }
+        }
+    })?;
     let computed = sink.lock().map(|g| g.1).unwrap_or(0);
     finish(spec, dir)?;
     Ok(computed)

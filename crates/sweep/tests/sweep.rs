@@ -126,6 +126,11 @@ fn the_classifier_names_real_runs() {
         "scene = \"s1\"\nset = { \"time.t_end\" = 8.0 }\n[[axis]]\nkey = \"params.B\"\nvalues = [10.0]\n",
     );
     assert_eq!(c, "blowup");
+    // B = 1: Bt0 = B − C²/A − 2 chi1 (C/A) Z0 < 0, the mechanical instability
+    let (c, _) = point_class(
+        "scene = \"s3\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 5.0 }\n[[axis]]\nkey = \"params.B\"\nvalues = [1.0]\n",
+    );
+    assert_eq!(c, "contractile");
 }
 
 const SMALL: &str = "scene = \"s3\"\nkind = \"nonlinear\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 20.0 }\n[[axis]]\nkey = \"params.zeta_avg\"\nvalues = [1.0, 2.0, 3.0, 3.6]\n[[axis]]\nkey = \"params.eta\"\nvalues = [1.0, 0.0]\n";
@@ -201,4 +206,44 @@ fn shards_merged_equal_the_unsharded_sweep() {
     let paths: Vec<&Path> = parts.iter().map(|p| p.path()).collect();
     assert_eq!(merge(&paths, out.path()).expect("merge"), 8);
     assert_eq!(rows(out.path()), rows(full.path()));
+}
+
+#[test]
+fn a_line_cut_by_a_crash_is_dropped_on_resume() {
+    let spec = SweepSpec::parse(SMALL).expect("sweep");
+    let full = tempfile::tempdir().expect("tempdir");
+    run_sweep(&spec, full.path(), &SweepOptions::default()).expect("sweep");
+    // keep the header, two complete rows and half of the third
+    let text = std::fs::read_to_string(full.path().join("points.csv")).expect("csv");
+    let lines: Vec<&str> = text.lines().collect();
+    let cut = format!(
+        "{}\n{}\n{}\n{}",
+        lines[0],
+        lines[1],
+        lines[2],
+        &lines[3][..lines[3].len() / 2]
+    );
+    let part = tempfile::tempdir().expect("tempdir");
+    std::fs::write(part.path().join("points.csv"), cut).expect("write");
+    let resumed = SweepOptions {
+        resume: true,
+        ..SweepOptions::default()
+    };
+    assert_eq!(run_sweep(&spec, part.path(), &resumed).expect("resume"), 6);
+    assert_eq!(rows(part.path()), rows(full.path()));
+}
+
+#[test]
+fn the_travelling_scene_starts_with_a_swap_phase_coexistence_in_time_order() {
+    // n = 256: a standing oscillation of mode 5 until t ≈ 800, then the travelling wave
+    let (c, nums) = point_class(
+        "scene = \"travelling\"\nset = { \"domain.n\" = 256 }\n[[axis]]\nkey = \"time.t_end\"\nvalues = [600.0]\n",
+    );
+    assert_eq!(c, "swap", "{nums:?}");
+    let period = nums.iter().find(|n| n.0 == "period").expect("period").1;
+    assert!((4.0..7.0).contains(&period), "period {period}");
+    let (c, nums) = point_class(
+        "scene = \"travelling\"\nset = { \"domain.n\" = 256 }\n[[axis]]\nkey = \"time.t_end\"\nvalues = [1000.0]\n",
+    );
+    assert_eq!(c, "coexistence", "{nums:?}");
 }
