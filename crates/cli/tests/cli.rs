@@ -470,3 +470,55 @@ fn a_sweep_killed_with_sigkill_resumes_to_the_uninterrupted_result() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
 }
+
+#[test]
+fn hostile_inputs_are_clear_errors_with_exit_2_and_nothing_written() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("never");
+    let out_s = out.to_str().expect("utf8");
+    // a grid larger than the machine: checked before anything is allocated
+    let o = stresslet(&["run", "s1", "--set", "domain.n=2000000000", "--out", out_s]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("domain.n") && stderr(&o).contains("GiB"),
+        "{}",
+        stderr(&o)
+    );
+    // a truncated / garbage HDF5 file and a foreign one as the initial condition
+    let garbage = dir.path().join("garbage.h5");
+    std::fs::write(&garbage, b"\x89HDF\r\n\x1a\nnot really").expect("write");
+    let foreign = dir.path().join("foreign.h5");
+    {
+        let f = hdf5::File::create(&foreign).expect("h5");
+        f.new_dataset::<f64>()
+            .shape(3)
+            .create("something")
+            .expect("ds");
+    }
+    for (file, needle) in [
+        (&garbage, "initial.path"),
+        (&foreign, "not a stresslet run file"),
+    ] {
+        let o = stresslet(&[
+            "run",
+            "s1",
+            "--set",
+            "initial.kind=\"file\"",
+            "--set",
+            &format!("initial.path=\"{}\"", file.display()),
+            "--out",
+            out_s,
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+    }
+    // a scene path that is not UTF-8
+    use std::os::unix::ffi::OsStrExt;
+    let o = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .arg("run")
+        .arg(std::ffi::OsStr::from_bytes(b"sc\xffene.toml"))
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!out.exists(), "nothing may be written");
+}

@@ -141,6 +141,41 @@ pub fn build_stepper(
     }
 }
 
+/// Bytes a stepper for this scene will allocate (state, the six ARK stages, SBDF history and the
+/// padded product grids), an upper estimate.
+pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
+    let ng = if scene.walls { 2 * scene.n } else { scene.n } as f64;
+    let nf = n_fields as f64;
+    let coefficients = nf * (ng / 2.0 + 1.0) * 16.0 * 20.0;
+    let grids = (nf + 8.0) * ng * scene.dealias.max(1.0) * 8.0 * 2.0;
+    coefficients + grids
+}
+
+/// Memory the machine can give (`MemAvailable` of /proc/meminfo), if known.
+fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+fn check_memory(scene: &Scene, n_fields: usize) -> Result<(), RunError> {
+    let need = memory_estimate(scene, n_fields);
+    let limit = available_memory().unwrap_or(f64::INFINITY).min(1e15);
+    if need > 0.8 * limit {
+        return Err(RunError::Scene(SceneError::Invalid {
+            key: "domain.n".into(),
+            message: format!(
+                "{}: a stepper this size needs about {:.1} GiB, more than the {:.1} GiB this machine has free",
+                scene.n,
+                need / 2f64.powi(30),
+                limit / 2f64.powi(30)
+            ),
+        }));
+    }
+    Ok(())
+}
+
 /// Validates everything a run needs (scene, well-posedness, initial condition) and builds the
 /// stepper. Writes nothing.
 ///
@@ -148,6 +183,7 @@ pub fn build_stepper(
 /// [`RunError`] describing the first problem.
 pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError> {
     let model = scene.build_model()?;
+    check_memory(&scene, model.n_fields())?;
     let mut warnings: Vec<serde_json::Value> = scene
         .notes
         .iter()
