@@ -522,3 +522,55 @@ fn hostile_inputs_are_clear_errors_with_exit_2_and_nothing_written() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(!out.exists(), "nothing may be written");
 }
+
+fn long_run(out: &Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args([
+            "run",
+            "travelling",
+            "--set",
+            "time.t_end=100000",
+            "--set",
+            "output.every=0.01",
+            "--out",
+            out.to_str().expect("utf8"),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn")
+}
+
+#[test]
+fn sigint_ends_a_run_as_interrupted_and_sigkill_leaves_a_readable_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // SIGINT: the current step finishes, the files are closed, exit 130
+    let out = dir.path().join("int");
+    let mut child = long_run(&out);
+    std::thread::sleep(std::time::Duration::from_millis(800));
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill -INT");
+    assert!(ok.success());
+    let status = child.wait().expect("wait");
+    assert_eq!(status.code(), Some(130));
+    let s = summary(&out);
+    assert_eq!(s["status"], "interrupted");
+    let data = stresslet_io::read_run(&out.join("run.h5")).expect("readable");
+    assert_eq!(data.status, "interrupted");
+    assert!(data.t.len() > 1);
+    // SIGKILL at an arbitrary moment: every snapshot flushed before it is readable
+    let out = dir.path().join("kill");
+    let mut child = long_run(&out);
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    child.kill().expect("SIGKILL");
+    let _ = child.wait();
+    let data = stresslet_io::read_run(&out.join("run.h5")).expect("readable after kill -9");
+    assert!(data.t.len() > 1, "{} snapshots", data.t.len());
+    for (name, snaps) in &data.fields {
+        assert!(snaps.len() >= data.t.len().saturating_sub(1), "{name}");
+        assert!(snaps.iter().flatten().all(|v| v.is_finite()), "{name}");
+    }
+    assert_eq!(data.status, "running");
+}
