@@ -7,6 +7,8 @@ use stresslet_model::{Control, Observer, StepError, StepView};
 
 /// Points used by each online fit (the window is thinned to this many).
 const FIT_POINTS: usize = 200;
+/// History kept for the fits (older samples are dropped in halves).
+const MAX_SAMPLES: usize = 20_000;
 /// Values beyond this (relative to the field's scale) end any run as diverged.
 const SANITY: f64 = 1e12;
 /// A suspected divergence must exceed the largest earlier peak height by this factor.
@@ -39,6 +41,8 @@ pub struct Detector {
     suspected_value: f64,
     resolved_once: bool,
     resolved_steps: usize,
+    /// largest height among samples dropped from the history (long runs keep a bounded one)
+    dropped_max: f64,
     steps_since_fit: usize,
     stop: Option<(String, AtStop)>,
     last: Option<AtStop>,
@@ -60,6 +64,7 @@ impl Detector {
             suspected_value: 0.0,
             resolved_once: false,
             resolved_steps: 0,
+            dropped_max: 0.0,
             steps_since_fit: 0,
             stop: None,
             last: None,
@@ -98,7 +103,7 @@ impl Detector {
             .iter()
             .take_while(|s| est.is_some_and(|e| s.t < e.t_first))
             .map(Sample::height)
-            .fold(0.0f64, f64::max);
+            .fold(self.dropped_max, f64::max);
         // ... and to have risen without falling back (by more than 10 %) within the window
         let mut run_max = 0.0f64;
         let monotone = est.is_some_and(|e| {
@@ -178,6 +183,14 @@ impl Observer for Detector {
             x: pk.x,
             width: pk.width,
         });
+        if self.samples.len() > MAX_SAMPLES {
+            // keep memory and refit cost bounded over very long runs: drop the older half
+            let old: Vec<Sample> = self.samples.drain(..MAX_SAMPLES / 2).collect();
+            self.dropped_max = old
+                .iter()
+                .map(Sample::height)
+                .fold(self.dropped_max, f64::max);
+        }
         let at = AtStop {
             t: view.t,
             value: pk.value,
