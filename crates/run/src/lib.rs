@@ -336,10 +336,12 @@ impl Prepared {
                 .push(Box::new(LocalWellPosedness::new(allow)));
         }
         if self.scene.blowup.enabled {
+            // with walls the box is not periodic: widths stop at the walls
+            let period = (!self.scene.walls).then_some(self.scene.l);
             opts.observers
                 .push(Box::new(stresslet_blowup::Detector::new(
                     self.scene.blowup.clone(),
-                    Some(self.scene.l),
+                    period,
                 )));
         }
         let (t_end, every) = (self.scene.t_end, self.scene.every);

@@ -187,10 +187,9 @@ fn compute(spec: &SweepSpec, id: usize) -> Result<Computed, SweepError> {
                 .map_err(|e| SweepError::Run(e.to_string()))?;
             let mut st = prepared.stepper;
             let field = st.model().n_fields() - 1;
-            let mut detector = scene
-                .blowup
-                .enabled
-                .then(|| stresslet_blowup::Detector::new(scene.blowup.clone(), Some(l)));
+            let mut detector = scene.blowup.enabled.then(|| {
+                stresslet_blowup::Detector::new(scene.blowup.clone(), (!scene.walls).then_some(l))
+            });
             let names: Vec<&'static str> = st.model().field_names().to_vec();
             let mut fields = vec![];
             st.fields_into(&mut fields);
