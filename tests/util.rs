@@ -131,19 +131,7 @@ pub fn spectral_for(sc: &stresslet::scene::Scene) -> SpectralStepper {
 
 /// Values of field `f` of a spectral state at arbitrary points (exact Fourier interpolation).
 pub fn spectral_at(st: &SpectralStepper, f: usize, xs: &[f64]) -> Vec<f64> {
-    let g = st.grid();
-    let c = st.coefficients(f);
-    let x0 = g.x[0];
-    let nact = g.n / 2;
-    xs.iter()
-        .map(|&x| {
-            let mut s = c[0].re;
-            for m in 1..nact {
-                s += 2.0 * (c[m] * num_complex::Complex64::from_polar(1.0, g.k[m] * (x - x0))).re;
-            }
-            s
-        })
-        .collect()
+    st.values_at(f, xs)
 }
 
 /// Steps any stepper to `t_end` and returns its fields.

@@ -150,6 +150,36 @@ fn input<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow::Error::new(InputError(e.to_string()))
 }
 
+/// Library errors that know whether they are the user's input (exit 2) or a failure (exit 1).
+trait Classified: std::error::Error + Send + Sync + 'static {
+    fn is_input(&self) -> bool;
+}
+impl Classified for stresslet_run::RunError {
+    fn is_input(&self) -> bool {
+        self.is_input_error()
+    }
+}
+impl Classified for stresslet_sweep::SweepError {
+    fn is_input(&self) -> bool {
+        self.is_input_error()
+    }
+}
+fn classified<E: Classified>(e: E) -> anyhow::Error {
+    if e.is_input() {
+        input(e)
+    } else {
+        anyhow::Error::new(e)
+    }
+}
+
+/// A flag that SIGINT/SIGTERM set: the work in hand finishes, files are closed, exit 130.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let _ = ctrlc::set_handler(move || f.store(true, Ordering::Relaxed));
+    flag
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -202,13 +232,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         } => sweep_cmd(&sweep, out, resume, shard.as_deref(), threads),
         Cmd::SweepMerge { parts, out } => {
             let parts: Vec<&Path> = parts.iter().map(PathBuf::as_path).collect();
-            let n = stresslet_sweep::merge(&parts, &out).map_err(|e| {
-                if e.is_input_error() {
-                    input(e)
-                } else {
-                    anyhow::Error::new(e)
-                }
-            })?;
+            let n = stresslet_sweep::merge(&parts, &out).map_err(classified)?;
             println!("{}: {n} points merged", out.display());
             Ok(ExitCode::SUCCESS)
         }
@@ -258,26 +282,10 @@ fn run(
     let mut opts = stresslet_run::RunOptions::new(&out);
     opts.force = force;
     prepared.check_output(&opts).map_err(input)?;
-    let flag = Arc::new(AtomicBool::new(false));
-    {
-        let flag = flag.clone();
-        // SIGINT/SIGTERM finish the current step, write the files and exit 130.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    }
-    opts.interrupt = Some(flag);
+    opts.interrupt = Some(interrupt_flag());
     let t_end = prepared.scene.t_end;
     let prepared_fields: Vec<&'static str> = prepared.scene.model.field_names().to_vec();
-    let bar = ProgressBar::new(1000);
-    if std::io::stderr().is_terminal() {
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {bar:40} t = {msg} (ETA {eta})",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-    } else {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
+    let bar = progress_bar(1000, "t = {msg}");
     let mut progress = |t: f64, t_end: f64| {
         bar.set_position((1000.0 * t / t_end) as u64);
         bar.set_message(format!("{t:.4}/{t_end}"));
@@ -329,13 +337,14 @@ fn run(
     })
 }
 
-fn progress_bar(len: u64) -> ProgressBar {
+/// A progress bar with ETA on a terminal, hidden in pipes; `what` is the text after the bar.
+fn progress_bar(len: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
     if std::io::stderr().is_terminal() {
         bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} (ETA {eta})",
-            )
+            ProgressStyle::with_template(&format!(
+                "{{spinner}} [{{elapsed_precise}}] {{bar:40}} {what} (ETA {{eta}})"
+            ))
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
     } else {
@@ -371,12 +380,8 @@ fn sweep_cmd(
                 .map_or_else(|| "sweep".into(), |s| s.to_string_lossy().into_owned()),
         )
     });
-    let flag = Arc::new(AtomicBool::new(false));
-    {
-        let flag = flag.clone();
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    }
-    let bar = progress_bar(spec.len() as u64);
+    let flag = interrupt_flag();
+    let bar = progress_bar(spec.len() as u64, "{pos}/{len} {msg}");
     let progress = |done: usize, total: usize, failed: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
@@ -389,13 +394,7 @@ fn sweep_cmd(
         progress: Some(&progress),
         interrupt: Some(flag.clone()),
     };
-    let n = stresslet_sweep::run_sweep(&spec, &out, &opts).map_err(|e| {
-        if e.is_input_error() {
-            input(e)
-        } else {
-            anyhow::Error::new(e)
-        }
-    })?;
+    let n = stresslet_sweep::run_sweep(&spec, &out, &opts).map_err(classified)?;
     bar.finish_and_clear();
     println!(
         "{}: {n} points computed ({} in the sweep); wrote points.csv, sweep.h5, phase_diagram.png",
@@ -427,18 +426,13 @@ fn convergence_cmd(
     let methods: Vec<&str> = methods.iter().map(String::as_str).collect();
     let out =
         out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-convergence", scene.name)));
-    let bar = progress_bar(1);
+    let bar = progress_bar(1, "{pos}/{len}");
     let mut progress = |i: usize, n: usize| {
         bar.set_length(n as u64);
         bar.set_position(i as u64);
     };
-    let c = stresslet_run::convergence(&scene, t_end, &methods, &mut progress).map_err(|e| {
-        if e.is_input_error() {
-            input(e)
-        } else {
-            anyhow::Error::new(e)
-        }
-    })?;
+    let c =
+        stresslet_run::convergence(&scene, t_end, &methods, &mut progress).map_err(classified)?;
     bar.finish_and_clear();
     c.write(&out).context("writing the convergence table")?;
     print!("{}", c.markdown());

@@ -4,7 +4,7 @@ use num_complex::Complex64 as C;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use std::sync::Arc;
 use stresslet_imex::{mat, Discretization, ImexStepper, Scheme, TimeConfig};
-use stresslet_model::{Mat3, Model, StepError, StepReport, StepStats, Stepper};
+use stresslet_model::{Mat3, Model};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -122,7 +122,8 @@ pub struct FiniteVolume {
     model: Arc<dyn Model>,
     limiter: Limiter,
     cfl: f64,
-    walls: bool,
+    /// e^{−i k_m Δx/2} per mode with walls (the mirror projection), `None` when periodic
+    mirror_phase: Option<Vec<C>>,
     /// cells of the computational (periodic, possibly doubled) box
     ng: usize,
     nk: usize,
@@ -191,7 +192,11 @@ impl FiniteVolume {
         FiniteVolume {
             limiter: cfg.limiter,
             cfl: cfg.cfl,
-            walls: cfg.walls,
+            mirror_phase: cfg.walls.then(|| {
+                k.iter()
+                    .map(|&k| C::from_polar(1.0, -0.5 * k * dx))
+                    .collect()
+            }),
             ng,
             nk,
             dx,
@@ -318,15 +323,12 @@ impl Discretization for FiniteVolume {
         self.buf = buf;
     }
     fn project(&self, y: &mut [C]) {
-        if !self.walls {
-            return;
-        }
         // mirror-even about x = 0 for cell centres (j + ½)Δx: c_m e^{−i k_m Δx/2} is real
-        let lg = 2.0 * self.l;
+        let Some(ph) = &self.mirror_phase else {
+            return;
+        };
         for chunk in y.chunks_mut(self.nk) {
-            for (m, c) in chunk.iter_mut().enumerate() {
-                let k = 2.0 * std::f64::consts::PI * m as f64 / lg;
-                let p = C::from_polar(1.0, -0.5 * k * self.dx);
+            for (c, p) in chunk.iter_mut().zip(ph) {
                 *c = C::new((*c * p).re, 0.0) * p.conj();
             }
         }
@@ -356,7 +358,7 @@ impl Discretization for FiniteVolume {
         }
         let mut v = std::mem::take(&mut self.v);
         self.inverse_in_place(&mut spec, &mut v);
-        if self.walls {
+        if self.mirror_phase.is_some() {
             let n = ng / 2;
             v[n - 1] = 0.0;
             v[ng - 1] = 0.0;
@@ -541,29 +543,4 @@ impl FvStepper {
     }
 }
 
-impl Stepper for FvStepper {
-    fn t(&self) -> f64 {
-        self.inner.t()
-    }
-    fn dt(&self) -> f64 {
-        self.inner.dt()
-    }
-    fn x(&self) -> &[f64] {
-        self.inner.x()
-    }
-    fn model(&self) -> &dyn Model {
-        self.inner.model()
-    }
-    fn step(&mut self, t_stop: f64) -> Result<StepReport, StepError> {
-        self.inner.step(t_stop)
-    }
-    fn fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
-        self.inner.fields_into(out);
-    }
-    fn stats(&self) -> StepStats {
-        self.inner.stats()
-    }
-    fn integrals(&self) -> Vec<f64> {
-        self.inner.integrals()
-    }
-}
+stresslet_imex::delegate_stepper!(FvStepper, inner);

@@ -221,18 +221,24 @@ impl<D: Discretization> ImexStepper<D> {
         }
     }
 
+    /// N(y) and L y of the current state (the first ARK stage), unless already current.
+    fn ensure_first_stage(&mut self) {
+        if self.n1_valid {
+            return;
+        }
+        let mut n0 = std::mem::take(&mut self.nst[0]);
+        self.disc.explicit(&self.y, &mut n0);
+        self.nst[0] = n0;
+        let mut l0 = std::mem::take(&mut self.lst[0]);
+        self.implicit(&self.y, &mut l0);
+        self.lst[0] = l0;
+        self.n1_valid = true;
+    }
+
     /// One ARK4(3)6L[2]SA attempt of size h into `ynew`/`yerr`. Returns the error norm.
     fn attempt_ark(&mut self, h: f64) -> f64 {
         self.ensure_inv(1.0, h * GAMMA);
-        if !self.n1_valid {
-            let mut n0 = std::mem::take(&mut self.nst[0]);
-            self.disc.explicit(&self.y, &mut n0);
-            self.nst[0] = n0;
-            let mut l0 = std::mem::take(&mut self.lst[0]);
-            self.implicit(&self.y, &mut l0);
-            self.lst[0] = l0;
-            self.n1_valid = true;
-        }
+        self.ensure_first_stage();
         let size = self.y.len();
         for i in 1..S {
             let mut ys = std::mem::take(&mut self.ystage);
@@ -392,16 +398,8 @@ impl<D: Discretization> ImexStepper<D> {
         let mut rejected = 0;
         loop {
             let remaining = t_stop - t0;
-            if !self.n1_valid {
-                // evaluate N(y) first so that the discretisation's step bound is current
-                let mut n0 = std::mem::take(&mut self.nst[0]);
-                self.disc.explicit(&self.y, &mut n0);
-                self.nst[0] = n0;
-                let mut l0 = std::mem::take(&mut self.lst[0]);
-                self.implicit(&self.y, &mut l0);
-                self.lst[0] = l0;
-                self.n1_valid = true;
-            }
+            // evaluate N(y) first so that the discretisation's step bound is current
+            self.ensure_first_stage();
             let mut h = self.h.min(self.cfg.dt_max).min(self.disc.max_dt());
             let clipped = h >= remaining * (1.0 - 1e-12);
             if clipped {
@@ -550,4 +548,43 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
             None
         }
     }
+}
+
+/// Implements [`Stepper`] for a wrapper type by delegating to its `ImexStepper` field.
+#[macro_export]
+macro_rules! delegate_stepper {
+    ($ty:ty, $field:ident) => {
+        impl stresslet_model::Stepper for $ty {
+            fn t(&self) -> f64 {
+                self.$field.t()
+            }
+            fn dt(&self) -> f64 {
+                self.$field.dt()
+            }
+            fn x(&self) -> &[f64] {
+                self.$field.x()
+            }
+            fn model(&self) -> &dyn stresslet_model::Model {
+                self.$field.model()
+            }
+            fn step(
+                &mut self,
+                t_stop: f64,
+            ) -> Result<stresslet_model::StepReport, stresslet_model::StepError> {
+                self.$field.step(t_stop)
+            }
+            fn fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
+                self.$field.fields_into(out);
+            }
+            fn stats(&self) -> stresslet_model::StepStats {
+                self.$field.stats()
+            }
+            fn integrals(&self) -> Vec<f64> {
+                self.$field.integrals()
+            }
+            fn tail_fraction(&self, f: usize) -> Option<f64> {
+                self.$field.tail_fraction(f)
+            }
+        }
+    };
 }

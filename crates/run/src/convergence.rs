@@ -95,29 +95,12 @@ fn initial(sc: &Scene, model: &dyn stresslet_model::Model) -> Result<Vec<Vec<f64
     })
 }
 
-/// Values of field `f` of a spectral state at arbitrary points (exact Fourier interpolation).
-fn spectral_at(st: &SpectralStepper, f: usize, xs: &[f64]) -> Vec<f64> {
-    let g = st.grid();
-    let c = st.coefficients(f);
-    let x0 = g.x[0];
-    let nact = g.n / 2;
-    xs.iter()
-        .map(|&x| {
-            let mut s = c[0].re;
-            for m in 1..nact {
-                s += 2.0 * (c[m] * num_complex::Complex64::from_polar(1.0, g.k[m] * (x - x0))).re;
-            }
-            s
-        })
-        .collect()
-}
-
 /// Worst-field relative RMS difference (relative to each field's variation about its mean,
 /// or its mean when it does not vary).
 fn rel_error(got: &[Vec<f64>], reference: &SpectralStepper, x: &[f64]) -> f64 {
     (0..got.len())
         .map(|f| {
-            let want = spectral_at(reference, f, x);
+            let want = reference.values_at(f, x);
             let n = want.len() as f64;
             let mean = want.iter().sum::<f64>() / n;
             let num: f64 = got[f].iter().zip(&want).map(|(a, b)| (a - b).powi(2)).sum();

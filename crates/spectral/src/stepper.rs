@@ -6,7 +6,7 @@ use num_complex::Complex64 as C;
 use std::sync::Arc;
 pub use stresslet_imex::Scheme;
 use stresslet_imex::{Discretization, ImexStepper, TimeConfig};
-use stresslet_model::{Mat3, Model, StepError, StepReport, StepStats, Stepper};
+use stresslet_model::{Mat3, Model, Stepper};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -244,6 +244,23 @@ impl SpectralStepper {
         self.inner.set_time(t);
     }
 
+    /// Values of field `f` at arbitrary points: the Fourier series evaluated exactly (with
+    /// walls, the mirror-even series on the doubled box).
+    pub fn values_at(&self, f: usize, xs: &[f64]) -> Vec<f64> {
+        let g = self.grid();
+        let c = self.coefficients(f);
+        let x0 = g.x[0];
+        xs.iter()
+            .map(|&x| {
+                let mut s = c[0].re;
+                for m in 1..g.n / 2 {
+                    s += 2.0 * (c[m] * C::from_polar(1.0, g.k[m] * (x - x0))).re;
+                }
+                s
+            })
+            .collect()
+    }
+
     /// Fraction of the spectral energy of field `f` in the top third of the modes (a
     /// resolution indicator: small when the field is resolved).
     pub fn tail_energy_fraction(&self, f: usize) -> f64 {
@@ -251,32 +268,4 @@ impl SpectralStepper {
     }
 }
 
-impl Stepper for SpectralStepper {
-    fn t(&self) -> f64 {
-        self.inner.t()
-    }
-    fn dt(&self) -> f64 {
-        self.inner.dt()
-    }
-    fn x(&self) -> &[f64] {
-        self.inner.x()
-    }
-    fn model(&self) -> &dyn Model {
-        self.inner.model()
-    }
-    fn step(&mut self, t_stop: f64) -> Result<StepReport, StepError> {
-        self.inner.step(t_stop)
-    }
-    fn fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
-        self.inner.fields_into(out);
-    }
-    fn stats(&self) -> StepStats {
-        self.inner.stats()
-    }
-    fn integrals(&self) -> Vec<f64> {
-        self.inner.integrals()
-    }
-    fn tail_fraction(&self, f: usize) -> Option<f64> {
-        self.inner.tail_fraction(f)
-    }
-}
+stresslet_imex::delegate_stepper!(SpectralStepper, inner);
