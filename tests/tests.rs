@@ -10,4 +10,5 @@ mod fv;
 mod linear_growth;
 mod linear_theory;
 mod models;
+mod restart;
 mod scenes;

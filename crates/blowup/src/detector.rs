@@ -17,7 +17,7 @@ const ALL_TIME_FACTOR: f64 = 1.5;
 const REFIT_GROWTH: f64 = 1.03;
 
 /// What the detector saw at the step where it stopped the run.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 struct AtStop {
     t: f64,
     value: f64,
@@ -28,6 +28,7 @@ struct AtStop {
 
 /// Tracks the peak of one density field, estimates the singularity online, asks for a denser
 /// output cadence while it approaches, and stops the run by the configured policies.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Detector {
     cfg: BlowupConfig,
     period: Option<f64>,
@@ -318,6 +319,20 @@ impl Observer for Detector {
             Control::Stop { status, reason } => Some((status, reason)),
             Control::Continue => None,
         }
+    }
+
+    fn save(&self) -> Option<Vec<u8>> {
+        bincode::serialize(self).ok()
+    }
+
+    fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let mut d: Detector =
+            bincode::deserialize(bytes).map_err(|e| format!("blow-up detector state: {e}"))?;
+        // the settings are the scene's, not the checkpoint's
+        d.cfg = self.cfg.clone();
+        d.period = self.period;
+        *self = d;
+        Ok(())
     }
 
     fn report(&self) -> Option<(String, serde_json::Value)> {

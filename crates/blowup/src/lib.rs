@@ -22,7 +22,7 @@ pub use detector::Detector;
 pub use estimate::{estimate, Estimate, Sample};
 
 /// Detector settings: the scene's `[blowup]` section.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BlowupConfig {
     /// `enabled` (default true): track and stop.
     pub enabled: bool,

@@ -29,10 +29,15 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Run a scene: writes DIR/run.h5 and DIR/summary.json.
+    /// Run a scene: writes DIR/run.h5 and DIR/summary.json (and DIR/checkpoint.h5 when
+    /// interrupted or with output.checkpoint_every).
     Run {
         /// Scene file, or the name of a bundled scene (see `stresslet scenes`).
-        scene: String,
+        #[arg(required_unless_present = "resume")]
+        scene: Option<String>,
+        /// Continue the interrupted run in DIR from its checkpoint.h5 (the scene is the stored one).
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "set", "out", "force", "allow_ill_posed"])]
+        resume: Option<PathBuf>,
         /// Override a scene key: --set params.B=8 --set domain.n=1024 (value parsed as TOML).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
@@ -209,12 +214,17 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.cmd {
         Cmd::Run {
             scene,
+            resume,
             set,
             out,
             force,
             allow_ill_posed,
             plot,
-        } => run(&scene, &set, out, force, allow_ill_posed, plot),
+        } => match (resume, scene) {
+            (Some(dir), _) => run_resume(&dir, plot),
+            (None, Some(scene)) => run(&scene, &set, out, force, allow_ill_posed, plot),
+            (None, None) => Err(input(anyhow::anyhow!("run: give a scene or --resume DIR"))),
+        },
         Cmd::Linear {
             scene,
             set,
@@ -284,7 +294,7 @@ fn run(
     prepared.check_output(&opts).map_err(input)?;
     opts.interrupt = Some(interrupt_flag());
     let t_end = prepared.scene.t_end;
-    let prepared_fields: Vec<&'static str> = prepared.scene.model.field_names().to_vec();
+    let fields: Vec<&'static str> = prepared.scene.model.field_names().to_vec();
     let bar = progress_bar(1000, "t = {msg}");
     let mut progress = |t: f64, t_end: f64| {
         bar.set_position((1000.0 * t / t_end) as u64);
@@ -293,8 +303,34 @@ fn run(
     opts.progress = Some(&mut progress);
     let summary = prepared.execute(opts).context("run failed")?;
     bar.finish_and_clear();
+    report_run(&out, &summary, t_end, &fields, plot)
+}
+
+fn run_resume(dir: &Path, plot: bool) -> anyhow::Result<ExitCode> {
+    let mut opts = stresslet_run::RunOptions::new(dir);
+    opts.interrupt = Some(interrupt_flag());
+    let bar = progress_bar(1000, "t = {msg}");
+    let mut progress = |t: f64, t_end: f64| {
+        bar.set_position((1000.0 * t / t_end) as u64);
+        bar.set_message(format!("{t:.4}/{t_end}"));
+    };
+    opts.progress = Some(&mut progress);
+    let summary = stresslet_run::resume(opts).map_err(classified)?;
+    bar.finish_and_clear();
+    let scene = stresslet_run::stored_scene(dir).map_err(input)?;
+    let fields: Vec<&'static str> = scene.model.field_names().to_vec();
+    report_run(dir, &summary, scene.t_end, &fields, plot)
+}
+
+fn report_run(
+    out: &Path,
+    summary: &stresslet_io::Summary,
+    t_end: f64,
+    prepared_fields: &[&'static str],
+    plot: bool,
+) -> anyhow::Result<ExitCode> {
     if plot {
-        kymographs(&out).context("plotting failed")?;
+        kymographs(out).context("plotting failed")?;
     }
     // the last density's maximum (phi for mixtures, rho for single species) and eps_min
     let last = prepared_fields.last().copied().unwrap_or("phi");

@@ -3,7 +3,9 @@
 use crate::ark::{AE, AI, B, BHAT, GAMMA, S};
 use crate::mat;
 use num_complex::Complex64 as C;
-use stresslet_model::{Mat3, Model, StepError, StepReport, StepStats, Stepper};
+use stresslet_model::{
+    Mat3, Model, StateError, StepError, StepReport, StepStats, Stepper, StepperState,
+};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -108,6 +110,8 @@ pub struct ImexStepper<D: Discretization> {
     ynew: Vec<C>,
     yerr: Vec<C>,
     n1_valid: bool,
+    /// the discretisation's step bound at the current state (set with the first stage)
+    bound: f64,
     err_prev: f64,
     inv: Vec<Mat3>,
     inv_key: (f64, f64),
@@ -117,6 +121,8 @@ pub struct ImexStepper<D: Discretization> {
     n_cur: Vec<C>,
     h_prev: Option<f64>,
     grid_buf: Vec<f64>,
+    /// right-hand-side evaluations of earlier sessions of a resumed run
+    evals_base: usize,
 }
 
 impl<D: Discretization> ImexStepper<D> {
@@ -143,6 +149,7 @@ impl<D: Discretization> ImexStepper<D> {
             ynew: vec![ZERO; size],
             yerr: vec![ZERO; size],
             n1_valid: false,
+            bound: f64::INFINITY,
             err_prev: 1.0,
             inv: vec![[[0.0; 3]; 3]; nk],
             inv_key: (f64::NAN, f64::NAN),
@@ -151,6 +158,7 @@ impl<D: Discretization> ImexStepper<D> {
             n_cur: vec![ZERO; size],
             h_prev: None,
             grid_buf: vec![],
+            evals_base: 0,
             disc,
         };
         st.disc.project(&mut st.y);
@@ -229,6 +237,7 @@ impl<D: Discretization> ImexStepper<D> {
         let mut n0 = std::mem::take(&mut self.nst[0]);
         self.disc.explicit(&self.y, &mut n0);
         self.nst[0] = n0;
+        self.bound = self.disc.max_dt();
         let mut l0 = std::mem::take(&mut self.lst[0]);
         self.implicit(&self.y, &mut l0);
         self.lst[0] = l0;
@@ -300,10 +309,15 @@ impl<D: Discretization> ImexStepper<D> {
         worst
     }
 
-    fn attempt_sbdf(&mut self, h: f64) {
+    /// N(y) of the current state for SBDF2 (and the step bound it implies).
+    fn sbdf_explicit(&mut self) {
         let mut nc = std::mem::take(&mut self.n_cur);
         self.disc.explicit(&self.y, &mut nc);
         self.n_cur = nc;
+        self.bound = self.disc.max_dt();
+    }
+
+    fn attempt_sbdf(&mut self, h: f64) {
         let size = self.y.len();
         match self.h_prev {
             None => {
@@ -385,7 +399,7 @@ impl<D: Discretization> ImexStepper<D> {
     /// the discretisation's bound (then it is no longer fixed: the cap is reported in `dt`).
     fn fixed_h(&self, t_stop: f64) -> (f64, bool) {
         let remaining = t_stop - self.t;
-        let dt = self.cfg.dt.min(self.disc.max_dt());
+        let dt = self.cfg.dt.min(self.bound);
         if remaining <= dt * (1.0 + 1e-9) {
             (remaining, true)
         } else {
@@ -400,7 +414,7 @@ impl<D: Discretization> ImexStepper<D> {
             let remaining = t_stop - t0;
             // evaluate N(y) first so that the discretisation's step bound is current
             self.ensure_first_stage();
-            let mut h = self.h.min(self.cfg.dt_max).min(self.disc.max_dt());
+            let mut h = self.h.min(self.cfg.dt_max).min(self.bound);
             let clipped = h >= remaining * (1.0 - 1e-12);
             if clipped {
                 h = remaining;
@@ -452,6 +466,12 @@ impl<D: Discretization> ImexStepper<D> {
     /// A fixed-step attempt with retries: a non-admissible step (positivity) is halved.
     fn step_fixed(&mut self, t_stop: f64, ark: bool) -> Result<StepReport, StepError> {
         let t0 = self.t;
+        // the step bound (CFL) comes from the current state
+        if ark {
+            self.ensure_first_stage();
+        } else {
+            self.sbdf_explicit();
+        }
         let (mut h, mut clipped) = self.fixed_h(t_stop);
         let mut rejected = 0;
         loop {
@@ -519,7 +539,7 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
             (Scheme::Ark4, None) => self.step_fixed(t_stop, true),
             (Scheme::Sbdf2, _) => self.step_fixed(t_stop, false),
         };
-        self.stats.rhs_evals = self.disc.evals();
+        self.stats.rhs_evals = self.evals_base + self.disc.evals();
         result
     }
 
@@ -547,6 +567,91 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
         } else {
             None
         }
+    }
+
+    fn save_state(&self) -> StepperState {
+        let flat = |c: &[C]| c.iter().flat_map(|z| [z.re, z.im]).collect::<Vec<f64>>();
+        let mut arrays = vec![("y".to_string(), flat(&self.y))];
+        // SBDF2's previous state and explicit term (the step before this one)
+        if self.h_prev.is_some() {
+            arrays.push(("y_prev".into(), flat(&self.y_prev)));
+            arrays.push(("n_prev".into(), flat(&self.n_prev)));
+        }
+        StepperState {
+            kind: "imex".into(),
+            scalars: vec![
+                ("t".into(), self.t),
+                ("h".into(), self.h),
+                ("err_prev".into(), self.err_prev),
+                ("h_prev".into(), self.h_prev.unwrap_or(f64::NAN)),
+                ("accepted".into(), self.stats.accepted as f64),
+                ("rejected".into(), self.stats.rejected as f64),
+                ("rhs_evals".into(), self.stats.rhs_evals as f64),
+                ("n_fields".into(), self.nf as f64),
+                ("nk".into(), self.nk as f64),
+            ],
+            arrays,
+        }
+    }
+
+    fn load_state(&mut self, s: &StepperState) -> Result<(), StateError> {
+        if s.kind != "imex" {
+            return Err(StateError(format!(
+                "the state was written by a `{}` stepper, this one is `imex`",
+                s.kind
+            )));
+        }
+        let (nf, nk) = (s.scalar("n_fields")?, s.scalar("nk")?);
+        if nf != self.nf as f64 || nk != self.nk as f64 {
+            return Err(StateError(format!(
+                "the state has {nf} fields × {nk} coefficients, this stepper {} × {}",
+                self.nf, self.nk
+            )));
+        }
+        let size = self.y.len();
+        let unflat = |a: &[f64], out: &mut [C]| {
+            for (z, p) in out.iter_mut().zip(a.chunks_exact(2)) {
+                *z = C::new(p[0], p[1]);
+            }
+        };
+        let count = |v: f64, name: &str| {
+            if v >= 0.0 && v.fract() == 0.0 && v < 2f64.powi(53) {
+                Ok(v as usize)
+            } else {
+                Err(StateError(format!("`{name}` = {v} is not a count")))
+            }
+        };
+        let (t, h, err_prev) = (s.scalar("t")?, s.scalar("h")?, s.scalar("err_prev")?);
+        if !(t.is_finite() && h.is_finite() && h > 0.0 && err_prev.is_finite()) {
+            return Err(StateError(format!(
+                "t = {t}, h = {h}, err_prev = {err_prev} must be finite (h > 0)"
+            )));
+        }
+        let h_prev = s.scalar("h_prev")?;
+        let y = s.array("y", 2 * size)?;
+        if y.iter().any(|v| !v.is_finite()) {
+            return Err(StateError("the saved state is not finite".into()));
+        }
+        let stats = StepStats {
+            accepted: count(s.scalar("accepted")?, "accepted")?,
+            rejected: count(s.scalar("rejected")?, "rejected")?,
+            rhs_evals: count(s.scalar("rhs_evals")?, "rhs_evals")?,
+        };
+        if h_prev.is_finite() {
+            unflat(s.array("y_prev", 2 * size)?, &mut self.y_prev);
+            unflat(s.array("n_prev", 2 * size)?, &mut self.n_prev);
+            self.h_prev = Some(h_prev);
+        } else {
+            self.h_prev = None;
+        }
+        unflat(y, &mut self.y);
+        self.t = t;
+        self.h = h;
+        self.err_prev = err_prev;
+        self.n1_valid = false;
+        self.stats = stats;
+        self.evals_base = stats.rhs_evals - self.disc.evals().min(stats.rhs_evals);
+        Ok(())
     }
 }
 
@@ -584,6 +689,15 @@ macro_rules! delegate_stepper {
             }
             fn tail_fraction(&self, f: usize) -> Option<f64> {
                 self.$field.tail_fraction(f)
+            }
+            fn save_state(&self) -> stresslet_model::StepperState {
+                self.$field.save_state()
+            }
+            fn load_state(
+                &mut self,
+                state: &stresslet_model::StepperState,
+            ) -> Result<(), stresslet_model::StateError> {
+                self.$field.load_state(state)
             }
         }
     };

@@ -17,14 +17,14 @@ pub struct RunWriter {
     nd: usize,
 }
 
-fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> IoError + '_ {
+pub(crate) fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> IoError + '_ {
     move |source| IoError::Hdf5 {
         path: path.display().to_string(),
         source,
     }
 }
 
-fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
+pub(crate) fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
     let v =
         VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
     match loc.attr(name) {
@@ -96,9 +96,79 @@ impl RunWriter {
         })
     }
 
+    /// Reopens the run file of an interrupted run to continue it: the snapshots and diagnostic
+    /// rows beyond the checkpoint's (`nt`, `nd`) are cut off (a crash after the checkpoint may
+    /// have left some) and the status is `running` again.
+    ///
+    /// # Errors
+    /// [`IoError::Format`] if the file does not hold the run the checkpoint belongs to.
+    pub fn reopen(
+        path: &Path,
+        field_names: &[&str],
+        diag_names: &[&str],
+        nt: usize,
+        nd: usize,
+    ) -> Result<Self, IoError> {
+        let e = h5err(path);
+        let fmt = |message: String| IoError::Format {
+            path: path.display().to_string(),
+            message,
+        };
+        let file = hdf5::File::open_rw(path).map_err(&e)?;
+        let nx = file
+            .dataset("x")
+            .map_err(|_| fmt("not a stresslet run file: no /x dataset".into()))?
+            .size();
+        let short = |what: &str, have: usize, want: usize| {
+            fmt(format!(
+                "{what} has {have} entries, the checkpoint needs {want}: not the run of this checkpoint"
+            ))
+        };
+        let t = file.dataset("t").map_err(|_| fmt("no /t dataset".into()))?;
+        if t.size() < nt {
+            return Err(short("/t", t.size(), nt));
+        }
+        t.resize(nt).map_err(&e)?;
+        for name in field_names {
+            let ds = file
+                .dataset(&format!("fields/{name}"))
+                .map_err(|_| fmt(format!("no /fields/{name} dataset")))?;
+            let have = ds.shape().first().copied().unwrap_or(0);
+            if have < nt {
+                return Err(short(&format!("/fields/{name}"), have, nt));
+            }
+            ds.resize((nt, nx)).map_err(&e)?;
+        }
+        for name in diag_names {
+            let ds = file
+                .dataset(&format!("diagnostics/{name}"))
+                .map_err(|_| fmt(format!("no /diagnostics/{name} dataset")))?;
+            if ds.size() < nd {
+                return Err(short(&format!("/diagnostics/{name}"), ds.size(), nd));
+            }
+            ds.resize(nd).map_err(&e)?;
+        }
+        write_str_attr(&file, "status", "running").map_err(&e)?;
+        file.flush().map_err(&e)?;
+        Ok(RunWriter {
+            file,
+            path: path.to_path_buf(),
+            nx,
+            names: field_names.iter().map(|s| s.to_string()).collect(),
+            diag_names: diag_names.iter().map(|s| s.to_string()).collect(),
+            nt,
+            nd,
+        })
+    }
+
     /// Number of snapshots written.
     pub fn snapshots(&self) -> usize {
         self.nt
+    }
+
+    /// Number of diagnostic rows written.
+    pub fn diagnostic_rows(&self) -> usize {
+        self.nd
     }
 
     /// Appends one snapshot (`fields[f]` has nx values).
@@ -274,7 +344,7 @@ impl RunData {
     }
 }
 
-fn read_str_attr(loc: &hdf5::Location, name: &str) -> Option<String> {
+pub(crate) fn read_str_attr(loc: &hdf5::Location, name: &str) -> Option<String> {
     loc.attr(name)
         .ok()?
         .read_scalar::<VarLenUnicode>()

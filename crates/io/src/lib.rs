@@ -15,10 +15,12 @@
 //! Every append is followed by an HDF5 flush, so a run that stops early (or is killed) leaves
 //! a file h5py can read up to its last complete snapshot.
 
+mod checkpoint;
 mod h5;
 pub mod plot;
 mod summary;
 
+pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, CHECKPOINT_FORMAT};
 pub use h5::{read_run, read_snapshot, write_tables, RunData, RunWriter, Snapshot};
 pub use summary::{write_json_atomic, Summary};
 

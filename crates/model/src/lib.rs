@@ -30,7 +30,7 @@ pub use mixture::{Mixture, MixtureParams, Unbinding};
 pub use model::{Mat3, Model, RateViolation};
 pub use observer::{Control, Observer, StepView};
 pub use single::{ActiveStress, Fluid, FluidParams, Single, SingleParams};
-pub use stepper::{StepError, StepReport, StepStats, Stepper};
+pub use stepper::{StateError, StepError, StepReport, StepStats, Stepper, StepperState};
 pub use wetting::{Wetting, WettingParams};
 
 /// Errors raised while building a model from parameters.

@@ -53,4 +53,16 @@ pub trait Observer {
     fn report(&self) -> Option<(String, serde_json::Value)> {
         None
     }
+    /// The observer's memory as bytes, for checkpoints (`None`: it keeps none worth saving).
+    /// A resumed run restores it so that it continues exactly as the uninterrupted one.
+    fn save(&self) -> Option<Vec<u8>> {
+        None
+    }
+    /// Restores what [`Observer::save`] wrote.
+    ///
+    /// # Errors
+    /// A message if the bytes are not this observer's.
+    fn restore(&mut self, _bytes: &[u8]) -> Result<(), String> {
+        Ok(())
+    }
 }

@@ -75,4 +75,62 @@ pub trait Stepper: Send {
     fn tail_fraction(&self, _f: usize) -> Option<f64> {
         None
     }
+    /// Everything needed to continue this run bit-for-bit (see [`StepperState`]).
+    fn save_state(&self) -> StepperState;
+    /// Restores a state saved by [`Stepper::save_state`] of a stepper built from the same scene.
+    ///
+    /// # Errors
+    /// [`StateError`] if the state does not fit this stepper.
+    fn load_state(&mut self, state: &StepperState) -> Result<(), StateError>;
+}
+
+/// The complete state of a stepper, enough to continue bit-for-bit: named scalars and named
+/// arrays (complex coefficients stored interleaved `re, im`). Written into `checkpoint.h5`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StepperState {
+    /// What wrote it (e.g. `imex`), checked on restore.
+    pub kind: String,
+    /// Named scalars (time, step size, controller memory, counters).
+    pub scalars: Vec<(String, f64)>,
+    /// Named arrays (the state, scheme history).
+    pub arrays: Vec<(String, Vec<f64>)>,
+}
+
+/// Why a saved state cannot be restored into a stepper.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("checkpoint: {0}")]
+pub struct StateError(pub String);
+
+impl StepperState {
+    /// The scalar `name`.
+    ///
+    /// # Errors
+    /// [`StateError`] if it is missing.
+    pub fn scalar(&self, name: &str) -> Result<f64, StateError> {
+        self.scalars
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| *v)
+            .ok_or_else(|| StateError(format!("the stepper state has no scalar `{name}`")))
+    }
+
+    /// The array `name`, which must have `len` values.
+    ///
+    /// # Errors
+    /// [`StateError`] if it is missing or has another length.
+    pub fn array(&self, name: &str, len: usize) -> Result<&[f64], StateError> {
+        let a = self
+            .arrays
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+            .ok_or_else(|| StateError(format!("the stepper state has no array `{name}`")))?;
+        if a.len() != len {
+            return Err(StateError(format!(
+                "array `{name}` has {} values, this stepper needs {len} (another grid or model?)",
+                a.len()
+            )));
+        }
+        Ok(a)
+    }
 }

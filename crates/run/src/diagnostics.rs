@@ -37,6 +37,16 @@ impl Diagnostics {
         self.names.iter().map(String::as_str).collect()
     }
 
+    /// Whether the rate warning was given (checkpoints keep it).
+    pub fn warned(&self) -> bool {
+        self.warned_rate
+    }
+
+    /// Sets whether the rate warning was given (restoring a checkpoint).
+    pub fn set_warned(&mut self, w: bool) {
+        self.warned_rate = w;
+    }
+
     /// Rows not yet written.
     pub fn pending(&self) -> usize {
         self.rows[0].len()

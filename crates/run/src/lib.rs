@@ -9,23 +9,24 @@
 mod blowup;
 mod convergence;
 mod diagnostics;
+mod driver;
 mod wellposed;
 
 pub use blowup::{analyse_blowup, BlowupAnalysis, BlowupOptions};
 pub use convergence::{convergence, Convergence, LadderRun};
 
 pub use diagnostics::Diagnostics;
+pub use driver::{Driver, End, MemorySink, Pause, Sink};
 pub use stresslet_model::{Control, Observer, StepView};
 pub use wellposed::LocalWellPosedness;
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
-use std::time::Instant;
 use stresslet_fv::{FvConfig, FvStepper, Limiter};
 use stresslet_imex::TimeConfig;
 use stresslet_io::{RunWriter, Summary};
-use stresslet_model::{linear, Model, StepError, Stepper};
+use stresslet_model::{linear, Model, Stepper};
 use stresslet_scene::{initial_fields, FvLimiter, Initial, Method, Scene, SceneError, SchemeName};
 use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
 
@@ -58,6 +59,9 @@ pub enum RunError {
         /// message
         message: String,
     },
+    /// A run cannot be resumed (no or foreign checkpoint, mismatched run file).
+    #[error("cannot resume: {0}")]
+    Resume(String),
     /// I/O failure while running.
     #[error(transparent)]
     Io(#[from] stresslet_io::IoError),
@@ -296,191 +300,194 @@ impl Prepared {
         }
         if dir.join("run.h5").exists() && !opts.force {
             return Err(err(
-                "already holds a run (run.h5); choose another --out or pass --force".into(),
+                "already holds a run (run.h5); choose another --out, pass --force, or continue it with --resume".into(),
             ));
         }
         Ok(())
     }
 
-    /// Runs to `time.t_end`, writing `run.h5` and `summary.json` in `opts.out_dir`.
+    /// Runs to `time.t_end`, writing `run.h5`, `summary.json` and (when interrupted or with
+    /// `output.checkpoint_every`) `checkpoint.h5` in `opts.out_dir`.
     ///
     /// # Errors
     /// [`RunError::Output`]/[`RunError::Io`] on file-system failures. A diverging run is not an
     /// error: it returns a summary with `status = "diverged"`.
-    pub fn execute(mut self, mut opts: RunOptions) -> Result<Summary, RunError> {
+    pub fn execute(self, opts: RunOptions) -> Result<Summary, RunError> {
         self.check_output(&opts)?;
         let dir = opts.out_dir.clone();
         std::fs::create_dir_all(&dir).map_err(|e| RunError::Output {
             path: dir.display().to_string(),
             message: e.to_string(),
         })?;
-        let st = &mut self.stepper;
-        let names: Vec<&'static str> = st.model().field_names().to_vec();
-        let mut diag = Diagnostics::new(&names);
+        // a checkpoint of an earlier run in this directory is not this run's
+        let _ = std::fs::remove_file(dir.join(CHECKPOINT));
+        let RunOptions {
+            progress,
+            interrupt,
+            observers,
+            ..
+        } = opts;
+        let mut driver = Driver::new(self, observers);
         let mut writer = RunWriter::create(
             &dir.join("run.h5"),
-            st.x(),
-            &names,
-            &diag.names(),
-            &self.scene.toml,
+            driver.stepper().x(),
+            driver.names(),
+            &driver.diagnostic_names(),
+            &driver.scene.toml,
             VERSION,
         )?;
-        let mut fields: Vec<Vec<f64>> = vec![];
-        st.fields_into(&mut fields);
-        writer.append_snapshot(0.0, &fields)?;
-        diag.record(0.0, 0.0, &fields, st.x(), st.model(), &st.integrals());
-        let mut warnings = std::mem::take(&mut self.warnings);
-        if st.model().eta() == 0.0 {
-            let allow = self.scene.allow_ill_posed || self.allowed_ill_posed;
-            opts.observers
-                .push(Box::new(LocalWellPosedness::new(allow)));
-        }
-        if self.scene.blowup.enabled {
-            // with walls the box is not periodic: widths stop at the walls
-            let period = (!self.scene.walls).then_some(self.scene.l);
-            opts.observers
-                .push(Box::new(stresslet_blowup::Detector::new(
-                    self.scene.blowup.clone(),
-                    period,
-                )));
-        }
-        let (t_end, every) = (self.scene.t_end, self.scene.every);
-        let mut k_out: u64 = 1;
-        let next_out = |k: u64| (k as f64 * every).min(t_end);
-        let start = Instant::now();
-        let mut status = "completed".to_string();
-        let mut reason = None;
-        let mut diverged_at = None;
-        let mut extra_out: Option<f64> = None;
-        while st.t() < t_end {
-            if opts
-                .interrupt
-                .as_ref()
-                .is_some_and(|f| f.load(Ordering::Relaxed))
-            {
-                status = "interrupted".into();
-                reason = Some(format!("interrupted at t = {}", st.t()));
-                break;
-            }
-            // The regular cadence, or an earlier time an observer asks for (the blow-up
-            // detector densifies output on the approach to a singularity).
-            // A requested time is held until reached, so it cannot run ahead of the steps.
-            let regular = next_out(k_out);
-            let requested = match extra_out {
-                Some(r) if r > st.t() => r,
-                _ => opts
-                    .observers
-                    .iter()
-                    .filter_map(|o| o.next_output(st.t()))
-                    .fold(f64::INFINITY, f64::min),
-            };
-            extra_out = requested.is_finite().then_some(requested);
-            let min_gap = 1e-9 * every;
-            let (target, write_anyway) = if requested < regular {
-                if requested > st.t() + min_gap {
-                    (requested, false)
-                } else {
-                    (regular, true)
-                }
-            } else {
-                (regular, false)
-            };
-            match st.step(target) {
-                Ok(rep) => {
-                    st.fields_into(&mut fields);
-                    diag.record(rep.t, rep.dt, &fields, st.x(), st.model(), &st.integrals());
-                    if let Some(w) = diag.rate_warning_once(rep.t, &fields, st.x(), st.model()) {
-                        warnings.push(w);
-                    }
-                    let mut stop = None;
-                    let view = StepView {
-                        t: rep.t,
-                        dt: rep.dt,
-                        x: st.x(),
-                        fields: &fields,
-                        names: &names,
-                        stepper: &**st,
-                    };
-                    for o in opts.observers.iter_mut() {
-                        if let Control::Stop { status, reason } = o.on_step(&view) {
-                            stop = Some((status, reason));
-                        }
-                    }
-                    if rep.t >= target || write_anyway || stop.is_some() {
-                        writer.append_snapshot(rep.t, &fields)?;
-                        writer.append_diagnostics(&diag.drain())?;
-                        if rep.t >= regular {
-                            k_out += 1;
-                        }
-                    } else if diag.pending() >= 512 {
-                        writer.append_diagnostics(&diag.drain())?;
-                    }
-                    if let Some(p) = opts.progress.as_deref_mut() {
-                        p(rep.t, t_end);
-                    }
-                    if let Some((s, r)) = stop {
-                        status = s;
-                        reason = Some(r);
-                        break;
-                    }
-                }
-                Err(e) => {
-                    let claimed = opts.observers.iter_mut().find_map(|o| o.on_failure(&e));
-                    let (s, r) = claimed.unwrap_or_else(|| ("diverged".into(), e.to_string()));
-                    status = s;
-                    reason = Some(r);
-                    diverged_at = Some(match e {
-                        StepError::NonFinite { t, x, field } => {
-                            serde_json::json!({"t": t, "x": x, "field": field})
-                        }
-                        StepError::StepSizeTooSmall { t, dt } => {
-                            serde_json::json!({"t": t, "dt": dt})
-                        }
-                        other => serde_json::json!({"message": other.to_string()}),
-                    });
-                    st.fields_into(&mut fields);
-                    break;
-                }
-            }
-        }
-        writer.append_diagnostics(&diag.drain())?;
-        writer.finish(st.t(), &fields, &status)?;
-        let wall = start.elapsed().as_secs_f64();
-        let stats = st.stats();
-        let last = diag.last_state(&fields, st.model(), &st.integrals());
-        let summary = Summary {
-            status,
-            reason,
-            t_final: st.t(),
-            steps: stats.accepted,
-            rejected_steps: stats.rejected,
-            rhs_evals: stats.rhs_evals,
-            wall_seconds: wall,
-            phi_max: last.0,
-            eps_min: last.1,
-            mass_rho: last.2,
-            mass_phi: last.3,
-            snapshots: writer.snapshots(),
-            last_state: names
-                .iter()
-                .enumerate()
-                .flat_map(|(i, n)| {
-                    let f = &fields[i];
-                    let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                    let lo = f.iter().copied().fold(f64::INFINITY, f64::min);
-                    let mass = st.integrals().get(i).copied().unwrap_or(f64::NAN);
-                    [
-                        (format!("{n}_max"), hi),
-                        (format!("{n}_min"), lo),
-                        (format!("mass_{n}"), mass),
-                    ]
-                })
-                .collect(),
-            diverged_at,
-            warnings,
-            reports: opts.observers.iter().filter_map(|o| o.report()).collect(),
-        };
-        stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;
-        Ok(summary)
+        drive(&mut driver, &mut writer, &dir, progress, interrupt)
     }
+}
+
+/// The checkpoint file's name in a run directory.
+pub const CHECKPOINT: &str = "checkpoint.h5";
+
+/// The scene stored in a run directory's checkpoint.
+///
+/// # Errors
+/// [`RunError::Resume`] if there is no readable checkpoint.
+pub fn stored_scene(dir: &Path) -> Result<Scene, RunError> {
+    let ck_path = dir.join(CHECKPOINT);
+    let bad = |m: String| RunError::Resume(m);
+    if !ck_path.exists() {
+        return Err(bad(format!(
+            "{}: no checkpoint to resume from (runs write one when interrupted, or every output.checkpoint_every)",
+            ck_path.display()
+        )));
+    }
+    let ck = stresslet_io::read_checkpoint(&ck_path).map_err(|e| bad(e.to_string()))?;
+    stresslet_scene::parse(&ck.scene, &ck_path.display().to_string(), "resumed", &[])
+        .map_err(|e| bad(format!("{}: stored scene: {e}", ck_path.display())))
+}
+
+/// Continues the interrupted (or checkpointed) run in `opts.out_dir` from its `checkpoint.h5`:
+/// the scene is the one stored in the checkpoint, and the result equals the uninterrupted
+/// run bit-for-bit (same machine, same thread count).
+///
+/// # Errors
+/// [`RunError::Resume`] (an input error) if the directory holds no usable checkpoint or the
+/// run file does not match it; [`RunError::Io`] on write failures.
+pub fn resume(opts: RunOptions) -> Result<Summary, RunError> {
+    let dir = opts.out_dir.clone();
+    let ck_path = dir.join(CHECKPOINT);
+    let run_path = dir.join("run.h5");
+    let bad = |m: String| RunError::Resume(m);
+    if !dir.is_dir() {
+        return Err(bad(format!("{}: not a run directory", dir.display())));
+    }
+    let scene = stored_scene(&dir)?;
+    let ck = stresslet_io::read_checkpoint(&ck_path).map_err(|e| bad(e.to_string()))?;
+    if ck.version != VERSION {
+        return Err(bad(format!(
+            "{}: written by stresslet {}, this is {VERSION}",
+            ck_path.display(),
+            ck.version
+        )));
+    }
+    let model = scene.build_model()?;
+    check_memory(&scene, model.n_fields())?;
+    // any state of the right shape: the checkpoint replaces it
+    let x = scene.grid();
+    let fields = vec![vec![0.0; x.len()]; model.n_fields()];
+    let stepper = build_stepper(&scene, model, &fields)?;
+    let prepared = Prepared {
+        scene,
+        stepper,
+        warnings: vec![],
+        allowed_ill_posed: true,
+    };
+    let RunOptions {
+        progress,
+        interrupt,
+        observers,
+        ..
+    } = opts;
+    let mut driver = Driver::new(prepared, observers);
+    let (nt, nd) = driver.resume(&ck)?;
+    if !run_path.exists() {
+        return Err(bad(format!(
+            "{}: missing (the checkpoint needs its run file)",
+            run_path.display()
+        )));
+    }
+    let mut writer = RunWriter::reopen(
+        &run_path,
+        driver.names(),
+        &driver.diagnostic_names(),
+        nt,
+        nd,
+    )
+    .map_err(|e| bad(e.to_string()))?;
+    drive(&mut driver, &mut writer, &dir, progress, interrupt)
+}
+
+/// Writes the driver's checkpoint into `dir` (flushing its diagnostics first).
+///
+/// # Errors
+/// [`RunError::Io`] on write failure.
+pub fn write_checkpoint(
+    driver: &mut Driver,
+    sink: &mut dyn Sink,
+    dir: &Path,
+) -> Result<(), RunError> {
+    driver.flush(sink)?;
+    let ck = driver.checkpoint(sink.counts());
+    Ok(stresslet_io::write_checkpoint(&dir.join(CHECKPOINT), &ck)?)
+}
+
+/// The CLI run loop around a driver: progress, periodic checkpoints, the interrupt, the final
+/// state and `summary.json`.
+fn drive(
+    driver: &mut Driver,
+    writer: &mut RunWriter,
+    dir: &Path,
+    mut progress: Option<&mut dyn FnMut(f64, f64)>,
+    interrupt: Option<Arc<AtomicBool>>,
+) -> Result<Summary, RunError> {
+    let every_ck = driver.scene.checkpoint_every;
+    let mut next_ck = every_ck.map(|c| next_multiple(driver.stepper().t(), c));
+    let t_end = driver.schedule().0;
+    let mut after = |d: &Driver, _: &dyn Sink| -> Result<(), RunError> {
+        if let Some(p) = progress.as_deref_mut() {
+            p(d.stepper().t(), t_end);
+        }
+        Ok(())
+    };
+    let pause = loop {
+        // periodic checkpoints come after the first step past each multiple of
+        // checkpoint_every (the stepping does not depend on them)
+        let stop = next_ck.unwrap_or(f64::INFINITY);
+        let pause = driver.advance(stop, writer, interrupt.as_deref(), &mut after)?;
+        match (pause, every_ck) {
+            (Pause::Reached, Some(c)) if driver.end().is_none() => {
+                write_checkpoint(driver, writer, dir)?;
+                next_ck = Some(next_multiple(driver.stepper().t(), c));
+            }
+            (p, _) => break p,
+        }
+    };
+    let status = match pause {
+        Pause::Interrupted => {
+            write_checkpoint(driver, writer, dir)?;
+            Some("interrupted")
+        }
+        _ => {
+            if every_ck.is_some() {
+                // the final state too, so a finished run can be extended
+                write_checkpoint(driver, writer, dir)?;
+            }
+            None
+        }
+    };
+    driver.flush(writer)?;
+    let summary = driver.summary(status, writer.counts());
+    writer.finish(driver.stepper().t(), driver.fields(), &summary.status)?;
+    stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+/// The first multiple of `c` after `t`.
+fn next_multiple(t: f64, c: f64) -> f64 {
+    ((t / c) * (1.0 + 1e-12)).floor().max(0.0) * c + c
 }

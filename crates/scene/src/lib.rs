@@ -179,6 +179,9 @@ pub struct Scene {
     pub initial: Initial,
     /// `output.every`
     pub every: f64,
+    /// `output.checkpoint_every`: write `checkpoint.h5` after the first step past each
+    /// multiple of this time, and at the end (none: only when interrupted).
+    pub checkpoint_every: Option<f64>,
     /// `[blowup]`: the blow-up detector's policies.
     pub blowup: BlowupConfig,
     /// The scene as TOML after overrides (stored in run files).
@@ -487,8 +490,15 @@ pub fn parse(
         ));
     }
     let output = top.section("output")?;
-    output.check_keys(&["every"])?;
+    output.check_keys(&["every", "checkpoint_every"])?;
     let every = output.opt_f64("every")?.unwrap_or(t_end / 100.0);
+    let checkpoint_every = output.opt_f64("checkpoint_every")?;
+    if let Some(c) = checkpoint_every.filter(|c| *c <= 0.0) {
+        return Err(SceneError::invalid(
+            "output.checkpoint_every",
+            format!("{c}: must be > 0"),
+        ));
+    }
     if every <= 0.0 {
         return Err(SceneError::invalid(
             "output.every",
@@ -524,6 +534,7 @@ pub fn parse(
         dt_max,
         initial,
         every,
+        checkpoint_every,
         blowup,
         toml: toml_text,
         notes,

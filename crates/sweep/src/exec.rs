@@ -116,11 +116,21 @@ fn overrides(spec: &SweepSpec, id: usize) -> Vec<String> {
 
 /// Computes one point (never panics outward: a panic is recorded as `failed`).
 pub fn run_point(spec: &SweepSpec, id: usize) -> PointResult {
+    run_point_until(spec, id, None).expect("a point without an interrupt flag always finishes")
+}
+
+/// [`run_point`], stopping (with `None`: nothing to record) when `interrupt` is set.
+pub fn run_point_until(
+    spec: &SweepSpec,
+    id: usize,
+    interrupt: Option<&AtomicBool>,
+) -> Option<PointResult> {
     let (values, repeat) = spec.point(id);
     let start = Instant::now();
-    let outcome = std::panic::catch_unwind(|| compute(spec, id));
+    let outcome = std::panic::catch_unwind(|| compute(spec, id, interrupt));
     let (class, numbers, status) = match outcome {
         Ok(Ok(x)) => x,
+        Ok(Err(SweepError::Interrupted)) => return None,
         Ok(Err(e)) => (
             "failed".to_string(),
             columns(spec.kind)
@@ -138,7 +148,7 @@ pub fn run_point(spec: &SweepSpec, id: usize) -> PointResult {
             "error: the point panicked".to_string(),
         ),
     };
-    PointResult {
+    Some(PointResult {
         id,
         values,
         repeat,
@@ -146,12 +156,16 @@ pub fn run_point(spec: &SweepSpec, id: usize) -> PointResult {
         numbers,
         status,
         wall_seconds: start.elapsed().as_secs_f64(),
-    }
+    })
 }
 
 type Computed = (String, Vec<(String, f64)>, String);
 
-fn compute(spec: &SweepSpec, id: usize) -> Result<Computed, SweepError> {
+fn compute(
+    spec: &SweepSpec,
+    id: usize,
+    interrupt: Option<&AtomicBool>,
+) -> Result<Computed, SweepError> {
     let scene = stresslet_scene::load(&spec.scene, &overrides(spec, id))?;
     let model = scene.build_model()?;
     match spec.kind {
@@ -185,54 +199,37 @@ fn compute(spec: &SweepSpec, id: usize) -> Result<Computed, SweepError> {
             }
             let prepared = stresslet_run::prepare(scene.clone(), scene.allow_ill_posed)
                 .map_err(|e| SweepError::Run(e.to_string()))?;
-            let mut st = prepared.stepper;
-            let field = st.model().n_fields() - 1;
-            let mut detector = scene.blowup.enabled.then(|| {
-                stresslet_blowup::Detector::new(scene.blowup.clone(), (!scene.walls).then_some(l))
-            });
-            let names: Vec<&'static str> = st.model().field_names().to_vec();
-            let mut fields = vec![];
-            st.fields_into(&mut fields);
-            let (mut times, mut snaps) = (vec![0.0], vec![fields[field].clone()]);
-            let mut status = "completed".to_string();
-            let mut k = 1u64;
-            'run: while st.t() < t_end {
-                let target = (k as f64 * every).min(t_end);
-                while st.t() < target {
-                    match st.step(target) {
-                        Ok(rep) => {
-                            if let Some(d) = detector.as_mut() {
-                                st.fields_into(&mut fields);
-                                let view = stresslet_model::StepView {
-                                    t: rep.t,
-                                    dt: rep.dt,
-                                    x: st.x(),
-                                    fields: &fields,
-                                    names: &names,
-                                    stepper: &*st,
-                                };
-                                if let stresslet_model::Control::Stop { status: s, .. } =
-                                    stresslet_model::Observer::on_step(d, &view)
-                                {
-                                    status = s;
-                                    break 'run;
-                                }
-                            }
-                        }
-                        Err(e) => {
-                            status = detector
-                                .as_mut()
-                                .and_then(|d| stresslet_model::Observer::on_failure(d, &e))
-                                .map_or("diverged".to_string(), |(s, _)| s);
-                            break 'run;
-                        }
-                    }
-                }
-                st.fields_into(&mut fields);
-                times.push(st.t());
-                snaps.push(fields[field].clone());
-                k += 1;
+            let field = prepared.stepper.model().n_fields() - 1;
+            // the run driver of `stresslet run`, output in memory: snapshots at the regular
+            // cadence are what the classifier reads
+            let mut driver = stresslet_run::Driver::new(prepared, vec![]);
+            let mut sink = stresslet_run::MemorySink {
+                only_field: Some(field),
+                ..Default::default()
+            };
+            let pause = driver
+                .advance(t_end, &mut sink, interrupt, &mut |_, _| Ok(()))
+                .map_err(|e| SweepError::Run(e.to_string()))?;
+            if pause == stresslet_run::Pause::Interrupted {
+                return Err(SweepError::Interrupted);
             }
+            let status = driver
+                .end()
+                .map_or_else(|| "completed".to_string(), |e| e.status.clone());
+            let regular = |t: f64| {
+                let k = (t / every).round();
+                (t - k * every).abs() <= 1e-9 * every || t >= t_end
+            };
+            let (mut times, mut snaps) = (vec![], vec![]);
+            let last = sink.t.len().saturating_sub(1);
+            for (i, (t, s)) in sink.t.iter().zip(sink.snapshots).enumerate() {
+                // the regular snapshots, and the last one (where a stopped run ended)
+                if regular(*t) || i == last {
+                    times.push(*t);
+                    snaps.extend(s);
+                }
+            }
+            let t_final = driver.stepper().t();
             let c: Classified = classify(&times, &snaps, l, &status, bt0);
             let nums = vec![
                 ("amplitude".to_string(), c.amplitude),
@@ -241,7 +238,7 @@ fn compute(spec: &SweepSpec, id: usize) -> Result<Computed, SweepError> {
                 ("omega".into(), c.omega),
                 ("speed".into(), c.speed),
                 ("period".into(), c.period),
-                ("t_final".into(), st.t()),
+                ("t_final".into(), t_final),
             ];
             Ok((c.class.to_string(), nums, status))
         }
@@ -407,7 +404,11 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
                 if interrupted() {
                     return Ok(());
                 }
-                record(vec![run_point(spec, *id)])
+                // a point in flight stops at its next step when interrupted, unrecorded
+                match run_point_until(spec, *id, opts.interrupt.as_deref()) {
+                    Some(r) => record(vec![r]),
+                    None => Ok(()),
+                }
             }),
             // linear points take ~0.1 ms: they are computed and recorded in blocks of 1024
             // (the block in flight is what a crash can lose), so fsync does not dominate

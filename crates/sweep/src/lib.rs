@@ -70,6 +70,10 @@ pub enum SweepError {
     /// A run could not be set up.
     #[error("{0}")]
     Run(String),
+    /// The point was interrupted (SIGINT/SIGTERM): it is not recorded, and a resumed sweep
+    /// computes it again.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 impl SweepError {

@@ -1,0 +1,523 @@
+//! The run loop, once: the CLI run, the sweep's nonlinear points and the Python `Simulation`
+//! all step through a [`Driver`], which writes what it records into a [`Sink`] (the HDF5 run
+//! file, or memory) and can save and restore its complete state ([`Driver::checkpoint`],
+//! [`Driver::resume`]).
+
+use crate::{Diagnostics, LocalWellPosedness, Prepared, RunError, VERSION};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+use stresslet_io::{Checkpoint, RunWriter, Summary};
+use stresslet_model::{Control, Observer, StepError, StepView, Stepper, StepperState};
+use stresslet_scene::Scene;
+
+/// Where the driver puts snapshots and diagnostic rows.
+pub trait Sink {
+    /// One snapshot.
+    ///
+    /// # Errors
+    /// [`RunError::Io`] on a write failure.
+    fn snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), RunError>;
+    /// Diagnostic rows, by column.
+    ///
+    /// # Errors
+    /// [`RunError::Io`] on a write failure.
+    fn diagnostics(&mut self, columns: &[Vec<f64>]) -> Result<(), RunError>;
+    /// Snapshots and diagnostic rows held so far.
+    fn counts(&self) -> (usize, usize);
+}
+
+impl Sink for RunWriter {
+    fn snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), RunError> {
+        Ok(self.append_snapshot(t, fields)?)
+    }
+    fn diagnostics(&mut self, columns: &[Vec<f64>]) -> Result<(), RunError> {
+        Ok(self.append_diagnostics(columns)?)
+    }
+    fn counts(&self) -> (usize, usize) {
+        (self.snapshots(), self.diagnostic_rows())
+    }
+}
+
+/// Keeps everything in memory (the Python `Simulation`, sweep points).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MemorySink {
+    /// Snapshot times.
+    pub t: Vec<f64>,
+    /// `snapshots[k][f][j]`.
+    pub snapshots: Vec<Vec<Vec<f64>>>,
+    /// Diagnostic columns.
+    pub diagnostics: Vec<Vec<f64>>,
+    /// Keep only field `f` of each snapshot (sweeps classify one field).
+    pub only_field: Option<usize>,
+}
+
+impl Sink for MemorySink {
+    fn snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), RunError> {
+        self.t.push(t);
+        self.snapshots.push(match self.only_field {
+            Some(f) => vec![fields.get(f).cloned().unwrap_or_default()],
+            None => fields.to_vec(),
+        });
+        Ok(())
+    }
+    fn diagnostics(&mut self, columns: &[Vec<f64>]) -> Result<(), RunError> {
+        self.diagnostics.resize_with(columns.len(), Vec::new);
+        for (d, c) in self.diagnostics.iter_mut().zip(columns) {
+            d.extend_from_slice(c);
+        }
+        Ok(())
+    }
+    fn counts(&self) -> (usize, usize) {
+        (self.t.len(), self.diagnostics.first().map_or(0, Vec::len))
+    }
+}
+
+/// How the run ended (none while it can go on).
+#[derive(Debug, Clone, PartialEq)]
+pub struct End {
+    /// `completed`, `blowup`, `diverged`, `ill_posed`, …
+    pub status: String,
+    /// One sentence (none for a plain completion).
+    pub reason: Option<String>,
+    /// Where a failure happened.
+    pub diverged_at: Option<serde_json::Value>,
+}
+
+/// What [`Driver::advance`] stopped at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pause {
+    /// Reached the requested time (or the run's end).
+    Reached,
+    /// The run ended (see [`Driver::end`]).
+    Ended,
+    /// The interrupt flag was set; the state is that of the last completed step.
+    Interrupted,
+}
+
+/// The run loop: steps to exact output times, records diagnostics, runs the observers.
+pub struct Driver<'a> {
+    /// The scene.
+    pub scene: Scene,
+    stepper: Box<dyn Stepper>,
+    names: Vec<&'static str>,
+    diag: Diagnostics,
+    observers: Vec<Box<dyn Observer + 'a>>,
+    fields: Vec<Vec<f64>>,
+    t_end: f64,
+    every: f64,
+    k_out: u64,
+    extra_out: Option<f64>,
+    warnings: Vec<serde_json::Value>,
+    end: Option<End>,
+    started: bool,
+    wall_before: f64,
+    clock: Instant,
+}
+
+impl<'a> Driver<'a> {
+    /// A driver for a prepared run; the scene's observers (the local well-posedness monitor
+    /// when η = 0, the blow-up detector when enabled) come after `extra` observers.
+    pub fn new(prepared: Prepared, extra: Vec<Box<dyn Observer + 'a>>) -> Self {
+        let Prepared {
+            scene,
+            stepper,
+            warnings,
+            allowed_ill_posed,
+        } = prepared;
+        let names: Vec<&'static str> = stepper.model().field_names().to_vec();
+        let mut observers = extra;
+        if stepper.model().eta() == 0.0 {
+            let allow = scene.allow_ill_posed || allowed_ill_posed;
+            observers.push(Box::new(LocalWellPosedness::new(allow)));
+        }
+        if scene.blowup.enabled {
+            // with walls the box is not periodic: widths stop at the walls
+            let period = (!scene.walls).then_some(scene.l);
+            observers.push(Box::new(stresslet_blowup::Detector::new(
+                scene.blowup.clone(),
+                period,
+            )));
+        }
+        let mut fields = vec![];
+        let mut stepper = stepper;
+        stepper.fields_into(&mut fields);
+        Driver {
+            t_end: scene.t_end,
+            every: scene.every,
+            scene,
+            stepper,
+            diag: Diagnostics::new(&names),
+            names,
+            observers,
+            fields,
+            k_out: 1,
+            extra_out: None,
+            warnings,
+            end: None,
+            started: false,
+            wall_before: 0.0,
+            clock: Instant::now(),
+        }
+    }
+
+    /// The stepper.
+    pub fn stepper(&self) -> &dyn Stepper {
+        &*self.stepper
+    }
+
+    /// The fields on the grid after the last step, field-major.
+    pub fn fields(&self) -> &[Vec<f64>] {
+        &self.fields
+    }
+
+    /// Field names.
+    pub fn names(&self) -> &[&'static str] {
+        &self.names
+    }
+
+    /// Diagnostic column names.
+    pub fn diagnostic_names(&self) -> Vec<&str> {
+        self.diag.names()
+    }
+
+    /// How the run ended, once it has.
+    pub fn end(&self) -> Option<&End> {
+        self.end.as_ref()
+    }
+
+    /// End time and output cadence.
+    pub fn schedule(&self) -> (f64, f64) {
+        (self.t_end, self.every)
+    }
+
+    /// Changes the end time and output cadence (`every`): the next output is the first multiple
+    /// of `every` after the current time. A run that completed can so be continued.
+    pub fn set_schedule(&mut self, t_end: f64, every: f64) {
+        self.t_end = t_end;
+        self.every = every;
+        let t = self.stepper.t();
+        self.k_out = ((t / every) * (1.0 + 1e-12)).floor() as u64 + 1;
+        if self.end.as_ref().is_some_and(|e| e.status == "completed") && t < t_end {
+            self.end = None;
+        }
+    }
+
+    /// Writes the initial snapshot and diagnostics row (once).
+    ///
+    /// # Errors
+    /// [`RunError::Io`] from the sink.
+    pub fn start(&mut self, sink: &mut dyn Sink) -> Result<(), RunError> {
+        if self.started {
+            return Ok(());
+        }
+        self.started = true;
+        let st = &*self.stepper;
+        sink.snapshot(st.t(), &self.fields)?;
+        self.diag.record(
+            st.t(),
+            0.0,
+            &self.fields,
+            st.x(),
+            st.model(),
+            &st.integrals(),
+        );
+        Ok(())
+    }
+
+    /// One accepted step toward the next output time, with its outputs. Returns `false` when
+    /// the run has ended (reached `t_end`, or stopped: see [`Driver::end`]).
+    ///
+    /// # Errors
+    /// [`RunError::Io`] from the sink.
+    pub fn step(&mut self, sink: &mut dyn Sink) -> Result<bool, RunError> {
+        self.start(sink)?;
+        if self.end.is_some() {
+            return Ok(false);
+        }
+        if self.stepper.t() >= self.t_end {
+            self.end = Some(End {
+                status: "completed".into(),
+                reason: None,
+                diverged_at: None,
+            });
+            return Ok(false);
+        }
+        let st = &mut self.stepper;
+        // The regular cadence, or an earlier time an observer asks for (the blow-up detector
+        // densifies output on the approach to a singularity). A requested time is held until
+        // reached, so it cannot run ahead of the steps.
+        let regular = (self.k_out as f64 * self.every).min(self.t_end);
+        let requested = match self.extra_out {
+            Some(r) if r > st.t() => r,
+            _ => self
+                .observers
+                .iter()
+                .filter_map(|o| o.next_output(st.t()))
+                .fold(f64::INFINITY, f64::min),
+        };
+        self.extra_out = requested.is_finite().then_some(requested);
+        let min_gap = 1e-9 * self.every;
+        let (target, write_anyway) = if requested < regular {
+            if requested > st.t() + min_gap {
+                (requested, false)
+            } else {
+                (regular, true)
+            }
+        } else {
+            (regular, false)
+        };
+        match st.step(target) {
+            Ok(rep) => {
+                st.fields_into(&mut self.fields);
+                let fields = &self.fields;
+                self.diag
+                    .record(rep.t, rep.dt, fields, st.x(), st.model(), &st.integrals());
+                if let Some(w) = self
+                    .diag
+                    .rate_warning_once(rep.t, fields, st.x(), st.model())
+                {
+                    self.warnings.push(w);
+                }
+                let mut stop = None;
+                let view = StepView {
+                    t: rep.t,
+                    dt: rep.dt,
+                    x: st.x(),
+                    fields,
+                    names: &self.names,
+                    stepper: &**st,
+                };
+                for o in self.observers.iter_mut() {
+                    if let Control::Stop { status, reason } = o.on_step(&view) {
+                        stop = Some((status, reason));
+                    }
+                }
+                if rep.t >= target || write_anyway || stop.is_some() {
+                    sink.snapshot(rep.t, fields)?;
+                    sink.diagnostics(&self.diag.drain())?;
+                    if rep.t >= regular {
+                        self.k_out += 1;
+                    }
+                } else if self.diag.pending() >= 512 {
+                    sink.diagnostics(&self.diag.drain())?;
+                }
+                if let Some((status, reason)) = stop {
+                    self.end = Some(End {
+                        status,
+                        reason: Some(reason),
+                        diverged_at: None,
+                    });
+                    return Ok(false);
+                }
+                if st.t() >= self.t_end {
+                    self.end = Some(End {
+                        status: "completed".into(),
+                        reason: None,
+                        diverged_at: None,
+                    });
+                    return Ok(false);
+                }
+                Ok(true)
+            }
+            Err(e) => {
+                let claimed = self.observers.iter_mut().find_map(|o| o.on_failure(&e));
+                let (status, reason) =
+                    claimed.unwrap_or_else(|| ("diverged".into(), e.to_string()));
+                let at = match e {
+                    StepError::NonFinite { t, x, field } => {
+                        serde_json::json!({"t": t, "x": x, "field": field})
+                    }
+                    StepError::StepSizeTooSmall { t, dt } => serde_json::json!({"t": t, "dt": dt}),
+                    other => serde_json::json!({"message": other.to_string()}),
+                };
+                st.fields_into(&mut self.fields);
+                self.end = Some(End {
+                    status,
+                    reason: Some(reason),
+                    diverged_at: Some(at),
+                });
+                Ok(false)
+            }
+        }
+    }
+
+    /// Steps until `t_stop` (at most the run's end), the run ends, or `interrupt` is set. Steps
+    /// follow the run's own schedule (they land on output times and `t_end`, not on `t_stop`),
+    /// so pausing does not change the result. `after_step` sees the driver after each step and the sink's counts (progress bars,
+    /// periodic checkpoints).
+    ///
+    /// # Errors
+    /// [`RunError::Io`] from the sink or the callback.
+    pub fn advance(
+        &mut self,
+        t_stop: f64,
+        sink: &mut dyn Sink,
+        interrupt: Option<&AtomicBool>,
+        after_step: &mut dyn FnMut(&Driver, &dyn Sink) -> Result<(), RunError>,
+    ) -> Result<Pause, RunError> {
+        self.start(sink)?;
+        let stop = t_stop.min(self.t_end);
+        loop {
+            if self.end.is_some() {
+                return Ok(Pause::Ended);
+            }
+            if self.stepper.t() >= stop {
+                return Ok(Pause::Reached);
+            }
+            if interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
+                return Ok(Pause::Interrupted);
+            }
+            self.step(sink)?;
+            after_step(self, sink)?;
+        }
+    }
+
+    /// Writes the pending diagnostic rows.
+    ///
+    /// # Errors
+    /// [`RunError::Io`] from the sink.
+    pub fn flush(&mut self, sink: &mut dyn Sink) -> Result<(), RunError> {
+        sink.diagnostics(&self.diag.drain())
+    }
+
+    /// The complete state, after [`Driver::flush`] (the sink's counts are part of it).
+    pub fn checkpoint(&self, counts: (usize, usize)) -> Checkpoint {
+        let s: StepperState = self.stepper.save_state();
+        Checkpoint {
+            scene: self.scene.toml.clone(),
+            version: VERSION.into(),
+            notes: serde_json::Value::Array(self.warnings.clone()).to_string(),
+            stepper_kind: s.kind,
+            stepper_scalars: s.scalars,
+            stepper_arrays: s.arrays,
+            driver: vec![
+                ("k_out".into(), self.k_out as f64),
+                ("extra_out".into(), self.extra_out.unwrap_or(f64::NAN)),
+                ("t_end".into(), self.t_end),
+                ("every".into(), self.every),
+                ("snapshots".into(), counts.0 as f64),
+                ("diagnostic_rows".into(), counts.1 as f64),
+                (
+                    "warned_rate".into(),
+                    f64::from(u8::from(self.diag.warned())),
+                ),
+                ("wall_seconds".into(), self.wall_seconds()),
+            ],
+            observers: self.observers.iter().map(|o| o.save()).collect(),
+        }
+    }
+
+    /// Restores a [`Driver::checkpoint`] into a driver built from the same scene (and the same
+    /// extra observers). Returns the sink counts the checkpoint was taken at.
+    ///
+    /// # Errors
+    /// [`RunError::Resume`] if the checkpoint does not fit.
+    pub fn resume(&mut self, ck: &Checkpoint) -> Result<(usize, usize), RunError> {
+        let bad = |m: String| RunError::Resume(m);
+        let value = |name: &str| {
+            ck.driver
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, v)| *v)
+                .ok_or_else(|| bad(format!("checkpoint has no driver value `{name}`")))
+        };
+        let count = |name: &str| -> Result<usize, RunError> {
+            let v = value(name)?;
+            if v >= 0.0 && v.fract() == 0.0 && v < 2f64.powi(53) {
+                Ok(v as usize)
+            } else {
+                Err(bad(format!("driver value `{name}` = {v} is not a count")))
+            }
+        };
+        if ck.observers.len() != self.observers.len() {
+            return Err(bad(format!(
+                "checkpoint has {} observers, this run {}",
+                ck.observers.len(),
+                self.observers.len()
+            )));
+        }
+        let state = StepperState {
+            kind: ck.stepper_kind.clone(),
+            scalars: ck.stepper_scalars.clone(),
+            arrays: ck.stepper_arrays.clone(),
+        };
+        self.stepper
+            .load_state(&state)
+            .map_err(|e| bad(e.to_string()))?;
+        for (o, bytes) in self.observers.iter_mut().zip(&ck.observers) {
+            if let Some(b) = bytes {
+                o.restore(b).map_err(bad)?;
+            }
+        }
+        let (t_end, every) = (value("t_end")?, value("every")?);
+        if !(t_end.is_finite() && every.is_finite() && every > 0.0) {
+            return Err(bad(format!("t_end = {t_end}, every = {every}")));
+        }
+        self.t_end = t_end;
+        self.every = every;
+        self.k_out = count("k_out")? as u64;
+        let extra = value("extra_out")?;
+        self.extra_out = extra.is_finite().then_some(extra);
+        self.diag.set_warned(value("warned_rate")? != 0.0);
+        self.wall_before = value("wall_seconds")?.max(0.0);
+        self.clock = Instant::now();
+        self.warnings = serde_json::from_str::<Vec<serde_json::Value>>(&ck.notes)
+            .map_err(|e| bad(format!("checkpoint notes: {e}")))?;
+        self.stepper.fields_into(&mut self.fields);
+        self.started = true;
+        self.end = None;
+        Ok((count("snapshots")?, count("diagnostic_rows")?))
+    }
+
+    /// Wall-clock seconds spent in this run, over all its sessions.
+    pub fn wall_seconds(&self) -> f64 {
+        self.wall_before + self.clock.elapsed().as_secs_f64()
+    }
+
+    /// The summary of the run so far; `status` overrides the end's (e.g. `interrupted`).
+    pub fn summary(&self, status: Option<&str>, counts: (usize, usize)) -> Summary {
+        let st = &*self.stepper;
+        let fields = &self.fields;
+        let stats = st.stats();
+        let integrals = st.integrals();
+        let last = self.diag.last_state(fields, st.model(), &integrals);
+        let (status, reason, diverged_at) = match (status, &self.end) {
+            (Some(s), _) => (s.to_string(), Some(format!("{s} at t = {}", st.t())), None),
+            (None, Some(e)) => (e.status.clone(), e.reason.clone(), e.diverged_at.clone()),
+            (None, None) => ("running".into(), None, None),
+        };
+        Summary {
+            status,
+            reason,
+            t_final: st.t(),
+            steps: stats.accepted,
+            rejected_steps: stats.rejected,
+            rhs_evals: stats.rhs_evals,
+            wall_seconds: self.wall_seconds(),
+            phi_max: last.0,
+            eps_min: last.1,
+            mass_rho: last.2,
+            mass_phi: last.3,
+            snapshots: counts.0,
+            last_state: self
+                .names
+                .iter()
+                .enumerate()
+                .flat_map(|(i, n)| {
+                    let f = &fields[i];
+                    let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    let lo = f.iter().copied().fold(f64::INFINITY, f64::min);
+                    let mass = integrals.get(i).copied().unwrap_or(f64::NAN);
+                    [
+                        (format!("{n}_max"), hi),
+                        (format!("{n}_min"), lo),
+                        (format!("mass_{n}"), mass),
+                    ]
+                })
+                .collect(),
+            diverged_at,
+            warnings: self.warnings.clone(),
+            reports: self.observers.iter().filter_map(|o| o.report()).collect(),
+        }
+    }
+}
