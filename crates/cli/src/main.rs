@@ -288,6 +288,7 @@ fn run(
 ) -> anyhow::Result<ExitCode> {
     let scene = stresslet_scene::load(scene, set).map_err(input)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
+    utf8_path(&out, "--out")?;
     let prepared = stresslet_run::prepare(scene, allow).map_err(input)?;
     let mut opts = stresslet_run::RunOptions::new(&out);
     opts.force = force;
@@ -306,7 +307,19 @@ fn run(
     report_run(&out, &summary, t_end, &fields, plot)
 }
 
+/// HDF5 and summary.json name their files as UTF-8: other paths are refused up front.
+fn utf8_path(p: &Path, what: &str) -> anyhow::Result<()> {
+    if p.to_str().is_none() {
+        return Err(input(format!(
+            "{what} {}: the path is not valid UTF-8 (HDF5 file names must be)",
+            p.display()
+        )));
+    }
+    Ok(())
+}
+
 fn run_resume(dir: &Path, plot: bool) -> anyhow::Result<ExitCode> {
+    utf8_path(dir, "--resume")?;
     let mut opts = stresslet_run::RunOptions::new(dir);
     opts.interrupt = Some(interrupt_flag());
     let bar = progress_bar(1000, "t = {msg}");
@@ -416,6 +429,7 @@ fn sweep_cmd(
                 .map_or_else(|| "sweep".into(), |s| s.to_string_lossy().into_owned()),
         )
     });
+    utf8_path(&out, "--out")?;
     let flag = interrupt_flag();
     let bar = progress_bar(spec.len() as u64, "{pos}/{len} {msg}");
     let progress = |done: usize, total: usize, failed: usize| {

@@ -574,3 +574,280 @@ fn sigint_ends_a_run_as_interrupted_and_sigkill_leaves_a_readable_file() {
     }
     assert_eq!(data.status, "running");
 }
+
+fn sigint(child: &std::process::Child) {
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill -INT");
+    assert!(ok.success());
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+#[test]
+fn a_run_interrupted_by_sigint_resumes_to_the_uninterrupted_result() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let args = |out: &Path| {
+        vec![
+            "run".to_string(),
+            "travelling".into(),
+            "--set".into(),
+            "time.t_end=1200".into(),
+            "--set".into(),
+            "output.every=2".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ]
+    };
+    let straight = dir.path().join("straight");
+    let o = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args(args(&straight))
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let part = dir.path().join("part");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args(args(&part))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    std::thread::sleep(std::time::Duration::from_millis(1200));
+    sigint(&child);
+    assert_eq!(child.wait().expect("wait").code(), Some(130));
+    let s = summary(&part);
+    assert_eq!(s["status"], "interrupted");
+    let t_int = s["t_final"].as_f64().expect("t_final");
+    assert!(t_int > 0.0 && t_int < 1200.0, "interrupted at {t_int}");
+    assert!(part.join("checkpoint.h5").exists());
+    // a second run into the directory is refused; --resume continues it
+    let o = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args(args(&part))
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+    let o = stresslet(&["run", "--resume", part.to_str().expect("utf8")]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (a, b) = (
+        stresslet_io::read_run(&straight.join("run.h5")).expect("read"),
+        stresslet_io::read_run(&part.join("run.h5")).expect("read"),
+    );
+    assert_eq!(bits(&a.t), bits(&b.t));
+    for ((n, fa), (_, fb)) in a.fields.iter().zip(&b.fields) {
+        for (sa, sb) in fa.iter().zip(fb) {
+            assert_eq!(bits(sa), bits(sb), "{n}");
+        }
+    }
+    for ((n, da), (_, db)) in a.diagnostics.iter().zip(&b.diagnostics) {
+        assert_eq!(bits(da), bits(db), "{n}");
+    }
+    assert_eq!(b.status, "completed");
+    let (sa, sb) = (summary(&straight), summary(&part));
+    for key in [
+        "steps",
+        "rejected_steps",
+        "rhs_evals",
+        "snapshots",
+        "t_final",
+        "phi_max",
+    ] {
+        assert_eq!(sa[key], sb[key], "{key}");
+    }
+}
+
+#[test]
+fn a_sweep_interrupted_by_sigint_resumes_to_the_uninterrupted_result() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = dir.path().join("small.toml");
+    std::fs::write(
+        &spec,
+        "scene = \"s3\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 300.0 }\n[[axis]]\nkey = \"params.zeta_avg\"\nvalues = [1.0, 1.5, 2.0, 2.5, 3.0, 3.2]\n[[axis]]\nkey = \"params.B\"\nvalues = [4.0, 6.0]\n",
+    )
+    .expect("write sweep");
+    let full = dir.path().join("full");
+    let o = stresslet(&[
+        "sweep",
+        spec.to_str().expect("utf8"),
+        "--out",
+        full.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let want = sweep_rows(&full);
+    let part = dir.path().join("part");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args([
+            "sweep",
+            spec.to_str().expect("utf8"),
+            "--threads",
+            "1",
+            "--out",
+            part.to_str().expect("utf8"),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let csv = part.join("points.csv");
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 4
+        && start.elapsed().as_secs() < 60
+    {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    sigint(&child);
+    assert_eq!(child.wait().expect("wait").code(), Some(130));
+    let done = sweep_rows(&part).len();
+    assert!(
+        (3..12).contains(&done),
+        "{done} points before the interrupt"
+    );
+    let o = stresslet(&[
+        "sweep",
+        spec.to_str().expect("utf8"),
+        "--resume",
+        "--out",
+        part.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(sweep_rows(&part), want);
+}
+
+#[test]
+fn hostile_resumes_and_scene_files_are_clear_errors_with_exit_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = |name: &str| dir.path().join(name);
+    // a directory that does not exist, and one without a checkpoint
+    let o = stresslet(&["run", "--resume", p("nowhere").to_str().expect("utf8")]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a run directory"), "{}", stderr(&o));
+    assert!(!p("nowhere").exists());
+    std::fs::create_dir(p("empty")).expect("mkdir");
+    let o = stresslet(&["run", "--resume", p("empty").to_str().expect("utf8")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no checkpoint"), "{}", stderr(&o));
+    // an interrupted run whose checkpoint is truncated, foreign, or whose run.h5 is gone
+    let good = p("good");
+    let o = stresslet(&[
+        "run",
+        "s1",
+        "--set",
+        "domain.n=64",
+        "--set",
+        "time.t_end=0.5",
+        "--set",
+        "output.checkpoint_every=0.2",
+        "--out",
+        good.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let ck = std::fs::read(good.join("checkpoint.h5")).expect("checkpoint written");
+    let cases: Vec<(&str, Box<dyn Fn(&Path)>, &str)> = vec![
+        (
+            "truncated",
+            Box::new(move |d: &Path| {
+                std::fs::write(d.join("checkpoint.h5"), &ck[..ck.len() / 2]).expect("w")
+            }),
+            "checkpoint.h5",
+        ),
+        (
+            "foreign",
+            Box::new(|d: &Path| {
+                let f = hdf5::File::create(d.join("checkpoint.h5")).expect("h5");
+                f.new_dataset::<f64>().shape(3).create("x").expect("ds");
+            }),
+            "not a stresslet checkpoint",
+        ),
+        (
+            "no-run-file",
+            Box::new(|d: &Path| std::fs::remove_file(d.join("run.h5")).expect("rm")),
+            "run.h5",
+        ),
+        (
+            "run-file-of-another-run",
+            Box::new(|d: &Path| {
+                hdf5::File::create(d.join("run.h5")).expect("h5");
+            }),
+            "not a stresslet run file",
+        ),
+    ];
+    for (name, spoil, needle) in cases {
+        let d = p(name);
+        std::fs::create_dir(&d).expect("mkdir");
+        for f in ["run.h5", "checkpoint.h5", "summary.json"] {
+            std::fs::copy(good.join(f), d.join(f)).expect("copy");
+        }
+        spoil(&d);
+        let before: Vec<_> = ["run.h5", "checkpoint.h5", "summary.json"]
+            .iter()
+            .map(|f| std::fs::read(d.join(f)).ok())
+            .collect();
+        let o = stresslet(&["run", "--resume", d.to_str().expect("utf8")]);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("cannot resume"),
+            "{name}: {}",
+            stderr(&o)
+        );
+        assert!(stderr(&o).contains(needle), "{name}: {}", stderr(&o));
+        let after: Vec<_> = ["run.h5", "checkpoint.h5", "summary.json"]
+            .iter()
+            .map(|f| std::fs::read(d.join(f)).ok())
+            .collect();
+        assert!(before == after, "{name}: files were changed");
+    }
+    // scene files (S1 with one line spoiled): broken TOML, wrong types, non-finite numbers,
+    // negative sizes, a bad checkpoint cadence
+    let s1 = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/scenes/s1.toml"
+    ))
+    .expect("s1.toml");
+    for (from, to, needle) in [
+        ("[domain]", "[domain", "not valid TOML"),
+        ("n = 512", "n = \"many\"", "domain.n"),
+        ("L = 35.0", "L = [1, 2]", "domain.L"),
+        ("B = 10.0", "B = nan", "params.B"),
+        ("B = 10.0", "B = -inf", "params.B"),
+        ("B = 10.0", "B = true", "params.B"),
+        ("n = 512", "n = -64", "domain.n"),
+        (
+            "every = 0.05",
+            "every = 0.05\ncheckpoint_every = -1.0",
+            "output.checkpoint_every",
+        ),
+        (
+            "every = 0.05",
+            "every = 0.05\ncheckpoint_every = \"often\"",
+            "output.checkpoint_every",
+        ),
+    ] {
+        assert!(s1.contains(from), "{from}");
+        let f = p("scene.toml");
+        std::fs::write(&f, s1.replacen(from, to, 1)).expect("write");
+        let out = p("never");
+        let o = stresslet(&[
+            "run",
+            f.to_str().expect("utf8"),
+            "--out",
+            out.to_str().expect("utf8"),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{to}: {}", stderr(&o));
+        assert!(!out.exists(), "{to}: wrote output");
+    }
+    // an output directory that is not UTF-8
+    use std::os::unix::ffi::OsStrExt;
+    let bad = dir.path().join(std::ffi::OsStr::from_bytes(b"out\xff"));
+    let o = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args(["run", "s1", "--out"])
+        .arg(&bad)
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("UTF-8"), "{}", stderr(&o));
+    assert!(!bad.exists());
+}
