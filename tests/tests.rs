@@ -10,5 +10,6 @@ mod fv;
 mod linear_growth;
 mod linear_theory;
 mod models;
+mod properties;
 mod restart;
 mod scenes;
