@@ -13,3 +13,4 @@ mod models;
 mod properties;
 mod restart;
 mod scenes;
+mod soak;

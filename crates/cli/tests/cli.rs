@@ -745,7 +745,8 @@ fn hostile_resumes_and_scene_files_are_clear_errors_with_exit_2() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let ck = std::fs::read(good.join("checkpoint.h5")).expect("checkpoint written");
-    let cases: Vec<(&str, Box<dyn Fn(&Path)>, &str)> = vec![
+    type Spoil = Box<dyn Fn(&Path)>;
+    let cases: Vec<(&str, Spoil, &str)> = vec![
         (
             "truncated",
             Box::new(move |d: &Path| {

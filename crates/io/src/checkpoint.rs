@@ -4,13 +4,18 @@
 //!
 //! | path | meaning |
 //! |---|---|
-//! | attributes on `/` | `format = "stresslet-checkpoint"`, `version`, `scene` (TOML), `notes` (JSON) |
-//! | `/stepper` | attribute `kind`; one attribute per scalar, one dataset per array |
+//! | `/format`, `/version`, `/scene`, `/notes` | UTF-8 bytes (u8 datasets): `stresslet-checkpoint`, the engine version, the scene TOML, JSON notes |
+//! | `/stepper` | dataset `kind` (bytes); one f64 attribute per scalar, one f64 dataset per array |
 //! | `/driver` | one attribute per scalar (output counter, snapshots and rows written, …) |
 //! | `/observers/<i>` | the bytes observer `i` saved (absent: it saved nothing) |
+//!
+//! Strings are byte datasets, not HDF5 string attributes: variable-length strings live in the
+//! file's global heap, and libhdf5 can loop forever parsing a corrupted one (found by the
+//! `snapshot` fuzz target). The reader checks every datatype before it reads.
 
-use crate::h5::{h5err, read_str_attr, write_str_attr};
+use crate::h5::{check_numeric, file_len, h5err};
 use crate::IoError;
+use hdf5::types::{FloatSize, IntSize, TypeDescriptor};
 use ndarray::ArrayView1;
 use std::path::{Path, PathBuf};
 
@@ -62,6 +67,34 @@ fn os(path: &Path) -> impl Fn(std::io::Error) -> IoError + '_ {
     }
 }
 
+fn write_bytes(g: &hdf5::Group, name: &str, text: &str) -> hdf5::Result<()> {
+    let ds = g.new_dataset::<u8>().shape(text.len()).create(name)?;
+    if !text.is_empty() {
+        ds.write(&ArrayView1::from(text.as_bytes()))?;
+    }
+    Ok(())
+}
+
+/// Reads a u8 dataset; `None` if it is missing, of another type, or larger than the file.
+fn read_bytes(g: &hdf5::Group, name: &str, len: u64) -> Option<Vec<u8>> {
+    let ds = g.dataset(name).ok()?;
+    check_numeric(&ds, len).ok()?;
+    match ds.dtype().ok()?.to_descriptor().ok()? {
+        TypeDescriptor::Unsigned(IntSize::U1) if ds.ndim() == 1 => ds.read_raw::<u8>().ok(),
+        _ => None,
+    }
+}
+
+fn read_text(g: &hdf5::Group, name: &str, len: u64) -> Option<String> {
+    String::from_utf8(read_bytes(g, name, len)?).ok()
+}
+
+fn is_f64(dtype: hdf5::Result<hdf5::Datatype>) -> bool {
+    dtype
+        .and_then(|d| d.to_descriptor())
+        .is_ok_and(|d| d == TypeDescriptor::Float(FloatSize::U8))
+}
+
 fn write_scalars(g: &hdf5::Group, values: &[(String, f64)]) -> hdf5::Result<()> {
     for (name, v) in values {
         g.new_attr::<f64>()
@@ -76,9 +109,8 @@ fn read_scalars(g: &hdf5::Group) -> hdf5::Result<Vec<(String, f64)>> {
     let mut out = vec![];
     for name in g.attr_names()? {
         let a = g.attr(&name)?;
-        // string attributes (`kind`) are not scalars
-        if let Ok(v) = a.read_scalar::<f64>() {
-            out.push((name, v));
+        if is_f64(a.dtype()) && a.ndim() == 0 {
+            out.push((name, a.read_scalar::<f64>()?));
         }
     }
     Ok(out)
@@ -94,12 +126,12 @@ pub fn write_checkpoint(path: &Path, ck: &Checkpoint) -> Result<(), IoError> {
     {
         let e = h5err(&tmp);
         let file = hdf5::File::create(&tmp).map_err(&e)?;
-        write_str_attr(&file, "format", CHECKPOINT_FORMAT).map_err(&e)?;
-        write_str_attr(&file, "version", &ck.version).map_err(&e)?;
-        write_str_attr(&file, "scene", &ck.scene).map_err(&e)?;
-        write_str_attr(&file, "notes", &ck.notes).map_err(&e)?;
+        write_bytes(&file, "format", CHECKPOINT_FORMAT).map_err(&e)?;
+        write_bytes(&file, "version", &ck.version).map_err(&e)?;
+        write_bytes(&file, "scene", &ck.scene).map_err(&e)?;
+        write_bytes(&file, "notes", &ck.notes).map_err(&e)?;
         let st = file.create_group("stepper").map_err(&e)?;
-        write_str_attr(&st, "kind", &ck.stepper_kind).map_err(&e)?;
+        write_bytes(&st, "kind", &ck.stepper_kind).map_err(&e)?;
         write_scalars(&st, &ck.stepper_scalars).map_err(&e)?;
         for (name, a) in &ck.stepper_arrays {
             st.new_dataset::<f64>()
@@ -157,33 +189,46 @@ pub fn read_checkpoint(path: &Path) -> Result<Checkpoint, IoError> {
         message,
     };
     let file = hdf5::File::open(path).map_err(&e)?;
-    if read_str_attr(&file, "format").as_deref() != Some(CHECKPOINT_FORMAT) {
+    let len = file_len(path);
+    if read_text(&file, "format", len).as_deref() != Some(CHECKPOINT_FORMAT) {
         return Err(fmt(format!(
-            "not a stresslet checkpoint (no `format = \"{CHECKPOINT_FORMAT}\"` attribute)"
+            "not a stresslet checkpoint (no /format dataset reading `{CHECKPOINT_FORMAT}`)"
         )));
     }
-    let attr = |name: &str| {
-        read_str_attr(&file, name).ok_or_else(|| fmt(format!("no `{name}` attribute")))
-    };
+    let attr =
+        |name: &str| read_text(&file, name, len).ok_or_else(|| fmt(format!("no /{name} text")));
     let group = |name: &str| {
         file.group(name)
             .map_err(|_| fmt(format!("no /{name} group")))
     };
     let st = group("stepper")?;
     let stepper_kind =
-        read_str_attr(&st, "kind").ok_or_else(|| fmt("no /stepper `kind` attribute".into()))?;
+        read_text(&st, "kind", len).ok_or_else(|| fmt("no /stepper/kind text".into()))?;
     let mut stepper_arrays = vec![];
     for name in st.member_names().map_err(&e)? {
+        if name == "kind" {
+            continue;
+        }
         let ds = st
             .dataset(&name)
             .map_err(|_| fmt(format!("/stepper/{name} is not a dataset")))?;
+        if !is_f64(ds.dtype()) || ds.ndim() != 1 || check_numeric(&ds, len).is_err() {
+            return Err(fmt(format!("/stepper/{name} is not a 1D f64 array")));
+        }
         stepper_arrays.push((name, ds.read_raw::<f64>().map_err(&e)?));
     }
     let ob = group("observers")?;
     let count = ob
         .attr("count")
-        .and_then(|a| a.read_scalar::<u64>())
-        .map_err(|_| fmt("no /observers `count` attribute".into()))?;
+        .ok()
+        .filter(|a| {
+            a.ndim() == 0
+                && a.dtype()
+                    .and_then(|d| d.to_descriptor())
+                    .is_ok_and(|d| d == TypeDescriptor::Unsigned(IntSize::U8))
+        })
+        .and_then(|a| a.read_scalar::<u64>().ok())
+        .ok_or_else(|| fmt("no /observers `count` attribute".into()))?;
     if count > 1024 {
         return Err(fmt(format!(
             "{count} observers: not a checkpoint this engine wrote"
@@ -191,8 +236,12 @@ pub fn read_checkpoint(path: &Path) -> Result<Checkpoint, IoError> {
     }
     let mut observers = vec![];
     for i in 0..count {
-        observers.push(match ob.dataset(&i.to_string()) {
-            Ok(ds) => Some(ds.read_raw::<u8>().map_err(&e)?),
+        let name = i.to_string();
+        observers.push(match ob.dataset(&name) {
+            Ok(_) => Some(
+                read_bytes(&ob, &name, len)
+                    .ok_or_else(|| fmt(format!("/observers/{name} is not bytes")))?,
+            ),
             Err(_) => None,
         });
     }

@@ -8,7 +8,8 @@ use std::str::FromStr;
 
 /// Appends snapshots and diagnostics to `run.h5`, flushing after each append.
 pub struct RunWriter {
-    file: hdf5::File,
+    /// always `Some` between calls (taken only while the file is reopened)
+    file: Option<hdf5::File>,
     path: PathBuf,
     nx: usize,
     names: Vec<String>,
@@ -51,7 +52,7 @@ impl RunWriter {
         version: &str,
     ) -> Result<Self, IoError> {
         let e = h5err(path);
-        let file = hdf5::File::create(path).map_err(&e)?;
+        let file = hdf5::File::with_options().create(path).map_err(&e)?;
         let nx = x.len();
         file.new_dataset::<f64>()
             .shape(nx)
@@ -73,11 +74,13 @@ impl RunWriter {
                 .create(*name)
                 .map_err(&e)?;
         }
+        // 4096 rows per chunk: fewer chunk-index nodes than 1024 (see `append_diagnostics`)
+        // without making small files big
         let diag = file.create_group("diagnostics").map_err(&e)?;
         for name in diag_names {
             diag.new_dataset::<f64>()
                 .shape(0..)
-                .chunk(1024)
+                .chunk(4096)
                 .create(*name)
                 .map_err(&e)?;
         }
@@ -86,7 +89,7 @@ impl RunWriter {
         write_str_attr(&file, "status", "running").map_err(&e)?;
         file.flush().map_err(&e)?;
         Ok(RunWriter {
-            file,
+            file: Some(file),
             path: path.to_path_buf(),
             nx,
             names: field_names.iter().map(|s| s.to_string()).collect(),
@@ -151,13 +154,20 @@ impl RunWriter {
         write_str_attr(&file, "status", "running").map_err(&e)?;
         file.flush().map_err(&e)?;
         Ok(RunWriter {
-            file,
+            file: Some(file),
             path: path.to_path_buf(),
             nx,
             names: field_names.iter().map(|s| s.to_string()).collect(),
             diag_names: diag_names.iter().map(|s| s.to_string()).collect(),
             nt,
             nd,
+        })
+    }
+
+    fn f(&self) -> Result<&hdf5::File, IoError> {
+        self.file.as_ref().ok_or_else(|| IoError::Format {
+            path: self.path.display().to_string(),
+            message: "the run file was closed after a failed reopen".into(),
         })
     }
 
@@ -178,11 +188,11 @@ impl RunWriter {
     pub fn append_snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), IoError> {
         let e = h5err(&self.path);
         let n = self.nt;
-        let tds = self.file.dataset("t").map_err(&e)?;
+        let tds = self.f()?.dataset("t").map_err(&e)?;
         tds.resize(n + 1).map_err(&e)?;
         tds.write_slice(&[t], s![n..n + 1]).map_err(&e)?;
         for (name, f) in self.names.iter().zip(fields) {
-            let ds = self.file.dataset(&format!("fields/{name}")).map_err(&e)?;
+            let ds = self.f()?.dataset(&format!("fields/{name}")).map_err(&e)?;
             ds.resize((n + 1, self.nx)).map_err(&e)?;
             let view = ArrayView2::from_shape((1, self.nx), f).map_err(|err| IoError::Format {
                 path: self.path.display().to_string(),
@@ -191,7 +201,7 @@ impl RunWriter {
             ds.write_slice(view, s![n..n + 1, ..]).map_err(&e)?;
         }
         self.nt += 1;
-        self.file.flush().map_err(&e)
+        self.f()?.flush().map_err(&e)
     }
 
     /// Appends diagnostic rows: `columns[i]` holds the values of `diag_names[i]`.
@@ -207,14 +217,25 @@ impl RunWriter {
         let n = self.nd;
         for (name, col) in self.diag_names.iter().zip(columns) {
             let ds = self
-                .file
+                .f()?
                 .dataset(&format!("diagnostics/{name}"))
                 .map_err(&e)?;
             ds.resize(n + add).map_err(&e)?;
             ds.write_slice(col.as_slice(), s![n..n + add]).map_err(&e)?;
         }
         self.nd += add;
-        self.file.flush().map_err(&e)
+        self.f()?.flush().map_err(&e)?;
+        // HDF5 keeps the chunk-index nodes it has touched in its metadata cache (~25 KiB per
+        // dataset per 64 chunks, up to 32 MiB): reopening the file every 2^18 rows drops
+        // them, so the memory of a long run stays flat
+        if n >> 18 != self.nd >> 18 {
+            // the library shares one file object between handles: close, then reopen
+            if let Some(f) = self.file.take() {
+                f.close().map_err(&e)?;
+            }
+            self.file = Some(hdf5::File::open_rw(&self.path).map_err(&e)?);
+        }
+        Ok(())
     }
 
     /// Writes the last good state to `/final` and the final status attribute.
@@ -223,9 +244,9 @@ impl RunWriter {
     /// [`IoError::Hdf5`] on write failure.
     pub fn finish(&mut self, t: f64, fields: &[Vec<f64>], status: &str) -> Result<(), IoError> {
         let e = h5err(&self.path);
-        let g = match self.file.group("final") {
+        let g = match self.f()?.group("final") {
             Ok(g) => g,
-            Err(_) => self.file.create_group("final").map_err(&e)?,
+            Err(_) => self.f()?.create_group("final").map_err(&e)?,
         };
         for (name, f) in self.names.iter().zip(fields) {
             if g.dataset(name).is_err() {
@@ -243,8 +264,8 @@ impl RunWriter {
             g.new_attr::<f64>().shape(()).create("t").map_err(&e)?;
         }
         g.attr("t").map_err(&e)?.write_scalar(&t).map_err(&e)?;
-        write_str_attr(&self.file, "status", status).map_err(&e)?;
-        self.file.flush().map_err(&e)
+        write_str_attr(self.f()?, "status", status).map_err(&e)?;
+        self.f()?.flush().map_err(&e)
     }
 }
 
@@ -272,14 +293,16 @@ pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot
         message,
     };
     let file = hdf5::File::open(path).map_err(&e)?;
-    let x: Vec<f64> = file
-        .dataset("x")
-        .map_err(|_| fmt("not a stresslet run file: no /x dataset".into()))?
+    let len = file_len(path);
+    let checked = |name: &str, missing: String| -> Result<hdf5::Dataset, IoError> {
+        let ds = file.dataset(name).map_err(|_| fmt(missing))?;
+        check_numeric(&ds, len).map_err(|m| fmt(format!("/{name} {m}")))?;
+        Ok(ds)
+    };
+    let x: Vec<f64> = checked("x", "not a stresslet run file: no /x dataset".into())?
         .read_raw()
         .map_err(&e)?;
-    let t: Vec<f64> = file
-        .dataset("t")
-        .map_err(|_| fmt("no /t dataset".into()))?
+    let t: Vec<f64> = checked("t", "no /t dataset".into())?
         .read_raw()
         .map_err(&e)?;
     let nt = t.len() as i64;
@@ -292,9 +315,10 @@ pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot
     let i = i as usize;
     let mut fields = vec![];
     for name in names {
-        let ds = file
-            .dataset(&format!("fields/{name}"))
-            .map_err(|_| fmt(format!("no /fields/{name} dataset")))?;
+        let ds = checked(
+            &format!("fields/{name}"),
+            format!("no /fields/{name} dataset"),
+        )?;
         let shape = ds.shape();
         if shape.len() != 2 || shape[1] != x.len() || shape[0] <= i {
             return Err(fmt(format!(
@@ -342,6 +366,33 @@ impl RunData {
             .find(|(n, _)| n == name)
             .map(|(_, v)| v.as_slice())
     }
+}
+
+/// Checks a dataset from an untrusted file before reading it: a numeric type, and a logical
+/// size the file can hold (a corrupted header may claim any shape, and the read would try to
+/// allocate it). Files this engine writes never hold unallocated chunks.
+pub(crate) fn check_numeric(ds: &hdf5::Dataset, file_len: u64) -> Result<(), String> {
+    use hdf5::types::TypeDescriptor as TD;
+    let td = ds
+        .dtype()
+        .and_then(|d| d.to_descriptor())
+        .map_err(|e| format!("unreadable datatype: {e}"))?;
+    let elem = match td {
+        TD::Float(_) | TD::Integer(_) | TD::Unsigned(_) => td.size() as u64,
+        other => return Err(format!("holds {other:?}, not numbers")),
+    };
+    let bytes = (ds.size() as u64).saturating_mul(elem);
+    if bytes > file_len {
+        return Err(format!(
+            "claims shape {:?} ({bytes} bytes) in a file of {file_len} bytes: corrupt",
+            ds.shape()
+        ));
+    }
+    Ok(())
+}
+
+pub(crate) fn file_len(path: &Path) -> u64 {
+    std::fs::metadata(path).map_or(0, |m| m.len())
 }
 
 pub(crate) fn read_str_attr(loc: &hdf5::Location, name: &str) -> Option<String> {

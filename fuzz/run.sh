@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Runs both fuzz targets for a bounded time each (default 60 s): the scene parser/validator
+# seeded with the bundled scenes, and the untrusted-file readers (snapshot, checkpoint) seeded
+# with a tiny run file and checkpoint written by the CLI. Needs a nightly toolchain and
+# cargo-fuzz (installed here if missing). Prints the executions of each target.
+#
+# ASAN returns NULL for impossible allocations instead of aborting: libhdf5 asks malloc for
+# whatever size a corrupted header claims and handles the failure itself, which is what a
+# release build does too (Rust code still aborts on a failed allocation, so our bugs show).
+set -euo pipefail
+secs="${1:-60}"
+here="$(cd "$(dirname "$0")" && pwd)"
+root="$here/.."
+cd "$root"
+rustup toolchain list | grep -q nightly || rustup toolchain install nightly --profile minimal
+command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+mkdir -p "$work/scene" "$work/snapshot" "$work/seeds"
+cargo run --release -q -p stresslet-cli -- run s1 --set domain.n=16 --set time.t_end=0.01 \
+  --set output.every=0.01 --set output.checkpoint_every=0.01 --out "$work/tiny" >/dev/null
+cp "$work/tiny/run.h5" "$work/tiny/checkpoint.h5" "$work/seeds/"
+cd "$here"
+export ASAN_OPTIONS=allocator_may_return_null=1
+run() {
+  local target="$1" corpus="$2" seeds="$3"
+  cargo +nightly fuzz run -O "$target" "$corpus" "$seeds" -- -max_total_time="$secs" \
+    -timeout=10 -max_len=200000 -rss_limit_mb=4096 -malloc_limit_mb=1000000 \
+    -print_final_stats=1 2>&1 | tee "$work/$target.log" | grep -E "^Done|ERROR|panicked|crash-|timeout-" || true
+  grep -q "^Done" "$work/$target.log" || { echo "fuzz target $target failed"; tail -40 "$work/$target.log"; exit 1; }
+}
+run scene "$work/scene" "$root/configs/scenes"
+run snapshot "$work/snapshot" "$work/seeds"
