@@ -101,7 +101,7 @@ pub struct Driver<'a> {
     stepper: Box<dyn Stepper>,
     names: Vec<&'static str>,
     diag: Diagnostics,
-    observers: Vec<Box<dyn Observer + 'a>>,
+    observers: Vec<Box<dyn Observer + Send + 'a>>,
     fields: Vec<Vec<f64>>,
     t_end: f64,
     every: f64,
@@ -117,7 +117,7 @@ pub struct Driver<'a> {
 impl<'a> Driver<'a> {
     /// A driver for a prepared run; the scene's observers (the local well-posedness monitor
     /// when η = 0, the blow-up detector when enabled) come after `extra` observers.
-    pub fn new(prepared: Prepared, extra: Vec<Box<dyn Observer + 'a>>) -> Self {
+    pub fn new(prepared: Prepared, extra: Vec<Box<dyn Observer + Send + 'a>>) -> Self {
         let Prepared {
             scene,
             stepper,

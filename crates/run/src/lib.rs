@@ -268,7 +268,7 @@ pub struct RunOptions<'a> {
     /// Set to stop the run cleanly (status `interrupted`).
     pub interrupt: Option<Arc<AtomicBool>>,
     /// Extra observers (diagnostics, detectors).
-    pub observers: Vec<Box<dyn Observer + 'a>>,
+    pub observers: Vec<Box<dyn Observer + Send + 'a>>,
 }
 
 impl<'a> RunOptions<'a> {

@@ -83,17 +83,23 @@ pub fn header(spec: &SweepSpec) -> String {
     h.join(",")
 }
 
-fn csv_line(r: &PointResult) -> String {
+/// The fields of a point's `points.csv` row, unquoted (id, axis values, repeat, class, the
+/// numbers, status, wall seconds), in the order of [`header`].
+pub fn csv_fields(r: &PointResult) -> Vec<String> {
     let mut f: Vec<String> = vec![r.id.to_string()];
     f.extend(r.values.iter().map(|v| format!("{v}")));
     f.push(r.repeat.to_string());
     f.push(r.class.clone());
     f.extend(r.numbers.iter().map(|(_, v)| format!("{v}")));
-    f.push(format!(
-        "\"{}\"",
-        r.status.replace('"', "'").replace('\n', " ")
-    ));
+    f.push(r.status.replace('"', "'").replace('\n', " "));
     f.push(format!("{}", r.wall_seconds));
+    f
+}
+
+fn csv_line(r: &PointResult) -> String {
+    let mut f = csv_fields(r);
+    let status = f.len() - 2;
+    f[status] = format!("\"{}\"", f[status]);
     f.join(",")
 }
 

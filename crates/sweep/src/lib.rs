@@ -26,7 +26,7 @@ mod spec;
 
 pub use classify::{classify, Classified};
 pub use exec::{
-    finish, header, merge, read_points, run_point, run_sweep, PointResult, SweepOptions,
+    csv_fields, finish, header, merge, read_points, run_point, run_sweep, PointResult, SweepOptions,
 };
 pub use spec::{Axis, Kind, SweepSpec};
 

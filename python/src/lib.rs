@@ -1,0 +1,517 @@
+//! `stresslet._stresslet`: the native half of the Python package. The pure-Python layer in
+//! `stresslet/` wraps it into the documented API; nothing here is meant to be called directly.
+//!
+//! Long calls release the GIL and return to Python every 50 ms to check for signals, so
+//! Ctrl-C raises `KeyboardInterrupt` with the state left at the last completed step.
+
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use stresslet_run::{Driver, MemorySink, Pause, RunError, Sink};
+use stresslet_scene::Scene;
+
+/// How long native code runs before it checks for Ctrl-C.
+const SLICE: Duration = Duration::from_millis(50);
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn run_error(e: RunError) -> PyErr {
+    if e.is_input_error() {
+        PyValueError::new_err(e.to_string())
+    } else {
+        PyRuntimeError::new_err(e.to_string())
+    }
+}
+
+/// A scene: its text, where it came from, and the overrides applied (validated on every change).
+#[pyclass(module = "stresslet._stresslet", name = "Scene")]
+#[derive(Clone)]
+struct PyScene {
+    text: String,
+    origin: String,
+    stem: String,
+    overrides: Vec<String>,
+    toml: String,
+}
+
+impl PyScene {
+    fn parse(&self) -> PyResult<Scene> {
+        stresslet_scene::parse(&self.text, &self.origin, &self.stem, &self.overrides)
+            .map_err(value_error)
+    }
+
+    fn build(text: String, origin: String, stem: String, overrides: Vec<String>) -> PyResult<Self> {
+        let mut s = PyScene {
+            text,
+            origin,
+            stem,
+            overrides,
+            toml: String::new(),
+        };
+        s.toml = s.parse()?.toml;
+        Ok(s)
+    }
+}
+
+#[pymethods]
+impl PyScene {
+    /// A scene file or a bundled scene name, with `KEY=VALUE` overrides.
+    #[staticmethod]
+    fn load(path_or_name: &str, overrides: Vec<String>) -> PyResult<Self> {
+        let p = std::path::Path::new(path_or_name);
+        let (text, origin, stem) = if p.exists() {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| value_error(format!("{}: {e}", p.display())))?;
+            let stem = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            (text, p.display().to_string(), stem)
+        } else {
+            // bundled scenes (and the error for unknown names) come from the scene crate
+            let s = stresslet_scene::load(path_or_name, &[]).map_err(value_error)?;
+            let text = stresslet_scene::bundled(path_or_name)
+                .map(str::to_string)
+                .unwrap_or(s.toml);
+            (
+                text,
+                format!("bundled scene `{path_or_name}`"),
+                path_or_name.to_string(),
+            )
+        };
+        Self::build(text, origin, stem, overrides)
+    }
+
+    /// Scene text (TOML).
+    #[staticmethod]
+    fn from_text(text: String, name: String) -> PyResult<Self> {
+        Self::build(text, "scene text".into(), name, vec![])
+    }
+
+    /// Applies one override (`value` is TOML) and validates the result.
+    fn set(&mut self, key: &str, value: &str) -> PyResult<()> {
+        let mut next = self.clone();
+        next.overrides.push(format!("{key}={value}"));
+        next.toml = next.parse()?.toml;
+        *self = next;
+        Ok(())
+    }
+
+    /// The scene as TOML after overrides (what run files store).
+    #[getter]
+    fn toml(&self) -> String {
+        self.toml.clone()
+    }
+
+    /// A summary of the parsed scene.
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.parse()?;
+        let d = PyDict::new(py);
+        d.set_item("name", &s.name)?;
+        d.set_item("model", s.model_name())?;
+        d.set_item("fields", s.model.field_names().to_vec())?;
+        d.set_item("n", s.n)?;
+        d.set_item("L", s.l)?;
+        d.set_item("t_end", s.t_end)?;
+        d.set_item("every", s.every)?;
+        d.set_item(
+            "method",
+            if matches!(s.method, stresslet_scene::Method::Spectral) {
+                "spectral"
+            } else {
+                "fv"
+            },
+        )?;
+        d.set_item("scheme", s.scheme_name())?;
+        d.set_item("description", &s.description)?;
+        Ok(d)
+    }
+}
+
+/// A simulation: the engine's run driver, recording in memory.
+// `unsendable`: the stepper and observers are `Send`, not `Sync`; a simulation belongs to the
+// Python thread that made it (it still releases the GIL while it computes)
+#[pyclass(module = "stresslet._stresslet", name = "Simulation", unsendable)]
+struct PySim {
+    driver: Driver<'static>,
+    sink: MemorySink,
+}
+
+/// Runs `work` without the GIL in slices of about 50 ms, checking for Ctrl-C between slices.
+/// `work(stop)` must return when `stop` is set; it returns whether it is done.
+fn sliced<F>(py: Python<'_>, mut work: F) -> PyResult<()>
+where
+    F: FnMut(&AtomicBool) -> Result<bool, RunError> + Send,
+{
+    loop {
+        let stop = AtomicBool::new(false);
+        let done = py.allow_threads(|| {
+            let finished = AtomicBool::new(false);
+            std::thread::scope(|s| {
+                let timer = s.spawn(|| {
+                    let start = Instant::now();
+                    while !finished.load(Ordering::Relaxed) {
+                        if start.elapsed() >= SLICE {
+                            stop.store(true, Ordering::Relaxed);
+                            return;
+                        }
+                        std::thread::sleep(Duration::from_millis(2));
+                    }
+                });
+                let r = work(&stop);
+                finished.store(true, Ordering::Relaxed);
+                let _ = timer.join();
+                r
+            })
+        });
+        let done = done.map_err(run_error)?;
+        py.check_signals()?;
+        if done {
+            return Ok(());
+        }
+    }
+}
+
+#[pymethods]
+impl PySim {
+    #[new]
+    #[pyo3(signature = (scene, allow_ill_posed = false))]
+    fn new(scene: &PyScene, allow_ill_posed: bool) -> PyResult<Self> {
+        let s = scene.parse()?;
+        let prepared = stresslet_run::prepare(s, allow_ill_posed).map_err(run_error)?;
+        let mut driver = Driver::new(prepared, vec![]);
+        let mut sink = MemorySink::default();
+        driver.start(&mut sink).map_err(run_error)?;
+        Ok(PySim { driver, sink })
+    }
+
+    /// Takes `n` accepted steps (fewer if the run ends). Returns the steps taken.
+    fn step(&mut self, py: Python<'_>, n: usize) -> PyResult<usize> {
+        let mut taken = 0usize;
+        let (driver, sink) = (&mut self.driver, &mut self.sink);
+        let r = sliced(py, |stop| {
+            while taken < n && !stop.load(Ordering::Relaxed) {
+                if !driver.step(sink)? {
+                    return Ok(true);
+                }
+                taken += 1;
+            }
+            Ok(taken >= n)
+        });
+        r.map(|_| taken)
+    }
+
+    /// Runs to `t_end` (the scene's, or a new one) with output every `every`. With a
+    /// `callback`, it is called after each snapshot with this simulation.
+    #[pyo3(signature = (t_end = None, every = None, callback = None))]
+    fn run(
+        slf: &Bound<'_, Self>,
+        t_end: Option<f64>,
+        every: Option<f64>,
+        callback: Option<PyObject>,
+    ) -> PyResult<()> {
+        let py = slf.py();
+        {
+            let mut me = slf.borrow_mut();
+            let (te, ev) = me.driver.schedule();
+            let (te, ev) = (t_end.unwrap_or(te), every.unwrap_or(ev));
+            if !(te.is_finite() && te > 0.0) {
+                return Err(value_error(format!("t_end = {te}: must be finite and > 0")));
+            }
+            if !(ev.is_finite() && ev > 0.0) {
+                return Err(value_error(format!("every = {ev}: must be finite and > 0")));
+            }
+            if t_end.is_some() || every.is_some() {
+                me.driver.set_schedule(te, ev);
+            }
+        }
+        loop {
+            let (done, new_snapshots) = {
+                let mut me = slf.borrow_mut();
+                let me = &mut *me;
+                let before = me.sink.t.len();
+                let want_callback = callback.is_some();
+                let (driver, sink) = (&mut me.driver, &mut me.sink);
+                let mut finished = false;
+                sliced(py, |stop| {
+                    let target = driver.schedule().0;
+                    let mut after = |_: &Driver, s: &dyn Sink| {
+                        if want_callback && s.counts().0 > before {
+                            stop.store(true, Ordering::Relaxed);
+                        }
+                        Ok(())
+                    };
+                    let p = driver.advance(target, sink, Some(stop), &mut after)?;
+                    finished = p != Pause::Interrupted;
+                    Ok(true)
+                })?;
+                (finished, me.sink.t.len() > before)
+            };
+            if new_snapshots {
+                if let Some(cb) = &callback {
+                    cb.call1(py, (slf.clone(),))?;
+                }
+            }
+            if done {
+                return Ok(());
+            }
+        }
+    }
+
+    /// Time.
+    #[getter]
+    fn t(&self) -> f64 {
+        self.driver.stepper().t()
+    }
+
+    /// Size of the next step.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.driver.stepper().dt()
+    }
+
+    /// Grid (a copy).
+    #[getter]
+    fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.driver.stepper().x().to_vec().into_pyarray(py)
+    }
+
+    /// Field names.
+    #[getter]
+    fn names(&self) -> Vec<&'static str> {
+        self.driver.names().to_vec()
+    }
+
+    /// The current fields, by name (copies).
+    #[getter]
+    fn fields<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (n, f) in self.driver.names().iter().zip(self.driver.fields()) {
+            d.set_item(n, f.clone().into_pyarray(py))?;
+        }
+        Ok(d)
+    }
+
+    /// Snapshot times so far.
+    #[getter]
+    fn times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.sink.t.clone().into_pyarray(py)
+    }
+
+    /// All snapshots of one field, nt × nx (a copy).
+    fn snapshots<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let names = self.driver.names();
+        let f = names.iter().position(|n| *n == name).ok_or_else(|| {
+            value_error(format!("no field `{name}` (fields: {})", names.join(", ")))
+        })?;
+        let rows: Vec<Vec<f64>> = self.sink.snapshots.iter().map(|s| s[f].clone()).collect();
+        PyArray2::from_vec2(py, &rows).map_err(value_error)
+    }
+
+    /// Per-step diagnostics so far, by column (copies).
+    #[getter]
+    fn diagnostics<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.driver.flush(&mut self.sink).map_err(run_error)?;
+        let d = PyDict::new(py);
+        for (n, c) in self
+            .driver
+            .diagnostic_names()
+            .iter()
+            .zip(&self.sink.diagnostics)
+        {
+            d.set_item(n, c.clone().into_pyarray(py))?;
+        }
+        Ok(d)
+    }
+
+    /// `running`, or how the run ended.
+    #[getter]
+    fn status(&self) -> String {
+        self.driver
+            .end()
+            .map_or_else(|| "running".into(), |e| e.status.clone())
+    }
+
+    /// The summary (as `summary.json` would hold it), as JSON text.
+    fn summary_json(&mut self) -> PyResult<String> {
+        self.driver.flush(&mut self.sink).map_err(run_error)?;
+        let s = self.driver.summary(None, self.sink.counts());
+        serde_json::to_string(&s).map_err(value_error)
+    }
+
+    /// Writes everything recorded into an HDF5 run file, the CLI's format.
+    fn save(&mut self, path: &str) -> PyResult<()> {
+        self.driver.flush(&mut self.sink).map_err(run_error)?;
+        let d = &self.driver;
+        let io = |e: stresslet_io::IoError| PyRuntimeError::new_err(e.to_string());
+        let mut w = stresslet_io::RunWriter::create(
+            std::path::Path::new(path),
+            d.stepper().x(),
+            d.names(),
+            &d.diagnostic_names(),
+            &d.scene.toml,
+            stresslet_run::VERSION,
+        )
+        .map_err(io)?;
+        for (t, s) in self.sink.t.iter().zip(&self.sink.snapshots) {
+            w.append_snapshot(*t, s).map_err(io)?;
+        }
+        w.append_diagnostics(&self.sink.diagnostics).map_err(io)?;
+        let status = d.end().map_or("running", |e| e.status.as_str());
+        w.finish(d.stepper().t(), d.fields(), status).map_err(io)?;
+        Ok(())
+    }
+}
+
+fn model_of(scene: &PyScene) -> PyResult<std::sync::Arc<dyn stresslet_model::Model>> {
+    scene.parse()?.build_model().map_err(value_error)
+}
+
+/// The linear matrix M(q) of the scene's model (n × n).
+#[pyfunction]
+fn linear_matrix<'py>(
+    py: Python<'py>,
+    scene: &PyScene,
+    q: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let m = model_of(scene)?;
+    let n = m.n_fields();
+    let a = m.linear_matrix(q);
+    let rows: Vec<Vec<f64>> = (0..n).map(|i| a[i][..n].to_vec()).collect();
+    PyArray2::from_vec2(py, &rows).map_err(value_error)
+}
+
+type Array2<'py> = Bound<'py, PyArray2<f64>>;
+
+/// Eigenvalues of M(q) at each q, sorted by decreasing real part: (re, im), each nq × n.
+#[pyfunction]
+fn linear_dispersion<'py>(
+    py: Python<'py>,
+    scene: &PyScene,
+    q: Vec<f64>,
+) -> PyResult<(Array2<'py>, Array2<'py>)> {
+    let m = model_of(scene)?;
+    if let Some(bad) = q.iter().find(|v| !v.is_finite()) {
+        return Err(value_error(format!("q = {bad}: must be finite")));
+    }
+    let (mut re, mut im) = (vec![], vec![]);
+    for &qi in &q {
+        let mut ev = stresslet_model::linear::eigenvalues_at(&*m, qi);
+        ev.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
+        re.push(ev.iter().map(|z| z.re).collect::<Vec<_>>());
+        im.push(ev.iter().map(|z| z.im).collect::<Vec<_>>());
+    }
+    Ok((
+        PyArray2::from_vec2(py, &re).map_err(value_error)?,
+        PyArray2::from_vec2(py, &im).map_err(value_error)?,
+    ))
+}
+
+/// The linear phase report over the box modes (what `stresslet linear --json` prints).
+#[pyfunction]
+fn linear_phase(scene: &PyScene) -> PyResult<String> {
+    let s = scene.parse()?;
+    let m = s.build_model().map_err(value_error)?;
+    let modes = stresslet_model::linear::box_modes(s.l, s.n / 2);
+    let r = stresslet_model::linear::analyse(&*m, &modes);
+    let v = serde_json::json!({
+        "phase": r.phase.as_str(),
+        "bt0": r.bt0,
+        "q_fastest": r.q_fastest,
+        "lambda_fastest": [r.lambda_fastest.re, r.lambda_fastest.im],
+        "marginal": r.marginal,
+        "well_posed": r.well_posedness.well_posed,
+        "well_posedness": r.well_posedness.reason,
+    });
+    Ok(v.to_string())
+}
+
+/// JSON (from a Python dict) to TOML text.
+#[pyfunction]
+fn json_to_toml(json: &str) -> PyResult<String> {
+    let v: serde_json::Value = serde_json::from_str(json).map_err(value_error)?;
+    let t: toml::Table = toml::Table::try_from(v).map_err(value_error)?;
+    toml::to_string(&t).map_err(value_error)
+}
+
+/// A sweep's shape: (points, axis keys, kind, result columns).
+#[pyfunction]
+fn sweep_info(text: &str) -> PyResult<(usize, Vec<String>, String, Vec<String>)> {
+    let spec = stresslet_sweep::SweepSpec::parse(text).map_err(value_error)?;
+    let header = stresslet_sweep::header(&spec);
+    let kind = match spec.kind {
+        stresslet_sweep::Kind::Linear => "linear",
+        stresslet_sweep::Kind::Nonlinear => "nonlinear",
+    };
+    Ok((
+        spec.len(),
+        spec.axes.iter().map(|a| a.key.clone()).collect(),
+        kind.into(),
+        header.split(',').map(str::to_string).collect(),
+    ))
+}
+
+/// Computes the sweep points `ids` (in parallel, without the GIL); each result is one CSV
+/// row of the CLI's `points.csv`, split into fields.
+#[pyfunction]
+fn sweep_points(py: Python<'_>, text: &str, ids: Vec<usize>) -> PyResult<Vec<Vec<String>>> {
+    let spec = stresslet_sweep::SweepSpec::parse(text).map_err(value_error)?;
+    if let Some(bad) = ids.iter().find(|i| **i >= spec.len()) {
+        return Err(value_error(format!(
+            "point {bad} out of range (the sweep has {} points)",
+            spec.len()
+        )));
+    }
+    let mut out = Vec::with_capacity(ids.len());
+    let mut next = 0usize;
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    while next < ids.len() {
+        let block: Vec<usize> = ids[next..(next + threads).min(ids.len())].to_vec();
+        let rows: Vec<Vec<String>> = py.allow_threads(|| {
+            std::thread::scope(|s| {
+                let handles: Vec<_> = block
+                    .iter()
+                    .map(|id| {
+                        let spec = &spec;
+                        s.spawn(move || {
+                            stresslet_sweep::csv_fields(&stresslet_sweep::run_point(spec, *id))
+                        })
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_default())
+                    .collect()
+            })
+        });
+        out.extend(rows);
+        next += block.len();
+        py.check_signals()?;
+    }
+    Ok(out)
+}
+
+/// The engine version.
+#[pyfunction]
+fn version() -> &'static str {
+    stresslet_run::VERSION
+}
+
+#[pymodule]
+fn _stresslet(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScene>()?;
+    m.add_class::<PySim>()?;
+    m.add_function(wrap_pyfunction!(linear_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(linear_dispersion, m)?)?;
+    m.add_function(wrap_pyfunction!(linear_phase, m)?)?;
+    m.add_function(wrap_pyfunction!(json_to_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_info, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_points, m)?)?;
+    m.add_function(wrap_pyfunction!(version, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,207 @@
+"""stresslet: active hydrodynamics of cytoskeletal stresslets, from Python.
+
+The engine is Rust (the same code as the ``stresslet`` command line); this package drives it
+with numpy arrays in and out::
+
+    import stresslet
+    scene = stresslet.Scene.from_toml("s1", **{"domain.n": 256})
+    sim = stresslet.Simulation(scene)
+    sim.run()                       # to the scene's t_end; Ctrl-C stops it cleanly
+    phi = sim.snapshots("phi")      # nt x nx numpy array (a copy)
+    sim.save("s1.h5")               # the CLI's run.h5 format
+
+Every array the API returns is a copy: changing it does not change the simulation.
+Errors in scenes and arguments raise ``ValueError``/``TypeError`` with the CLI's messages.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Callable, Dict, Optional
+
+import numpy as np
+
+from . import _stresslet as _native
+from . import linear
+from ._sweep import sweep
+
+__all__ = ["Scene", "Simulation", "linear", "sweep", "__version__"]
+__version__ = _native.version()
+
+
+def _toml_value(value: Any) -> str:
+    """A Python value as a TOML literal (numbers, booleans, strings, lists of those)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        v = float(value)
+        if not np.isfinite(v):
+            return "nan" if np.isnan(v) else ("inf" if v > 0 else "-inf")
+        return json.dumps(value.item() if isinstance(value, np.generic) else value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(
+        f"cannot set a scene key to {type(value).__name__} {value!r}: "
+        "use a number, a bool, a string, or a list of those"
+    )
+
+
+class Scene:
+    """A validated scene: the model, its parameters, the domain, time and output settings.
+
+    Build one with :meth:`from_toml` (a file or a bundled scene name such as ``"s1"``) or
+    :meth:`from_dict`; change keys with :meth:`set`. Every change is validated at once, with
+    the command line's error messages.
+    """
+
+    def __init__(self, native: Any) -> None:
+        self._native = native
+
+    @classmethod
+    def from_toml(cls, path_or_name: str, **overrides: Any) -> "Scene":
+        """A scene file or bundled scene, with overrides: ``from_toml("s1", **{"params.B": 8})``
+        (or ``params__B=8``: a double underscore stands for the dot)."""
+        if not isinstance(path_or_name, (str, bytes)) and not hasattr(path_or_name, "__fspath__"):
+            raise TypeError(f"path_or_name must be a path or a scene name, not {type(path_or_name).__name__}")
+        sets = [f"{k.replace('__', '.')}={_toml_value(v)}" for k, v in overrides.items()]
+        import os
+
+        return cls(_native.Scene.load(os.fsdecode(path_or_name), sets))
+
+    @classmethod
+    def from_dict(cls, scene: Dict[str, Any], name: str = "scene") -> "Scene":
+        """A scene from a dict shaped like the TOML file (``{"model": "mixture", "params": {...}}``)."""
+        if not isinstance(scene, dict):
+            raise TypeError(f"scene must be a dict, not {type(scene).__name__}")
+        return cls(_native.Scene.from_text(_native.json_to_toml(json.dumps(scene)), name))
+
+    def set(self, key: str, value: Any) -> "Scene":
+        """Sets one key (``scene.set("params.B", 8)``) and validates; returns the scene."""
+        if not isinstance(key, str):
+            raise TypeError(f"key must be a string, not {type(key).__name__}")
+        self._native.set(key, _toml_value(value))
+        return self
+
+    def copy(self) -> "Scene":
+        """An independent copy."""
+        return Scene(_native.Scene.from_text(self.toml, self.info()["name"]))
+
+    @property
+    def toml(self) -> str:
+        """The scene as TOML after overrides (what run files store)."""
+        return self._native.toml
+
+    def info(self) -> Dict[str, Any]:
+        """name, model, fields, n, L, t_end, every, method, scheme, description."""
+        return dict(self._native.info())
+
+    def __repr__(self) -> str:
+        i = self.info()
+        return f"Scene({i['name']!r}, model={i['model']!r}, n={i['n']}, L={i['L']}, t_end={i['t_end']})"
+
+
+class Simulation:
+    """A run of a scene, stepped from Python.
+
+    ``step(n)`` takes n accepted steps; ``run(t_end, every, callback)`` runs to a time,
+    recording a snapshot every ``every`` (the scene's ``output.every`` by default) and calling
+    ``callback(sim)`` after each. The same observers as the command line run: the blow-up
+    detector stops a run at a finite-time singularity (``status == "blowup"``), a run that
+    goes non-finite stops as ``"diverged"`` keeping its last good state. Ctrl-C raises
+    ``KeyboardInterrupt`` and leaves the state at the last completed step: call ``run`` again
+    to continue.
+    """
+
+    def __init__(self, scene: Scene, allow_ill_posed: bool = False) -> None:
+        if not isinstance(scene, Scene):
+            raise TypeError(f"scene must be a stresslet.Scene, not {type(scene).__name__}")
+        self.scene = scene
+        self._native = _native.Simulation(scene._native, bool(allow_ill_posed))
+
+    def step(self, n: int = 1) -> int:
+        """Takes ``n`` accepted steps (fewer if the run ends); returns how many were taken."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+            raise TypeError(f"n must be an integer, not {type(n).__name__}")
+        if n < 0:
+            raise ValueError(f"n = {n}: must be >= 0")
+        return self._native.step(int(n))
+
+    def run(
+        self,
+        t_end: Optional[float] = None,
+        every: Optional[float] = None,
+        callback: Optional[Callable[["Simulation"], Any]] = None,
+    ) -> "Simulation":
+        """Runs to ``t_end`` (default: the scene's), snapshots every ``every``; returns self."""
+        for name, v in (("t_end", t_end), ("every", every)):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating))):
+                raise TypeError(f"{name} must be a number, not {type(v).__name__}")
+        if callback is not None and not callable(callback):
+            raise TypeError("callback must be callable")
+        wrapped = None if callback is None else (lambda _native_sim: callback(self))
+        self._native.run(
+            None if t_end is None else float(t_end),
+            None if every is None else float(every),
+            wrapped,
+        )
+        return self
+
+    @property
+    def t(self) -> float:
+        """Current time."""
+        return self._native.t
+
+    @property
+    def dt(self) -> float:
+        """Size of the next step."""
+        return self._native.dt
+
+    @property
+    def x(self) -> np.ndarray:
+        """Grid coordinates (a copy)."""
+        return self._native.x
+
+    @property
+    def names(self) -> list:
+        """Field names (``eps``, ``rho``, ``phi`` for the mixture)."""
+        return list(self._native.names)
+
+    @property
+    def fields(self) -> Dict[str, np.ndarray]:
+        """The current fields by name (copies)."""
+        return dict(self._native.fields)
+
+    @property
+    def times(self) -> np.ndarray:
+        """Times of the snapshots recorded so far (a copy)."""
+        return self._native.times
+
+    def snapshots(self, name: str) -> np.ndarray:
+        """All snapshots of field ``name``, shape (nt, nx) (a copy)."""
+        return self._native.snapshots(name)
+
+    @property
+    def diagnostics(self) -> Dict[str, np.ndarray]:
+        """Per-step diagnostics (t, dt, <field>_max/min, mass_<field>, ...), copies."""
+        return dict(self._native.diagnostics)
+
+    @property
+    def status(self) -> str:
+        """``running``, ``completed``, ``blowup``, ``diverged`` or ``ill_posed``."""
+        return self._native.status
+
+    @property
+    def summary(self) -> Dict[str, Any]:
+        """What ``summary.json`` would hold (status, steps, reports such as the blow-up fit)."""
+        return json.loads(self._native.summary_json())
+
+    def save(self, path: Any) -> None:
+        """Writes the run as an HDF5 file in the command line's ``run.h5`` format."""
+        import os
+
+        self._native.save(os.fsdecode(path))
+
+    def __repr__(self) -> str:
+        return f"Simulation(t={self.t:.6g}, status={self.status!r}, snapshots={len(self.times)})"

@@ -1,0 +1,212 @@
+"""The Python API against the command line and the mathematics it must reproduce."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+import stresslet
+from stresslet import Scene, Simulation
+
+S1_SMALL = {"domain.n": 128, "time.t_end": 2.0}
+
+
+def _h5(path):
+    out = {}
+    with h5py.File(path, "r") as f:
+        f.visititems(lambda name, obj: out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None)
+        attrs = {k: f.attrs[k] for k in f.attrs}
+        final_t = f["final"].attrs["t"]
+    return out, attrs, final_t
+
+
+def test_python_run_of_s1_equals_the_cli_run_bit_for_bit(cli, tmp_path):
+    out = tmp_path / "cli"
+    sets = sum((["--set", f"{k}={v}"] for k, v in S1_SMALL.items()), [])
+    r = subprocess.run([cli, "run", "s1", *sets, "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    sim = Simulation(Scene.from_toml("s1", **S1_SMALL)).run()
+    sim.save(tmp_path / "py.h5")
+    a, attrs_a, ta = _h5(out / "run.h5")
+    b, attrs_b, tb = _h5(tmp_path / "py.h5")
+    assert sorted(a) == sorted(b)
+    for name in a:
+        assert a[name].dtype == b[name].dtype and a[name].shape == b[name].shape, name
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
+    assert attrs_a == attrs_b
+    assert ta == tb == 2.0
+    # the summary's numbers too
+    s = json.loads((out / "summary.json").read_text())
+    for k in ("steps", "rejected_steps", "rhs_evals", "snapshots", "t_final", "phi_max", "status"):
+        assert s[k] == sim.summary[k], k
+
+
+def test_fields_are_copies_and_the_api_shapes(tmp_path):
+    sim = Simulation(Scene.from_toml("s1", **{"domain.n": 64, "time.t_end": 0.5}))
+    assert sim.names == ["eps", "rho", "phi"] and sim.t == 0.0 and sim.status == "running"
+    f = sim.fields
+    f["phi"][:] = 99.0
+    assert not np.any(sim.fields["phi"] == 99.0)
+    assert sim.step(5) == 5 and sim.t > 0
+    seen = []
+    sim.run(every=0.1, callback=lambda s: seen.append(s.t))
+    assert sim.status == "completed" and sim.t == 0.5
+    assert np.allclose(seen, [0.1, 0.2, 0.3, 0.4, 0.5], rtol=0, atol=1e-12)
+    assert sim.snapshots("phi").shape == (len(sim.times), 64)
+    d = sim.diagnostics
+    assert len(d["t"]) == sim.summary["steps"] + 1
+    # with turnover on mass is not conserved, but ∫ε = 0 always
+    assert np.max(np.abs(d["mass_eps"])) < 1e-12
+
+
+def _closed_form(p, q):
+    """MODEL.md, Linear stability: the rows of M(q)."""
+    C, A, D, k1, k2, k3, k4, kb = p["C"], p["A"], p["D"], p["k1"], p["k2"], p["k3"], p["k4"], p["kb_rel"]
+    rho0 = (k1 - k2 * kb) / (k1**2 - k2**2)
+    phi0 = (k1 * kb - k2) / (k1**2 - k2**2)
+    Z0 = p["zeta_avg"] * rho0 + p["zeta_rel"] * phi0
+    Bt0 = p["B"] - C**2 / A - 2 * p["chi1"] * (C / A) * Z0
+    g = q**2 / (1 + p["eta"] * q**2)
+    row_eps = np.array([-g * Bt0, -g * 2 * p["chi0"] * p["zeta_avg"], -g * 2 * p["chi0"] * p["zeta_rel"]])
+    row_rho = -rho0 * row_eps + np.array([-(C / A + k3 * rho0 + k4 * phi0), -(D * q**2 + k1), -k2])
+    row_phi = -phi0 * row_eps + np.array([-(kb * C / A + k3 * phi0 + k4 * rho0), -k2, -(D * q**2 + k1)])
+    return np.array([row_eps, row_rho, row_phi])
+
+
+def test_linear_matrix_is_model_md_closed_form_and_matches_the_cli(cli):
+    params = dict(B=10.0, eta=1.0, zeta_avg=3.0, zeta_rel=2.0, k3=1.0, k4=2.0, C=1.0, A=1.0, D=1.0,
+                  k1=1.0, k2=0.3, kb_rel=0.2, chi0=1.0, chi1=0.01, chi2=0.001, chi3=-0.001)
+    for q in (0.0, 0.1, 0.7, 3.0, 40.0):
+        m = stresslet.linear.matrix(params, q)
+        np.testing.assert_allclose(m, _closed_form(params, q), rtol=1e-13, atol=1e-13)
+        lam = stresslet.linear.dispersion(params, q)
+        ref = np.linalg.eigvals(_closed_form(params, q))
+        assert np.allclose(sorted(lam.real), sorted(ref.real), atol=1e-10)
+        assert lam[0].real == max(lam.real)
+    # against the Rust CLI's `linear --json` on the box modes of S1
+    r = json.loads(subprocess.run([cli, "linear", "s1", "--json"], capture_output=True, text=True, check=True).stdout)
+    lam = stresslet.linear.dispersion(Scene.from_toml("s1"), np.array(r["q"]))
+    assert np.array_equal(lam[:, 0].real, np.array(r["re"]))
+    assert np.array_equal(np.abs(lam[:, 0].imag), np.abs(np.array(r["im"])))
+    ph = stresslet.linear.phase(Scene.from_toml("s1"))
+    assert ph["phase"] == r["phase"] and ph["bt0"] == r["bt0"] and ph["q_fastest"] == r["q_fastest"]
+
+
+SWEEP = {
+    "scene": "s3",
+    "kind": "nonlinear",
+    "set": {"domain.n": 64, "time.t_end": 100.0},
+    "axis": [{"key": "params.zeta_avg", "values": [1.0, 2.4, 3.5]}, {"key": "params.B", "values": [4.0, 6.0]}],
+}
+
+
+def _same(a, b):
+    assert list(a) == list(b)
+    for k in a:
+        if k == "wall_seconds":
+            continue
+        assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
+
+
+def test_sweep_on_a_dask_local_cluster_equals_the_serial_sweep_and_the_cli(cli, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    serial = stresslet.sweep(SWEEP)
+    assert len(serial["id"]) == 6 and set(serial["class"]) <= {
+        "stable", "damped", "segregation", "travelling", "swap", "coexistence", "contractile", "blowup"}
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            on_dask = stresslet.sweep(SWEEP, executor=client.get_executor())
+    _same(serial, on_dask)
+    # the CLI's points.csv holds the same rows
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(stresslet._stresslet.json_to_toml(json.dumps(SWEEP)))
+    r = subprocess.run([cli, "sweep", str(spec), "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    lines = (tmp_path / "out" / "points.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    rows = sorted((l.split(",") for l in lines[1:]), key=lambda f: int(f[0]))
+    for j, col in enumerate(header):
+        if col in ("wall_seconds", "status"):
+            continue
+        got = [str(v) for v in serial[col]] if col in ("class",) else None
+        if got is not None:
+            assert got == [r[j] for r in rows], col
+        else:
+            assert np.array_equal(serial[col], np.array([float(r[j]) for r in rows]), equal_nan=True), col
+    if serial.frame is not None:
+        assert list(serial.frame.columns) == list(serial)
+
+
+def test_a_linear_sweep_in_a_process_pool_equals_the_serial_one():
+    from concurrent.futures import ProcessPoolExecutor
+
+    spec = {"scene": "s1", "kind": "linear",
+            "axis": [{"key": "params.zeta_rel", "values": [-2.0, 0.0, 2.0]}, {"key": "params.k4", "values": [0.5, 2.0]}]}
+    serial = stresslet.sweep(spec)
+    with ProcessPoolExecutor(2) as ex:
+        _same(serial, stresslet.sweep(spec, executor=ex))
+    assert serial["class"][serial["params.zeta_rel"] * serial["params.k4"] > 0].tolist().count("segregation") >= 1
+
+
+def test_bad_arguments_raise_with_the_cli_messages(cli, tmp_path):
+    r = subprocess.run([cli, "run", "s1", "--set", "params.B=nan", "--out", str(tmp_path / "x")], capture_output=True, text=True)
+    cli_message = r.stderr.strip().removeprefix("error: ")
+    with pytest.raises(ValueError) as e:
+        Scene.from_toml("s1", **{"params.B": float("nan")})
+    assert str(e.value) == cli_message
+    with pytest.raises(ValueError, match="domain.n"):
+        Scene.from_toml("s1").set("domain.n", 4)
+    with pytest.raises(ValueError, match="params.mu"):
+        Scene.from_toml("s1", params__mu=1.0)
+    with pytest.raises(ValueError, match="not a bundled scene"):
+        Scene.from_toml("no-such-scene")
+    with pytest.raises(TypeError):
+        Scene.from_toml("s1").set("params.B", {"a": 1})
+    with pytest.raises(TypeError):
+        Simulation("s1")
+    sim = Simulation(Scene.from_toml("s1", **{"domain.n": 64}))
+    with pytest.raises(TypeError):
+        sim.step(1.5)
+    with pytest.raises(ValueError, match="must be >= 0"):
+        sim.step(-1)
+    with pytest.raises(ValueError, match="every"):
+        sim.run(every=-1.0)
+    with pytest.raises(ValueError, match="no field"):
+        sim.snapshots("psi")
+    with pytest.raises(TypeError):
+        stresslet.linear.matrix([1, 2], 0.5)
+    # an ill-posed scene is refused unless allowed, as on the CLI
+    with pytest.raises(ValueError, match="ill posed|ill-posed"):
+        Simulation(Scene.from_toml("s3", **{"params.eta": 0.0, "domain.n": 64}))
+
+
+def test_ctrl_c_stops_a_run_and_leaves_it_usable():
+    sim = Simulation(Scene.from_toml("travelling", **{"time.t_end": 1e6, "domain.n": 128}))
+    timer = threading.Timer(0.7, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        sim.run()
+    assert time.monotonic() - start < 5.0
+    t = sim.t
+    assert 0 < t < 1e6 and sim.status == "running"
+    assert sim.step(3) == 3 and sim.t > t
+    assert np.all(np.isfinite(sim.fields["phi"]))
+
+
+def test_the_example_script_runs(tmp_path):
+    here = os.path.dirname(__file__)
+    script = os.path.join(here, "..", "examples", "quickstart.py")
+    env = dict(os.environ, MPLBACKEND="Agg", STRESSLET_EXAMPLE_OUT=str(tmp_path))
+    r = subprocess.run([sys.executable, script], capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / "kymograph_phi.png").stat().st_size > 10_000
+    assert (tmp_path / "dispersion.png").exists() and (tmp_path / "phase_diagram.png").exists()
