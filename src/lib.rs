@@ -13,3 +13,4 @@ pub use stresslet_model as model;
 pub use stresslet_run as run;
 pub use stresslet_scene as scene;
 pub use stresslet_spectral as spectral;
+pub use stresslet_spectral2d as spectral2d;

@@ -14,3 +14,4 @@ mod properties;
 mod restart;
 mod scenes;
 mod soak;
+mod two_d;

@@ -90,6 +90,10 @@ pub trait Discretization: Send {
     fn tail_fraction(&self, _y: &[C], _f: usize) -> Option<f64> {
         None
     }
+    /// The x and y axes of a 2D grid (the output points are then row-major ny × nx).
+    fn grid2d(&self) -> Option<(&[f64], &[f64])> {
+        None
+    }
 }
 
 /// An IMEX stepper over a discretisation `D`.
@@ -183,6 +187,19 @@ impl<D: Discretization> ImexStepper<D> {
     /// Sets the time (used when continuing from a snapshot).
     pub fn set_time(&mut self, t: f64) {
         self.t = t;
+    }
+
+    /// Replaces the state (projected onto the discretisation's symmetry); the scheme history
+    /// is dropped (SBDF2 restarts with one SBDF1 step).
+    ///
+    /// # Panics
+    /// If `y` has the wrong length.
+    pub fn set_state(&mut self, mut y: Vec<C>) {
+        assert_eq!(y.len(), self.y.len(), "ImexStepper::set_state: state length");
+        self.disc.project(&mut y);
+        self.y = y;
+        self.n1_valid = false;
+        self.h_prev = None;
     }
 
     fn implicit(&self, y: &[C], out: &mut [C]) {
@@ -569,6 +586,10 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
         }
     }
 
+    fn grid2d(&self) -> Option<(&[f64], &[f64])> {
+        self.disc.grid2d()
+    }
+
     fn save_state(&self) -> StepperState {
         let flat = |c: &[C]| c.iter().flat_map(|z| [z.re, z.im]).collect::<Vec<f64>>();
         let mut arrays = vec![("y".to_string(), flat(&self.y))];
@@ -692,6 +713,9 @@ macro_rules! delegate_stepper {
             }
             fn save_state(&self) -> stresslet_model::StepperState {
                 self.$field.save_state()
+            }
+            fn grid2d(&self) -> Option<(&[f64], &[f64])> {
+                self.$field.grid2d()
             }
             fn load_state(
                 &mut self,

@@ -75,6 +75,11 @@ pub trait Stepper: Send {
     fn tail_fraction(&self, _f: usize) -> Option<f64> {
         None
     }
+    /// The x and y axes when the grid is 2D (then `x()` and the fields are row-major ny × nx,
+    /// `x()` giving each point's x coordinate).
+    fn grid2d(&self) -> Option<(&[f64], &[f64])> {
+        None
+    }
     /// Everything needed to continue this run bit-for-bit (see [`StepperState`]).
     fn save_state(&self) -> StepperState;
     /// Restores a state saved by [`Stepper::save_state`] of a stepper built from the same scene.

@@ -1,0 +1,563 @@
+//! # stresslet-spectral2d
+//!
+//! The binary mixture in 2D (MODEL.md, M5) on a periodic Lx × Ly box, pseudo-spectral, with the
+//! same IMEX schemes and tolerance control as the 1D steppers ([`stresslet_imex`]).
+//!
+//! **State.** The full vector displacement u is carried as its divergence ε = ∇·u (the
+//! strain the model's stress depends on), its curl θ = ∂x u_y − ∂y u_x, and its mean ū:
+//! u = ∇ψ + ∇⊥χ with ∇²ψ = ε, ∇²χ = θ, so û = −i k ε̂/k² − i k⊥ θ̂/k² (k⊥ = (−k_y, k_x)).
+//!
+//! **Force balance**, exactly per mode (constant-coefficient viscous operator):
+//! with the force density ĝ = i k σ̂_el − μ k² û + f̂ (f = −κ(x) u the anchor tethers),
+//! v̂ = P_L ĝ / (1 + (η + η_s) k²) + P_T ĝ / (1 + η_s k²), so
+//! ε̇ = i k·v̂, θ̇ = i k⊥·v̂, ū̇ = v̂(0) = mean f.
+//! Densities: ρ_t = −∇·(ρ v) + D∇²ρ + m(x)·binding − unbinding (the cell mask m multiplies
+//! binding only), likewise φ.
+//!
+//! **Implicit part**: per mode, the longitudinal block (ε, ρ, φ) is the 1D mixture's M(|k|)
+//! with B → B + μ and η → η + η_s (MODEL.md's longitudinal reduction), and θ relaxes at
+//! −μk²/(1 + η_s k²). Everything else (nonlinear terms, mask, tethers) is explicit.
+//!
+//! **Layout** (field-major, `nk = 2 × ny × (nx/2+1)` coefficients per field): field 0 holds
+//! ε̂ then θ̂; fields 1, 2 hold ρ̂, φ̂, and in the first slot of their second half the mean
+//! displacement ū_x, ū_y (ε̂ and θ̂ have zero mean, so nothing else is stored there).
+//! Dealiasing: the 2/3 rule (modes with |k_x| > nx/3 or |k_y| > ny/3 are kept at zero).
+
+mod fft2;
+
+pub use fft2::Fft2;
+
+use num_complex::Complex64 as C;
+use std::sync::Arc;
+use stresslet_imex::{Discretization, ImexStepper, TimeConfig};
+use stresslet_model::{Mat3, Mixture, MixtureParams, Model};
+
+const ZERO: C = C::new(0.0, 0.0);
+const I: C = C::new(0.0, 1.0);
+
+/// Errors building a 2D stepper.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Spectral2dError {
+    /// A size is not usable.
+    #[error("{key} = {value}: {message}")]
+    Invalid {
+        /// key
+        key: &'static str,
+        /// value
+        value: String,
+        /// constraint
+        message: &'static str,
+    },
+    /// The initial fields do not fit the grid or are not finite.
+    #[error("initial field `{field}`: {message}")]
+    Initial {
+        /// field
+        field: &'static str,
+        /// message
+        message: String,
+    },
+}
+
+/// Settings of the 2D stepper.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spectral2dConfig {
+    /// points along x (even)
+    pub nx: usize,
+    /// points along y (even)
+    pub ny: usize,
+    /// box length along x
+    pub lx: f64,
+    /// box length along y
+    pub ly: f64,
+    /// shear modulus μ
+    pub mu: f64,
+    /// shear viscosity η_s
+    pub eta_s: f64,
+    /// the 2/3 rule (`true`), or only the Nyquist modes dropped (`false`: the unpadded 1D
+    /// stepper's treatment, for comparisons)
+    pub dealias: bool,
+    /// time settings
+    pub time: TimeConfig,
+    /// cell mask m(x) ∈ [0, 1] on the grid (row-major, ny × nx): binding happens where m > 0
+    pub mask: Option<Vec<f64>>,
+    /// tether stiffness κ(x) ≥ 0 on the grid (anchors)
+    pub kappa: Option<Vec<f64>>,
+}
+
+/// The 2D discretisation (see the crate documentation).
+pub struct Pseudospectral2d {
+    model: Arc<Mixture>,
+    fft: Fft2,
+    nm: usize,
+    /// per spectrum entry: (k_x, k_y, k²)
+    k: Vec<(f64, f64, f64)>,
+    /// per spectrum entry: kept by the 2/3 rule
+    keep: Vec<bool>,
+    /// Parseval weight per stored coefficient index
+    weights: Vec<f64>,
+    lin: Vec<Mat3>,
+    mu: f64,
+    eta: f64,
+    eta_s: f64,
+    c: f64,
+    kb: f64,
+    diff: f64,
+    mask: Option<Vec<f64>>,
+    kappa: Option<Vec<f64>>,
+    x_flat: Vec<f64>,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    area: f64,
+    evals: usize,
+    // scratch (grid: ny*nx, spectra: nm)
+    g: Vec<Vec<f64>>,
+    s: Vec<Vec<C>>,
+}
+
+impl Pseudospectral2d {
+    fn n(&self) -> usize {
+        self.fft.nx * self.fft.ny
+    }
+
+    /// Grid values of a spectrum (copied, so `spec` is left intact).
+    fn grid_of(&self, spec: &[C], out: &mut [f64], tmp: &mut Vec<C>) {
+        tmp.clear();
+        tmp.extend_from_slice(spec);
+        self.fft.inverse(tmp, out);
+    }
+
+    /// û (x and y components) from ε̂, θ̂ and ū.
+    fn displacement(&self, y: &[C], ux: &mut [C], uy: &mut [C]) {
+        let nk = 2 * self.nm;
+        let (eps, theta) = (&y[..self.nm], &y[self.nm..nk]);
+        for m in 0..self.nm {
+            let (kx, ky, k2) = self.k[m];
+            if m == 0 {
+                ux[0] = C::new(y[nk + self.nm].re, 0.0);
+                uy[0] = C::new(y[2 * nk + self.nm].re, 0.0);
+            } else {
+                ux[m] = (-I * kx * eps[m] + I * ky * theta[m]) / k2;
+                uy[m] = (-I * ky * eps[m] - I * kx * theta[m]) / k2;
+            }
+        }
+    }
+
+    /// The displacement field on the grid (x and y components).
+    pub fn displacement_grid(&self, y: &[C]) -> (Vec<f64>, Vec<f64>) {
+        let mut ux = vec![ZERO; self.nm];
+        let mut uy = vec![ZERO; self.nm];
+        self.displacement(y, &mut ux, &mut uy);
+        let (mut gx, mut gy) = (vec![0.0; self.n()], vec![0.0; self.n()]);
+        self.fft.inverse(&mut ux, &mut gx);
+        self.fft.inverse(&mut uy, &mut gy);
+        (gx, gy)
+    }
+}
+
+impl Discretization for Pseudospectral2d {
+    fn model(&self) -> &dyn Model {
+        &*self.model
+    }
+
+    fn nk(&self) -> usize {
+        2 * self.nm
+    }
+
+    fn lin(&self) -> &[Mat3] {
+        &self.lin
+    }
+
+    fn explicit(&mut self, y: &[C], out: &mut [C]) {
+        self.evals += 1;
+        let (nm, nk, n) = (self.nm, 2 * self.nm, self.n());
+        let mut g = std::mem::take(&mut self.g);
+        let mut s = std::mem::take(&mut self.s);
+        let mut tmp = vec![];
+        // grid values of ε, ρ, φ (ε has zero mean)
+        for f in 0..3 {
+            let spec = &y[f * nk..f * nk + nm];
+            self.grid_of(spec, &mut g[f], &mut tmp);
+        }
+        // stress and its spectrum
+        {
+            let (fields, rest) = g.split_at_mut(3);
+            let fl: [&[f64]; 3] = [&fields[0], &fields[1], &fields[2]];
+            self.model.stress(&fl, &mut rest[0]);
+        }
+        let (sig_grid, s_sig) = (&g[3], &mut s[0]);
+        self.fft.forward(sig_grid, s_sig);
+        // displacement (for μ∇²u and the tethers)
+        {
+            let (a, b) = s.split_at_mut(2);
+            self.displacement(y, &mut a[1], &mut b[0]);
+        }
+        // tether forces f = −κ u, in Fourier into s[3], s[4]
+        if let Some(kappa) = &self.kappa {
+            let (ux, uy) = (s[1].clone(), s[2].clone());
+            self.grid_of(&ux, &mut g[4], &mut tmp);
+            self.grid_of(&uy, &mut g[5], &mut tmp);
+            for j in 0..n {
+                g[4][j] *= -kappa[j];
+                g[5][j] *= -kappa[j];
+            }
+            self.fft.forward(&g[4], &mut s[3]);
+            self.fft.forward(&g[5], &mut s[4]);
+        } else {
+            s[3].iter_mut().for_each(|z| *z = ZERO);
+            s[4].iter_mut().for_each(|z| *z = ZERO);
+        }
+        // velocity spectrum (s[5], s[6]) and ε̇, θ̇, ū̇
+        let (eta_l, eta_s, mu) = (self.eta + self.eta_s, self.eta_s, self.mu);
+        out.iter_mut().for_each(|z| *z = ZERO);
+        for m in 0..nm {
+            let (kx, ky, k2) = self.k[m];
+            let gx = I * kx * s[0][m] - s[1][m] * (mu * k2) + s[3][m];
+            let gy = I * ky * s[0][m] - s[2][m] * (mu * k2) + s[4][m];
+            let (vx, vy) = if m == 0 {
+                (gx, gy)
+            } else {
+                let l = (gx * kx + gy * ky) / k2;
+                let (lx, ly) = (l * kx, l * ky);
+                let (dl, dt) = (1.0 / (1.0 + eta_l * k2), 1.0 / (1.0 + eta_s * k2));
+                (lx * dl + (gx - lx) * dt, ly * dl + (gy - ly) * dt)
+            };
+            s[5][m] = vx;
+            s[6][m] = vy;
+            if m == 0 {
+                out[nk + nm] = C::new(vx.re, 0.0);
+                out[2 * nk + nm] = C::new(vy.re, 0.0);
+            } else if self.keep[m] {
+                out[m] = I * (vx * kx + vy * ky);
+                out[nm + m] = I * (vy * kx - vx * ky);
+            }
+        }
+        // velocity on the grid, fluxes, sources
+        let (v5, v6) = (s[5].clone(), s[6].clone());
+        self.grid_of(&v5, &mut g[4], &mut tmp);
+        self.grid_of(&v6, &mut g[5], &mut tmp);
+        {
+            let fl: [&[f64]; 3] = [&g[0], &g[1], &g[2]];
+            let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+            {
+                let mut outs: [&mut [f64]; 2] = [&mut a, &mut b];
+                self.model.sources(&self.x_flat, &fl, &mut outs);
+            }
+            if let Some(mask) = &self.mask {
+                for j in 0..n {
+                    let bind = (1.0 - self.c * g[0][j]) * (1.0 - mask[j]);
+                    a[j] -= bind;
+                    b[j] -= self.kb * bind;
+                }
+            }
+            g[6] = a;
+            g[7] = b;
+        }
+        for d in 0..2 {
+            let f = d + 1;
+            let mut fx = vec![0.0; n];
+            let mut fy = vec![0.0; n];
+            for j in 0..n {
+                fx[j] = g[f][j] * g[4][j];
+                fy[j] = g[f][j] * g[5][j];
+            }
+            let mut sx = vec![ZERO; nm];
+            let mut sy = vec![ZERO; nm];
+            let mut src = vec![ZERO; nm];
+            self.fft.forward(&fx, &mut sx);
+            self.fft.forward(&fy, &mut sy);
+            if self.model.has_sources() || self.mask.is_some() {
+                self.fft.forward(&g[6 + d], &mut src);
+            }
+            let base = f * nk;
+            for m in 0..nm {
+                if !self.keep[m] {
+                    continue;
+                }
+                let (kx, ky, k2) = self.k[m];
+                out[base + m] =
+                    -I * (sx[m] * kx + sy[m] * ky) - y[base + m] * (self.diff * k2) + src[m];
+            }
+        }
+        // N = F − L y
+        for m in 0..nk {
+            let l = &self.lin[m];
+            let yv = [y[m], y[nk + m], y[2 * nk + m]];
+            for f in 0..3 {
+                let mut ly = ZERO;
+                for (gi, yg) in yv.iter().enumerate() {
+                    ly += *yg * l[f][gi];
+                }
+                out[f * nk + m] -= ly;
+            }
+        }
+        self.g = g;
+        self.s = s;
+    }
+
+    fn evals(&self) -> usize {
+        self.evals
+    }
+
+    fn weight(&self, m: usize) -> f64 {
+        self.weights[m]
+    }
+
+    fn x(&self) -> &[f64] {
+        &self.x_flat
+    }
+
+    fn length(&self) -> f64 {
+        self.area
+    }
+
+    fn to_grid(&mut self, c: &[C], out: &mut Vec<f64>) {
+        out.resize(self.n(), 0.0);
+        let mut tmp = c[..self.nm].to_vec();
+        self.fft.inverse(&mut tmp, out);
+    }
+
+    fn project(&self, y: &mut [C]) {
+        let (nm, nk) = (self.nm, 2 * self.nm);
+        for f in 0..3 {
+            for m in 0..nm {
+                if !self.keep[m] {
+                    y[f * nk + m] = ZERO;
+                }
+            }
+        }
+        y[0] = ZERO; // ε has zero mean
+        for m in 0..nm {
+            if !self.keep[m] || m == 0 {
+                y[nm + m] = ZERO; // θ likewise
+            }
+        }
+        for f in 1..3 {
+            let u = y[f * nk + nm].re;
+            for z in &mut y[f * nk + nm..(f + 1) * nk] {
+                *z = ZERO;
+            }
+            y[f * nk + nm] = C::new(u, 0.0);
+        }
+    }
+
+    fn grid2d(&self) -> Option<(&[f64], &[f64])> {
+        Some((&self.xs, &self.ys))
+    }
+
+    fn tail_fraction(&self, y: &[C], f: usize) -> Option<f64> {
+        let nk = 2 * self.nm;
+        let (nx, ny, mx) = (self.fft.nx, self.fft.ny, self.fft.mx);
+        let (mut tail, mut all) = (0.0, 0.0);
+        for m in 1..self.nm {
+            if !self.keep[m] {
+                continue;
+            }
+            let (r, c) = (m / mx, m % mx);
+            let iy = if r <= ny / 2 { r } else { ny - r };
+            let e = self.weights[m] * y[f * nk + m].norm_sqr();
+            all += e;
+            let reach = (c as f64 / (nx as f64 / 3.0)).max(iy as f64 / (ny as f64 / 3.0));
+            if reach > 2.0 / 3.0 {
+                tail += e;
+            }
+        }
+        Some(if all > 0.0 { tail / all } else { 0.0 })
+    }
+}
+
+/// The 2D stepper for M5.
+pub struct Spectral2dStepper {
+    inner: ImexStepper<Pseudospectral2d>,
+    cfg: Spectral2dConfig,
+}
+
+impl Spectral2dStepper {
+    /// Builds the stepper from grid values `initial[f][j]` (row-major ny × nx) of ε, ρ, φ.
+    /// The initial displacement is the curl-free one with this ε and zero mean.
+    ///
+    /// # Errors
+    /// [`Spectral2dError`] on unusable sizes or initial fields.
+    pub fn new(
+        model: Arc<Mixture>,
+        cfg: Spectral2dConfig,
+        initial: &[Vec<f64>],
+    ) -> Result<Self, Spectral2dError> {
+        let bad = |key: &'static str, value: String, message: &'static str| Spectral2dError::Invalid {
+            key,
+            value,
+            message,
+        };
+        for (key, n) in [("domain.nx", cfg.nx), ("domain.ny", cfg.ny)] {
+            if n < 8 || n % 2 != 0 {
+                return Err(bad(key, n.to_string(), "must be even and at least 8"));
+            }
+        }
+        for (key, v) in [("domain.Lx", cfg.lx), ("domain.Ly", cfg.ly)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(key, v.to_string(), "must be finite and > 0"));
+            }
+        }
+        for (key, v) in [("params.mu", cfg.mu), ("params.eta_s", cfg.eta_s)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(key, v.to_string(), "must be finite and >= 0"));
+            }
+        }
+        let (nx, ny) = (cfg.nx, cfg.ny);
+        let n = nx * ny;
+        for (key, field) in [("mask", &cfg.mask), ("anchors", &cfg.kappa)] {
+            if let Some(v) = field {
+                if v.len() != n || v.iter().any(|z| !z.is_finite() || *z < 0.0) {
+                    return Err(bad(key, format!("{} values", v.len()), "must hold nx × ny finite values >= 0"));
+                }
+            }
+        }
+        let fft = Fft2::new(nx, ny);
+        let (mx, nm) = (fft.mx, fft.len());
+        let (dkx, dky) = (
+            2.0 * std::f64::consts::PI / cfg.lx,
+            2.0 * std::f64::consts::PI / cfg.ly,
+        );
+        let mut k = Vec::with_capacity(nm);
+        let mut keep = Vec::with_capacity(nm);
+        let mut w1 = Vec::with_capacity(nm);
+        for r in 0..ny {
+            let iy = if r <= ny / 2 { r as f64 } else { r as f64 - ny as f64 };
+            for c in 0..mx {
+                let (kx, ky) = (c as f64 * dkx, iy * dky);
+                k.push((kx, ky, kx * kx + ky * ky));
+                let kept = if cfg.dealias {
+                    3 * c < nx && 3 * (iy.abs() as usize) < ny
+                } else {
+                    c < nx / 2 && r != ny / 2
+                };
+                keep.push(kept);
+                let w = if c == 0 || c == nx / 2 { 1.0 } else { 2.0 };
+                w1.push(if kept { w } else { 0.0 });
+            }
+        }
+        let mut weights = w1.clone();
+        weights.extend_from_slice(&w1);
+        weights[nm] = 1.0; // ū
+        let p = model.params().clone();
+        let longitudinal = Mixture::new(MixtureParams {
+            B: p.B + cfg.mu,
+            eta: p.eta + cfg.eta_s,
+            ..p.clone()
+        })
+        .map_err(|e| bad("params", e.to_string(), "the longitudinal model (B + mu, eta + eta_s) is invalid"))?;
+        let mut lin: Vec<Mat3> = k
+            .iter()
+            .map(|&(_, _, k2)| longitudinal.linear_matrix(k2.sqrt()))
+            .collect();
+        lin.extend(k.iter().enumerate().map(|(m, &(_, _, k2))| {
+            let mut a = [[0.0; 3]; 3];
+            if m > 0 {
+                a[0][0] = -cfg.mu * k2 / (1.0 + cfg.eta_s * k2);
+            }
+            a
+        }));
+        let xs: Vec<f64> = (0..nx).map(|j| j as f64 * cfg.lx / nx as f64).collect();
+        let ys: Vec<f64> = (0..ny).map(|j| j as f64 * cfg.ly / ny as f64).collect();
+        let x_flat = (0..n).map(|i| xs[i % nx]).collect();
+        let names = model.field_names();
+        let nk = 2 * nm;
+        let mut y0 = vec![ZERO; 3 * nk];
+        for f in 0..3 {
+            let u = initial.get(f).map(Vec::as_slice).unwrap_or(&[]);
+            if u.len() != n {
+                return Err(Spectral2dError::Initial {
+                    field: names[f],
+                    message: format!("{} values, the grid has nx × ny = {n}", u.len()),
+                });
+            }
+            if u.iter().any(|v| !v.is_finite()) {
+                return Err(Spectral2dError::Initial {
+                    field: names[f],
+                    message: "not finite".into(),
+                });
+            }
+            fft.forward(u, &mut y0[f * nk..f * nk + nm]);
+        }
+        let c = p.C / p.A;
+        let disc = Pseudospectral2d {
+            fft,
+            nm,
+            k,
+            keep,
+            weights,
+            lin,
+            mu: cfg.mu,
+            eta: p.eta,
+            eta_s: cfg.eta_s,
+            c,
+            kb: p.kb_rel,
+            diff: p.D,
+            mask: cfg.mask.clone(),
+            kappa: cfg.kappa.clone(),
+            x_flat,
+            xs,
+            ys,
+            area: cfg.lx * cfg.ly,
+            evals: 0,
+            g: vec![vec![0.0; n]; 8],
+            s: vec![vec![ZERO; nm]; 7],
+            model,
+        };
+        Ok(Spectral2dStepper {
+            inner: ImexStepper::new(disc, cfg.time, y0),
+            cfg,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Spectral2dConfig {
+        &self.cfg
+    }
+
+    /// Grid axes (x: nx values, y: ny values).
+    pub fn axes(&self) -> (&[f64], &[f64]) {
+        (&self.inner.disc.xs, &self.inner.disc.ys)
+    }
+
+    /// The spectrum of field `f` (ny × (nx/2+1), row-major; for ε, f = 0).
+    pub fn spectrum(&self, f: usize) -> &[C] {
+        let nm = self.inner.disc.nm;
+        &self.inner.coefficients(f)[..nm]
+    }
+
+    /// The spectrum of the curl θ of the displacement.
+    pub fn curl_spectrum(&self) -> &[C] {
+        let nm = self.inner.disc.nm;
+        &self.inner.coefficients(0)[nm..2 * nm]
+    }
+
+    /// The displacement (u_x, u_y) on the grid.
+    pub fn displacement(&self) -> (Vec<f64>, Vec<f64>) {
+        self.inner.disc.displacement_grid(self.inner.state())
+    }
+
+    /// Sets the curl θ of the displacement from its grid values (the transverse part).
+    ///
+    /// # Panics
+    /// If `theta` does not have nx × ny values.
+    pub fn set_curl(&mut self, theta: &[f64]) {
+        let d = &self.inner.disc;
+        assert_eq!(theta.len(), d.n(), "set_curl: grid size");
+        let nm = d.nm;
+        let mut spec = vec![ZERO; nm];
+        d.fft.forward(theta, &mut spec);
+        let mut y = self.inner.state().to_vec();
+        y[nm..2 * nm].copy_from_slice(&spec);
+        self.inner.set_state(y);
+    }
+
+    /// Index of wave numbers (n_x, n_y) in [`Spectral2dStepper::spectrum`] (n_x ≥ 0).
+    pub fn mode_index(&self, n_x: usize, n_y: i64) -> usize {
+        let ny = self.inner.disc.fft.ny as i64;
+        let r = n_y.rem_euclid(ny) as usize;
+        r * self.inner.disc.fft.mx + n_x
+    }
+}
+
+stresslet_imex::delegate_stepper!(Spectral2dStepper, inner);
