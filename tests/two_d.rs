@@ -27,7 +27,15 @@ fn fixed(dt: f64) -> TimeConfig {
     }
 }
 
-fn cfg(nx: usize, ny: usize, lx: f64, ly: f64, mu: f64, eta_s: f64, time: TimeConfig) -> Spectral2dConfig {
+fn cfg(
+    nx: usize,
+    ny: usize,
+    lx: f64,
+    ly: f64,
+    mu: f64,
+    eta_s: f64,
+    time: TimeConfig,
+) -> Spectral2dConfig {
     Spectral2dConfig {
         nx,
         ny,
@@ -43,11 +51,23 @@ fn cfg(nx: usize, ny: usize, lx: f64, ly: f64, mu: f64, eta_s: f64, time: TimeCo
 }
 
 /// Fields on the row-major grid from a function of (x, y) per field.
-fn grid(nx: usize, ny: usize, lx: f64, ly: f64, f: impl Fn(usize, f64, f64) -> f64) -> Vec<Vec<f64>> {
+fn grid(
+    nx: usize,
+    ny: usize,
+    lx: f64,
+    ly: f64,
+    f: impl Fn(usize, f64, f64) -> f64,
+) -> Vec<Vec<f64>> {
     (0..3)
         .map(|k| {
             (0..nx * ny)
-                .map(|i| f(k, (i % nx) as f64 * lx / nx as f64, (i / nx) as f64 * ly / ny as f64))
+                .map(|i| {
+                    f(
+                        k,
+                        (i % nx) as f64 * lx / nx as f64,
+                        (i / nx) as f64 * ly / ny as f64,
+                    )
+                })
                 .collect()
         })
         .collect()
@@ -65,7 +85,12 @@ fn a_2d_mode_grows_at_the_1d_rate_with_bt0_plus_mu_and_eta_plus_eta_s() {
     let (mu, eta_s) = (1.5, 0.7);
     let p = s1(true);
     let model = Arc::new(Mixture::new(p.clone()).expect("params"));
-    let reduced = Mixture::new(MixtureParams { B: p.B + mu, eta: p.eta + eta_s, ..p.clone() }).expect("params");
+    let reduced = Mixture::new(MixtureParams {
+        B: p.B + mu,
+        eta: p.eta + eta_s,
+        ..p.clone()
+    })
+    .expect("params");
     for (mx, my) in [(2usize, 1i64), (1, -2), (3, 0)] {
         let (kx, ky) = (2.0 * PI * mx as f64 / lx, 2.0 * PI * my as f64 / ly);
         let q = (kx * kx + ky * ky).sqrt();
@@ -77,14 +102,22 @@ fn a_2d_mode_grows_at_the_1d_rate_with_bt0_plus_mu_and_eta_plus_eta_s() {
             let ph = Complex64::from_polar(1.0, kx * x + ky * y);
             ss[f] + amp * (v[f] * ph).re
         });
-        let mut st = Spectral2dStepper::new(model.clone(), cfg(nx, ny, lx, ly, mu, eta_s, fixed(2e-3)), &ic).expect("stepper");
+        let mut st = Spectral2dStepper::new(
+            model.clone(),
+            cfg(nx, ny, lx, ly, mu, eta_s, fixed(2e-3)),
+            &ic,
+        )
+        .expect("stepper");
         let idx = st.mode_index(mx, my);
         let c0 = st.spectrum(2)[idx];
         run_to(&mut st, 1.0);
         let c1 = st.spectrum(2)[idx];
         let rate = (c1 / c0).ln();
         let rel = (rate.re - lam.re).abs() / lam.re.abs();
-        assert!(rel < 1e-4, "mode ({mx},{my}) q = {q}: measured {rate} vs λ = {lam} (rel {rel:.1e})");
+        assert!(
+            rel < 1e-4,
+            "mode ({mx},{my}) q = {q}: measured {rate} vs λ = {lam} (rel {rel:.1e})"
+        );
         assert!((rate.im - lam.im).abs() < 1e-4 * lam.norm().max(1e-3));
     }
 }
@@ -96,10 +129,14 @@ fn a_transverse_displacement_decays_at_mu_k2_over_1_plus_eta_s_k2() {
     let model = Arc::new(Mixture::new(s1(true)).expect("params"));
     let ss = model.steady_state();
     let ic = grid(nx, ny, lx, ly, |f, _, _| ss[f]);
-    let mut st = Spectral2dStepper::new(model, cfg(nx, ny, lx, ly, mu, eta_s, fixed(5e-3)), &ic).expect("stepper");
+    let mut st = Spectral2dStepper::new(model, cfg(nx, ny, lx, ly, mu, eta_s, fixed(5e-3)), &ic)
+        .expect("stepper");
     let (kx, ky) = (2.0 * PI * 2.0 / lx, 2.0 * PI * 3.0 / ly);
     let theta: Vec<f64> = (0..nx * ny)
-        .map(|i| 1e-3 * (kx * (i % nx) as f64 * lx / nx as f64 + ky * (i / nx) as f64 * ly / ny as f64).sin())
+        .map(|i| {
+            1e-3 * (kx * (i % nx) as f64 * lx / nx as f64 + ky * (i / nx) as f64 * ly / ny as f64)
+                .sin()
+        })
         .collect();
     st.set_curl(&theta);
     let idx = st.mode_index(2, 3);
@@ -124,12 +161,34 @@ fn a_y_independent_2d_run_equals_the_1d_solver_to_round_off() {
     let (mu, eta_s) = (1.0, 0.5);
     let p = s1(true);
     let model2 = Arc::new(Mixture::new(p.clone()).expect("params"));
-    let model1: Arc<dyn Model> = Arc::new(Mixture::new(MixtureParams { B: p.B + mu, eta: p.eta + eta_s, ..p }).expect("params"));
+    let model1: Arc<dyn Model> = Arc::new(
+        Mixture::new(MixtureParams {
+            B: p.B + mu,
+            eta: p.eta + eta_s,
+            ..p
+        })
+        .expect("params"),
+    );
     let ss = model2.steady_state();
-    let prof = |f: usize, x: f64| ss[f] + if f == 2 { 0.05 * (2.0 * PI * 3.0 * x / l).cos() + 0.03 * (2.0 * PI * 5.0 * x / l - 1.27).cos() } else { 0.0 };
+    let prof = |f: usize, x: f64| {
+        ss[f]
+            + if f == 2 {
+                0.05 * (2.0 * PI * 3.0 * x / l).cos() + 0.03 * (2.0 * PI * 5.0 * x / l - 1.27).cos()
+            } else {
+                0.0
+            }
+    };
     let ic2 = grid(nx, ny, l, 10.0, |f, x, _| prof(f, x));
-    let ic1: Vec<Vec<f64>> = (0..3).map(|f| (0..nx).map(|j| prof(f, j as f64 * l / nx as f64)).collect()).collect();
-    let time = TimeConfig { scheme: Scheme::Ark4, dt: 1e-3, tol: Some(1e-7), dt_min: 1e-12, dt_max: 0.1 };
+    let ic1: Vec<Vec<f64>> = (0..3)
+        .map(|f| (0..nx).map(|j| prof(f, j as f64 * l / nx as f64)).collect())
+        .collect();
+    let time = TimeConfig {
+        scheme: Scheme::Ark4,
+        dt: 1e-3,
+        tol: Some(1e-7),
+        dt_min: 1e-12,
+        dt_max: 0.1,
+    };
     let mut c2 = cfg(nx, ny, l, 10.0, mu, eta_s, time);
     c2.dealias = false;
     let mut st2 = Spectral2dStepper::new(model2, c2, &ic2).expect("2d");
@@ -139,7 +198,11 @@ fn a_y_independent_2d_run_equals_the_1d_solver_to_round_off() {
     let mut st1 = SpectralStepper::new(model1, c1, &ic1).expect("1d");
     run_to(&mut st2, 3.0);
     run_to(&mut st1, 3.0);
-    assert_eq!(st1.stats().accepted, st2.stats().accepted, "the same adaptive steps");
+    assert_eq!(
+        st1.stats().accepted,
+        st2.stats().accepted,
+        "the same adaptive steps"
+    );
     let (mut a, mut b) = (vec![], vec![]);
     st1.fields_into(&mut a);
     st2.fields_into(&mut b);
@@ -149,7 +212,12 @@ fn a_y_independent_2d_run_equals_the_1d_solver_to_round_off() {
         for r in 0..ny {
             for j in 0..nx {
                 let d = (a[f][j] - b[f][r * nx + j]).abs();
-                assert!(d < 1e-11 * scale.max(1.0), "field {f} row {r} x {j}: {} vs {}", a[f][j], b[f][r * nx + j]);
+                assert!(
+                    d < 1e-11 * scale.max(1.0),
+                    "field {f} row {r} x {j}: {} vs {}",
+                    a[f][j],
+                    b[f][r * nx + j]
+                );
             }
         }
     }
@@ -159,7 +227,11 @@ fn random_ic(model: &Mixture, n: usize, l: f64) -> Vec<Vec<f64>> {
     let ss = model.steady_state();
     grid(n, n, l, l, |f, x, y| {
         let k = 2.0 * PI / l;
-        ss[f] + 0.02 * ((k * (x + 2.0 * y) + f as f64).cos() + 0.5 * (k * (3.0 * x - y)).sin() + 0.3 * (2.0 * k * y).cos() * (k * x).sin())
+        ss[f]
+            + 0.02
+                * ((k * (x + 2.0 * y) + f as f64).cos()
+                    + 0.5 * (k * (3.0 * x - y)).sin()
+                    + 0.3 * (2.0 * k * y).cos() * (k * x).sin())
     })
 }
 
@@ -168,10 +240,15 @@ fn swapping_x_and_y_transposes_the_solution() {
     let (n, l) = (32, 20.0);
     let model = Arc::new(Mixture::new(s1(true)).expect("params"));
     let ic = random_ic(&model, n, l);
-    let swapped: Vec<Vec<f64>> = ic.iter().map(|f| (0..n * n).map(|i| f[(i % n) * n + i / n]).collect()).collect();
+    let swapped: Vec<Vec<f64>> = ic
+        .iter()
+        .map(|f| (0..n * n).map(|i| f[(i % n) * n + i / n]).collect())
+        .collect();
     let time = fixed(5e-3);
-    let mut a = Spectral2dStepper::new(model.clone(), cfg(n, n, l, l, 1.0, 0.5, time), &ic).expect("a");
-    let mut b = Spectral2dStepper::new(model, cfg(n, n, l, l, 1.0, 0.5, time), &swapped).expect("b");
+    let mut a =
+        Spectral2dStepper::new(model.clone(), cfg(n, n, l, l, 1.0, 0.5, time), &ic).expect("a");
+    let mut b =
+        Spectral2dStepper::new(model, cfg(n, n, l, l, 1.0, 0.5, time), &swapped).expect("b");
     run_to(&mut a, 1.0);
     run_to(&mut b, 1.0);
     let (mut fa, mut fb) = (vec![], vec![]);
@@ -180,7 +257,10 @@ fn swapping_x_and_y_transposes_the_solution() {
     for f in 0..3 {
         for i in 0..n * n {
             let (r, c) = (i / n, i % n);
-            assert!((fa[f][i] - fb[f][c * n + r]).abs() < 1e-12, "field {f} at ({r},{c})");
+            assert!(
+                (fa[f][i] - fb[f][c * n + r]).abs() < 1e-12,
+                "field {f} at ({r},{c})"
+            );
         }
     }
 }
@@ -190,13 +270,19 @@ fn masses_are_conserved_without_turnover_and_the_mean_strain_is_zero() {
     let (n, l) = (32, 20.0);
     let model = Arc::new(Mixture::new(s1(false)).expect("params"));
     let ic = random_ic(&model, n, l);
-    let mut st = Spectral2dStepper::new(model, cfg(n, n, l, l, 1.0, 0.5, fixed(5e-3)), &ic).expect("st");
+    let mut st =
+        Spectral2dStepper::new(model, cfg(n, n, l, l, 1.0, 0.5, fixed(5e-3)), &ic).expect("st");
     let m0 = st.integrals();
     run_to(&mut st, 2.0);
     let m1 = st.integrals();
     assert!(m1[0].abs() < 1e-13, "∫ε = {}", m1[0]);
     for f in 1..3 {
-        assert!((m1[f] - m0[f]).abs() < 1e-12 * m0[f].abs().max(1.0), "field {f}: {} -> {}", m0[f], m1[f]);
+        assert!(
+            (m1[f] - m0[f]).abs() < 1e-12 * m0[f].abs().max(1.0),
+            "field {f}: {} -> {}",
+            m0[f],
+            m1[f]
+        );
     }
     let mut fields = vec![];
     st.fields_into(&mut fields);
@@ -210,16 +296,38 @@ fn a_2d_restart_with_anchors_and_a_mask_is_bit_identical() {
     let (n, l) = (32, 20.0);
     let model = Arc::new(Mixture::new(s1(true)).expect("params"));
     let ic = random_ic(&model, n, l);
-    let mut c = cfg(n, n, l, l, 1.0, 0.5, TimeConfig { scheme: Scheme::Sbdf2, dt: 5e-3, tol: None, dt_min: 1e-12, dt_max: 1.0 });
+    let mut c = cfg(
+        n,
+        n,
+        l,
+        l,
+        1.0,
+        0.5,
+        TimeConfig {
+            scheme: Scheme::Sbdf2,
+            dt: 5e-3,
+            tol: None,
+            dt_min: 1e-12,
+            dt_max: 1.0,
+        },
+    );
     let (x0, y0) = (l / 2.0, l / 2.0);
-    c.mask = Some((0..n * n).map(|i| {
-        let (x, y) = ((i % n) as f64 * l / n as f64, (i / n) as f64 * l / n as f64);
-        0.5 * (1.0 - (((x - x0).powi(2) + (y - y0).powi(2)).sqrt() - 7.0).tanh())
-    }).collect());
-    c.kappa = Some((0..n * n).map(|i| {
-        let (x, y) = ((i % n) as f64 * l / n as f64, (i / n) as f64 * l / n as f64);
-        5.0 * (-((x - 4.0).powi(2) + (y - 10.0).powi(2)) / 2.0).exp()
-    }).collect());
+    c.mask = Some(
+        (0..n * n)
+            .map(|i| {
+                let (x, y) = ((i % n) as f64 * l / n as f64, (i / n) as f64 * l / n as f64);
+                0.5 * (1.0 - (((x - x0).powi(2) + (y - y0).powi(2)).sqrt() - 7.0).tanh())
+            })
+            .collect(),
+    );
+    c.kappa = Some(
+        (0..n * n)
+            .map(|i| {
+                let (x, y) = ((i % n) as f64 * l / n as f64, (i / n) as f64 * l / n as f64);
+                5.0 * (-((x - 4.0).powi(2) + (y - 10.0).powi(2)) / 2.0).exp()
+            })
+            .collect(),
+    );
     let mut a = Spectral2dStepper::new(model.clone(), c.clone(), &ic).expect("a");
     run_to(&mut a, 0.5);
     let saved = a.save_state();
@@ -231,10 +339,59 @@ fn a_2d_restart_with_anchors_and_a_mask_is_bit_identical() {
     a.fields_into(&mut fa);
     b.fields_into(&mut fb);
     for f in 0..3 {
-        assert!(fa[f].iter().zip(&fb[f]).all(|(p, q)| p.to_bits() == q.to_bits()), "field {f}");
+        assert!(
+            fa[f]
+                .iter()
+                .zip(&fb[f])
+                .all(|(p, q)| p.to_bits() == q.to_bits()),
+            "field {f}"
+        );
     }
     // the anchors excite the transverse part and the mean displacement
     let (ux, _) = a.displacement();
-    assert!(a.curl_spectrum().iter().any(|z| z.norm() > 1e-8), "no transverse displacement");
+    assert!(
+        a.curl_spectrum().iter().any(|z| z.norm() > 1e-8),
+        "no transverse displacement"
+    );
     assert!(ux.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let (n, l) = (32, 20.0);
+    let model = Arc::new(Mixture::new(s1(true)).expect("params"));
+    let ic = random_ic(&model, n, l);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| {
+            let time = TimeConfig {
+                scheme: Scheme::Ark4,
+                dt: 1e-2,
+                tol: Some(1e-6),
+                dt_min: 1e-12,
+                dt_max: 0.1,
+            };
+            let mut st =
+                Spectral2dStepper::new(model.clone(), cfg(n, n, l, l, 1.0, 0.5, time), &ic)
+                    .expect("st");
+            run_to(&mut st, 1.0);
+            let mut f = vec![];
+            st.fields_into(&mut f);
+            (st.stats().accepted, f)
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.0, b.0);
+    for f in 0..3 {
+        assert!(
+            a.1[f]
+                .iter()
+                .zip(&b.1[f])
+                .all(|(p, q)| p.to_bits() == q.to_bits()),
+            "field {f}"
+        );
+    }
 }

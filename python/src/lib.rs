@@ -349,15 +349,8 @@ impl PySim {
         self.driver.flush(&mut self.sink).map_err(run_error)?;
         let d = &self.driver;
         let io = |e: stresslet_io::IoError| PyRuntimeError::new_err(e.to_string());
-        let mut w = stresslet_io::RunWriter::create(
-            std::path::Path::new(path),
-            d.stepper().x(),
-            d.names(),
-            &d.diagnostic_names(),
-            &d.scene.toml,
-            stresslet_run::VERSION,
-        )
-        .map_err(io)?;
+        let mut w =
+            stresslet_run::create_run_file(std::path::Path::new(path), d).map_err(run_error)?;
         for (t, s) in self.sink.t.iter().zip(&self.sink.snapshots) {
             w.append_snapshot(*t, s).map_err(io)?;
         }

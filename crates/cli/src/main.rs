@@ -50,9 +50,13 @@ enum Cmd {
         /// Run even if the problem is ill posed (the answer is then set by the grid).
         #[arg(long)]
         allow_ill_posed: bool,
-        /// Also write a kymograph PNG of each field into the output directory.
+        /// Also write a kymograph PNG of each field into the output directory (2D: the last
+        /// snapshot of each field).
         #[arg(long)]
         plot: bool,
+        /// 2D runs: write every snapshot of phi and eps as PNG frames into DIR/frames/.
+        #[arg(long)]
+        frames: bool,
     },
     /// Linear stability of a scene's homogeneous state: phase, fastest mode, dispersion curve.
     Linear {
@@ -220,9 +224,10 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             force,
             allow_ill_posed,
             plot,
+            frames,
         } => match (resume, scene) {
-            (Some(dir), _) => run_resume(&dir, plot),
-            (None, Some(scene)) => run(&scene, &set, out, force, allow_ill_posed, plot),
+            (Some(dir), _) => run_resume(&dir, plot, frames),
+            (None, Some(scene)) => run(&scene, &set, out, force, allow_ill_posed, plot, frames),
             (None, None) => Err(input(anyhow::anyhow!("run: give a scene or --resume DIR"))),
         },
         Cmd::Linear {
@@ -285,6 +290,7 @@ fn run(
     force: bool,
     allow: bool,
     plot: bool,
+    frames: bool,
 ) -> anyhow::Result<ExitCode> {
     let scene = stresslet_scene::load(scene, set).map_err(input)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
@@ -304,7 +310,7 @@ fn run(
     opts.progress = Some(&mut progress);
     let summary = prepared.execute(opts).context("run failed")?;
     bar.finish_and_clear();
-    report_run(&out, &summary, t_end, &fields, plot)
+    report_run(&out, &summary, t_end, &fields, plot, frames)
 }
 
 /// HDF5 and summary.json name their files as UTF-8: other paths are refused up front.
@@ -318,7 +324,7 @@ fn utf8_path(p: &Path, what: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn run_resume(dir: &Path, plot: bool) -> anyhow::Result<ExitCode> {
+fn run_resume(dir: &Path, plot: bool, frames: bool) -> anyhow::Result<ExitCode> {
     utf8_path(dir, "--resume")?;
     let mut opts = stresslet_run::RunOptions::new(dir);
     opts.interrupt = Some(interrupt_flag());
@@ -332,7 +338,7 @@ fn run_resume(dir: &Path, plot: bool) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     let scene = stresslet_run::stored_scene(dir).map_err(input)?;
     let fields: Vec<&'static str> = scene.model.field_names().to_vec();
-    report_run(dir, &summary, scene.t_end, &fields, plot)
+    report_run(dir, &summary, scene.t_end, &fields, plot, frames)
 }
 
 fn report_run(
@@ -341,9 +347,10 @@ fn report_run(
     t_end: f64,
     prepared_fields: &[&'static str],
     plot: bool,
+    frames: bool,
 ) -> anyhow::Result<ExitCode> {
-    if plot {
-        kymographs(out).context("plotting failed")?;
+    if plot || frames {
+        kymographs(out, frames).context("plotting failed")?;
     }
     // the last density's maximum (phi for mixtures, rho for single species) and eps_min
     let last = prepared_fields.last().copied().unwrap_or("phi");
@@ -527,8 +534,44 @@ fn blowup_cmd(
     Ok(ExitCode::SUCCESS)
 }
 
-fn kymographs(dir: &Path) -> anyhow::Result<()> {
+/// 1D runs: a kymograph per field. 2D runs: the last snapshot of each field, and with
+/// `frames` every snapshot of φ and ε into DIR/frames/.
+fn kymographs(dir: &Path, frames: bool) -> anyhow::Result<()> {
     let data = stresslet_io::read_run(&dir.join("run.h5"))?;
+    if !data.y.is_empty() {
+        for (name, snaps) in &data.fields {
+            if let (Some(last), Some(t)) = (snaps.last(), data.t.last()) {
+                stresslet_io::plot::snapshot_2d(
+                    &dir.join(format!("{name}.png")),
+                    &data.x,
+                    &data.y,
+                    last,
+                    name,
+                    &format!("{name}(x, y) at t = {t:.4}"),
+                )?;
+            }
+        }
+        if frames {
+            let fdir = dir.join("frames");
+            std::fs::create_dir_all(&fdir)?;
+            let bar = progress_bar(data.t.len() as u64, "frames {pos}/{len}");
+            for (k, t) in data.t.iter().enumerate() {
+                for (name, snaps) in data.fields.iter().filter(|(n, _)| n == "phi" || n == "eps") {
+                    stresslet_io::plot::snapshot_2d(
+                        &fdir.join(format!("{name}_{k:04}.png")),
+                        &data.x,
+                        &data.y,
+                        &snaps[k],
+                        name,
+                        &format!("{name}(x, y) at t = {t:.4}"),
+                    )?;
+                }
+                bar.inc(1);
+            }
+            bar.finish_and_clear();
+        }
+        return Ok(());
+    }
     for (name, rows) in &data.fields {
         let png = dir.join(format!("kymograph_{name}.png"));
         stresslet_io::plot::kymograph(

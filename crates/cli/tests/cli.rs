@@ -852,3 +852,44 @@ fn hostile_resumes_and_scene_files_are_clear_errors_with_exit_2() {
     assert!(stderr(&o).contains("UTF-8"), "{}", stderr(&o));
     assert!(!bad.exists());
 }
+
+#[test]
+fn a_2d_run_writes_x_y_and_ny_by_nx_planes_with_pictures_and_a_checkpoint() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("c2d");
+    let o = stresslet(&[
+        "run",
+        "cell_anchors_2d",
+        "--set",
+        "domain.nx=32",
+        "--set",
+        "domain.ny=24",
+        "--set",
+        "time.t_end=0.4",
+        "--set",
+        "output.every=0.1",
+        "--set",
+        "output.checkpoint_every=0.2",
+        "--out",
+        out.to_str().expect("utf8"),
+        "--plot",
+        "--frames",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let f = hdf5::File::open(out.join("run.h5")).expect("h5");
+    assert_eq!(f.dataset("x").expect("x").shape(), vec![32]);
+    assert_eq!(f.dataset("y").expect("y").shape(), vec![24]);
+    assert_eq!(
+        f.dataset("fields/phi").expect("phi").shape(),
+        vec![5, 24, 32]
+    );
+    assert!(out.join("phi.png").exists() && out.join("eps.png").exists());
+    assert!(out.join("frames/phi_0004.png").exists() && out.join("frames/eps_0000.png").exists());
+    // 2D masses: the mask turns binding off outside the cell, so ∫ρ falls below ρ0 Lx Ly
+    let s = summary(&out);
+    assert!(s["mass_rho"].as_f64().expect("mass") < 1600.0);
+    // the final checkpoint lets the run be extended bit-for-bit like a 1D one
+    assert!(out.join("checkpoint.h5").exists());
+    let ck = stresslet_io::read_checkpoint(&out.join("checkpoint.h5")).expect("checkpoint");
+    assert_eq!(ck.stepper_kind, "imex");
+}

@@ -195,7 +195,11 @@ impl<D: Discretization> ImexStepper<D> {
     /// # Panics
     /// If `y` has the wrong length.
     pub fn set_state(&mut self, mut y: Vec<C>) {
-        assert_eq!(y.len(), self.y.len(), "ImexStepper::set_state: state length");
+        assert_eq!(
+            y.len(),
+            self.y.len(),
+            "ImexStepper::set_state: state length"
+        );
         self.disc.project(&mut y);
         self.y = y;
         self.n1_valid = false;

@@ -16,6 +16,8 @@ pub struct RunWriter {
     diag_names: Vec<String>,
     nt: usize,
     nd: usize,
+    /// (ny, nx) of a 2D run: snapshots are written as ny × nx planes
+    plane: Option<(usize, usize)>,
 }
 
 pub(crate) fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> IoError + '_ {
@@ -51,6 +53,18 @@ impl RunWriter {
         scene_toml: &str,
         version: &str,
     ) -> Result<Self, IoError> {
+        Self::create_with(path, x, field_names, diag_names, scene_toml, version, None)
+    }
+
+    fn create_with(
+        path: &Path,
+        x: &[f64],
+        field_names: &[&str],
+        diag_names: &[&str],
+        scene_toml: &str,
+        version: &str,
+        plane: Option<(usize, usize)>,
+    ) -> Result<Self, IoError> {
         let e = h5err(path);
         let file = hdf5::File::with_options().create(path).map_err(&e)?;
         let nx = x.len();
@@ -67,12 +81,20 @@ impl RunWriter {
             .map_err(&e)?;
         let fields = file.create_group("fields").map_err(&e)?;
         for name in field_names {
-            fields
-                .new_dataset::<f64>()
-                .shape((0.., nx))
-                .chunk((1, nx))
-                .create(*name)
-                .map_err(&e)?;
+            match plane {
+                None => fields
+                    .new_dataset::<f64>()
+                    .shape((0.., nx))
+                    .chunk((1, nx))
+                    .create(*name)
+                    .map_err(&e)?,
+                Some((py, px)) => fields
+                    .new_dataset::<f64>()
+                    .shape((0.., py, px))
+                    .chunk((1, py, px))
+                    .create(*name)
+                    .map_err(&e)?,
+            };
         }
         // 4096 rows per chunk: fewer chunk-index nodes than 1024 (see `append_diagnostics`)
         // without making small files big
@@ -96,7 +118,52 @@ impl RunWriter {
             diag_names: diag_names.iter().map(|s| s.to_string()).collect(),
             nt: 0,
             nd: 0,
+            plane: None,
         })
+    }
+
+    /// Creates the run file of a 2D run: `/x` (nx), `/y` (ny), fields nt × ny × nx.
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] if the file cannot be created.
+    pub fn create_2d(
+        path: &Path,
+        x: &[f64],
+        y: &[f64],
+        field_names: &[&str],
+        diag_names: &[&str],
+        scene_toml: &str,
+        version: &str,
+    ) -> Result<Self, IoError> {
+        let e = h5err(path);
+        let (nx, ny) = (x.len(), y.len());
+        let flat: Vec<f64> = (0..nx * ny).map(|i| x[i % nx]).collect();
+        let mut w = Self::create_with(
+            path,
+            &flat,
+            field_names,
+            diag_names,
+            scene_toml,
+            version,
+            Some((ny, nx)),
+        )?;
+        let f = w.f()?;
+        f.unlink("x").map_err(&e)?;
+        f.new_dataset::<f64>()
+            .shape(nx)
+            .create("x")
+            .map_err(&e)?
+            .write(&ArrayView1::from(x))
+            .map_err(&e)?;
+        f.new_dataset::<f64>()
+            .shape(ny)
+            .create("y")
+            .map_err(&e)?
+            .write(&ArrayView1::from(y))
+            .map_err(&e)?;
+        f.flush().map_err(&e)?;
+        w.plane = Some((ny, nx));
+        Ok(w)
     }
 
     /// Reopens the run file of an interrupted run to continue it: the snapshots and diagnostic
@@ -132,15 +199,24 @@ impl RunWriter {
             return Err(short("/t", t.size(), nt));
         }
         t.resize(nt).map_err(&e)?;
+        let mut nx = nx;
+        let mut plane = None;
         for name in field_names {
             let ds = file
                 .dataset(&format!("fields/{name}"))
                 .map_err(|_| fmt(format!("no /fields/{name} dataset")))?;
-            let have = ds.shape().first().copied().unwrap_or(0);
+            let shape = ds.shape();
+            let have = shape.first().copied().unwrap_or(0);
             if have < nt {
                 return Err(short(&format!("/fields/{name}"), have, nt));
             }
-            ds.resize((nt, nx)).map_err(&e)?;
+            if shape.len() == 3 {
+                plane = Some((shape[1], shape[2]));
+                nx = shape[1] * shape[2];
+                ds.resize((nt, shape[1], shape[2])).map_err(&e)?;
+            } else {
+                ds.resize((nt, nx)).map_err(&e)?;
+            }
         }
         for name in diag_names {
             let ds = file
@@ -161,6 +237,7 @@ impl RunWriter {
             diag_names: diag_names.iter().map(|s| s.to_string()).collect(),
             nt,
             nd,
+            plane,
         })
     }
 
@@ -193,6 +270,17 @@ impl RunWriter {
         tds.write_slice(&[t], s![n..n + 1]).map_err(&e)?;
         for (name, f) in self.names.iter().zip(fields) {
             let ds = self.f()?.dataset(&format!("fields/{name}")).map_err(&e)?;
+            if let Some((py, px)) = self.plane {
+                ds.resize((n + 1, py, px)).map_err(&e)?;
+                let view = ndarray::ArrayView3::from_shape((1, py, px), f).map_err(|err| {
+                    IoError::Format {
+                        path: self.path.display().to_string(),
+                        message: err.to_string(),
+                    }
+                })?;
+                ds.write_slice(view, s![n..n + 1, .., ..]).map_err(&e)?;
+                continue;
+            }
             ds.resize((n + 1, self.nx)).map_err(&e)?;
             let view = ArrayView2::from_shape((1, self.nx), f).map_err(|err| IoError::Format {
                 path: self.path.display().to_string(),
@@ -348,6 +436,8 @@ pub struct RunData {
     pub scene: String,
     /// the status attribute
     pub status: String,
+    /// `/y` of a 2D run (empty in 1D); snapshots are then row-major ny × nx
+    pub y: Vec<f64>,
 }
 
 impl RunData {
@@ -429,15 +519,21 @@ pub fn read_run(path: &Path) -> Result<RunData, IoError> {
     for name in group.member_names().map_err(&e)? {
         let ds = group.dataset(&name).map_err(&e)?;
         let shape = ds.shape();
-        if shape.len() != 2 || shape[1] != x.len() {
-            return Err(fmt(format!(
-                "/fields/{name} has shape {shape:?}, expected (nt, {})",
-                x.len()
-            )));
-        }
+        // 2D runs: nt × ny × nx, returned flattened row-major per snapshot
+        let plane = match shape.as_slice() {
+            [_, nx] if *nx == x.len() => *nx,
+            [_, ny, nx] if *nx == x.len() => ny * nx,
+            _ => {
+                return Err(fmt(format!(
+                    "/fields/{name} has shape {shape:?}, expected (nt, {}) or (nt, ny, {})",
+                    x.len(),
+                    x.len()
+                )))
+            }
+        };
         let nt = shape[0].min(t.len());
         let raw: Vec<f64> = ds.read_raw().map_err(&e)?;
-        let snaps = raw.chunks(x.len()).take(nt).map(<[f64]>::to_vec).collect();
+        let snaps = raw.chunks(plane).take(nt).map(<[f64]>::to_vec).collect();
         fields.push((name, snaps));
     }
     let mut diagnostics = vec![];
@@ -458,6 +554,12 @@ pub fn read_run(path: &Path) -> Result<RunData, IoError> {
         diagnostics,
         scene: read_str_attr(&file, "scene").unwrap_or_default(),
         status: read_str_attr(&file, "status").unwrap_or_default(),
+        y: file
+            .dataset("y")
+            .ok()
+            .filter(|d| check_numeric(d, file_len(path)).is_ok())
+            .and_then(|d| d.read_raw().ok())
+            .unwrap_or_default(),
     })
 }
 

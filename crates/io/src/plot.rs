@@ -131,6 +131,35 @@ pub fn kymograph(
     name: &str,
     title: &str,
 ) -> Result<(), IoError> {
+    heatmap(path, x, t, field, name, title, "t")
+}
+
+/// A 2D snapshot (row-major ny × nx values `field`) as a colour map with a colour bar.
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+pub fn snapshot_2d(
+    path: &Path,
+    x: &[f64],
+    y: &[f64],
+    field: &[f64],
+    name: &str,
+    title: &str,
+) -> Result<(), IoError> {
+    let rows: Vec<Vec<f64>> = field.chunks(x.len().max(1)).map(<[f64]>::to_vec).collect();
+    heatmap(path, x, y, &rows, name, title, "y")
+}
+
+/// Rows `field[i]` (one per value of `t`) over `x`, diverging colours about the mean.
+fn heatmap(
+    path: &Path,
+    x: &[f64],
+    t: &[f64],
+    field: &[Vec<f64>],
+    name: &str,
+    title: &str,
+    t_desc: &str,
+) -> Result<(), IoError> {
     ensure_font();
     let root = BitMapBackend::new(path, (900, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
@@ -174,7 +203,7 @@ pub fn kymograph(
         .configure_mesh()
         .disable_mesh()
         .x_desc("x")
-        .y_desc("t")
+        .y_desc(t_desc)
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(|e| perr(path, e))?;

@@ -103,6 +103,36 @@ pub fn build_stepper(
         key: "initial".into(),
         message: e.to_string(),
     };
+    if let Some(td) = &scene.two_d {
+        let stresslet_scene::ModelSpec::Mixture(p) = &scene.model else {
+            return Err(RunError::Initial {
+                key: "model".into(),
+                message: "dim = 2 solves the mixture".into(),
+            });
+        };
+        let mixture = stresslet_model::Mixture::new(p.clone()).map_err(|e| initial_error(&e))?;
+        let cfg = stresslet_spectral2d::Spectral2dConfig {
+            nx: td.nx,
+            ny: td.ny,
+            lx: td.lx,
+            ly: td.ly,
+            mu: td.mu,
+            eta_s: td.eta_s,
+            dealias: scene.dealias > 1.0,
+            time: TimeConfig {
+                scheme,
+                dt: scene.dt,
+                tol: scene.tol,
+                dt_min: scene.dt_min,
+                dt_max: scene.dt_max,
+            },
+            mask: td.mask(),
+            kappa: td.kappa(),
+        };
+        let st = stresslet_spectral2d::Spectral2dStepper::new(Arc::new(mixture), cfg, fields)
+            .map_err(|e| initial_error(&e))?;
+        return Ok(Box::new(st));
+    }
     match scene.method {
         Method::Spectral => {
             let cfg = SpectralConfig {
@@ -148,6 +178,12 @@ pub fn build_stepper(
 /// Bytes a stepper for this scene will allocate (state, the six ARK stages, SBDF history and the
 /// padded product grids), an upper estimate.
 pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
+    if let Some(td) = &scene.two_d {
+        // 3 fields × 2 halves of ny(nx/2+1) complex coefficients × (state, 6 ARK stages ×2,
+        // SBDF history, stage scratch), plus 8 grid and 7 spectrum scratch arrays
+        let n = (td.nx * td.ny) as f64;
+        return 3.0 * n * 16.0 * 20.0 + 8.0 * n * 8.0 + 7.0 * n * 8.0 + 2.0 * n * 8.0;
+    }
     let ng = if scene.walls { 2 * scene.n } else { scene.n } as f64;
     let nf = n_fields as f64;
     let coefficients = nf * (ng / 2.0 + 1.0) * 16.0 * 20.0;
@@ -202,6 +238,16 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
     }
     let names = model.field_names();
     let x = scene.grid();
+    if let Some(td) = &scene.two_d {
+        let fields = initial_2d(&scene, td, &*model)?;
+        let stepper = build_stepper(&scene, model, &fields)?;
+        return Ok(Prepared {
+            scene,
+            stepper,
+            warnings,
+            allowed_ill_posed: allow_ill_posed,
+        });
+    }
     let fields = match &scene.initial {
         Initial::File { path, index } => {
             let snap =
@@ -254,6 +300,75 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
         stepper,
         warnings,
         allowed_ill_posed: allow_ill_posed,
+    })
+}
+
+/// The initial fields of a 2D scene on its row-major ny × nx grid.
+fn initial_2d(
+    scene: &Scene,
+    td: &stresslet_scene::TwoD,
+    model: &dyn Model,
+) -> Result<Vec<Vec<f64>>, RunError> {
+    let names = model.field_names();
+    let steady = model.steady_state();
+    let n = td.nx * td.ny;
+    if let Some(modes) = &td.modes {
+        let mut f: Vec<Vec<f64>> = steady.iter().map(|s| vec![*s; n]).collect();
+        for m in modes {
+            let Some(k) = names.iter().position(|nm| *nm == m.field) else {
+                return Err(RunError::Initial {
+                    key: "initial.modes".into(),
+                    message: format!("no field `{}` (fields: {})", m.field, names.join(", ")),
+                });
+            };
+            for (i, v) in f[k].iter_mut().enumerate() {
+                let (x, y) = td.point(i);
+                let arg = 2.0
+                    * std::f64::consts::PI
+                    * (m.n.0 as f64 * x / td.lx + m.n.1 as f64 * y / td.ly);
+                *v += m.amp * (arg + m.phase).cos();
+            }
+        }
+        return Ok(f);
+    }
+    if matches!(scene.initial, Initial::File { .. }) {
+        return Err(RunError::Initial {
+            key: "initial.kind".into(),
+            message: "\"file\" is not supported in 2D (use steady, noise or modes)".into(),
+        });
+    }
+    let x: Vec<f64> = (0..n).map(|i| td.point(i).0).collect();
+    initial_fields(&scene.initial, names, &steady, &x, td.lx).ok_or_else(|| RunError::Initial {
+        key: "initial".into(),
+        message: "this initial kind does not apply to a 2D scene".into(),
+    })
+}
+
+/// Creates the run file for a driver's stepper (2D runs get `/y` and ny × nx planes).
+///
+/// # Errors
+/// [`RunError::Io`] if it cannot be created.
+pub fn create_run_file(path: &Path, driver: &Driver) -> Result<RunWriter, RunError> {
+    let st = driver.stepper();
+    let diag = driver.diagnostic_names();
+    Ok(match st.grid2d() {
+        Some((xs, ys)) => RunWriter::create_2d(
+            path,
+            xs,
+            ys,
+            driver.names(),
+            &diag,
+            &driver.scene.toml,
+            VERSION,
+        )?,
+        None => RunWriter::create(
+            path,
+            st.x(),
+            driver.names(),
+            &diag,
+            &driver.scene.toml,
+            VERSION,
+        )?,
     })
 }
 
@@ -328,14 +443,7 @@ impl Prepared {
             ..
         } = opts;
         let mut driver = Driver::new(self, observers);
-        let mut writer = RunWriter::create(
-            &dir.join("run.h5"),
-            driver.stepper().x(),
-            driver.names(),
-            &driver.diagnostic_names(),
-            &driver.scene.toml,
-            VERSION,
-        )?;
+        let mut writer = create_run_file(&dir.join("run.h5"), &driver)?;
         drive(&mut driver, &mut writer, &dir, progress, interrupt)
     }
 }

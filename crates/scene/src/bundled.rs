@@ -16,6 +16,14 @@ const SCENES: &[(&str, &str)] = &[
     ("s9", include_str!("../../../configs/scenes/s9.toml")),
     ("swap", include_str!("../../../configs/scenes/swap.toml")),
     (
+        "chains_2d",
+        include_str!("../../../configs/scenes/chains_2d.toml"),
+    ),
+    (
+        "cell_anchors_2d",
+        include_str!("../../../configs/scenes/cell_anchors_2d.toml"),
+    ),
+    (
         "travelling",
         include_str!("../../../configs/scenes/travelling.toml"),
     ),

@@ -10,10 +10,12 @@ mod bundled;
 mod initial;
 mod overrides;
 mod section;
+mod two_d;
 
 pub use bundled::{bundled, bundled_names};
 pub use initial::{initial_fields, Initial, ModeSpec};
 pub use overrides::apply_override;
+pub use two_d::{Anchor, Cell, Mode2d, TwoD};
 
 use section::Section;
 use std::path::Path;
@@ -188,9 +190,14 @@ pub struct Scene {
     pub toml: String,
     /// Things the user should know about how the scene was read (e.g. ignored keys).
     pub notes: Vec<String>,
+    /// `dim = 2`: the 2D domain, moduli, cell and anchors (M5).
+    pub two_d: Option<TwoD>,
 }
 
 const TOP_KEYS: &[&str] = &[
+    "dim",
+    "cell",
+    "anchors",
     "name",
     "description",
     "model",
@@ -287,6 +294,7 @@ pub fn parse(
         apply_override(&mut table, o)?;
     }
     let toml_text = toml::to_string(&table).unwrap_or_default();
+    let two_d = TwoD::extract(&mut table)?;
     let mut top = Section::new("", table);
     top.check_keys(TOP_KEYS)?;
     let name = top.opt_str("name")?.unwrap_or_else(|| stem.to_string());
@@ -538,6 +546,7 @@ pub fn parse(
         blowup,
         toml: toml_text,
         notes,
+        two_d,
     };
     scene.build_model()?;
     Ok(scene)

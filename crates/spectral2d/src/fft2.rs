@@ -120,7 +120,10 @@ mod tests {
         let (lx, ly) = (3.0, 2.0);
         let g: Vec<f64> = (0..ny * nx)
             .map(|i| {
-                let (x, y) = ((i % nx) as f64 * lx / nx as f64, (i / nx) as f64 * ly / ny as f64);
+                let (x, y) = (
+                    (i % nx) as f64 * lx / nx as f64,
+                    (i / nx) as f64 * ly / ny as f64,
+                );
                 1.5 + (2.0 * std::f64::consts::PI * (2.0 * x / lx + 3.0 * y / ly)).cos()
             })
             .collect();

@@ -383,11 +383,12 @@ impl Spectral2dStepper {
         cfg: Spectral2dConfig,
         initial: &[Vec<f64>],
     ) -> Result<Self, Spectral2dError> {
-        let bad = |key: &'static str, value: String, message: &'static str| Spectral2dError::Invalid {
-            key,
-            value,
-            message,
-        };
+        let bad =
+            |key: &'static str, value: String, message: &'static str| Spectral2dError::Invalid {
+                key,
+                value,
+                message,
+            };
         for (key, n) in [("domain.nx", cfg.nx), ("domain.ny", cfg.ny)] {
             if n < 8 || n % 2 != 0 {
                 return Err(bad(key, n.to_string(), "must be even and at least 8"));
@@ -408,7 +409,11 @@ impl Spectral2dStepper {
         for (key, field) in [("mask", &cfg.mask), ("anchors", &cfg.kappa)] {
             if let Some(v) = field {
                 if v.len() != n || v.iter().any(|z| !z.is_finite() || *z < 0.0) {
-                    return Err(bad(key, format!("{} values", v.len()), "must hold nx × ny finite values >= 0"));
+                    return Err(bad(
+                        key,
+                        format!("{} values", v.len()),
+                        "must hold nx × ny finite values >= 0",
+                    ));
                 }
             }
         }
@@ -422,7 +427,11 @@ impl Spectral2dStepper {
         let mut keep = Vec::with_capacity(nm);
         let mut w1 = Vec::with_capacity(nm);
         for r in 0..ny {
-            let iy = if r <= ny / 2 { r as f64 } else { r as f64 - ny as f64 };
+            let iy = if r <= ny / 2 {
+                r as f64
+            } else {
+                r as f64 - ny as f64
+            };
             for c in 0..mx {
                 let (kx, ky) = (c as f64 * dkx, iy * dky);
                 k.push((kx, ky, kx * kx + ky * ky));
@@ -445,7 +454,13 @@ impl Spectral2dStepper {
             eta: p.eta + cfg.eta_s,
             ..p.clone()
         })
-        .map_err(|e| bad("params", e.to_string(), "the longitudinal model (B + mu, eta + eta_s) is invalid"))?;
+        .map_err(|e| {
+            bad(
+                "params",
+                e.to_string(),
+                "the longitudinal model (B + mu, eta + eta_s) is invalid",
+            )
+        })?;
         let mut lin: Vec<Mat3> = k
             .iter()
             .map(|&(_, _, k2)| longitudinal.linear_matrix(k2.sqrt()))
