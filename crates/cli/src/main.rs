@@ -38,6 +38,10 @@ enum Cmd {
         /// Continue the interrupted run in DIR from its checkpoint.h5 (the scene is the stored one).
         #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "set", "out", "force", "allow_ill_posed"])]
         resume: Option<PathBuf>,
+        /// With --resume: continue to this end time instead of the scene's (extends a
+        /// completed run that has a final checkpoint, see output.checkpoint_every).
+        #[arg(long, requires = "resume")]
+        t_end: Option<f64>,
         /// Override a scene key: --set params.B=8 --set domain.n=1024 (value parsed as TOML).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
@@ -219,6 +223,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Cmd::Run {
             scene,
             resume,
+            t_end,
             set,
             out,
             force,
@@ -226,7 +231,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             plot,
             frames,
         } => match (resume, scene) {
-            (Some(dir), _) => run_resume(&dir, plot, frames),
+            (Some(dir), _) => run_resume(&dir, t_end, plot, frames),
             (None, Some(scene)) => run(&scene, &set, out, force, allow_ill_posed, plot, frames),
             (None, None) => Err(input(anyhow::anyhow!("run: give a scene or --resume DIR"))),
         },
@@ -324,7 +329,12 @@ fn utf8_path(p: &Path, what: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn run_resume(dir: &Path, plot: bool, frames: bool) -> anyhow::Result<ExitCode> {
+fn run_resume(
+    dir: &Path,
+    t_end: Option<f64>,
+    plot: bool,
+    frames: bool,
+) -> anyhow::Result<ExitCode> {
     utf8_path(dir, "--resume")?;
     let mut opts = stresslet_run::RunOptions::new(dir);
     opts.interrupt = Some(interrupt_flag());
@@ -334,11 +344,18 @@ fn run_resume(dir: &Path, plot: bool, frames: bool) -> anyhow::Result<ExitCode> 
         bar.set_message(format!("{t:.4}/{t_end}"));
     };
     opts.progress = Some(&mut progress);
-    let summary = stresslet_run::resume(opts).map_err(classified)?;
+    let summary = stresslet_run::resume_to(opts, t_end).map_err(classified)?;
     bar.finish_and_clear();
     let scene = stresslet_run::stored_scene(dir).map_err(input)?;
     let fields: Vec<&'static str> = scene.model.field_names().to_vec();
-    report_run(dir, &summary, scene.t_end, &fields, plot, frames)
+    report_run(
+        dir,
+        &summary,
+        t_end.unwrap_or(scene.t_end),
+        &fields,
+        plot,
+        frames,
+    )
 }
 
 fn report_run(

@@ -883,13 +883,57 @@ fn a_2d_run_writes_x_y_and_ny_by_nx_planes_with_pictures_and_a_checkpoint() {
         f.dataset("fields/phi").expect("phi").shape(),
         vec![5, 24, 32]
     );
+    drop(f); // closed: the resume below locks the file
     assert!(out.join("phi.png").exists() && out.join("eps.png").exists());
     assert!(out.join("frames/phi_0004.png").exists() && out.join("frames/eps_0000.png").exists());
     // 2D masses: the mask turns binding off outside the cell, so ∫ρ falls below ρ0 Lx Ly
     let s = summary(&out);
     assert!(s["mass_rho"].as_f64().expect("mass") < 1600.0);
-    // the final checkpoint lets the run be extended bit-for-bit like a 1D one
+    // the final checkpoint lets the run be extended: to t = 0.6 it equals a straight run
     assert!(out.join("checkpoint.h5").exists());
-    let ck = stresslet_io::read_checkpoint(&out.join("checkpoint.h5")).expect("checkpoint");
-    assert_eq!(ck.stepper_kind, "imex");
+    let o = stresslet(&[
+        "run",
+        "--resume",
+        out.to_str().expect("utf8"),
+        "--t-end",
+        "0.6",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let straight = dir.path().join("straight");
+    let o = stresslet(&[
+        "run",
+        "cell_anchors_2d",
+        "--set",
+        "domain.nx=32",
+        "--set",
+        "domain.ny=24",
+        "--set",
+        "time.t_end=0.6",
+        "--set",
+        "output.every=0.1",
+        "--out",
+        straight.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (a, b) = (
+        stresslet_io::read_run(&out.join("run.h5")).expect("read"),
+        stresslet_io::read_run(&straight.join("run.h5")).expect("read"),
+    );
+    assert_eq!(a.t.len(), 7);
+    assert_eq!(bits(&a.t), bits(&b.t));
+    for ((n, fa), (_, fb)) in a.fields.iter().zip(&b.fields) {
+        for (sa, sb) in fa.iter().zip(fb) {
+            assert_eq!(bits(sa), bits(sb), "{n}");
+        }
+    }
+    // a new end time before the checkpoint is refused
+    let o = stresslet(&[
+        "run",
+        "--resume",
+        out.to_str().expect("utf8"),
+        "--t-end",
+        "0.1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--t-end"), "{}", stderr(&o));
 }

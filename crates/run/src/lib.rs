@@ -477,6 +477,15 @@ pub fn stored_scene(dir: &Path) -> Result<Scene, RunError> {
 /// [`RunError::Resume`] (an input error) if the directory holds no usable checkpoint or the
 /// run file does not match it; [`RunError::Io`] on write failures.
 pub fn resume(opts: RunOptions) -> Result<Summary, RunError> {
+    resume_to(opts, None)
+}
+
+/// [`resume`], continuing to a new end time `t_end` when given (a completed run with a final
+/// checkpoint is so extended; the output cadence stays the scene's).
+///
+/// # Errors
+/// As [`resume`]; [`RunError::Resume`] if `t_end` is not after the checkpoint's time.
+pub fn resume_to(opts: RunOptions, t_end: Option<f64>) -> Result<Summary, RunError> {
     let dir = opts.out_dir.clone();
     let ck_path = dir.join(CHECKPOINT);
     let run_path = dir.join("run.h5");
@@ -496,8 +505,14 @@ pub fn resume(opts: RunOptions) -> Result<Summary, RunError> {
     let model = scene.build_model()?;
     check_memory(&scene, model.n_fields())?;
     // any state of the right shape: the checkpoint replaces it
-    let x = scene.grid();
-    let fields = vec![vec![0.0; x.len()]; model.n_fields()];
+    let points = scene
+        .two_d
+        .as_ref()
+        .map_or_else(|| scene.grid().len(), |td| td.nx * td.ny);
+    let fields = vec![model.steady_state(); points];
+    let fields: Vec<Vec<f64>> = (0..model.n_fields())
+        .map(|f| fields.iter().map(|s| s[f]).collect())
+        .collect();
     let stepper = build_stepper(&scene, model, &fields)?;
     let prepared = Prepared {
         scene,
@@ -513,6 +528,16 @@ pub fn resume(opts: RunOptions) -> Result<Summary, RunError> {
     } = opts;
     let mut driver = Driver::new(prepared, observers);
     let (nt, nd) = driver.resume(&ck)?;
+    if let Some(te) = t_end {
+        let t = driver.stepper().t();
+        if !(te.is_finite() && te > t) {
+            return Err(bad(format!(
+                "--t-end {te}: must be finite and after the checkpoint's t = {t}"
+            )));
+        }
+        let every = driver.schedule().1;
+        driver.set_schedule(te, every);
+    }
     if !run_path.exists() {
         return Err(bad(format!(
             "{}: missing (the checkpoint needs its run file)",
@@ -582,7 +607,7 @@ fn drive(
         }
         _ => {
             if every_ck.is_some() {
-                // the final state too, so a finished run can be extended
+                // the final state too, so a finished run can be extended (--resume --t-end)
                 write_checkpoint(driver, writer, dir)?;
             }
             None

@@ -51,24 +51,28 @@ impl Fft2 {
         self.len() == 0
     }
 
+    /// FFTs along y: transpose into columns, transform, transpose back (all in parallel).
     fn columns(&self, spec: &mut [C], fft: &Arc<dyn Fft<f64>>) {
         let (ny, mx) = (self.ny, self.mx);
-        let cols: Vec<Vec<C>> = (0..mx)
-            .into_par_iter()
-            .map_init(
+        let mut cols = vec![ZERO; ny * mx];
+        {
+            let src: &[C] = spec;
+            cols.par_chunks_mut(ny).enumerate().for_each_init(
                 || vec![ZERO; fft.get_inplace_scratch_len()],
-                |scratch, c| {
-                    let mut col: Vec<C> = (0..ny).map(|r| spec[r * mx + c]).collect();
-                    fft.process_with_scratch(&mut col, scratch);
-                    col
+                |scratch, (c, col)| {
+                    for (r, z) in col.iter_mut().enumerate() {
+                        *z = src[r * mx + c];
+                    }
+                    fft.process_with_scratch(col, scratch);
                 },
-            )
-            .collect();
-        for (c, col) in cols.iter().enumerate() {
-            for (r, z) in col.iter().enumerate() {
-                spec[r * mx + c] = *z;
-            }
+            );
         }
+        let cols = &cols;
+        spec.par_chunks_mut(mx).enumerate().for_each(|(r, row)| {
+            for (c, z) in row.iter_mut().enumerate() {
+                *z = cols[c * ny + r];
+            }
+        });
     }
 
     /// `spec = FFT2(grid) / (nx ny)`.

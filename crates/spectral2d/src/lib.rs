@@ -28,12 +28,16 @@ mod fft2;
 pub use fft2::Fft2;
 
 use num_complex::Complex64 as C;
+use rayon::prelude::*;
 use std::sync::Arc;
 use stresslet_imex::{Discretization, ImexStepper, TimeConfig};
 use stresslet_model::{Mat3, Mixture, MixtureParams, Model};
 
 const ZERO: C = C::new(0.0, 0.0);
 const I: C = C::new(0.0, 1.0);
+/// Grid rows per parallel task of the pointwise kernels (whole rows, so the split is the same
+/// for any thread count and the results do not depend on it).
+const CHUNK_ROWS: usize = 8;
 
 /// Errors building a 2D stepper.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -182,8 +186,17 @@ impl Discretization for Pseudospectral2d {
         // stress and its spectrum
         {
             let (fields, rest) = g.split_at_mut(3);
-            let fl: [&[f64]; 3] = [&fields[0], &fields[1], &fields[2]];
-            self.model.stress(&fl, &mut rest[0]);
+            let chunk = self.fft.nx * CHUNK_ROWS;
+            let model = &*self.model;
+            rest[0]
+                .par_chunks_mut(chunk)
+                .enumerate()
+                .for_each(|(i, out)| {
+                    let r = i * chunk..i * chunk + out.len();
+                    let fl: [&[f64]; 3] =
+                        [&fields[0][r.clone()], &fields[1][r.clone()], &fields[2][r]];
+                    model.stress(&fl, out);
+                });
         }
         let (sig_grid, s_sig) = (&g[3], &mut s[0]);
         self.fft.forward(sig_grid, s_sig);
@@ -237,12 +250,19 @@ impl Discretization for Pseudospectral2d {
         self.grid_of(&v5, &mut g[4], &mut tmp);
         self.grid_of(&v6, &mut g[5], &mut tmp);
         {
-            let fl: [&[f64]; 3] = [&g[0], &g[1], &g[2]];
             let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
-            {
-                let mut outs: [&mut [f64]; 2] = [&mut a, &mut b];
-                self.model.sources(&self.x_flat, &fl, &mut outs);
-            }
+            let chunk = self.fft.nx * CHUNK_ROWS;
+            let (model, xf) = (&*self.model, &self.x_flat);
+            let (g0, g1, g2) = (&g[0], &g[1], &g[2]);
+            a.par_chunks_mut(chunk)
+                .zip(b.par_chunks_mut(chunk))
+                .enumerate()
+                .for_each(|(i, (oa, ob))| {
+                    let r = i * chunk..i * chunk + oa.len();
+                    let fl: [&[f64]; 3] = [&g0[r.clone()], &g1[r.clone()], &g2[r.clone()]];
+                    let mut outs: [&mut [f64]; 2] = [oa, ob];
+                    model.sources(&xf[r], &fl, &mut outs);
+                });
             if let Some(mask) = &self.mask {
                 for j in 0..n {
                     let bind = (1.0 - self.c * g[0][j]) * (1.0 - mask[j]);
@@ -255,12 +275,17 @@ impl Discretization for Pseudospectral2d {
         }
         for d in 0..2 {
             let f = d + 1;
-            let mut fx = vec![0.0; n];
-            let mut fy = vec![0.0; n];
-            for j in 0..n {
-                fx[j] = g[f][j] * g[4][j];
-                fy[j] = g[f][j] * g[5][j];
-            }
+            let (gf, vx, vy) = (&g[f], &g[4], &g[5]);
+            let fx: Vec<f64> = gf
+                .par_iter()
+                .zip(vx.par_iter())
+                .map(|(a, b)| a * b)
+                .collect();
+            let fy: Vec<f64> = gf
+                .par_iter()
+                .zip(vy.par_iter())
+                .map(|(a, b)| a * b)
+                .collect();
             let mut sx = vec![ZERO; nm];
             let mut sy = vec![ZERO; nm];
             let mut src = vec![ZERO; nm];
