@@ -560,6 +560,18 @@ fn sigint_ends_a_run_as_interrupted_and_sigkill_leaves_a_readable_file() {
     let data = stresslet_io::read_run(&out.join("run.h5")).expect("readable");
     assert_eq!(data.status, "interrupted");
     assert!(data.t.len() > 1);
+    // SIGTERM (a batch scheduler's stop) does the same, with a checkpoint to resume from
+    let out = dir.path().join("term");
+    let mut child = long_run(&out);
+    std::thread::sleep(std::time::Duration::from_millis(800));
+    let ok = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill -TERM");
+    assert!(ok.success());
+    assert_eq!(child.wait().expect("wait").code(), Some(130));
+    assert_eq!(summary(&out)["status"], "interrupted");
+    assert!(out.join("checkpoint.h5").exists());
     // SIGKILL at an arbitrary moment: every snapshot flushed before it is readable
     let out = dir.path().join("kill");
     let mut child = long_run(&out);
