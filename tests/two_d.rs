@@ -358,7 +358,8 @@ fn a_2d_restart_with_anchors_and_a_mask_is_bit_identical() {
 
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
-    let (n, l) = (32, 20.0);
+    // 128²: large enough for the IMEX stage loops to run in parallel too
+    let (n, l) = (128, 35.0);
     let model = Arc::new(Mixture::new(s1(true)).expect("params"));
     let ic = random_ic(&model, n, l);
     let run = |threads: usize| {
@@ -377,7 +378,7 @@ fn results_do_not_depend_on_the_thread_count() {
             let mut st =
                 Spectral2dStepper::new(model.clone(), cfg(n, n, l, l, 1.0, 0.5, time), &ic)
                     .expect("st");
-            run_to(&mut st, 1.0);
+            run_to(&mut st, 0.5);
             let mut f = vec![];
             st.fields_into(&mut f);
             (st.stats().accepted, f)

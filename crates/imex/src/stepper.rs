@@ -3,11 +3,18 @@
 use crate::ark::{AE, AI, B, BHAT, GAMMA, S};
 use crate::mat;
 use num_complex::Complex64 as C;
+use rayon::prelude::*;
 use stresslet_model::{
     Mat3, Model, StateError, StepError, StepReport, StepStats, Stepper, StepperState,
 };
 
 const ZERO: C = C::new(0.0, 0.0);
+/// States at least this long (2D grids) have their per-coefficient loops split over rayon's
+/// threads, in fixed chunks: every coefficient is computed by the same operations in the same
+/// order whatever the thread count, so results do not depend on it. (1D states are far
+/// smaller and stay serial.)
+const PAR_MIN: usize = 1 << 15;
+const CHUNK: usize = 4096;
 
 /// Time-stepping scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -208,8 +215,28 @@ impl<D: Discretization> ImexStepper<D> {
 
     fn implicit(&self, y: &[C], out: &mut [C]) {
         let lin = self.disc.lin();
-        for m in 0..self.nk {
-            mat::apply(&lin[m], self.nf, y, self.nk, m, out);
+        let nk = self.nk;
+        if self.nf == 3 && y.len() >= PAR_MIN {
+            let (o0, rest) = out.split_at_mut(nk);
+            let (o1, o2) = rest.split_at_mut(nk);
+            o0.par_chunks_mut(CHUNK)
+                .zip(o1.par_chunks_mut(CHUNK))
+                .zip(o2.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, ((a, b), d))| {
+                    for k in 0..a.len() {
+                        let m = c * CHUNK + k;
+                        let l = &lin[m];
+                        let (p, q, r) = (y[m], y[nk + m], y[2 * nk + m]);
+                        a[k] = p * l[0][0] + q * l[0][1] + r * l[0][2];
+                        b[k] = p * l[1][0] + q * l[1][1] + r * l[1][2];
+                        d[k] = p * l[2][0] + q * l[2][1] + r * l[2][2];
+                    }
+                });
+            return;
+        }
+        for m in 0..nk {
+            mat::apply(&lin[m], self.nf, y, nk, m, out);
         }
     }
 
@@ -234,6 +261,34 @@ impl<D: Discretization> ImexStepper<D> {
 
     fn solve_in_place(&self, v: &mut [C]) {
         let (nk, nf) = (self.nk, self.nf);
+        if nf == 3 && v.len() >= PAR_MIN {
+            let inv = &self.inv;
+            let (o0, rest) = v.split_at_mut(nk);
+            let (o1, o2) = rest.split_at_mut(nk);
+            o0.par_chunks_mut(CHUNK)
+                .zip(o1.par_chunks_mut(CHUNK))
+                .zip(o2.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, ((a, b), d))| {
+                    for k in 0..a.len() {
+                        let iv = &inv[c * CHUNK + k];
+                        let (p, q, r) = (a[k], b[k], d[k]);
+                        // the same sums, in the same order, as the serial loop below
+                        let mut t = [ZERO; 3];
+                        for (f, tf) in t.iter_mut().enumerate() {
+                            let mut s = ZERO;
+                            s += p * iv[f][0];
+                            s += q * iv[f][1];
+                            s += r * iv[f][2];
+                            *tf = s;
+                        }
+                        a[k] = t[0];
+                        b[k] = t[1];
+                        d[k] = t[2];
+                    }
+                });
+            return;
+        }
         let mut tmp = [ZERO; 3];
         for m in 0..nk {
             let inv = &self.inv[m];
@@ -273,11 +328,25 @@ impl<D: Discretization> ImexStepper<D> {
         for i in 1..S {
             let mut ys = std::mem::take(&mut self.ystage);
             ys.copy_from_slice(&self.y);
-            for j in 0..i {
-                let (ae, ai) = (h * AE[i][j], h * AI[i][j]);
-                let (nj, lj) = (&self.nst[j], &self.lst[j]);
-                for q in 0..size {
-                    ys[q] += nj[q] * ae + lj[q] * ai;
+            if size >= PAR_MIN {
+                let (nst, lst) = (&self.nst, &self.lst);
+                ys.par_chunks_mut(CHUNK).enumerate().for_each(|(c, ch)| {
+                    let off = c * CHUNK;
+                    for j in 0..i {
+                        let (ae, ai) = (h * AE[i][j], h * AI[i][j]);
+                        let (nj, lj) = (&nst[j][off..], &lst[j][off..]);
+                        for (k, y) in ch.iter_mut().enumerate() {
+                            *y += nj[k] * ae + lj[k] * ai;
+                        }
+                    }
+                });
+            } else {
+                for j in 0..i {
+                    let (ae, ai) = (h * AE[i][j], h * AI[i][j]);
+                    let (nj, lj) = (&self.nst[j], &self.lst[j]);
+                    for q in 0..size {
+                        ys[q] += nj[q] * ae + lj[q] * ai;
+                    }
                 }
             }
             self.solve_in_place(&mut ys);
@@ -291,13 +360,33 @@ impl<D: Discretization> ImexStepper<D> {
         }
         self.ynew.copy_from_slice(&self.y);
         self.yerr.fill(ZERO);
-        for j in 0..S {
-            let (b, e) = (h * B[j], h * (B[j] - BHAT[j]));
-            let (nj, lj) = (&self.nst[j], &self.lst[j]);
-            for q in 0..size {
-                let f = nj[q] + lj[q];
-                self.ynew[q] += f * b;
-                self.yerr[q] += f * e;
+        if size >= PAR_MIN {
+            let (nst, lst) = (&self.nst, &self.lst);
+            self.ynew
+                .par_chunks_mut(CHUNK)
+                .zip(self.yerr.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, (yn, ye))| {
+                    let off = c * CHUNK;
+                    for j in 0..S {
+                        let (b, e) = (h * B[j], h * (B[j] - BHAT[j]));
+                        let (nj, lj) = (&nst[j][off..], &lst[j][off..]);
+                        for k in 0..yn.len() {
+                            let f = nj[k] + lj[k];
+                            yn[k] += f * b;
+                            ye[k] += f * e;
+                        }
+                    }
+                });
+        } else {
+            for j in 0..S {
+                let (b, e) = (h * B[j], h * (B[j] - BHAT[j]));
+                let (nj, lj) = (&self.nst[j], &self.lst[j]);
+                for q in 0..size {
+                    let f = nj[q] + lj[q];
+                    self.ynew[q] += f * b;
+                    self.yerr[q] += f * e;
+                }
             }
         }
         match self.cfg.tol {

@@ -35,6 +35,8 @@ use stresslet_model::{Mat3, Mixture, MixtureParams, Model};
 
 const ZERO: C = C::new(0.0, 0.0);
 const I: C = C::new(0.0, 1.0);
+/// Modes per parallel task of the per-mode loops.
+const MODE_CHUNK: usize = 4096;
 /// Grid rows per parallel task of the pointwise kernels (whole rows, so the split is the same
 /// for any thread count and the results do not depend on it).
 const CHUNK_ROWS: usize = 8;
@@ -117,6 +119,7 @@ pub struct Pseudospectral2d {
     // scratch (grid: ny*nx, spectra: nm)
     g: Vec<Vec<f64>>,
     s: Vec<Vec<C>>,
+    tmp: Vec<C>,
 }
 
 impl Pseudospectral2d {
@@ -175,9 +178,11 @@ impl Discretization for Pseudospectral2d {
     fn explicit(&mut self, y: &[C], out: &mut [C]) {
         self.evals += 1;
         let (nm, nk, n) = (self.nm, 2 * self.nm, self.n());
+        // scratch, reused: grids g[0..3] fields, 3 σ, 4–5 v (or u for the tethers), 6–7
+        // sources, 8–9 fluxes; spectra s[0] σ̂, 1–2 û, 3–4 f̂, 5–6 v̂, 7–9 flux and source
         let mut g = std::mem::take(&mut self.g);
         let mut s = std::mem::take(&mut self.s);
-        let mut tmp = vec![];
+        let mut tmp = std::mem::take(&mut self.tmp);
         // grid values of ε, ρ, φ (ε has zero mean)
         for f in 0..3 {
             let spec = &y[f * nk..f * nk + nm];
@@ -207,9 +212,8 @@ impl Discretization for Pseudospectral2d {
         }
         // tether forces f = −κ u, in Fourier into s[3], s[4]
         if let Some(kappa) = &self.kappa {
-            let (ux, uy) = (s[1].clone(), s[2].clone());
-            self.grid_of(&ux, &mut g[4], &mut tmp);
-            self.grid_of(&uy, &mut g[5], &mut tmp);
+            self.grid_of(&s[1], &mut g[4], &mut tmp);
+            self.grid_of(&s[2], &mut g[5], &mut tmp);
             for j in 0..n {
                 g[4][j] *= -kappa[j];
                 g[5][j] *= -kappa[j];
@@ -246,11 +250,10 @@ impl Discretization for Pseudospectral2d {
             }
         }
         // velocity on the grid, fluxes, sources
-        let (v5, v6) = (s[5].clone(), s[6].clone());
-        self.grid_of(&v5, &mut g[4], &mut tmp);
-        self.grid_of(&v6, &mut g[5], &mut tmp);
+        self.grid_of(&s[5], &mut g[4], &mut tmp);
+        self.grid_of(&s[6], &mut g[5], &mut tmp);
         {
-            let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+            let (mut a, mut b) = (std::mem::take(&mut g[6]), std::mem::take(&mut g[7]));
             let chunk = self.fft.nx * CHUNK_ROWS;
             let (model, xf) = (&*self.model, &self.x_flat);
             let (g0, g1, g2) = (&g[0], &g[1], &g[2]);
@@ -275,24 +278,27 @@ impl Discretization for Pseudospectral2d {
         }
         for d in 0..2 {
             let f = d + 1;
-            let (gf, vx, vy) = (&g[f], &g[4], &g[5]);
-            let fx: Vec<f64> = gf
-                .par_iter()
-                .zip(vx.par_iter())
-                .map(|(a, b)| a * b)
-                .collect();
-            let fy: Vec<f64> = gf
-                .par_iter()
-                .zip(vy.par_iter())
-                .map(|(a, b)| a * b)
-                .collect();
-            let mut sx = vec![ZERO; nm];
-            let mut sy = vec![ZERO; nm];
-            let mut src = vec![ZERO; nm];
+            let (mut fx, mut fy) = (std::mem::take(&mut g[8]), std::mem::take(&mut g[9]));
+            {
+                let (gf, vx, vy) = (&g[f], &g[4], &g[5]);
+                fx.par_iter_mut()
+                    .zip(gf.par_iter().zip(vx.par_iter()))
+                    .for_each(|(o, (a, b))| *o = a * b);
+                fy.par_iter_mut()
+                    .zip(gf.par_iter().zip(vy.par_iter()))
+                    .for_each(|(o, (a, b))| *o = a * b);
+            }
+            let (mut sx, mut sy, mut src) = (
+                std::mem::take(&mut s[7]),
+                std::mem::take(&mut s[8]),
+                std::mem::take(&mut s[9]),
+            );
             self.fft.forward(&fx, &mut sx);
             self.fft.forward(&fy, &mut sy);
             if self.model.has_sources() || self.mask.is_some() {
                 self.fft.forward(&g[6 + d], &mut src);
+            } else {
+                src.iter_mut().for_each(|z| *z = ZERO);
             }
             let base = f * nk;
             for m in 0..nm {
@@ -303,21 +309,38 @@ impl Discretization for Pseudospectral2d {
                 out[base + m] =
                     -I * (sx[m] * kx + sy[m] * ky) - y[base + m] * (self.diff * k2) + src[m];
             }
+            g[8] = fx;
+            g[9] = fy;
+            s[7] = sx;
+            s[8] = sy;
+            s[9] = src;
         }
-        // N = F − L y
-        for m in 0..nk {
-            let l = &self.lin[m];
-            let yv = [y[m], y[nk + m], y[2 * nk + m]];
-            for f in 0..3 {
-                let mut ly = ZERO;
-                for (gi, yg) in yv.iter().enumerate() {
-                    ly += *yg * l[f][gi];
+        // N = F − L y, per mode (in parallel chunks: each entry's arithmetic is fixed)
+        let lin = &self.lin;
+        let (o0, rest) = out.split_at_mut(nk);
+        let (o1, o2) = rest.split_at_mut(nk);
+        o0.par_chunks_mut(MODE_CHUNK)
+            .zip(o1.par_chunks_mut(MODE_CHUNK))
+            .zip(o2.par_chunks_mut(MODE_CHUNK))
+            .enumerate()
+            .for_each(|(c, ((a, b), d))| {
+                for k in 0..a.len() {
+                    let m = c * MODE_CHUNK + k;
+                    let l = &lin[m];
+                    let yv = [y[m], y[nk + m], y[2 * nk + m]];
+                    let outs: [&mut C; 3] = [&mut a[k], &mut b[k], &mut d[k]];
+                    for (f, o) in outs.into_iter().enumerate() {
+                        let mut ly = ZERO;
+                        for (gi, yg) in yv.iter().enumerate() {
+                            ly += *yg * l[f][gi];
+                        }
+                        *o -= ly;
+                    }
                 }
-                out[f * nk + m] -= ly;
-            }
-        }
+            });
         self.g = g;
         self.s = s;
+        self.tmp = tmp;
     }
 
     fn evals(&self) -> usize {
@@ -540,8 +563,9 @@ impl Spectral2dStepper {
             ys,
             area: cfg.lx * cfg.ly,
             evals: 0,
-            g: vec![vec![0.0; n]; 8],
-            s: vec![vec![ZERO; nm]; 7],
+            g: vec![vec![0.0; n]; 10],
+            s: vec![vec![ZERO; nm]; 10],
+            tmp: Vec::with_capacity(nm),
             model,
         };
         Ok(Spectral2dStepper {
