@@ -281,6 +281,33 @@ impl PySim {
         self.driver.stepper().x().to_vec().into_pyarray(py)
     }
 
+    /// The 2D grid's y axis (a copy), or `None` for a 1D run.
+    #[getter]
+    fn y<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.driver
+            .stepper()
+            .grid2d()
+            .map(|(_, ys)| ys.to_vec().into_pyarray(py))
+    }
+
+    /// `(ny, nx)` of a 2D run, `None` in 1D.
+    #[getter]
+    fn shape(&self) -> Option<(usize, usize)> {
+        self.driver
+            .stepper()
+            .grid2d()
+            .map(|(xs, ys)| (ys.len(), xs.len()))
+    }
+
+    /// The x axis of a 2D run (a copy), or `None`.
+    #[getter]
+    fn x_axis<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.driver
+            .stepper()
+            .grid2d()
+            .map(|(xs, _)| xs.to_vec().into_pyarray(py))
+    }
+
     /// Field names.
     #[getter]
     fn names(&self) -> Vec<&'static str> {

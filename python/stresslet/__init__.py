@@ -160,8 +160,23 @@ class Simulation:
 
     @property
     def x(self) -> np.ndarray:
-        """Grid coordinates (a copy)."""
-        return self._native.x
+        """Grid coordinates (a copy); for a 2D run the x axis (nx values)."""
+        ax = self._native.x_axis
+        return self._native.x if ax is None else ax
+
+    @property
+    def y(self) -> Optional[np.ndarray]:
+        """The y axis of a 2D run (ny values, a copy); ``None`` in 1D."""
+        return self._native.y
+
+    @property
+    def shape(self) -> Optional[tuple]:
+        """``(ny, nx)`` of a 2D run; ``None`` in 1D. 2D fields and snapshots come shaped so."""
+        return self._native.shape
+
+    def _shaped(self, a: np.ndarray) -> np.ndarray:
+        s = self._native.shape
+        return a if s is None else a.reshape(a.shape[:-1] + tuple(s))
 
     @property
     def names(self) -> list:
@@ -171,7 +186,7 @@ class Simulation:
     @property
     def fields(self) -> Dict[str, np.ndarray]:
         """The current fields by name (copies)."""
-        return dict(self._native.fields)
+        return {k: self._shaped(v) for k, v in self._native.fields.items()}
 
     @property
     def times(self) -> np.ndarray:
@@ -179,8 +194,8 @@ class Simulation:
         return self._native.times
 
     def snapshots(self, name: str) -> np.ndarray:
-        """All snapshots of field ``name``, shape (nt, nx) (a copy)."""
-        return self._native.snapshots(name)
+        """All snapshots of field ``name``, shape (nt, nx), or (nt, ny, nx) in 2D (a copy)."""
+        return self._shaped(self._native.snapshots(name))
 
     @property
     def diagnostics(self) -> Dict[str, np.ndarray]:

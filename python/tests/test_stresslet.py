@@ -210,3 +210,21 @@ def test_the_example_script_runs(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert (tmp_path / "kymograph_phi.png").stat().st_size > 10_000
     assert (tmp_path / "dispersion.png").exists() and (tmp_path / "phase_diagram.png").exists()
+
+
+def test_a_2d_simulation_comes_shaped_ny_by_nx_and_saves_like_the_cli(cli, tmp_path):
+    sets = {"domain.nx": 32, "domain.ny": 24, "time.t_end": 0.3, "output.every": 0.1}
+    sim = Simulation(Scene.from_toml("cell_anchors_2d", **sets)).run()
+    assert sim.shape == (24, 32) and sim.x.shape == (32,) and sim.y.shape == (24,)
+    assert sim.fields["phi"].shape == (24, 32)
+    assert sim.snapshots("phi").shape == (4, 24, 32)
+    sim.save(tmp_path / "py.h5")
+    out = tmp_path / "cli"
+    args = sum((["--set", f"{k}={v}"] for k, v in sets.items()), [])
+    r = subprocess.run([cli, "run", "cell_anchors_2d", *args, "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    a, _, _ = _h5(out / "run.h5")
+    b, _, _ = _h5(tmp_path / "py.h5")
+    assert a["fields/phi"].shape == (4, 24, 32)
+    for name in a:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
