@@ -12,14 +12,17 @@ secs="${1:-60}"
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$here/.."
 cd "$root"
-rustup toolchain list | grep -q nightly || rustup toolchain install nightly --profile minimal
-command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 mkdir -p "$work/scene" "$work/snapshot" "$work/seeds"
 cargo run --release -q -p stresslet-cli -- run s1 --set domain.n=16 --set time.t_end=0.01 \
   --set output.every=0.01 --set output.checkpoint_every=0.01 --out "$work/tiny" >/dev/null
 cp "$work/tiny/run.h5" "$work/tiny/checkpoint.h5" "$work/seeds/"
+# the tools and the sanitizer build are not linted here (stable clippy lints the code): a
+# warning a newer nightly adds must not fail the fuzzing
+export RUSTFLAGS=""
+rustup toolchain list | grep -q nightly || rustup toolchain install nightly --profile minimal
+command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
 cd "$here"
 export ASAN_OPTIONS=allocator_may_return_null=1
 run() {
