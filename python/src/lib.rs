@@ -142,34 +142,34 @@ struct PySim {
     sink: MemorySink,
 }
 
+/// One slice of native work: it is over after [`SLICE`], or when `stop` is set.
+struct Slice {
+    start: Instant,
+    stop: AtomicBool,
+}
+
+impl Slice {
+    /// Whether the slice should end (and mark it so, for loops that only see `stop`).
+    fn over(&self) -> bool {
+        if self.start.elapsed() >= SLICE {
+            self.stop.store(true, Ordering::Relaxed);
+        }
+        self.stop.load(Ordering::Relaxed)
+    }
+}
+
 /// Runs `work` without the GIL in slices of about 50 ms, checking for Ctrl-C between slices.
-/// `work(stop)` must return when `stop` is set; it returns whether it is done.
+/// `work(slice)` must return once `slice.over()`; it returns whether it is done.
 fn sliced<F>(py: Python<'_>, mut work: F) -> PyResult<()>
 where
-    F: FnMut(&AtomicBool) -> Result<bool, RunError> + Send,
+    F: FnMut(&Slice) -> Result<bool, RunError> + Send,
 {
     loop {
-        let stop = AtomicBool::new(false);
-        let done = py.allow_threads(|| {
-            let finished = AtomicBool::new(false);
-            std::thread::scope(|s| {
-                let timer = s.spawn(|| {
-                    let start = Instant::now();
-                    while !finished.load(Ordering::Relaxed) {
-                        if start.elapsed() >= SLICE {
-                            stop.store(true, Ordering::Relaxed);
-                            return;
-                        }
-                        std::thread::sleep(Duration::from_millis(2));
-                    }
-                });
-                let r = work(&stop);
-                finished.store(true, Ordering::Relaxed);
-                let _ = timer.join();
-                r
-            })
-        });
-        let done = done.map_err(run_error)?;
+        let slice = Slice {
+            start: Instant::now(),
+            stop: AtomicBool::new(false),
+        };
+        let done = py.allow_threads(|| work(&slice)).map_err(run_error)?;
         py.check_signals()?;
         if done {
             return Ok(());
@@ -194,8 +194,8 @@ impl PySim {
     fn step(&mut self, py: Python<'_>, n: usize) -> PyResult<usize> {
         let mut taken = 0usize;
         let (driver, sink) = (&mut self.driver, &mut self.sink);
-        let r = sliced(py, |stop| {
-            while taken < n && !stop.load(Ordering::Relaxed) {
+        let r = sliced(py, |slice| {
+            while taken < n && !slice.over() {
                 if !driver.step(sink)? {
                     return Ok(true);
                 }
@@ -238,15 +238,16 @@ impl PySim {
                 let want_callback = callback.is_some();
                 let (driver, sink) = (&mut me.driver, &mut me.sink);
                 let mut finished = false;
-                sliced(py, |stop| {
+                sliced(py, |slice| {
                     let target = driver.schedule().0;
                     let mut after = |_: &Driver, s: &dyn Sink| {
                         if want_callback && s.counts().0 > before {
-                            stop.store(true, Ordering::Relaxed);
+                            slice.stop.store(true, Ordering::Relaxed);
                         }
+                        slice.over();
                         Ok(())
                     };
-                    let p = driver.advance(target, sink, Some(stop), &mut after)?;
+                    let p = driver.advance(target, sink, Some(&slice.stop), &mut after)?;
                     finished = p != Pause::Interrupted;
                     Ok(true)
                 })?;

@@ -404,8 +404,13 @@ fn sweep_rows(dir: &Path) -> Vec<String> {
     rows
 }
 
-#[test]
-fn a_sweep_killed_with_sigkill_resumes_to_the_uninterrupted_result() {
+/// A 12-point sweep run straight, then stopped by `stop` once a few points are written (at
+/// whatever moment that is) and resumed: the resumed rows equal the straight ones. Returns
+/// the temp dir, the sweep file and the resumed directory for further checks.
+fn sweep_stopped_and_resumed(
+    stop: impl FnOnce(&mut std::process::Child),
+    exit_code: Option<i32>,
+) -> (tempfile::TempDir, std::path::PathBuf, std::path::PathBuf) {
     let dir = tempfile::tempdir().expect("tempdir");
     let spec = dir.path().join("small.toml");
     std::fs::write(
@@ -423,7 +428,6 @@ fn a_sweep_killed_with_sigkill_resumes_to_the_uninterrupted_result() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let want = sweep_rows(&full);
     assert_eq!(want.len(), 12);
-    // kill -9 once a few points are written, at whatever moment that is
     let part = dir.path().join("part");
     let mut child = Command::new(env!("CARGO_BIN_EXE_stresslet"))
         .args([
@@ -440,17 +444,18 @@ fn a_sweep_killed_with_sigkill_resumes_to_the_uninterrupted_result() {
         .expect("spawn");
     let csv = part.join("points.csv");
     let start = std::time::Instant::now();
-    loop {
-        let lines = std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count());
-        if lines >= 4 || start.elapsed().as_secs() > 60 {
-            break;
-        }
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 4
+        && start.elapsed().as_secs() < 60
+    {
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
-    child.kill().expect("SIGKILL");
-    let _ = child.wait();
+    stop(&mut child);
+    let code = child.wait().expect("wait").code();
+    if exit_code.is_some() {
+        assert_eq!(code, exit_code);
+    }
     let done = sweep_rows(&part).len();
-    assert!((3..12).contains(&done), "{done} points before the kill");
+    assert!((3..12).contains(&done), "{done} points before the stop");
     let o = stresslet(&[
         "sweep",
         spec.to_str().expect("utf8"),
@@ -460,6 +465,12 @@ fn a_sweep_killed_with_sigkill_resumes_to_the_uninterrupted_result() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(sweep_rows(&part), want);
+    (dir, spec, part)
+}
+
+#[test]
+fn a_sweep_killed_with_sigkill_resumes_to_the_uninterrupted_result() {
+    let (_dir, spec, part) = sweep_stopped_and_resumed(|c| c.kill().expect("SIGKILL"), None);
     // a sweep directory is not silently overwritten
     let o = stresslet(&[
         "sweep",
@@ -469,6 +480,11 @@ fn a_sweep_killed_with_sigkill_resumes_to_the_uninterrupted_result() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_sweep_interrupted_by_sigint_resumes_to_the_uninterrupted_result() {
+    sweep_stopped_and_resumed(|c| sigint(c), Some(130));
 }
 
 #[test]
@@ -548,11 +564,7 @@ fn sigint_ends_a_run_as_interrupted_and_sigkill_leaves_a_readable_file() {
     let out = dir.path().join("int");
     let mut child = long_run(&out);
     std::thread::sleep(std::time::Duration::from_millis(800));
-    let ok = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .expect("kill -INT");
-    assert!(ok.success());
+    sigint(&child);
     let status = child.wait().expect("wait");
     assert_eq!(status.code(), Some(130));
     let s = summary(&out);
@@ -564,11 +576,7 @@ fn sigint_ends_a_run_as_interrupted_and_sigkill_leaves_a_readable_file() {
     let out = dir.path().join("term");
     let mut child = long_run(&out);
     std::thread::sleep(std::time::Duration::from_millis(800));
-    let ok = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .expect("kill -TERM");
-    assert!(ok.success());
+    signal(&child, "TERM");
     assert_eq!(child.wait().expect("wait").code(), Some(130));
     assert_eq!(summary(&out)["status"], "interrupted");
     assert!(out.join("checkpoint.h5").exists());
@@ -587,12 +595,16 @@ fn sigint_ends_a_run_as_interrupted_and_sigkill_leaves_a_readable_file() {
     assert_eq!(data.status, "running");
 }
 
-fn sigint(child: &std::process::Child) {
+fn signal(child: &std::process::Child, name: &str) {
     let ok = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([format!("-{name}"), child.id().to_string()])
         .status()
-        .expect("kill -INT");
-    assert!(ok.success());
+        .expect("kill");
+    assert!(ok.success(), "kill -{name}");
+}
+
+fn sigint(child: &std::process::Child) {
+    signal(child, "INT");
 }
 
 fn bits(v: &[f64]) -> Vec<u64> {
@@ -669,63 +681,6 @@ fn a_run_interrupted_by_sigint_resumes_to_the_uninterrupted_result() {
     ] {
         assert_eq!(sa[key], sb[key], "{key}");
     }
-}
-
-#[test]
-fn a_sweep_interrupted_by_sigint_resumes_to_the_uninterrupted_result() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let spec = dir.path().join("small.toml");
-    std::fs::write(
-        &spec,
-        "scene = \"s3\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 300.0 }\n[[axis]]\nkey = \"params.zeta_avg\"\nvalues = [1.0, 1.5, 2.0, 2.5, 3.0, 3.2]\n[[axis]]\nkey = \"params.B\"\nvalues = [4.0, 6.0]\n",
-    )
-    .expect("write sweep");
-    let full = dir.path().join("full");
-    let o = stresslet(&[
-        "sweep",
-        spec.to_str().expect("utf8"),
-        "--out",
-        full.to_str().expect("utf8"),
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let want = sweep_rows(&full);
-    let part = dir.path().join("part");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stresslet"))
-        .args([
-            "sweep",
-            spec.to_str().expect("utf8"),
-            "--threads",
-            "1",
-            "--out",
-            part.to_str().expect("utf8"),
-        ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("spawn");
-    let csv = part.join("points.csv");
-    let start = std::time::Instant::now();
-    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 4
-        && start.elapsed().as_secs() < 60
-    {
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    sigint(&child);
-    assert_eq!(child.wait().expect("wait").code(), Some(130));
-    let done = sweep_rows(&part).len();
-    assert!(
-        (3..12).contains(&done),
-        "{done} points before the interrupt"
-    );
-    let o = stresslet(&[
-        "sweep",
-        spec.to_str().expect("utf8"),
-        "--resume",
-        "--out",
-        part.to_str().expect("utf8"),
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert_eq!(sweep_rows(&part), want);
 }
 
 #[test]

@@ -76,6 +76,27 @@ pub fn shifted(m: &Mat3, n: usize, a: f64, h: f64) -> Mat3 {
     r
 }
 
+/// Calls `f(m, [v0, v1, v2])` for every mode `m` of a three-field, field-major vector
+/// (`v[f * nk + m]`), in parallel chunks of `chunk` modes. Each mode's values are computed
+/// by `f` alone, so the result does not depend on the thread count.
+pub fn par_modes3<F>(v: &mut [C], nk: usize, chunk: usize, f: F)
+where
+    F: Fn(usize, [&mut C; 3]) + Sync,
+{
+    use rayon::prelude::*;
+    let (o0, rest) = v.split_at_mut(nk);
+    let (o1, o2) = rest.split_at_mut(nk);
+    o0.par_chunks_mut(chunk)
+        .zip(o1.par_chunks_mut(chunk))
+        .zip(o2.par_chunks_mut(chunk))
+        .enumerate()
+        .for_each(|(c, ((a, b), d))| {
+            for ((k, x), (y, z)) in a.iter_mut().enumerate().zip(b.iter_mut().zip(d.iter_mut())) {
+                f(c * chunk + k, [x, y, z]);
+            }
+        });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

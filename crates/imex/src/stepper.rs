@@ -217,22 +217,13 @@ impl<D: Discretization> ImexStepper<D> {
         let lin = self.disc.lin();
         let nk = self.nk;
         if self.nf == 3 && y.len() >= PAR_MIN {
-            let (o0, rest) = out.split_at_mut(nk);
-            let (o1, o2) = rest.split_at_mut(nk);
-            o0.par_chunks_mut(CHUNK)
-                .zip(o1.par_chunks_mut(CHUNK))
-                .zip(o2.par_chunks_mut(CHUNK))
-                .enumerate()
-                .for_each(|(c, ((a, b), d))| {
-                    for k in 0..a.len() {
-                        let m = c * CHUNK + k;
-                        let l = &lin[m];
-                        let (p, q, r) = (y[m], y[nk + m], y[2 * nk + m]);
-                        a[k] = p * l[0][0] + q * l[0][1] + r * l[0][2];
-                        b[k] = p * l[1][0] + q * l[1][1] + r * l[1][2];
-                        d[k] = p * l[2][0] + q * l[2][1] + r * l[2][2];
-                    }
-                });
+            mat::par_modes3(out, nk, CHUNK, |m, [a, b, d]| {
+                let l = &lin[m];
+                let (p, q, r) = (y[m], y[nk + m], y[2 * nk + m]);
+                *a = p * l[0][0] + q * l[0][1] + r * l[0][2];
+                *b = p * l[1][0] + q * l[1][1] + r * l[1][2];
+                *d = p * l[2][0] + q * l[2][1] + r * l[2][2];
+            });
             return;
         }
         for m in 0..nk {
@@ -263,30 +254,18 @@ impl<D: Discretization> ImexStepper<D> {
         let (nk, nf) = (self.nk, self.nf);
         if nf == 3 && v.len() >= PAR_MIN {
             let inv = &self.inv;
-            let (o0, rest) = v.split_at_mut(nk);
-            let (o1, o2) = rest.split_at_mut(nk);
-            o0.par_chunks_mut(CHUNK)
-                .zip(o1.par_chunks_mut(CHUNK))
-                .zip(o2.par_chunks_mut(CHUNK))
-                .enumerate()
-                .for_each(|(c, ((a, b), d))| {
-                    for k in 0..a.len() {
-                        let iv = &inv[c * CHUNK + k];
-                        let (p, q, r) = (a[k], b[k], d[k]);
-                        // the same sums, in the same order, as the serial loop below
-                        let mut t = [ZERO; 3];
-                        for (f, tf) in t.iter_mut().enumerate() {
-                            let mut s = ZERO;
-                            s += p * iv[f][0];
-                            s += q * iv[f][1];
-                            s += r * iv[f][2];
-                            *tf = s;
-                        }
-                        a[k] = t[0];
-                        b[k] = t[1];
-                        d[k] = t[2];
+            mat::par_modes3(v, nk, CHUNK, |m, vals| {
+                let iv = &inv[m];
+                let x = [*vals[0], *vals[1], *vals[2]];
+                // the same sums, in the same order, as the serial loop below
+                for (f, o) in vals.into_iter().enumerate() {
+                    let mut s = ZERO;
+                    for (g, xg) in x.iter().enumerate() {
+                        s += *xg * iv[f][g];
                     }
-                });
+                    *o = s;
+                }
+            });
             return;
         }
         let mut tmp = [ZERO; 3];

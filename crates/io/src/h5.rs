@@ -53,27 +53,34 @@ impl RunWriter {
         scene_toml: &str,
         version: &str,
     ) -> Result<Self, IoError> {
-        Self::create_with(path, x, field_names, diag_names, scene_toml, version, None)
+        Self::create_with(path, x, None, field_names, diag_names, scene_toml, version)
     }
 
+    /// `/x` (and `/y` for a 2D run, whose snapshots are then ny × nx planes).
     fn create_with(
         path: &Path,
         x: &[f64],
+        y: Option<&[f64]>,
         field_names: &[&str],
         diag_names: &[&str],
         scene_toml: &str,
         version: &str,
-        plane: Option<(usize, usize)>,
     ) -> Result<Self, IoError> {
         let e = h5err(path);
         let file = hdf5::File::with_options().create(path).map_err(&e)?;
-        let nx = x.len();
-        file.new_dataset::<f64>()
-            .shape(nx)
-            .create("x")
-            .map_err(&e)?
-            .write(&ArrayView1::from(x))
-            .map_err(&e)?;
+        let plane = y.map(|y| (y.len(), x.len()));
+        // values per snapshot
+        let nx = plane.map_or(x.len(), |(py, px)| py * px);
+        for (name, axis) in [("x", Some(x)), ("y", y)] {
+            if let Some(a) = axis {
+                file.new_dataset::<f64>()
+                    .shape(a.len())
+                    .create(name)
+                    .map_err(&e)?
+                    .write(&ArrayView1::from(a))
+                    .map_err(&e)?;
+            }
+        }
         file.new_dataset::<f64>()
             .shape(0..)
             .chunk(256)
@@ -110,16 +117,15 @@ impl RunWriter {
         write_str_attr(&file, "version", version).map_err(&e)?;
         write_str_attr(&file, "status", "running").map_err(&e)?;
         file.flush().map_err(&e)?;
-        Ok(RunWriter {
-            file: Some(file),
-            path: path.to_path_buf(),
+        Ok(Self::assemble(
+            file,
+            path,
             nx,
-            names: field_names.iter().map(|s| s.to_string()).collect(),
-            diag_names: diag_names.iter().map(|s| s.to_string()).collect(),
-            nt: 0,
-            nd: 0,
-            plane: None,
-        })
+            field_names,
+            diag_names,
+            (0, 0),
+            plane,
+        ))
     }
 
     /// Creates the run file of a 2D run: `/x` (nx), `/y` (ny), fields nt × ny × nx.
@@ -135,35 +141,15 @@ impl RunWriter {
         scene_toml: &str,
         version: &str,
     ) -> Result<Self, IoError> {
-        let e = h5err(path);
-        let (nx, ny) = (x.len(), y.len());
-        let flat: Vec<f64> = (0..nx * ny).map(|i| x[i % nx]).collect();
-        let mut w = Self::create_with(
+        Self::create_with(
             path,
-            &flat,
+            x,
+            Some(y),
             field_names,
             diag_names,
             scene_toml,
             version,
-            Some((ny, nx)),
-        )?;
-        let f = w.f()?;
-        f.unlink("x").map_err(&e)?;
-        f.new_dataset::<f64>()
-            .shape(nx)
-            .create("x")
-            .map_err(&e)?
-            .write(&ArrayView1::from(x))
-            .map_err(&e)?;
-        f.new_dataset::<f64>()
-            .shape(ny)
-            .create("y")
-            .map_err(&e)?
-            .write(&ArrayView1::from(y))
-            .map_err(&e)?;
-        f.flush().map_err(&e)?;
-        w.plane = Some((ny, nx));
-        Ok(w)
+        )
     }
 
     /// Reopens the run file of an interrupted run to continue it: the snapshots and diagnostic
@@ -229,16 +215,37 @@ impl RunWriter {
         }
         write_str_attr(&file, "status", "running").map_err(&e)?;
         file.flush().map_err(&e)?;
-        Ok(RunWriter {
+        Ok(Self::assemble(
+            file,
+            path,
+            nx,
+            field_names,
+            diag_names,
+            (nt, nd),
+            plane,
+        ))
+    }
+
+    /// The writer over an open file with `counts = (snapshots, diagnostic rows)` written.
+    fn assemble(
+        file: hdf5::File,
+        path: &Path,
+        nx: usize,
+        field_names: &[&str],
+        diag_names: &[&str],
+        counts: (usize, usize),
+        plane: Option<(usize, usize)>,
+    ) -> Self {
+        RunWriter {
             file: Some(file),
             path: path.to_path_buf(),
             nx,
             names: field_names.iter().map(|s| s.to_string()).collect(),
             diag_names: diag_names.iter().map(|s| s.to_string()).collect(),
-            nt,
-            nd,
+            nt: counts.0,
+            nd: counts.1,
             plane,
-        })
+        }
     }
 
     fn f(&self) -> Result<&hdf5::File, IoError> {

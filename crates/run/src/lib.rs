@@ -456,6 +456,11 @@ pub const CHECKPOINT: &str = "checkpoint.h5";
 /// # Errors
 /// [`RunError::Resume`] if there is no readable checkpoint.
 pub fn stored_scene(dir: &Path) -> Result<Scene, RunError> {
+    load_checkpoint(dir).map(|(_, scene)| scene)
+}
+
+/// The checkpoint in a run directory and the scene stored in it.
+fn load_checkpoint(dir: &Path) -> Result<(stresslet_io::Checkpoint, Scene), RunError> {
     let ck_path = dir.join(CHECKPOINT);
     let bad = |m: String| RunError::Resume(m);
     if !ck_path.exists() {
@@ -465,8 +470,9 @@ pub fn stored_scene(dir: &Path) -> Result<Scene, RunError> {
         )));
     }
     let ck = stresslet_io::read_checkpoint(&ck_path).map_err(|e| bad(e.to_string()))?;
-    stresslet_scene::parse(&ck.scene, &ck_path.display().to_string(), "resumed", &[])
-        .map_err(|e| bad(format!("{}: stored scene: {e}", ck_path.display())))
+    let scene = stresslet_scene::parse(&ck.scene, &ck_path.display().to_string(), "resumed", &[])
+        .map_err(|e| bad(format!("{}: stored scene: {e}", ck_path.display())))?;
+    Ok((ck, scene))
 }
 
 /// Continues the interrupted (or checkpointed) run in `opts.out_dir` from its `checkpoint.h5`:
@@ -493,8 +499,7 @@ pub fn resume_to(opts: RunOptions, t_end: Option<f64>) -> Result<Summary, RunErr
     if !dir.is_dir() {
         return Err(bad(format!("{}: not a run directory", dir.display())));
     }
-    let scene = stored_scene(&dir)?;
-    let ck = stresslet_io::read_checkpoint(&ck_path).map_err(|e| bad(e.to_string()))?;
+    let (ck, scene) = load_checkpoint(&dir)?;
     if ck.version != VERSION {
         return Err(bad(format!(
             "{}: written by stresslet {}, this is {VERSION}",

@@ -317,27 +317,17 @@ impl Discretization for Pseudospectral2d {
         }
         // N = F − L y, per mode (in parallel chunks: each entry's arithmetic is fixed)
         let lin = &self.lin;
-        let (o0, rest) = out.split_at_mut(nk);
-        let (o1, o2) = rest.split_at_mut(nk);
-        o0.par_chunks_mut(MODE_CHUNK)
-            .zip(o1.par_chunks_mut(MODE_CHUNK))
-            .zip(o2.par_chunks_mut(MODE_CHUNK))
-            .enumerate()
-            .for_each(|(c, ((a, b), d))| {
-                for k in 0..a.len() {
-                    let m = c * MODE_CHUNK + k;
-                    let l = &lin[m];
-                    let yv = [y[m], y[nk + m], y[2 * nk + m]];
-                    let outs: [&mut C; 3] = [&mut a[k], &mut b[k], &mut d[k]];
-                    for (f, o) in outs.into_iter().enumerate() {
-                        let mut ly = ZERO;
-                        for (gi, yg) in yv.iter().enumerate() {
-                            ly += *yg * l[f][gi];
-                        }
-                        *o -= ly;
-                    }
+        stresslet_imex::mat::par_modes3(out, nk, MODE_CHUNK, |m, outs| {
+            let l = &lin[m];
+            let yv = [y[m], y[nk + m], y[2 * nk + m]];
+            for (f, o) in outs.into_iter().enumerate() {
+                let mut ly = ZERO;
+                for (gi, yg) in yv.iter().enumerate() {
+                    ly += *yg * l[f][gi];
                 }
-            });
+                *o -= ly;
+            }
+        });
         self.g = g;
         self.s = s;
         self.tmp = tmp;
