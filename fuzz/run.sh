@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Runs both fuzz targets for a bounded time each (default 60 s): the scene parser/validator
-# seeded with the bundled scenes, and the untrusted-file readers (snapshot, checkpoint) seeded
-# with a tiny run file and checkpoint written by the CLI. Needs a nightly toolchain and
+# Runs the fuzz targets for a bounded time each (default 60 s): the scene parser/validator
+# seeded with the bundled scenes, `--set` overrides on bundled scenes, sweep files seeded with
+# configs/sweeps, and the untrusted-file readers (snapshot, checkpoint) seeded with a tiny run
+# file and checkpoint written by the CLI. Needs a nightly toolchain and
 # cargo-fuzz (installed here if missing). Prints the executions of each target.
 #
 # ASAN returns NULL for impossible allocations instead of aborting: libhdf5 asks malloc for
@@ -14,7 +15,12 @@ root="$here/.."
 cd "$root"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-mkdir -p "$work/scene" "$work/snapshot" "$work/seeds"
+mkdir -p "$work/scene" "$work/snapshot" "$work/seeds" "$work/overrides" "$work/sweep" \
+  "$work/override-seeds"
+# override seeds: one --set per line, as users write them
+printf 'params.B=8\ndomain.n=64\ninitial.kind=modes\n' > "$work/override-seeds/a"
+printf 'domain.nx=32\ninitial.modes=[{field="phi",n=[3,1],amp=1e-3}]\n' > "$work/override-seeds/b"
+printf 'time.dt_min=1e-3\ntime.dt_max=1e-4\noutput.every=1e-9\nname=../x\n' > "$work/override-seeds/c"
 cargo run --release -q -p stresslet-cli -- run s1 --set domain.n=16 --set time.t_end=0.01 \
   --set output.every=0.01 --set output.checkpoint_every=0.01 --out "$work/tiny" >/dev/null
 cp "$work/tiny/run.h5" "$work/tiny/checkpoint.h5" "$work/seeds/"
@@ -34,3 +40,5 @@ run() {
 }
 run scene "$work/scene" "$root/configs/scenes"
 run snapshot "$work/snapshot" "$work/seeds"
+run overrides "$work/overrides" "$work/override-seeds"
+run sweep "$work/sweep" "$root/configs/sweeps"

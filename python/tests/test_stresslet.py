@@ -22,6 +22,8 @@ def _h5(path):
     out = {}
     with h5py.File(path, "r") as f:
         f.visititems(lambda name, obj: out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None)
+        # every run has its own identity (a resume checks it): the one dataset that differs
+        assert out.pop("run_id").size == 16
         attrs = {k: f.attrs[k] for k in f.attrs}
         final_t = f["final"].attrs["t"]
     return out, attrs, final_t

@@ -185,6 +185,16 @@ fn classified<E: Classified>(e: E) -> anyhow::Error {
     }
 }
 
+/// A run's error: the user's input (a bad or busy output directory: exit 2), or a failure
+/// while running (a write that failed: exit 1, the run file then says `failed`).
+fn run_failed(e: stresslet_run::RunError) -> anyhow::Error {
+    if e.is_input_error() {
+        input(e)
+    } else {
+        anyhow::Error::new(e).context("run failed")
+    }
+}
+
 /// A flag that SIGINT/SIGTERM set: the work in hand finishes, files are closed, exit 130.
 fn interrupt_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
@@ -313,7 +323,7 @@ fn run(
         bar.set_message(format!("{t:.4}/{t_end}"));
     };
     opts.progress = Some(&mut progress);
-    let summary = prepared.execute(opts).context("run failed")?;
+    let summary = prepared.execute(opts).map_err(run_failed)?;
     bar.finish_and_clear();
     report_run(&out, &summary, t_end, &fields, plot, frames)
 }
@@ -344,7 +354,7 @@ fn run_resume(
         bar.set_message(format!("{t:.4}/{t_end}"));
     };
     opts.progress = Some(&mut progress);
-    let summary = stresslet_run::resume_to(opts, t_end).map_err(classified)?;
+    let summary = stresslet_run::resume_to(opts, t_end).map_err(run_failed)?;
     bar.finish_and_clear();
     let scene = stresslet_run::stored_scene(dir).map_err(input)?;
     let fields: Vec<&'static str> = scene.model.field_names().to_vec();
@@ -497,9 +507,23 @@ fn convergence_cmd(
             )));
         }
     }
+    if !(t_end.is_finite() && t_end > 0.0) {
+        return Err(input(format!("--t-end {t_end}: must be finite and > 0")));
+    }
     let methods: Vec<&str> = methods.iter().map(String::as_str).collect();
     let out =
         out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-convergence", scene.name)));
+    // the output directory is made before the (long) computation, so a bad path fails at once
+    utf8_path(&out, "--out")?;
+    if out.exists() && !out.is_dir() {
+        return Err(input(format!(
+            "--out {}: exists and is not a directory",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(&out).map_err(|e| input(format!("--out {}: {e}", out.display())))?;
+    let _lock = stresslet_io::DirLock::acquire(&out)
+        .map_err(|e| input(format!("--out {}: {e}", out.display())))?;
     let bar = progress_bar(1, "{pos}/{len}");
     let mut progress = |i: usize, n: usize| {
         bar.set_length(n as u64);
@@ -617,6 +641,8 @@ fn linear_cmd(
 ) -> anyhow::Result<ExitCode> {
     let scene = stresslet_scene::load(scene, set).map_err(input)?;
     let model = scene.build_model().map_err(input)?;
+    // sizes refused before anything is allocated
+    stresslet_run::check_linear(&scene, if q_max.is_some() { nq } else { 0 }).map_err(input)?;
     let modes = linear::box_modes(scene.l, scene.n / 2);
     let report = linear::analyse(&*model, &modes);
     let (q, lam) = match q_max {

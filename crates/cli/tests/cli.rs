@@ -547,7 +547,7 @@ fn long_run(out: &Path) -> std::process::Child {
             "--set",
             "time.t_end=100000",
             "--set",
-            "output.every=0.01",
+            "output.every=0.1",
             "--out",
             out.to_str().expect("utf8"),
         ])
@@ -753,7 +753,8 @@ fn hostile_resumes_and_scene_files_are_clear_errors_with_exit_2() {
             .iter()
             .map(|f| std::fs::read(d.join(f)).ok())
             .collect();
-        let o = stresslet(&["run", "--resume", d.to_str().expect("utf8")]);
+        // (the run completed: --t-end asks to extend it, so the files are what is refused)
+        let o = stresslet(&["run", "--resume", d.to_str().expect("utf8"), "--t-end", "1"]);
         assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
         assert!(
             stderr(&o).contains("cannot resume"),

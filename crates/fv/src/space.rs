@@ -98,7 +98,7 @@ pub enum FvError {
         want: usize,
     },
     /// A value of the initial state is not finite.
-    #[error("initial field `{field}` is not finite at x = {x}")]
+    #[error("initial field `{field}` is not finite at x = {x:.6e}")]
     InitialNonFinite {
         /// field name
         field: &'static str,
@@ -106,7 +106,7 @@ pub enum FvError {
         x: f64,
     },
     /// A species of the initial state is negative.
-    #[error("initial species {species} is negative ({value}) at x = {x}")]
+    #[error("initial species {species} is negative ({value:e}) at x = {x:.6e}")]
     InitialNegative {
         /// species index (1-based)
         species: usize,

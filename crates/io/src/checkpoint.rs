@@ -5,6 +5,7 @@
 //! | path | meaning |
 //! |---|---|
 //! | `/format`, `/version`, `/scene`, `/notes` | UTF-8 bytes (u8 datasets): `stresslet-checkpoint`, the engine version, the scene TOML, JSON notes |
+//! | `/run_id`, `/end` | UTF-8 bytes: the run's identity (as stamped into its `run.h5`), and how it ended (JSON; empty while it can go on) |
 //! | `/stepper` | dataset `kind` (bytes); one f64 attribute per scalar, one f64 dataset per array |
 //! | `/driver` | one attribute per scalar (output counter, snapshots and rows written, …) |
 //! | `/observers/<i>` | the bytes observer `i` saved (absent: it saved nothing) |
@@ -41,6 +42,12 @@ pub struct Checkpoint {
     pub driver: Vec<(String, f64)>,
     /// Observer memories, by observer index.
     pub observers: Vec<Option<Vec<u8>>>,
+    /// The identity of the run (also stamped into its `run.h5` as `/run_id`); empty in
+    /// checkpoints older than the stamp.
+    pub run_id: String,
+    /// How the run ended, as JSON (`{"status": …, "reason": …}`), or empty while it can go on:
+    /// a resume continues only a run that has not ended (or extends a completed one).
+    pub end: String,
 }
 
 impl Checkpoint {
@@ -67,7 +74,7 @@ fn os(path: &Path) -> impl Fn(std::io::Error) -> IoError + '_ {
     }
 }
 
-fn write_bytes(g: &hdf5::Group, name: &str, text: &str) -> hdf5::Result<()> {
+pub(crate) fn write_bytes(g: &hdf5::Group, name: &str, text: &str) -> hdf5::Result<()> {
     let ds = g.new_dataset::<u8>().shape(text.len()).create(name)?;
     if !text.is_empty() {
         ds.write(&ArrayView1::from(text.as_bytes()))?;
@@ -85,7 +92,7 @@ fn read_bytes(g: &hdf5::Group, name: &str, len: u64) -> Option<Vec<u8>> {
     }
 }
 
-fn read_text(g: &hdf5::Group, name: &str, len: u64) -> Option<String> {
+pub(crate) fn read_text(g: &hdf5::Group, name: &str, len: u64) -> Option<String> {
     String::from_utf8(read_bytes(g, name, len)?).ok()
 }
 
@@ -123,13 +130,31 @@ fn read_scalars(g: &hdf5::Group) -> hdf5::Result<Vec<(String, f64)>> {
 pub fn write_checkpoint(path: &Path, ck: &Checkpoint) -> Result<(), IoError> {
     let mut tmp = PathBuf::from(path);
     tmp.set_extension("h5.tmp");
+    if let Err(err) = write_checkpoint_to(&tmp, ck) {
+        // nothing half-written stays behind; the previous checkpoint is untouched
+        let _ = std::fs::remove_file(&tmp);
+        return Err(err);
+    }
+    std::fs::rename(&tmp, path).map_err(os(path))?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        // make the rename itself durable
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
+    }
+    Ok(())
+}
+
+fn write_checkpoint_to(tmp: &Path, ck: &Checkpoint) -> Result<(), IoError> {
     {
-        let e = h5err(&tmp);
-        let file = hdf5::File::create(&tmp).map_err(&e)?;
+        let e = h5err(tmp);
+        let file = hdf5::File::create(tmp).map_err(&e)?;
         write_bytes(&file, "format", CHECKPOINT_FORMAT).map_err(&e)?;
         write_bytes(&file, "version", &ck.version).map_err(&e)?;
         write_bytes(&file, "scene", &ck.scene).map_err(&e)?;
         write_bytes(&file, "notes", &ck.notes).map_err(&e)?;
+        write_bytes(&file, "run_id", &ck.run_id).map_err(&e)?;
+        write_bytes(&file, "end", &ck.end).map_err(&e)?;
         let st = file.create_group("stepper").map_err(&e)?;
         write_bytes(&st, "kind", &ck.stepper_kind).map_err(&e)?;
         write_scalars(&st, &ck.stepper_scalars).map_err(&e)?;
@@ -164,17 +189,9 @@ pub fn write_checkpoint(path: &Path, ck: &Checkpoint) -> Result<(), IoError> {
         }
         file.flush().map_err(&e)?;
     }
-    std::fs::File::open(&tmp)
+    std::fs::File::open(tmp)
         .and_then(|f| f.sync_all())
-        .map_err(os(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(os(path))?;
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        // make the rename itself durable
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-    }
-    Ok(())
+        .map_err(os(tmp))
 }
 
 /// Reads a checkpoint written by [`write_checkpoint`].
@@ -188,6 +205,7 @@ pub fn read_checkpoint(path: &Path) -> Result<Checkpoint, IoError> {
         path: path.display().to_string(),
         message,
     };
+    crate::files::regular_file(path)?;
     let file = hdf5::File::open(path).map_err(&e)?;
     let len = file_len(path);
     if read_text(&file, "format", len).as_deref() != Some(CHECKPOINT_FORMAT) {
@@ -254,5 +272,7 @@ pub fn read_checkpoint(path: &Path) -> Result<Checkpoint, IoError> {
         stepper_arrays,
         driver: read_scalars(&group("driver")?).map_err(&e)?,
         observers,
+        run_id: read_text(&file, "run_id", len).unwrap_or_default(),
+        end: read_text(&file, "end", len).unwrap_or_default(),
     })
 }

@@ -18,12 +18,15 @@ pub struct RunWriter {
     nd: usize,
     /// (ny, nx) of a 2D run: snapshots are written as ny × nx planes
     plane: Option<(usize, usize)>,
+    /// bytes kept free on the disk for the final state, checkpoint and summary: an append
+    /// that would eat into them is refused (see [`RunWriter::set_reserve`])
+    reserve: u64,
 }
 
 pub(crate) fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> IoError + '_ {
-    move |source| IoError::Hdf5 {
+    move |error| IoError::Hdf5 {
         path: path.display().to_string(),
-        source,
+        error,
     }
 }
 
@@ -38,6 +41,16 @@ pub(crate) fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> h
             .create(name)?
             .write_scalar(&v),
     }
+}
+
+/// Run files are written with no raw-data chunk cache: every snapshot goes to the file inside
+/// the call that writes it, so a failed write (a full disk) is reported by that call. With
+/// libhdf5's default 1 MiB cache the chunks were written later, and a failure there left rows
+/// of zeros behind calls that had succeeded.
+fn write_options() -> hdf5::FileBuilder {
+    let mut b = hdf5::File::with_options();
+    b.with_fapl(|p| p.chunk_cache(0, 0, 1.0));
+    b
 }
 
 impl RunWriter {
@@ -56,6 +69,37 @@ impl RunWriter {
         Self::create_with(path, x, None, field_names, diag_names, scene_toml, version)
     }
 
+    /// Stamps the file with the identity of the run that writes it (`/run_id`, bytes): a resume
+    /// checks it against the checkpoint's, so another run's file is never continued.
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] on write failure.
+    pub fn set_run_id(&mut self, run_id: &str) -> Result<(), IoError> {
+        let e = h5err(&self.path);
+        let f = self.f()?;
+        if f.dataset("run_id").is_err() {
+            crate::checkpoint::write_bytes(f, "run_id", run_id).map_err(&e)?;
+        }
+        f.flush().map_err(&e)
+    }
+
+    /// Keeps `bytes` free on the disk: appends that would leave less fail with
+    /// [`IoError::DiskFull`] before writing anything, so the last good state, a checkpoint and
+    /// the summary still fit.
+    pub fn set_reserve(&mut self, bytes: u64) {
+        self.reserve = bytes;
+    }
+
+    fn ensure_space(&self, bytes: u64) -> Result<(), IoError> {
+        let dir = self
+            .path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        // libhdf5 adds chunk-index and heap metadata to each append
+        crate::files::ensure_space(dir, bytes.saturating_add(16 * 1024), self.reserve)
+    }
+
     /// `/x` (and `/y` for a 2D run, whose snapshots are then ny × nx planes).
     fn create_with(
         path: &Path,
@@ -67,7 +111,7 @@ impl RunWriter {
         version: &str,
     ) -> Result<Self, IoError> {
         let e = h5err(path);
-        let file = hdf5::File::with_options().create(path).map_err(&e)?;
+        let file = write_options().create(path).map_err(&e)?;
         let plane = y.map(|y| (y.len(), x.len()));
         // values per snapshot
         let nx = plane.map_or(x.len(), |(py, px)| py * px);
@@ -164,17 +208,31 @@ impl RunWriter {
         diag_names: &[&str],
         nt: usize,
         nd: usize,
+        run_id: &str,
     ) -> Result<Self, IoError> {
         let e = h5err(path);
         let fmt = |message: String| IoError::Format {
             path: path.display().to_string(),
             message,
         };
-        let file = hdf5::File::open_rw(path).map_err(&e)?;
+        crate::files::regular_file(path)?;
+        let file = write_options().open_rw(path).map_err(&e)?;
         let nx = file
             .dataset("x")
             .map_err(|_| fmt("not a stresslet run file: no /x dataset".into()))?
             .size();
+        let stamped = crate::checkpoint::read_text(&file, "run_id", file_len(path));
+        if stamped.as_deref().unwrap_or_default() != run_id {
+            return Err(fmt(format!(
+                "belongs to run {}, the checkpoint to run {}: not the run of this checkpoint",
+                stamped.as_deref().unwrap_or("(unstamped)"),
+                if run_id.is_empty() {
+                    "(unstamped)"
+                } else {
+                    run_id
+                }
+            )));
+        }
         let short = |what: &str, have: usize, want: usize| {
             fmt(format!(
                 "{what} has {have} entries, the checkpoint needs {want}: not the run of this checkpoint"
@@ -245,6 +303,7 @@ impl RunWriter {
             nt: counts.0,
             nd: counts.1,
             plane,
+            reserve: 0,
         }
     }
 
@@ -271,10 +330,11 @@ impl RunWriter {
     /// [`IoError::Hdf5`] on write failure.
     pub fn append_snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), IoError> {
         let e = h5err(&self.path);
+        let bytes = 8 * (1 + self.nx * self.names.len()) as u64;
+        self.ensure_space(bytes)?;
         let n = self.nt;
-        let tds = self.f()?.dataset("t").map_err(&e)?;
-        tds.resize(n + 1).map_err(&e)?;
-        tds.write_slice(&[t], s![n..n + 1]).map_err(&e)?;
+        // the fields first, then the time: a reader that trusts /t never sees a time whose
+        // fields were not written
         for (name, f) in self.names.iter().zip(fields) {
             let ds = self.f()?.dataset(&format!("fields/{name}")).map_err(&e)?;
             if let Some((py, px)) = self.plane {
@@ -295,6 +355,9 @@ impl RunWriter {
             })?;
             ds.write_slice(view, s![n..n + 1, ..]).map_err(&e)?;
         }
+        let tds = self.f()?.dataset("t").map_err(&e)?;
+        tds.resize(n + 1).map_err(&e)?;
+        tds.write_slice(&[t], s![n..n + 1]).map_err(&e)?;
         self.nt += 1;
         self.f()?.flush().map_err(&e)
     }
@@ -309,6 +372,7 @@ impl RunWriter {
         if add == 0 {
             return Ok(());
         }
+        self.ensure_space(8 * (add * columns.len()) as u64)?;
         let n = self.nd;
         for (name, col) in self.diag_names.iter().zip(columns) {
             let ds = self
@@ -328,7 +392,7 @@ impl RunWriter {
             if let Some(f) = self.file.take() {
                 f.close().map_err(&e)?;
             }
-            self.file = Some(hdf5::File::open_rw(&self.path).map_err(&e)?);
+            self.file = Some(write_options().open_rw(&self.path).map_err(&e)?);
         }
         Ok(())
     }
@@ -387,6 +451,7 @@ pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot
         path: path.display().to_string(),
         message,
     };
+    crate::files::regular_file(path)?;
     let file = hdf5::File::open(path).map_err(&e)?;
     let len = file_len(path);
     let checked = |name: &str, missing: String| -> Result<hdf5::Dataset, IoError> {
@@ -510,6 +575,7 @@ pub fn read_run(path: &Path) -> Result<RunData, IoError> {
         path: path.display().to_string(),
         message,
     };
+    crate::files::regular_file(path)?;
     let file = hdf5::File::open(path).map_err(&e)?;
     let read1 = |name: &str| -> Result<Vec<f64>, IoError> {
         file.dataset(name)
@@ -583,9 +649,31 @@ pub fn write_tables(
     matrices: &[(&str, &[Vec<f64>])],
 ) -> Result<(), IoError> {
     let tmp = path.with_extension("h5.tmp");
-    let e = h5err(&tmp);
+    let written =
+        write_tables_to(&tmp, path, attrs, text_attrs, vectors, matrices).and_then(|()| {
+            std::fs::rename(&tmp, path).map_err(|source| IoError::Os {
+                path: path.display().to_string(),
+                source,
+            })
+        });
+    if written.is_err() {
+        // nothing half-written stays behind
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
+}
+
+fn write_tables_to(
+    tmp: &Path,
+    path: &Path,
+    attrs: &[(&str, f64)],
+    text_attrs: &[(&str, &str)],
+    vectors: &[(&str, &[f64])],
+    matrices: &[(&str, &[Vec<f64>])],
+) -> Result<(), IoError> {
+    let e = h5err(tmp);
     {
-        let file = hdf5::File::create(&tmp).map_err(&e)?;
+        let file = hdf5::File::create(tmp).map_err(&e)?;
         for (name, v) in attrs {
             file.new_attr::<f64>()
                 .shape(())
@@ -643,8 +731,5 @@ pub fn write_tables(
         }
         file.flush().map_err(&e)?;
     }
-    std::fs::rename(&tmp, path).map_err(|source| IoError::Os {
-        path: path.display().to_string(),
-        source,
-    })
+    Ok(())
 }

@@ -10,17 +10,22 @@
 //! | `/fields/<name>` | nt × nx | snapshots (`eps`, `rho`, `phi` for the mixture) |
 //! | `/diagnostics/<name>` | nd | per accepted step: `t`, `dt`, `phi_max`, `phi_min`, `eps_min`, `mass_rho`, `mass_phi`, … |
 //! | `/final/<name>` | nx | the last good state (attribute `t`), also after an early stop |
-//! | attributes on `/` | | `scene` (TOML after overrides), `version`, `status` |
+//! | `/run_id` | bytes | the run's identity (its checkpoint carries the same; a resume checks it) |
+//! | attributes on `/` | | `scene` (TOML after overrides), `version`, `status` (`running`, `completed`, `blowup`, `diverged`, `ill_posed`, `interrupted`, `failed`) |
 //!
 //! Every append is followed by an HDF5 flush, so a run that stops early (or is killed) leaves
-//! a file h5py can read up to its last complete snapshot.
+//! a file h5py can read up to its last complete snapshot. Appends are written with no raw-data
+//! chunk cache and refused before writing when the disk is nearly full ([`files`]), so a full
+//! disk fails the call that would not fit instead of leaving rows of zeros behind.
 
 mod checkpoint;
+pub mod files;
 mod h5;
 pub mod plot;
 mod summary;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, CHECKPOINT_FORMAT};
+pub use files::{DirLock, LOCK_FILE};
 pub use h5::{read_run, read_snapshot, write_tables, RunData, RunWriter, Snapshot};
 pub use summary::{write_json_atomic, Summary};
 
@@ -28,13 +33,31 @@ pub use summary::{write_json_atomic, Summary};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum IoError {
-    /// HDF5 library error, with the file it concerns.
-    #[error("{path}: HDF5 error: {source}")]
+    /// HDF5 library error, with the file it concerns (shown without libhdf5's stack dump).
+    #[error("{path}: HDF5 error: {}", hdf5_message(error))]
     Hdf5 {
         /// file
         path: String,
         /// library error
-        source: hdf5::Error,
+        error: hdf5::Error,
+    },
+    /// Another process holds the directory's lock.
+    #[error("{path}: another stresslet process is writing here ({holder}); wait for it to finish or choose another directory")]
+    Locked {
+        /// directory
+        path: String,
+        /// what the lock file says (`pid N`)
+        holder: String,
+    },
+    /// The file system is (nearly) full: the write was not attempted.
+    #[error("{path}: disk full: {} free, {} needed", files::human_bytes(*free), files::human_bytes(*need))]
+    DiskFull {
+        /// directory
+        path: String,
+        /// bytes free
+        free: u64,
+        /// bytes needed (the write and a reserve for the final state)
+        need: u64,
     },
     /// A file that is readable but not a stresslet run file (or lacks what is asked for).
     #[error("{path}: {message}")]
@@ -60,4 +83,46 @@ pub enum IoError {
         /// message
         message: String,
     },
+}
+
+/// libhdf5's message without its stack dump: the description, and the operating system's
+/// reason where the library reports one (`error message = '…'`), never buffer addresses.
+pub fn hdf5_message(e: &hdf5::Error) -> String {
+    let raw = e.to_string();
+    let os = raw
+        .split("error message = '")
+        .nth(1)
+        .and_then(|r| r.split('\'').next())
+        .map(str::to_string);
+    // the description before libhdf5's `time = …, filename = …, buf = 0x…` details
+    let head = raw.split(": time = ").next().unwrap_or(&raw);
+    let head = head.lines().next().unwrap_or(head).trim();
+    // drop leading `H5Xfoo(): ` function names
+    let mut text = head;
+    while let Some((f, rest)) = text.split_once("(): ") {
+        if f.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            text = rest;
+        } else {
+            break;
+        }
+    }
+    match os {
+        Some(os) if !text.contains(&os) => format!("{text}: {os}"),
+        _ => text.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn hdf5_messages_keep_the_description_and_the_os_reason_only() {
+        let raw = "H5Dwrite(): can't synchronously write data: file write failed: time = Tue Dec 15 13:47:06 2026\n, filename = '/tmp/fd/r/run.h5', file descriptor = 3, errno = 28, error message = 'No space left on device', buf = 0x564c8cc6a888, total write size = 960, bytes this sub-write = 960, offset = 2097152";
+        let m = super::hdf5_message(&hdf5::Error::from(raw));
+        assert_eq!(
+            m,
+            "can't synchronously write data: file write failed: No space left on device"
+        );
+        let plain = super::hdf5_message(&hdf5::Error::from("unable to open file"));
+        assert_eq!(plain, "unable to open file");
+    }
 }

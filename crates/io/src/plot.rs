@@ -549,7 +549,8 @@ pub fn phase_diagram(
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(|e| perr(path, e))?;
-    let find = |s: &[f64], v: f64| s.iter().position(|&a| a == v);
+    // sorted and deduplicated: a binary search (a linear scan made long axes quadratic)
+    let find = |s: &[f64], v: f64| s.binary_search_by(|a| a.total_cmp(&v)).ok();
     ch.draw_series(cells.iter().filter_map(|(x, y, c)| {
         let (i, j) = (find(&sx, *x)?, find(&sy, *y)?);
         Some(Rectangle::new(

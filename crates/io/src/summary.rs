@@ -57,6 +57,10 @@ pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), IoE
     };
     let text = serde_json::to_string_pretty(value).map_err(|e| os(std::io::Error::other(e)))?;
     let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, text + "\n").map_err(os)?;
-    std::fs::rename(&tmp, path).map_err(os)
+    if let Err(e) = std::fs::write(&tmp, text + "\n").and_then(|()| std::fs::rename(&tmp, path)) {
+        // nothing half-written stays behind
+        let _ = std::fs::remove_file(&tmp);
+        return Err(os(e));
+    }
+    Ok(())
 }

@@ -29,7 +29,7 @@ pub struct StepStats {
 #[non_exhaustive]
 pub enum StepError {
     /// A field turned non-finite.
-    #[error("field `{field}` turned non-finite at t = {t}, x = {x}")]
+    #[error("field `{field}` turned non-finite at t = {t:.6e}, x = {x:.6e}")]
     NonFinite {
         /// time of the failed attempt
         t: f64,
@@ -40,7 +40,7 @@ pub enum StepError {
     },
     /// The adaptive step size fell below its floor: the solution is no longer resolved in time
     /// (typically a finite-time singularity).
-    #[error("step size fell to {dt:.3e} at t = {t} (the solution is not resolved in time)")]
+    #[error("step size fell to {dt:.3e} at t = {t:.6e} (the solution is not resolved in time)")]
     StepSizeTooSmall {
         /// current time
         t: f64,

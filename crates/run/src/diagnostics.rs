@@ -83,9 +83,17 @@ impl Diagnostics {
         }
     }
 
-    /// Takes the pending rows (column-major).
-    pub fn drain(&mut self) -> Vec<Vec<f64>> {
-        self.rows.iter_mut().map(std::mem::take).collect()
+    /// Writes the pending rows (column-major) into `sink` and forgets them, only once the sink
+    /// took them: after a failed write (a full disk) they are still pending.
+    ///
+    /// # Errors
+    /// The sink's error.
+    pub fn write_into(&mut self, sink: &mut dyn crate::Sink) -> Result<(), crate::RunError> {
+        sink.diagnostics(&self.rows)?;
+        for r in self.rows.iter_mut() {
+            r.clear();
+        }
+        Ok(())
     }
 
     /// The first time a physical rate goes negative, a warning to put in the summary.

@@ -112,6 +112,22 @@ pub struct Driver<'a> {
     started: bool,
     wall_before: f64,
     clock: Instant,
+    run_id: String,
+    /// the last step's output is owed (a write failed): `Some(true)` when it was a regular one
+    pending: Option<bool>,
+}
+
+/// A fresh identity for a run: 64 random bits (the standard library's per-process random hash
+/// keys over the clock and the process id), as 16 hex digits.
+fn new_run_id() -> String {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    h.write_u128(now);
+    h.write_u32(std::process::id());
+    format!("{:016x}", h.finish())
 }
 
 impl<'a> Driver<'a> {
@@ -157,7 +173,15 @@ impl<'a> Driver<'a> {
             started: false,
             wall_before: 0.0,
             clock: Instant::now(),
+            run_id: new_run_id(),
+            pending: None,
         }
+    }
+
+    /// The run's identity, stamped into its run file and checkpoint (a resume continues only
+    /// the run file of its own run).
+    pub fn run_id(&self) -> &str {
+        &self.run_id
     }
 
     /// The stepper.
@@ -231,6 +255,7 @@ impl<'a> Driver<'a> {
     /// [`RunError::Io`] from the sink.
     pub fn step(&mut self, sink: &mut dyn Sink) -> Result<bool, RunError> {
         self.start(sink)?;
+        self.flush_pending(sink)?;
         if self.end.is_some() {
             return Ok(false);
         }
@@ -292,32 +317,30 @@ impl<'a> Driver<'a> {
                         stop = Some((status, reason));
                     }
                 }
-                if rep.t >= target || write_anyway || stop.is_some() {
-                    sink.snapshot(rep.t, fields)?;
-                    sink.diagnostics(&self.diag.drain())?;
-                    if rep.t >= regular {
-                        self.k_out += 1;
-                    }
-                } else if self.diag.pending() >= 512 {
-                    sink.diagnostics(&self.diag.drain())?;
-                }
+                let output = rep.t >= target || write_anyway || stop.is_some();
+                let t_now = st.t();
+                // how the run ends is decided before anything is written, so a failed write
+                // (a full disk) leaves a state the checkpoint holds completely
                 if let Some((status, reason)) = stop {
                     self.end = Some(End {
                         status,
                         reason: Some(reason),
                         diverged_at: None,
                     });
-                    return Ok(false);
-                }
-                if st.t() >= self.t_end {
+                } else if t_now >= self.t_end {
                     self.end = Some(End {
                         status: "completed".into(),
                         reason: None,
                         diverged_at: None,
                     });
-                    return Ok(false);
                 }
-                Ok(true)
+                if output {
+                    self.pending = Some(rep.t >= regular);
+                    self.flush_pending(sink)?;
+                } else if self.diag.pending() >= 512 {
+                    self.diag.write_into(sink)?;
+                }
+                Ok(self.end.is_none())
             }
             Err(e) => {
                 let claimed = self.observers.iter_mut().find_map(|o| o.on_failure(&e));
@@ -358,6 +381,16 @@ impl<'a> Driver<'a> {
         self.start(sink)?;
         let stop = t_stop.min(self.t_end);
         loop {
+            self.flush_pending(sink)?;
+            if self.end.is_none() && self.stepper.t() >= self.t_end {
+                // at the end time: the run is complete (a resumed run that had reached it
+                // must not report `Reached` forever)
+                self.end = Some(End {
+                    status: "completed".into(),
+                    reason: None,
+                    diverged_at: None,
+                });
+            }
             if self.end.is_some() {
                 return Ok(Pause::Ended);
             }
@@ -372,12 +405,36 @@ impl<'a> Driver<'a> {
         }
     }
 
+    /// Writes the output owed by the last step (its snapshot and diagnostic rows), which a
+    /// failed write left unwritten; nothing when none is owed.
+    ///
+    /// # Errors
+    /// [`RunError::Io`] from the sink (the output stays owed).
+    fn flush_pending(&mut self, sink: &mut dyn Sink) -> Result<(), RunError> {
+        if let Some(regular) = self.pending {
+            // the rows first: once written they are forgotten, so a retry after a failed
+            // snapshot writes each row and the snapshot exactly once
+            self.diag.write_into(sink)?;
+            sink.snapshot(self.stepper.t(), &self.fields)?;
+            if regular {
+                self.k_out += 1;
+            }
+            self.pending = None;
+        }
+        Ok(())
+    }
+
+    /// Whether the last step's output is still owed (a write failed; see [`Driver::advance`]).
+    pub fn owes_output(&self) -> bool {
+        self.pending.is_some()
+    }
+
     /// Writes the pending diagnostic rows.
     ///
     /// # Errors
     /// [`RunError::Io`] from the sink.
     pub fn flush(&mut self, sink: &mut dyn Sink) -> Result<(), RunError> {
-        sink.diagnostics(&self.diag.drain())
+        self.diag.write_into(sink)
     }
 
     /// The complete state, after [`Driver::flush`] (the sink's counts are part of it).
@@ -402,8 +459,17 @@ impl<'a> Driver<'a> {
                     f64::from(u8::from(self.diag.warned())),
                 ),
                 ("wall_seconds".into(), self.wall_seconds()),
+                (
+                    "pending_output".into(),
+                    self.pending.map_or(-1.0, |r| f64::from(u8::from(r))),
+                ),
             ],
             observers: self.observers.iter().map(|o| o.save()).collect(),
+            run_id: self.run_id.clone(),
+            end: self.end.as_ref().map_or_else(String::new, |e| {
+                serde_json::json!({"status": e.status, "reason": e.reason, "diverged_at": e.diverged_at})
+                    .to_string()
+            }),
         }
     }
 
@@ -465,7 +531,26 @@ impl<'a> Driver<'a> {
             .map_err(|e| bad(format!("checkpoint notes: {e}")))?;
         self.stepper.fields_into(&mut self.fields);
         self.started = true;
-        self.end = None;
+        self.end = if ck.end.is_empty() {
+            None
+        } else {
+            let v: serde_json::Value =
+                serde_json::from_str(&ck.end).map_err(|e| bad(format!("checkpoint end: {e}")))?;
+            let status = v["status"]
+                .as_str()
+                .ok_or_else(|| bad(format!("checkpoint end without a status: {v}")))?;
+            Some(End {
+                status: status.to_string(),
+                reason: v["reason"].as_str().map(str::to_string),
+                diverged_at: Some(v["diverged_at"].clone()).filter(|d| !d.is_null()),
+            })
+        };
+        self.run_id = ck.run_id.clone();
+        // checkpoints older than this value owe nothing
+        self.pending = match value("pending_output").unwrap_or(-1.0) {
+            p if p < 0.0 => None,
+            p => Some(p > 0.0),
+        };
         Ok((count("snapshots")?, count("diagnostic_rows")?))
     }
 

@@ -10,6 +10,7 @@ mod blowup;
 mod convergence;
 mod diagnostics;
 mod driver;
+mod outdir;
 mod wellposed;
 
 pub use blowup::{analyse_blowup, BlowupAnalysis, BlowupOptions};
@@ -17,6 +18,7 @@ pub use convergence::{convergence, Convergence, LadderRun};
 
 pub use diagnostics::Diagnostics;
 pub use driver::{Driver, End, MemorySink, Pause, Sink};
+pub use outdir::MAX_SNAPSHOTS;
 pub use stresslet_model::{Control, Observer, StepView};
 pub use wellposed::LocalWellPosedness;
 
@@ -25,7 +27,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use stresslet_fv::{FvConfig, FvStepper, Limiter};
 use stresslet_imex::TimeConfig;
-use stresslet_io::{RunWriter, Summary};
+use stresslet_io::{DirLock, RunWriter, Summary};
 use stresslet_model::{linear, Model, Stepper};
 use stresslet_scene::{initial_fields, FvLimiter, Initial, Method, Scene, SceneError, SchemeName};
 use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
@@ -71,6 +73,13 @@ impl RunError {
     /// Whether the error is the user's input (exit code 2) rather than a failure while running.
     pub fn is_input_error(&self) -> bool {
         !matches!(self, RunError::Io(_))
+    }
+
+    fn output(dir: &Path, message: impl std::fmt::Display) -> Self {
+        RunError::Output {
+            path: dir.display().to_string(),
+            message: message.to_string(),
+        }
     }
 }
 
@@ -181,7 +190,7 @@ pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
     if let Some(td) = &scene.two_d {
         // 3 fields × 2 halves of ny(nx/2+1) complex coefficients × (state, 6 ARK stages ×2,
         // SBDF history, stage scratch), plus 8 grid and 7 spectrum scratch arrays
-        let n = (td.nx * td.ny) as f64;
+        let n = td.nx as f64 * td.ny as f64;
         return 3.0 * n * 16.0 * 20.0 + 8.0 * n * 8.0 + 7.0 * n * 8.0 + 2.0 * n * 8.0;
     }
     let ng = if scene.walls { 2 * scene.n } else { scene.n } as f64;
@@ -192,7 +201,7 @@ pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
 }
 
 /// Memory the machine can give (`MemAvailable` of /proc/meminfo), if known.
-fn available_memory() -> Option<f64> {
+pub fn available_memory() -> Option<f64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
@@ -212,6 +221,30 @@ fn check_memory(scene: &Scene, n_fields: usize) -> Result<(), RunError> {
                 limit / 2f64.powi(30)
             ),
         }));
+    }
+    Ok(())
+}
+
+/// Checks that the linear analysis of a scene (its `domain.n / 2` box modes and `nq` points of a
+/// continuum curve) fits in the machine's free memory, before anything is allocated.
+///
+/// # Errors
+/// [`RunError::Scene`] naming `domain.n` (or `--nq`) with the sizes.
+pub fn check_linear(scene: &Scene, nq: usize) -> Result<(), RunError> {
+    let limit = available_memory().unwrap_or(f64::INFINITY).min(1e15);
+    // per point: q, the eigenvalues and their copies in the report (≈ 16 numbers)
+    let per = 16.0 * 8.0;
+    for (key, count) in [("domain.n", scene.n as f64 / 2.0), ("--nq", nq as f64)] {
+        if count * per > 0.5 * limit {
+            return Err(RunError::Scene(SceneError::Invalid {
+                key: key.into(),
+                message: format!(
+                    "{count:e} points of the dispersion curve need about {:.1} GiB, more than half the {:.1} GiB this machine has free",
+                    count * per / 2f64.powi(30),
+                    limit / 2f64.powi(30)
+                ),
+            }));
+        }
     }
     Ok(())
 }
@@ -240,6 +273,8 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
     let x = scene.grid();
     if let Some(td) = &scene.two_d {
         let fields = initial_2d(&scene, td, &*model)?;
+        let xs: Vec<f64> = (0..td.nx * td.ny).map(|i| td.point(i).0).collect();
+        check_densities(&fields, &*model, &xs)?;
         let stepper = build_stepper(&scene, model, &fields)?;
         return Ok(Prepared {
             scene,
@@ -267,6 +302,25 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
                     ),
                 });
             }
+            let grid = scene.grid();
+            let dx = scene.l / scene.n as f64;
+            if (snap.x[0] - grid[0]).abs() > 1e-9 * dx {
+                let on = |x0: f64| {
+                    if x0.abs() <= 1e-9 * dx {
+                        "nodes j L/n (a periodic spectral run)"
+                    } else {
+                        "cell centres (j + 1/2) L/n (a run with walls or finite volumes)"
+                    }
+                };
+                return Err(RunError::Initial {
+                    key: "initial.path".into(),
+                    message: format!(
+                        "{path}: the snapshot lies on {}, this run's grid on {}: loading it would shift the state by half a cell",
+                        on(snap.x[0]),
+                        on(grid[0])
+                    ),
+                });
+            }
             let l_file = snap
                 .x
                 .get(1)
@@ -284,7 +338,10 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
                 if let Some(j) = v.iter().position(|z| !z.is_finite()) {
                     return Err(RunError::Initial {
                         key: "initial.path".into(),
-                        message: format!("{path}: field {name} is not finite at x = {}", snap.x[j]),
+                        message: format!(
+                            "{path}: field {name} is not finite at x = {:.6e}",
+                            snap.x[j]
+                        ),
                     });
                 }
             }
@@ -294,6 +351,7 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
             initial_fields(other, names, &model.steady_state(), &x, scene.l).unwrap_or_default()
         }
     };
+    check_densities(&fields, &*model, &x)?;
     let stepper = build_stepper(&scene, model, &fields)?;
     Ok(Prepared {
         scene,
@@ -301,6 +359,34 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
         warnings,
         allowed_ill_posed: allow_ill_posed,
     })
+}
+
+/// The species densities (ρ for one species; ρ1 = ρ + φ and ρ2 = ρ − φ for the mixture) start
+/// non-negative: a negative concentration is no physical state (the finite-volume method
+/// refused it; the spectral one took it without a word).
+fn check_densities(fields: &[Vec<f64>], model: &dyn Model, x: &[f64]) -> Result<(), RunError> {
+    let d0 = usize::from(model.has_strain());
+    for (k, row) in model.species().iter().enumerate() {
+        let n = fields.first().map_or(0, Vec::len);
+        for j in 0..n {
+            let v: f64 = row
+                .iter()
+                .enumerate()
+                .map(|(d, w)| w * fields.get(d0 + d).map_or(0.0, |f| f[j]))
+                .sum();
+            if v < 0.0 {
+                return Err(RunError::Initial {
+                    key: "initial".into(),
+                    message: format!(
+                        "species {} of the initial state is negative ({v:e}) at grid point {j} (x = {:e}): densities must be >= 0 (lower the perturbation amplitude)",
+                        k + 1,
+                        x.get(j).copied().unwrap_or(f64::NAN)
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The initial fields of a 2D scene on its row-major ny × nx grid.
@@ -351,7 +437,7 @@ fn initial_2d(
 pub fn create_run_file(path: &Path, driver: &Driver) -> Result<RunWriter, RunError> {
     let st = driver.stepper();
     let diag = driver.diagnostic_names();
-    Ok(match st.grid2d() {
+    let mut w = match st.grid2d() {
         Some((xs, ys)) => RunWriter::create_2d(
             path,
             xs,
@@ -369,7 +455,9 @@ pub fn create_run_file(path: &Path, driver: &Driver) -> Result<RunWriter, RunErr
             &driver.scene.toml,
             VERSION,
         )?,
-    })
+    };
+    w.set_run_id(driver.run_id())?;
+    Ok(w)
 }
 
 /// Where a run writes and how it reports progress.
@@ -400,42 +488,31 @@ impl<'a> RunOptions<'a> {
 }
 
 impl Prepared {
-    /// Checks the output directory can be used; creates nothing.
+    /// Checks the output directory can be used (a directory or none yet, no run there unless
+    /// `force`, room on the disk for the run's snapshots); creates nothing.
     ///
     /// # Errors
-    /// [`RunError::Output`] if a run already lives there (and `force` is off) or the path is not a directory.
+    /// [`RunError::Output`] if a run already lives there (and `force` is off), the path is not
+    /// a directory, or the disk cannot hold the output.
     pub fn check_output(&self, opts: &RunOptions) -> Result<(), RunError> {
-        let dir = &opts.out_dir;
-        let err = |message: String| RunError::Output {
-            path: dir.display().to_string(),
-            message,
-        };
-        if dir.exists() && !dir.is_dir() {
-            return Err(err("exists and is not a directory".into()));
-        }
-        if dir.join("run.h5").exists() && !opts.force {
-            return Err(err(
-                "already holds a run (run.h5); choose another --out, pass --force, or continue it with --resume".into(),
-            ));
-        }
-        Ok(())
+        let n_fields = self.stepper.model().n_fields();
+        let (bytes, what) = outdir::output_estimate(&self.scene, n_fields, 0.0);
+        outdir::check(&opts.out_dir, opts.force, bytes, &what)
     }
 
     /// Runs to `time.t_end`, writing `run.h5`, `summary.json` and (when interrupted or with
-    /// `output.checkpoint_every`) `checkpoint.h5` in `opts.out_dir`.
+    /// `output.checkpoint_every`) `checkpoint.h5` in `opts.out_dir`. The directory is locked for
+    /// the whole run: a second run into it is refused before anything there is touched.
     ///
     /// # Errors
-    /// [`RunError::Output`]/[`RunError::Io`] on file-system failures. A diverging run is not an
+    /// [`RunError::Output`] (bad or busy directory) before anything is written;
+    /// [`RunError::Io`] on a failed write while running, after which the run file says
+    /// `failed` and a checkpoint is kept where the disk allows. A diverging run is not an
     /// error: it returns a summary with `status = "diverged"`.
     pub fn execute(self, opts: RunOptions) -> Result<Summary, RunError> {
         self.check_output(&opts)?;
         let dir = opts.out_dir.clone();
-        std::fs::create_dir_all(&dir).map_err(|e| RunError::Output {
-            path: dir.display().to_string(),
-            message: e.to_string(),
-        })?;
-        // a checkpoint of an earlier run in this directory is not this run's
-        let _ = std::fs::remove_file(dir.join(CHECKPOINT));
+        let _lock = outdir::open(&dir, opts.force)?;
         let RunOptions {
             progress,
             interrupt,
@@ -499,7 +576,10 @@ pub fn resume_to(opts: RunOptions, t_end: Option<f64>) -> Result<Summary, RunErr
     if !dir.is_dir() {
         return Err(bad(format!("{}: not a run directory", dir.display())));
     }
+    // one writer at a time: a run still going in this directory is not resumed under it
+    let _lock = DirLock::acquire(&dir).map_err(|e| bad(e.to_string()))?;
     let (ck, scene) = load_checkpoint(&dir)?;
+    outdir::check_targets(&dir).map_err(|e| bad(e.to_string()))?;
     if ck.version != VERSION {
         return Err(bad(format!(
             "{}: written by stresslet {}, this is {VERSION}",
@@ -533,15 +613,39 @@ pub fn resume_to(opts: RunOptions, t_end: Option<f64>) -> Result<Summary, RunErr
     } = opts;
     let mut driver = Driver::new(prepared, observers);
     let (nt, nd) = driver.resume(&ck)?;
+    let t = driver.stepper().t();
     if let Some(te) = t_end {
-        let t = driver.stepper().t();
         if !(te.is_finite() && te > t) {
             return Err(bad(format!(
                 "--t-end {te}: must be finite and after the checkpoint's t = {t}"
             )));
         }
         let every = driver.schedule().1;
+        if (te - t) / every > MAX_SNAPSHOTS {
+            return Err(bad(format!(
+                "--t-end {te}: {} more snapshots at output.every = {every}, more than {MAX_SNAPSHOTS:e}",
+                ((te - t) / every).floor()
+            )));
+        }
         driver.set_schedule(te, every);
+    }
+    // a run that has ended keeps its result: resuming must not step past the stop (a run
+    // whose last output a failed write left owed is resumed to write it, and no further)
+    if let Some(end) = driver.end().filter(|_| !driver.owes_output()) {
+        let why = end.reason.as_deref().unwrap_or("");
+        return Err(bad(if end.status == "completed" {
+            format!(
+                "{}: the run completed at t = {t}; pass --t-end T (> {t}) to extend it",
+                dir.display()
+            )
+        } else {
+            format!(
+                "{}: the run ended with status {} at t = {t}{}{why}; its result is final (start a new run to go further)",
+                dir.display(),
+                end.status,
+                if why.is_empty() { "" } else { ": " }
+            )
+        }));
     }
     if !run_path.exists() {
         return Err(bad(format!(
@@ -555,6 +659,7 @@ pub fn resume_to(opts: RunOptions, t_end: Option<f64>) -> Result<Summary, RunErr
         &driver.diagnostic_names(),
         nt,
         nd,
+        driver.run_id(),
     )
     .map_err(|e| bad(e.to_string()))?;
     drive(&mut driver, &mut writer, &dir, progress, interrupt)
@@ -574,9 +679,48 @@ pub fn write_checkpoint(
     Ok(stresslet_io::write_checkpoint(&dir.join(CHECKPOINT), &ck)?)
 }
 
+/// Bytes kept free while a run writes: its final state, a checkpoint and the summary.
+fn reserve_bytes(driver: &Driver) -> u64 {
+    let state: usize = driver
+        .stepper()
+        .save_state()
+        .arrays
+        .iter()
+        .map(|(_, a)| a.len())
+        .sum();
+    let fields: usize = driver.fields().iter().map(Vec::len).sum();
+    (1 << 20) + 8 * (2 * state + 2 * fields) as u64
+}
+
 /// The CLI run loop around a driver: progress, periodic checkpoints, the interrupt, the final
-/// state and `summary.json`.
+/// state and `summary.json`. A write that fails (a full disk) stops the run at once: the run
+/// file is marked `failed`, a checkpoint and the summary are written into the space kept free
+/// for them, and the error is returned.
 fn drive(
+    driver: &mut Driver,
+    writer: &mut RunWriter,
+    dir: &Path,
+    progress: Option<&mut dyn FnMut(f64, f64)>,
+    interrupt: Option<Arc<AtomicBool>>,
+) -> Result<Summary, RunError> {
+    writer.set_reserve(reserve_bytes(driver));
+    match drive_loop(driver, writer, dir, progress, interrupt) {
+        Ok(s) => Ok(s),
+        Err(e) => {
+            // the reserve is for exactly this: the last good state and how the run stopped
+            writer.set_reserve(0);
+            let message = e.to_string();
+            let _ = write_checkpoint(driver, writer, dir);
+            let mut summary = driver.summary(Some("failed"), writer.counts());
+            summary.reason = Some(format!("{message} (at t = {})", driver.stepper().t()));
+            let _ = writer.finish(driver.stepper().t(), driver.fields(), "failed");
+            let _ = stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary);
+            Err(e)
+        }
+    }
+}
+
+fn drive_loop(
     driver: &mut Driver,
     writer: &mut RunWriter,
     dir: &Path,

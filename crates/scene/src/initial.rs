@@ -122,8 +122,14 @@ impl Initial {
                         .collect::<Result<Vec<_>, _>>()?,
                     Some(v) => return Err(SceneError::invalid(s.key("fields"), format!("expected a list of field names, found {v}"))),
                 };
-                for f in &list {
+                for (i, f) in list.iter().enumerate() {
                     field_ok(s.key("fields"), f)?;
+                    if list[..i].contains(f) {
+                        return Err(SceneError::invalid(s.key("fields"), format!("\"{f}\" is listed twice (each field gets its noise once)")));
+                    }
+                }
+                if list.is_empty() {
+                    return Err(SceneError::invalid(s.key("fields"), "empty: name the fields to perturb"));
                 }
                 Ok(Initial::Noise { amp, fields: list, seed })
             }

@@ -14,7 +14,7 @@ mod two_d;
 
 pub use bundled::{bundled, bundled_names};
 pub use initial::{initial_fields, Initial, ModeSpec};
-pub use overrides::apply_override;
+pub use overrides::{apply_override, check_key, MAX_KEY_DEPTH};
 pub use two_d::{Anchor, Cell, Mode2d, TwoD};
 
 use section::Section;
@@ -194,6 +194,12 @@ pub struct Scene {
     pub two_d: Option<TwoD>,
 }
 
+/// Most regular snapshots a scene may ask for (`time.t_end / output.every`).
+pub const MAX_SNAPSHOTS: f64 = 1e7;
+
+/// Most fixed steps a scene may ask for (`time.t_end / time.dt`).
+pub const MAX_STEPS: f64 = 1e10;
+
 const TOP_KEYS: &[&str] = &[
     "dim",
     "cell",
@@ -247,10 +253,7 @@ const MIXTURE_PARAMS: &[&str] = &[
 pub fn load(path_or_name: &str, overrides: &[String]) -> Result<Scene, SceneError> {
     let p = Path::new(path_or_name);
     let (text, origin, stem) = if p.exists() {
-        let text = std::fs::read_to_string(p).map_err(|e| SceneError::Read {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let text = read_text_file(p)?;
         let stem = p
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -272,6 +275,123 @@ pub fn load(path_or_name: &str, overrides: &[String]) -> Result<Scene, SceneErro
         });
     };
     parse(&text, &origin, &stem, overrides)
+}
+
+/// Largest size of a scene or sweep file read.
+const MAX_TEXT: u64 = 16 << 20;
+
+/// Reads a text file, refusing anything but a regular file: the open does not block (a FIFO
+/// would hang the reader forever) and the opened file is checked before it is read.
+///
+/// # Errors
+/// [`SceneError::Read`] naming the path: missing, not a regular file, too large, not UTF-8.
+pub fn read_text_file(path: &Path) -> Result<String, SceneError> {
+    use std::io::Read;
+    let err = |message: String| SceneError::Read {
+        path: path.display().to_string(),
+        message,
+    };
+    let f = open_regular(path).map_err(|e| err(e.to_string()))?;
+    let m = f.metadata().map_err(|e| err(e.to_string()))?;
+    if m.len() > MAX_TEXT {
+        return Err(err(format!(
+            "{} bytes: larger than the {MAX_TEXT} a scene or sweep file may have",
+            m.len()
+        )));
+    }
+    let mut text = String::new();
+    f.take(MAX_TEXT)
+        .read_to_string(&mut text)
+        .map_err(|e| err(e.to_string()))?;
+    Ok(text)
+}
+
+/// Opens a file for reading without blocking (a FIFO would block the open forever) and checks
+/// that what was opened is a regular file.
+///
+/// # Errors
+/// The OS error, or `InvalidInput` saying what the path is instead (a FIFO, a directory, …).
+pub fn open_regular(path: &Path) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)?;
+    let t = f.metadata()?.file_type();
+    if t.is_file() {
+        return Ok(f);
+    }
+    let what = if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "a device"
+    };
+    Err(std::io::Error::new(
+        std::io::ErrorKind::InvalidInput,
+        format!("is {what}, not a regular file"),
+    ))
+}
+
+/// The longest scene `name` (it names the output directory `out/<name>`).
+const MAX_NAME: usize = 64;
+
+/// Checks a scene `name`: it becomes a directory under `out/`, so it is one plain path
+/// component (letters, digits, `_`, `-`, `.`; not starting with `.`).
+fn check_name(name: &str) -> Result<(), SceneError> {
+    let ok = !name.is_empty()
+        && name.len() <= MAX_NAME
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
+    if ok {
+        Ok(())
+    } else {
+        Err(SceneError::invalid(
+            "name",
+            format!(
+                "{name:?}: must be 1 to {MAX_NAME} letters, digits, '_', '-' or '.', not starting with '.' (it names the output directory out/<name>)"
+            ),
+        ))
+    }
+}
+
+/// The default `name` from a file stem: characters a name may not have become `_`.
+fn name_from_stem(stem: &str) -> String {
+    let s: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "_-.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(MAX_NAME)
+        .collect();
+    let s = s.trim_start_matches('.').to_string();
+    if s.is_empty() {
+        "scene".into()
+    } else {
+        s
+    }
+}
+
+/// A grid of `n` points over `l` must resolve its wavenumbers in floating point: the largest,
+/// π n / l, raised to the fourth power (the stiffest term) must stay finite.
+pub(crate) fn check_wavenumbers(key: &str, l: f64, n: usize) -> Result<(), SceneError> {
+    let q = std::f64::consts::PI * n as f64 / l;
+    if !(q.powi(4).is_finite() && q.powi(4) < 1e300) {
+        return Err(SceneError::invalid(
+            key,
+            format!("{l:e}: too small for {n} grid points (the largest wavenumber pi n/L = {q:e} overflows)"),
+        ));
+    }
+    Ok(())
 }
 
 /// Parses scene text; `stem` is the default `name`.
@@ -297,7 +417,13 @@ pub fn parse(
     let two_d = TwoD::extract(&mut table)?;
     let mut top = Section::new("", table);
     top.check_keys(TOP_KEYS)?;
-    let name = top.opt_str("name")?.unwrap_or_else(|| stem.to_string());
+    let name = match top.opt_str("name")? {
+        Some(n) => {
+            check_name(&n)?;
+            n
+        }
+        None => name_from_stem(stem),
+    };
     let description = top.opt_str("description")?.unwrap_or_default();
     let model_name = top.req_str("model")?;
     let allow_ill_posed = top.opt_bool("allow_ill_posed")?.unwrap_or(false);
@@ -360,6 +486,7 @@ pub fn parse(
             format!("{n}: must be even and >= 8"),
         ));
     }
+    check_wavenumbers("domain.L", l, n)?;
     let wetting = matches!(model, ModelSpec::Wetting(_));
     let walls = match domain.opt_str("boundary")?.as_deref() {
         None => wetting,
@@ -490,7 +617,8 @@ pub fn parse(
             )
         }
     };
-    let dt_min = time.opt_f64("dt_min")?.unwrap_or(1e-10);
+    let dt_min_given = time.opt_f64("dt_min")?;
+    let dt_min = dt_min_given.unwrap_or(1e-10);
     if dt_min <= 0.0 {
         return Err(SceneError::invalid(
             "time.dt_min",
@@ -513,11 +641,42 @@ pub fn parse(
             format!("{every}: must be > 0"),
         ));
     }
+    // bounded work and output, checked before anything runs
+    let snapshots = t_end / every;
+    if snapshots > MAX_SNAPSHOTS {
+        return Err(SceneError::invalid(
+            "output.every",
+            format!(
+                "{every:e}: time.t_end / output.every = {snapshots:.3e} snapshots, more than {MAX_SNAPSHOTS:e} (raise output.every)"
+            ),
+        ));
+    }
     let dt_max = time.opt_f64("dt_max")?.unwrap_or(every.min(1.0));
+    // the default floor follows a ceiling set below it
+    let dt_min = if dt_min_given.is_none() {
+        dt_min.min(dt_max)
+    } else {
+        dt_min
+    };
     if dt_max <= 0.0 {
         return Err(SceneError::invalid(
             "time.dt_max",
             format!("{dt_max}: must be > 0"),
+        ));
+    }
+    if dt_min > dt_max {
+        return Err(SceneError::invalid(
+            "time.dt_min",
+            format!("{dt_min:e}: must be <= time.dt_max = {dt_max:e}"),
+        ));
+    }
+    if tol.is_none() && t_end / dt > MAX_STEPS {
+        return Err(SceneError::invalid(
+            "time.dt",
+            format!(
+                "{dt:e}: time.t_end / time.dt = {:.3e} fixed steps, more than {MAX_STEPS:e}",
+                t_end / dt
+            ),
         ));
     }
     let field_names = model.field_names();

@@ -3,6 +3,29 @@
 use crate::SceneError;
 use toml::{Table, Value};
 
+/// Deepest dotted key an override may name (scene keys are at most three levels deep).
+pub const MAX_KEY_DEPTH: usize = 8;
+
+/// Checks a dotted scene key (of `--set` or a sweep axis): non-empty parts, at most
+/// [`MAX_KEY_DEPTH`] of them (a deeper key would build tables deep enough to overflow the stack).
+///
+/// # Errors
+/// [`SceneError::Invalid`] naming the key.
+pub fn check_key(key: &str) -> Result<(), SceneError> {
+    let depth = key.split('.').count();
+    if depth > MAX_KEY_DEPTH {
+        let shown: String = key.chars().take(40).collect();
+        return Err(SceneError::invalid(
+            format!("{shown}…"),
+            format!("a key of {depth} levels: scene keys have at most {MAX_KEY_DEPTH}"),
+        ));
+    }
+    if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
+        return Err(SceneError::invalid(key, "empty key in override"));
+    }
+    Ok(())
+}
+
 /// Applies one `KEY=VALUE` override to a scene table. The value is parsed as a TOML value
 /// (`8`, `1e-3`, `true`, `"text"`, `[{field="phi",n=3,amp=1e-6,phase=0.0}]`); a bare word
 /// such as `noise` is taken as a string.
@@ -17,10 +40,14 @@ pub fn apply_override(table: &mut Table, spec: &str) -> Result<(), SceneError> {
         )
     })?;
     let key = key.trim();
-    if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
-        return Err(SceneError::invalid(spec, "empty key in override"));
-    }
+    check_key(key)?;
     let raw = raw.trim();
+    if raw.is_empty() {
+        return Err(SceneError::invalid(
+            key,
+            "empty value: give a number, true or false, a quoted string or an array (KEY=VALUE)",
+        ));
+    }
     let value = match format!("v = {raw}").parse::<Table>() {
         Ok(mut t) => t.remove("v").unwrap_or(Value::String(raw.into())),
         Err(e) => {

@@ -129,13 +129,25 @@ impl TwoD {
         let lx = positive(domain.req_f64("Lx")?, "domain.Lx")?;
         let ly = positive(domain.req_f64("Ly")?, "domain.Ly")?;
         let (nx, ny) = (domain.req_usize("nx")?, domain.req_usize("ny")?);
-        for (k, n) in [("domain.nx", nx), ("domain.ny", ny)] {
+        for (k, n, (lk, l)) in [
+            ("domain.nx", nx, ("domain.Lx", lx)),
+            ("domain.ny", ny, ("domain.Ly", ly)),
+        ] {
             if n < 8 || n % 2 != 0 {
                 return Err(SceneError::invalid(
                     k,
                     format!("{n}: must be even and >= 8"),
                 ));
             }
+            crate::check_wavenumbers(lk, l, n)?;
+        }
+        // every later size is a product of these: refuse what the address space cannot hold
+        // (the memory check refuses what the machine cannot)
+        if nx.checked_mul(ny).is_none_or(|p| p > 1 << 40) {
+            return Err(SceneError::invalid(
+                "domain.nx",
+                format!("{nx} x domain.ny = {ny}: more than 2^40 grid points"),
+            ));
         }
         // the 1D parser sees the x extent
         let mut d1 = Table::new();
@@ -261,6 +273,17 @@ impl TwoD {
                             format!("{key}.n"),
                             format!("{n}: wave numbers are integers"),
                         ));
+                    }
+                    for (m, g, axis) in [(a, nx, "nx"), (b, ny, "ny")] {
+                        if m.abs() >= (g / 2) as f64 {
+                            return Err(SceneError::invalid(
+                                format!("{key}.n"),
+                                format!(
+                                    "{n}: |{m}| must be < domain.{axis}/2 = {} (a higher mode is aliased onto the grid)",
+                                    g / 2
+                                ),
+                            ));
+                        }
                     }
                     out.push(Mode2d {
                         field: s.req_str("field")?,

@@ -68,7 +68,7 @@ pub enum SpectralError {
         want: usize,
     },
     /// A value of the initial state is not finite.
-    #[error("initial field `{field}` is not finite at x = {x}")]
+    #[error("initial field `{field}` is not finite at x = {x:.6e}")]
     InitialNonFinite {
         /// field name
         field: &'static str,

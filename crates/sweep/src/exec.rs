@@ -103,7 +103,9 @@ fn csv_line(r: &PointResult) -> String {
     f.join(",")
 }
 
-fn overrides(spec: &SweepSpec, id: usize) -> Vec<String> {
+/// The overrides of point `id`: the sweep's `set`, its axis values, and for repeat r > 0 the
+/// seed `initial.seed + r` (the seed the scene has at that point, plus r).
+fn overrides(spec: &SweepSpec, id: usize) -> Result<Vec<String>, SweepError> {
     let (vals, rep) = spec.point(id);
     let mut set = spec.set.clone();
     for (a, v) in spec.axes.iter().zip(&vals) {
@@ -115,9 +117,20 @@ fn overrides(spec: &SweepSpec, id: usize) -> Vec<String> {
         }
     }
     if rep > 0 {
-        set.push(format!("initial.seed={}", rep));
+        let seed = match stresslet_scene::load(&spec.scene, &set)?.initial {
+            stresslet_scene::Initial::Noise { seed, .. } => seed,
+            _ => 0,
+        };
+        let s = seed
+            .checked_add(rep as u64)
+            .filter(|s| *s <= i64::MAX as u64)
+            .ok_or_else(|| SweepError::Invalid {
+                key: "repeats".into(),
+                message: format!("initial.seed = {seed} + repeat {rep} exceeds the largest seed"),
+            })?;
+        set.push(format!("initial.seed={s}"));
     }
-    set
+    Ok(set)
 }
 
 /// Computes one point (never panics outward: a panic is recorded as `failed`).
@@ -172,10 +185,12 @@ fn compute(
     id: usize,
     interrupt: Option<&AtomicBool>,
 ) -> Result<Computed, SweepError> {
-    let scene = stresslet_scene::load(&spec.scene, &overrides(spec, id))?;
+    let scene = stresslet_scene::load(&spec.scene, &overrides(spec, id)?)?;
     let model = scene.build_model()?;
     match spec.kind {
         Kind::Linear => {
+            // a point too large for the machine is a failed row, not an abort of the sweep
+            stresslet_run::check_linear(&scene, 0).map_err(|e| SweepError::Run(e.to_string()))?;
             let modes = linear::box_modes(scene.l, scene.n / 2);
             let r = linear::analyse(&*model, &modes);
             let qmax = modes.last().copied().unwrap_or(1.0);
@@ -253,7 +268,7 @@ fn compute(
 
 /// Reads the ids already in a `points.csv` (complete lines only).
 fn finished_ids(path: &Path, header: &str) -> Result<Vec<usize>, SweepError> {
-    let Ok(text) = std::fs::read_to_string(path) else {
+    let Ok(text) = read_text(path) else {
         return Ok(vec![]);
     };
     let mut lines = text.lines();
@@ -307,11 +322,131 @@ fn row_line(f: &[String]) -> String {
         .join(",")
 }
 
+/// A text file of a sweep directory, refused unless it is a regular file (a FIFO there would
+/// block the sweep forever).
+fn read_text(path: impl AsRef<Path>) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut text = String::new();
+    stresslet_scene::open_regular(path.as_ref())?.read_to_string(&mut text)?;
+    Ok(text)
+}
+
 fn io(path: &Path, e: std::io::Error) -> SweepError {
     SweepError::Io {
         path: path.display().to_string(),
         message: e.to_string(),
     }
+}
+
+/// The file in a sweep's directory holding its [`SweepSpec::identity`].
+pub const IDENTITY: &str = "sweep.identity";
+
+/// The identity stored in a sweep directory: `sweep.identity`, or for a directory written
+/// before identities were stored, the identity of its `sweep.toml`.
+fn stored_identity(dir: &Path) -> Result<Option<String>, SweepError> {
+    if let Ok(text) = read_text(dir.join(IDENTITY)) {
+        return Ok(Some(text.trim().to_string()));
+    }
+    match read_text(dir.join("sweep.toml")) {
+        Ok(text) => Ok(Some(SweepSpec::parse(&text)?.identity()?)),
+        Err(_) => Ok(None),
+    }
+}
+
+/// Refuses a directory that holds another sweep (a different identity), or any sweep when
+/// not resuming.
+fn check_dir(dir: &Path, identity: &str, resume: bool) -> Result<(), SweepError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(SweepError::Invalid {
+            key: "--out".into(),
+            message: format!("{}: exists and is not a directory", dir.display()),
+        });
+    }
+    for name in ["points.csv", IDENTITY, "sweep.toml", "sweep.h5"] {
+        if let Ok(m) = std::fs::metadata(dir.join(name)) {
+            if !m.is_file() {
+                return Err(SweepError::Invalid {
+                    key: "--out".into(),
+                    message: format!(
+                        "{}: is {}, not a regular file",
+                        dir.join(name).display(),
+                        stresslet_io::files::kind_of(&m)
+                    ),
+                });
+            }
+        }
+    }
+    let holds = dir.join("points.csv").exists() || dir.join(IDENTITY).exists();
+    if holds && !resume {
+        return Err(SweepError::Invalid {
+            key: "--out".into(),
+            message: format!(
+                "{} already holds a sweep: pass --resume to continue it, or choose another --out",
+                dir.display()
+            ),
+        });
+    }
+    if holds {
+        match stored_identity(dir) {
+            Ok(Some(id)) if id == identity => {}
+            Ok(Some(id)) => {
+                return Err(SweepError::Invalid {
+                    key: "--resume".into(),
+                    message: format!(
+                        "{} holds sweep {id}, this sweep file is {identity} (its scene, set, axes or repeats differ): resuming would mix the rows of two sweeps",
+                        dir.display()
+                    ),
+                })
+            }
+            Ok(None) | Err(_) => {
+                return Err(SweepError::Invalid {
+                    key: "--resume".into(),
+                    message: format!(
+                        "{} holds points but no readable sweep.identity or sweep.toml: not resumable",
+                        dir.display()
+                    ),
+                })
+            }
+        }
+    }
+    Ok(())
+}
+
+/// An output directory that cannot be created is the user's to fix (exit code 2).
+fn bad_out(dir: &Path, e: std::io::Error) -> SweepError {
+    SweepError::Invalid {
+        key: "--out".into(),
+        message: format!("{}: {e}", dir.display()),
+    }
+}
+
+/// The exclusive lock of a sweep directory (a second sweep or merge into it is refused).
+fn lock(dir: &Path) -> Result<stresslet_io::DirLock, SweepError> {
+    stresslet_io::DirLock::acquire(dir).map_err(|e| SweepError::Invalid {
+        key: "--out".into(),
+        message: e.to_string(),
+    })
+}
+
+/// Refuses a sweep whose bookkeeping (the points to do, the rows read back at the end) would
+/// not fit in the machine's free memory.
+fn check_sweep_memory(spec: &SweepSpec, shard: Option<(usize, usize)>) -> Result<(), SweepError> {
+    let here = spec.len() / shard.map_or(1, |s| s.1.max(1));
+    // a row of points.csv read back: its fields as strings, about 40 bytes each
+    let per = 40.0 * (spec.axes.len() + 12) as f64 + 64.0;
+    let need = here as f64 * per;
+    let free = stresslet_run::available_memory().unwrap_or(f64::INFINITY);
+    if need > 0.5 * free {
+        return Err(SweepError::Invalid {
+            key: "axis".into(),
+            message: format!(
+                "{here} points need about {:.1} GiB of bookkeeping, more than half the {:.1} GiB free (split the sweep with --shard or into several files)",
+                need / 2f64.powi(30),
+                free / 2f64.powi(30)
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Runs a sweep into `dir` (`points.csv`, then `sweep.h5` and `phase_diagram.png`).
@@ -330,14 +465,32 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
     }
     // validate the scene and every override once, before anything is written
     for id in [0, spec.len().saturating_sub(1)] {
-        stresslet_scene::load(&spec.scene, &overrides(spec, id))?;
+        stresslet_scene::load(&spec.scene, &overrides(spec, id)?)?;
     }
-    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    if spec.repeats > 1 {
+        let base = stresslet_scene::load(&spec.scene, &spec.set)?;
+        if !matches!(base.initial, stresslet_scene::Initial::Noise { .. }) {
+            return Err(SweepError::Invalid {
+                key: "repeats".into(),
+                message: format!(
+                    "{}: the scene's initial condition is not noise, so every repeat would be the same run",
+                    spec.repeats
+                ),
+            });
+        }
+    }
+    check_sweep_memory(spec, opts.shard)?;
+    let identity = spec.identity()?;
     let csv = dir.join("points.csv");
+    // checked before the directory is created or locked, and again once it is locked
+    check_dir(dir, &identity, opts.resume)?;
+    std::fs::create_dir_all(dir).map_err(|e| bad_out(dir, e))?;
+    let _lock = lock(dir)?;
+    check_dir(dir, &identity, opts.resume)?;
     let header = header(spec);
     let done: Vec<usize> = if opts.resume {
         // a line cut by a crash (no final newline) is dropped before appending
-        if let Ok(text) = std::fs::read_to_string(&csv) {
+        if let Ok(text) = read_text(&csv) {
             if !text.is_empty() && !text.ends_with('\n') {
                 let keep = text.rfind('\n').map_or(0, |i| i + 1);
                 std::fs::write(&csv, &text[..keep]).map_err(|e| io(&csv, e))?;
@@ -345,21 +498,13 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
         }
         finished_ids(&csv, &header)?
     } else {
-        if csv.exists() {
-            return Err(SweepError::Invalid {
-                key: "--out".into(),
-                message: format!(
-                    "{} already holds a sweep: pass --resume to continue it, or choose another --out",
-                    dir.display()
-                ),
-            });
-        }
         vec![]
     };
     std::fs::write(dir.join("sweep.toml"), &spec.text).map_err(|e| io(dir, e))?;
+    std::fs::write(dir.join(IDENTITY), format!("{identity}\n")).map_err(|e| io(dir, e))?;
     if !csv.exists() || done.is_empty() {
         // (a resumed file keeps its lines; a fresh or empty one gets the header)
-        let keep = std::fs::read_to_string(&csv).unwrap_or_default();
+        let keep = read_text(&csv).unwrap_or_default();
         if keep.lines().count() <= 1 {
             std::fs::write(&csv, format!("{header}\n")).map_err(|e| io(&csv, e))?;
         }
@@ -438,7 +583,7 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
 
 /// All rows of a `points.csv`, by id (the last line wins for a duplicated id).
 pub fn read_points(path: &Path) -> Result<(String, BTreeMap<usize, Vec<String>>), SweepError> {
-    let text = std::fs::read_to_string(path).map_err(|e| io(path, e))?;
+    let text = read_text(path).map_err(|e| io(path, e))?;
     let mut lines = text.lines();
     let header = lines.next().unwrap_or_default().to_string();
     let ncol = header.split(',').count();
@@ -506,7 +651,11 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
     stresslet_io::write_tables(
         &dir.join("sweep.h5"),
         &[],
-        &[("classes", &class_list), ("sweep", &spec.text)],
+        &[
+            ("classes", &class_list),
+            ("sweep", &spec.text),
+            ("identity", &spec.identity().unwrap_or_default()),
+        ],
         &vec_refs,
         &[],
     )
@@ -562,30 +711,137 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, SweepError> {
         key: "DIR".into(),
         message: "give at least one sweep directory".into(),
     })?;
-    let text = std::fs::read_to_string(first.join("sweep.toml")).map_err(|e| io(first, e))?;
+    let text = read_text(first.join("sweep.toml")).map_err(|e| io(first, e))?;
     let spec = SweepSpec::parse(&text)?;
+    let identity = stored_identity(first)?.unwrap_or_default();
     let mut all: BTreeMap<usize, Vec<String>> = BTreeMap::new();
     let mut header = String::new();
     for p in parts {
-        let t = std::fs::read_to_string(p.join("sweep.toml")).map_err(|e| io(p, e))?;
-        if t != text {
+        let id = stored_identity(p)?;
+        if id.as_deref() != Some(identity.as_str()) {
             return Err(SweepError::Invalid {
                 key: p.display().to_string(),
-                message: "this part comes from a different sweep file".into(),
+                message: format!(
+                    "this part is sweep {}, the first part is sweep {identity}: they come from different sweeps",
+                    id.as_deref().unwrap_or("(none)")
+                ),
             });
         }
         let (h, rows) = read_points(&p.join("points.csv"))?;
+        if !header.is_empty() && h != header {
+            return Err(SweepError::Invalid {
+                key: p.display().to_string(),
+                message: "its points.csv header differs from the first part's".into(),
+            });
+        }
         header = h;
         all.extend(rows);
     }
-    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    // the output may be one of the parts, or new, but never another sweep
+    if let Some(id) = stored_identity(out)?.filter(|id| *id != identity) {
+        return Err(SweepError::Invalid {
+            key: "--out".into(),
+            message: format!(
+                "{} holds another sweep ({id}; the parts are {identity}): choose another --out",
+                out.display()
+            ),
+        });
+    }
+    if out.join("points.csv").exists() && !out.join("sweep.toml").exists() {
+        return Err(SweepError::Invalid {
+            key: "--out".into(),
+            message: format!(
+                "{} holds a points.csv of unknown origin: choose another --out",
+                out.display()
+            ),
+        });
+    }
+    std::fs::create_dir_all(out).map_err(|e| bad_out(out, e))?;
+    let _lock = lock(out)?;
     std::fs::write(out.join("sweep.toml"), &text).map_err(|e| io(out, e))?;
+    std::fs::write(out.join(IDENTITY), format!("{identity}\n")).map_err(|e| io(out, e))?;
     let mut csv = format!("{header}\n");
     for f in all.values() {
         csv.push_str(&row_line(f));
         csv.push('\n');
     }
-    std::fs::write(out.join("points.csv"), csv).map_err(|e| io(out, e))?;
+    let tmp = out.join("points.csv.tmp");
+    std::fs::write(&tmp, csv).map_err(|e| io(&tmp, e))?;
+    std::fs::rename(&tmp, out.join("points.csv")).map_err(|e| io(out, e))?;
     finish(&spec, out)?;
     Ok(all.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(text: &str) -> SweepSpec {
+        SweepSpec::parse(text).expect("sweep")
+    }
+
+    #[test]
+    fn repeat_r_runs_from_the_points_own_seed_plus_r() {
+        let s = spec(
+            "scene = \"s1\"\nrepeats = 3\nset = { \"initial.seed\" = 7 }\n[[axis]]\nkey = \"params.B\"\nvalues = [8.0]\n",
+        );
+        let seeds: Vec<Option<String>> = (0..3)
+            .map(|id| {
+                overrides(&s, id)
+                    .expect("overrides")
+                    .into_iter()
+                    .rfind(|o| o.starts_with("initial.seed="))
+            })
+            .collect();
+        assert_eq!(
+            seeds,
+            vec![
+                Some("initial.seed=7".into()),
+                Some("initial.seed=8".into()),
+                Some("initial.seed=9".into())
+            ]
+        );
+        // a swept seed is the base of its repeats
+        let s = spec(
+            "scene = \"s1\"\nrepeats = 2\n[[axis]]\nkey = \"initial.seed\"\nvalues = [5, 40]\n",
+        );
+        let last = overrides(&s, 3).expect("overrides");
+        assert_eq!(last.last().map(String::as_str), Some("initial.seed=41"));
+    }
+
+    #[test]
+    fn the_identity_follows_the_resolved_points() {
+        let a = "scene = \"s1\"\nkind = \"linear\"\nset = { \"params.eta\" = 1.0 }\n[[axis]]\nkey = \"params.B\"\nvalues = [2.0, 4.0]\n";
+        let id = spec(a).identity().expect("id");
+        assert_eq!(id, spec(a).identity().expect("id"), "stable");
+        // comments and layout do not change the points
+        let reformatted = format!("# a comment\n{a}");
+        assert_eq!(id, spec(&reformatted).identity().expect("id"));
+        for changed in [
+            a.replace("1.0 }", "50.0 }"),
+            a.replace("4.0]", "4.000000001]"),
+            a.replace("linear", "nonlinear"),
+            a.replace("params.B", "params.C"),
+            format!("repeats = 2\n{a}"),
+        ] {
+            assert_ne!(id, spec(&changed).identity().expect("id"), "{changed}");
+        }
+    }
+
+    #[test]
+    fn point_counts_are_checked_products() {
+        let four = (0..4)
+            .map(|i| {
+                format!(
+                    "[[axis]]\nkey = \"params.k{}\"\nlinspace = [0.0, 1.0, 65536]\n",
+                    i + 1
+                )
+            })
+            .collect::<String>();
+        let e = SweepSpec::parse(&format!("scene = \"s1\"\n{four}")).expect_err("2^64 points");
+        assert!(e.to_string().contains("more than 1e8 points"), "{e}");
+        let ok = spec("scene = \"s1\"\nrepeats = 4\n[[axis]]\nkey = \"params.B\"\nlinspace = [1.0, 2.0, 1000]\n");
+        assert_eq!(ok.len(), 4000);
+        assert_eq!(ok.point(3999), (vec![2.0], 3));
+    }
 }

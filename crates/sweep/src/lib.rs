@@ -28,7 +28,7 @@ pub use classify::{classify, Classified};
 pub use exec::{
     csv_fields, finish, header, merge, read_points, run_point, run_sweep, PointResult, SweepOptions,
 };
-pub use spec::{Axis, Kind, SweepSpec};
+pub use spec::{Axis, Kind, SweepSpec, MAX_POINTS};
 
 /// Errors of a sweep (bad input is exit code 2 at the CLI).
 #[derive(Debug, thiserror::Error)]

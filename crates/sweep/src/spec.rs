@@ -4,6 +4,9 @@ use crate::SweepError;
 use std::path::Path;
 use toml::Value;
 
+/// Most points a sweep may have (axes product × repeats).
+pub const MAX_POINTS: usize = 100_000_000;
+
 /// What each point computes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -89,9 +92,12 @@ impl SweepSpec {
     /// # Errors
     /// [`SweepError`] naming the key on any problem.
     pub fn load(path: &Path) -> Result<Self, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SweepError::Read {
+        let text = stresslet_scene::read_text_file(path).map_err(|e| SweepError::Read {
             path: path.display().to_string(),
-            message: e.to_string(),
+            message: match e {
+                stresslet_scene::SceneError::Read { message, .. } => message,
+                other => other.to_string(),
+            },
         })?;
         Self::parse(&text)
     }
@@ -142,10 +148,10 @@ impl SweepSpec {
             None => 1,
             Some(v) => {
                 let r = number(v, "repeats")?;
-                if r < 1.0 || r.fract() != 0.0 {
+                if r < 1.0 || r.fract() != 0.0 || r > MAX_POINTS as f64 {
                     return Err(invalid(
                         "repeats",
-                        format!("{r}: must be a whole number >= 1"),
+                        format!("{r:e}: must be a whole number in [1, {MAX_POINTS:e}]"),
                     ));
                 }
                 r as usize
@@ -157,7 +163,13 @@ impl SweepSpec {
                 "at least one [[axis]] with key and values is required",
             )
         })?;
-        let mut axes = vec![];
+        if arr.is_empty() {
+            return Err(invalid(
+                "axis",
+                "empty: at least one [[axis]] with key and values is required",
+            ));
+        }
+        let mut axes: Vec<Axis> = vec![];
         for (i, a) in arr.iter().enumerate() {
             let name = format!("axis[{i}]");
             let tab = a
@@ -176,6 +188,14 @@ impl SweepSpec {
                 .and_then(Value::as_str)
                 .ok_or_else(|| invalid(format!("{name}.key"), "required: a dotted scene key"))?
                 .to_string();
+            stresslet_scene::check_key(&key)?;
+            if let Some(j) = axes.iter().position(|a| a.key == key) {
+                return Err(invalid(
+                    format!("{name}.key"),
+                    format!("\"{key}\" is already axis[{j}]: each key is swept by one axis"),
+                ));
+            }
+
             let given: Vec<&str> = ["values", "linspace", "logspace"]
                 .into_iter()
                 .filter(|k| tab.contains_key(*k))
@@ -208,6 +228,20 @@ impl SweepSpec {
             }
             axes.push(Axis { key, values });
         }
+        let total = axes
+            .iter()
+            .try_fold(repeats, |acc, a| acc.checked_mul(a.values.len()))
+            .filter(|&n| n <= MAX_POINTS);
+        if total.is_none() {
+            let sizes: Vec<String> = axes.iter().map(|a| a.values.len().to_string()).collect();
+            return Err(invalid(
+                "axis",
+                format!(
+                    "{} values x {repeats} repeats: more than {MAX_POINTS:e} points (split the sweep into several files)",
+                    sizes.join(" x ")
+                ),
+            ));
+        }
         Ok(SweepSpec {
             scene,
             kind,
@@ -218,9 +252,38 @@ impl SweepSpec {
         })
     }
 
-    /// Number of points (axes product × repeats).
+    /// Number of points (axes product × repeats; at most [`MAX_POINTS`], checked when parsed).
     pub fn len(&self) -> usize {
-        self.axes.iter().map(|a| a.values.len()).product::<usize>() * self.repeats
+        self.axes
+            .iter()
+            .try_fold(self.repeats, |acc, a| acc.checked_mul(a.values.len()))
+            .unwrap_or(usize::MAX)
+    }
+
+    /// The sweep's identity: a hash of everything that fixes its points (the kind, the base
+    /// scene as resolved with the overrides, each axis's key and exact values, the repeats).
+    /// Stored in the sweep's directory and checked on resume and merge, so rows of two
+    /// different sweeps are never mixed.
+    ///
+    /// # Errors
+    /// [`SweepError::Scene`] if the base scene does not load.
+    pub fn identity(&self) -> Result<String, SweepError> {
+        let base = stresslet_scene::load(&self.scene, &self.set)?;
+        let mut h = Fnv::new();
+        h.write(match self.kind {
+            Kind::Linear => b"linear",
+            Kind::Nonlinear => b"nonlinear",
+        });
+        h.write(base.toml.as_bytes());
+        for a in &self.axes {
+            h.write(b"\0axis\0");
+            h.write(a.key.as_bytes());
+            for v in &a.values {
+                h.write(&v.to_bits().to_le_bytes());
+            }
+        }
+        h.write(&(self.repeats as u64).to_le_bytes());
+        Ok(format!("{:016x}", h.0))
     }
 
     /// Whether the sweep has no points.
@@ -238,5 +301,20 @@ impl SweepSpec {
             rest /= a.values.len();
         }
         (vals, rep)
+    }
+}
+
+/// FNV-1a, 64 bits: a stable hash (the same identity on every machine and version).
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= u64::from(*b);
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
     }
 }

@@ -225,6 +225,10 @@ fn a_line_cut_by_a_crash_is_dropped_on_resume() {
     );
     let part = tempfile::tempdir().expect("tempdir");
     std::fs::write(part.path().join("points.csv"), cut).expect("write");
+    // what a crash leaves beside the rows: the sweep file and its identity
+    for f in ["sweep.toml", "sweep.identity"] {
+        std::fs::copy(full.path().join(f), part.path().join(f)).expect("copy");
+    }
     let resumed = SweepOptions {
         resume: true,
         ..SweepOptions::default()
