@@ -29,7 +29,8 @@ fn s(p: &Path) -> &str {
     p.to_str().expect("utf8 path")
 }
 
-/// Every file under `dir` with its bytes (an "untouched" check compares two of these).
+/// Every file under `dir` with its bytes, the lock file aside (an "untouched" check compares
+/// two of these).
 fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     let mut out = BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];
@@ -38,7 +39,8 @@ fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
-            } else {
+            } else if !p.ends_with(stresslet_io::LOCK_FILE) {
+                // (the lock holds the pid of the last writer)
                 out.insert(p.clone(), std::fs::read(&p).unwrap_or_default());
             }
         }
@@ -75,6 +77,35 @@ fn code_within(args: &[&str], secs: u64) -> Option<i32> {
         "{args:?} still running after {secs} s: a hang"
     );
     st.and_then(|s| s.code())
+}
+
+/// A small S1 run (n = 64) to `t_end` with checkpoints every `every`, which must succeed.
+fn s1_checkpointed(out: &Path, t_end: &str, every: &str) {
+    let o = run(&[
+        "run",
+        "s1",
+        "--set",
+        "domain.n=64",
+        "--set",
+        &format!("time.t_end={t_end}"),
+        "--set",
+        &format!("output.checkpoint_every={every}"),
+        "--out",
+        s(out),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+}
+
+/// Runs the sweep `text` (written to `dir/name.toml`) into `dir/name`, which must succeed, and
+/// returns the rows of its points.csv.
+fn sweep_rows(dir: &Path, name: &str, text: &str) -> Vec<String> {
+    let f = dir.join(format!("{name}.toml"));
+    std::fs::write(&f, text).expect("sweep file");
+    let out = dir.join(name);
+    let o = run(&["sweep", s(&f), "--out", s(&out)]);
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    let text = std::fs::read_to_string(out.join("points.csv")).expect("points.csv");
+    text.lines().skip(1).map(str::to_string).collect()
 }
 
 fn mkfifo(p: &Path) {
@@ -330,11 +361,7 @@ fn item03_a_resume_with_a_changed_sweep_file_is_refused() {
         "{}",
         err(&o)
     );
-    let mut after = contents(&out);
-    after.remove(&out.join(".stresslet.lock"));
-    let mut before = before;
-    before.remove(&out.join(".stresslet.lock"));
-    assert_eq!(before, after, "the sweep directory is untouched");
+    assert_eq!(before, contents(&out), "the sweep directory is untouched");
     // the same file resumes
     let same = linear_sweep(d.path(), "a.toml", 1.0);
     let o = run(&["sweep", s(&same), "--out", s(&out), "--resume"]);
@@ -355,11 +382,7 @@ fn item04_sweep_merge_refuses_to_overwrite_an_unrelated_sweep() {
     let o = run(&["sweep-merge", s(&pa), "--out", s(&pb)]);
     assert_eq!(o.status.code(), Some(2), "{}", err(&o));
     assert!(err(&o).contains("holds another sweep"), "{}", err(&o));
-    let mut after = contents(&pb);
-    after.retain(|p, _| !p.ends_with(".stresslet.lock"));
-    let mut before = before;
-    before.retain(|p, _| !p.ends_with(".stresslet.lock"));
-    assert_eq!(before, after, "the other sweep is untouched");
+    assert_eq!(before, contents(&pb), "the other sweep is untouched");
     // parts of two sweeps do not merge either
     let o = run(&[
         "sweep-merge",
@@ -381,35 +404,22 @@ fn item04_sweep_merge_refuses_to_overwrite_an_unrelated_sweep() {
 #[test]
 fn item05_repeats_use_seeds_seed_plus_r_and_differ() {
     let d = tempfile::tempdir().expect("tempdir");
-    let f = d.path().join("rep.toml");
-    std::fs::write(
-        &f,
-        "scene = \"s1\"\nkind = \"nonlinear\"\nrepeats = 2\nset = { \"domain.n\" = 64, \"time.t_end\" = 0.3, \"initial.seed\" = 7, \"blowup.enabled\" = false }\n[[axis]]\nkey = \"params.B\"\nvalues = [10.0]\n",
-    )
-    .expect("sweep");
-    let out = d.path().join("out");
-    let o = run(&["sweep", s(&f), "--out", s(&out)]);
-    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
-    let text = std::fs::read_to_string(out.join("points.csv")).expect("csv");
-    let rows: Vec<&str> = text.lines().skip(1).collect();
+    let sweep = |repeats: usize, seed: u64| {
+        format!(
+            "scene = \"s1\"\nkind = \"nonlinear\"\nrepeats = {repeats}\nset = {{ \"domain.n\" = 64, \"time.t_end\" = 0.3, \"initial.seed\" = {seed}, \"blowup.enabled\" = false }}\n[[axis]]\nkey = \"params.B\"\nvalues = [10.0]\n"
+        )
+    };
+    let rows = sweep_rows(d.path(), "rep", &sweep(2, 7));
     assert_eq!(rows.len(), 2);
     // the amplitude column differs: the repeat ran from seed 8, not the seed 1 of `r`
     let amp = |r: &str| r.split(',').nth(4).map(str::to_string);
-    assert_ne!(amp(rows[0]), amp(rows[1]), "{text}");
+    assert_ne!(amp(&rows[0]), amp(&rows[1]), "{rows:?}");
     // a single run from seed 8 equals repeat 1
-    let single = d.path().join("single.toml");
-    std::fs::write(
-        &single,
-        "scene = \"s1\"\nkind = \"nonlinear\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 0.3, \"initial.seed\" = 8, \"blowup.enabled\" = false }\n[[axis]]\nkey = \"params.B\"\nvalues = [10.0]\n",
-    )
-    .expect("sweep");
-    let o = run(&["sweep", s(&single), "--out", s(&d.path().join("one"))]);
-    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
-    let one = std::fs::read_to_string(d.path().join("one/points.csv")).expect("csv");
-    let one_row = one.lines().nth(1).expect("row");
+    let one = sweep_rows(d.path(), "one", &sweep(1, 8));
+    let one_row = &one[0];
     assert_eq!(
         amp(one_row),
-        amp(rows[1]),
+        amp(&rows[1]),
         "repeat 1 is the run of seed 7 + 1"
     );
 }
@@ -492,30 +502,14 @@ fn item08_resuming_a_finished_blowup_run_is_refused_and_changes_nothing() {
     let o = run(&["run", "--resume", s(&out), "--t-end", "10"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(err(&o).contains("status blowup"), "{}", err(&o));
-    let mut after = contents(&out);
-    after.retain(|p, _| !p.ends_with(".stresslet.lock"));
-    let mut before = before;
-    before.retain(|p, _| !p.ends_with(".stresslet.lock"));
-    assert_eq!(before, after, "t0 and everything else unchanged");
+    assert_eq!(before, contents(&out), "t0 and everything else unchanged");
 }
 
 #[test]
 fn item13_resuming_a_completed_checkpointed_run_ends_at_once() {
     let d = tempfile::tempdir().expect("tempdir");
     let out = d.path().join("c");
-    let o = run(&[
-        "run",
-        "s1",
-        "--set",
-        "domain.n=64",
-        "--set",
-        "time.t_end=1",
-        "--set",
-        "output.checkpoint_every=0.3",
-        "--out",
-        s(&out),
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    s1_checkpointed(&out, "1", "0.3");
     let code = code_within(&["run", "--resume", s(&out)], 20);
     assert_eq!(code, Some(2));
     let o = run(&["run", "--resume", s(&out)]);
@@ -609,11 +603,7 @@ fn item10_resume_refuses_another_runs_file_even_on_the_same_grid() {
     let o = run(&["run", "--resume", s(&a), "--t-end", "1"]);
     assert_eq!(o.status.code(), Some(2), "{}", err(&o));
     assert!(err(&o).contains("belongs to run"), "{}", err(&o));
-    let mut after = contents(&a);
-    after.retain(|p, _| !p.ends_with(".stresslet.lock"));
-    let mut before = before;
-    before.retain(|p, _| !p.ends_with(".stresslet.lock"));
-    assert_eq!(before, after);
+    assert_eq!(before, contents(&a));
 }
 
 // 11, 12, 19, 23 (scene input) ----------------------------------------------------------
@@ -796,19 +786,7 @@ fn item14_fifos_are_refused_without_blocking() {
     assert_eq!(code, Some(2));
     // a FIFO as checkpoint.h5 under --resume
     let out = d.path().join("r");
-    let o = run(&[
-        "run",
-        "s1",
-        "--set",
-        "domain.n=64",
-        "--set",
-        "time.t_end=0.2",
-        "--set",
-        "output.checkpoint_every=0.1",
-        "--out",
-        s(&out),
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    s1_checkpointed(&out, "0.2", "0.1");
     std::fs::remove_file(out.join("checkpoint.h5")).expect("rm");
     mkfifo(&out.join("checkpoint.h5"));
     let code = code_within(&["run", "--resume", s(&out), "--t-end", "1"], 20);
@@ -836,17 +814,12 @@ fn item15_sizes_beyond_memory_are_refused_not_aborted() {
         assert_eq!(code, Some(2), "{args:?}");
     }
     // one point too big is a failed row, not the end of the sweep
-    let f = d.path().join("big.toml");
-    std::fs::write(
-        &f,
+    let rows = sweep_rows(
+        d.path(),
+        "big",
         "scene = \"s1\"\nkind = \"linear\"\n[[axis]]\nkey = \"domain.n\"\nvalues = [64, 2000000000, 128]\n",
-    )
-    .expect("sweep");
-    let out = d.path().join("out");
-    let o = run(&["sweep", s(&f), "--out", s(&out)]);
-    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
-    let text = std::fs::read_to_string(out.join("points.csv")).expect("csv");
-    let rows: Vec<&str> = text.lines().skip(1).collect();
+    );
+    let text = rows.join("\n");
     assert_eq!(rows.len(), 3, "{text}");
     assert!(rows[1].contains("failed"), "{text}");
     assert!(
@@ -926,19 +899,7 @@ fn item21_22_23_bad_output_paths_exit_2_under_one_rule() {
     );
     // a directory where summary.json goes: refused, nothing half-written
     let out = d.path().join("r");
-    let o = run(&[
-        "run",
-        "s1",
-        "--set",
-        "domain.n=64",
-        "--set",
-        "time.t_end=0.2",
-        "--set",
-        "output.checkpoint_every=0.1",
-        "--out",
-        s(&out),
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    s1_checkpointed(&out, "0.2", "0.1");
     std::fs::remove_file(out.join("summary.json")).expect("rm");
     std::fs::create_dir(out.join("summary.json")).expect("dir");
     let o = run(&["run", "--resume", s(&out), "--t-end", "0.3"]);

@@ -649,87 +649,79 @@ pub fn write_tables(
     matrices: &[(&str, &[Vec<f64>])],
 ) -> Result<(), IoError> {
     let tmp = path.with_extension("h5.tmp");
-    let written =
-        write_tables_to(&tmp, path, attrs, text_attrs, vectors, matrices).and_then(|()| {
-            std::fs::rename(&tmp, path).map_err(|source| IoError::Os {
-                path: path.display().to_string(),
-                source,
-            })
-        });
+    let write = || -> Result<(), IoError> {
+        let e = h5err(&tmp);
+        {
+            let file = hdf5::File::create(&tmp).map_err(&e)?;
+            for (name, v) in attrs {
+                file.new_attr::<f64>()
+                    .shape(())
+                    .create(*name)
+                    .map_err(&e)?
+                    .write_scalar(v)
+                    .map_err(&e)?;
+            }
+            for (name, v) in text_attrs {
+                write_str_attr(&file, name, v).map_err(&e)?;
+            }
+            let names = vectors
+                .iter()
+                .map(|v| v.0)
+                .chain(matrices.iter().map(|m| m.0));
+            for name in names {
+                if let Some((dir, _)) = name.rsplit_once('/') {
+                    let mut at = String::new();
+                    for part in dir.split('/') {
+                        at = if at.is_empty() {
+                            part.to_string()
+                        } else {
+                            format!("{at}/{part}")
+                        };
+                        if file.group(&at).is_err() {
+                            file.create_group(&at).map_err(&e)?;
+                        }
+                    }
+                }
+            }
+            for (name, v) in vectors {
+                file.new_dataset_builder()
+                    .with_data(&ArrayView1::from(*v))
+                    .create(*name)
+                    .map_err(&e)?;
+            }
+            for (name, rows) in matrices {
+                let nr = rows.len();
+                let nc = rows.first().map_or(0, Vec::len);
+                if rows.iter().any(|r| r.len() != nc) {
+                    return Err(IoError::Format {
+                        path: path.display().to_string(),
+                        message: format!("{name}: rows of unequal length"),
+                    });
+                }
+                let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+                let view =
+                    ArrayView2::from_shape((nr, nc), &flat).map_err(|err| IoError::Format {
+                        path: path.display().to_string(),
+                        message: err.to_string(),
+                    })?;
+                file.new_dataset_builder()
+                    .with_data(&view)
+                    .create(*name)
+                    .map_err(&e)?;
+            }
+            file.flush().map_err(&e)?;
+        }
+        Ok(())
+    };
+    let written = write().and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|source| IoError::Os {
+            path: path.display().to_string(),
+            source,
+        })
+    });
     if written.is_err() {
         // nothing half-written stays behind
         let _ = std::fs::remove_file(&tmp);
     }
     written
-}
-
-fn write_tables_to(
-    tmp: &Path,
-    path: &Path,
-    attrs: &[(&str, f64)],
-    text_attrs: &[(&str, &str)],
-    vectors: &[(&str, &[f64])],
-    matrices: &[(&str, &[Vec<f64>])],
-) -> Result<(), IoError> {
-    let e = h5err(tmp);
-    {
-        let file = hdf5::File::create(tmp).map_err(&e)?;
-        for (name, v) in attrs {
-            file.new_attr::<f64>()
-                .shape(())
-                .create(*name)
-                .map_err(&e)?
-                .write_scalar(v)
-                .map_err(&e)?;
-        }
-        for (name, v) in text_attrs {
-            write_str_attr(&file, name, v).map_err(&e)?;
-        }
-        let names = vectors
-            .iter()
-            .map(|v| v.0)
-            .chain(matrices.iter().map(|m| m.0));
-        for name in names {
-            if let Some((dir, _)) = name.rsplit_once('/') {
-                let mut at = String::new();
-                for part in dir.split('/') {
-                    at = if at.is_empty() {
-                        part.to_string()
-                    } else {
-                        format!("{at}/{part}")
-                    };
-                    if file.group(&at).is_err() {
-                        file.create_group(&at).map_err(&e)?;
-                    }
-                }
-            }
-        }
-        for (name, v) in vectors {
-            file.new_dataset_builder()
-                .with_data(&ArrayView1::from(*v))
-                .create(*name)
-                .map_err(&e)?;
-        }
-        for (name, rows) in matrices {
-            let nr = rows.len();
-            let nc = rows.first().map_or(0, Vec::len);
-            if rows.iter().any(|r| r.len() != nc) {
-                return Err(IoError::Format {
-                    path: path.display().to_string(),
-                    message: format!("{name}: rows of unequal length"),
-                });
-            }
-            let flat: Vec<f64> = rows.iter().flatten().copied().collect();
-            let view = ArrayView2::from_shape((nr, nc), &flat).map_err(|err| IoError::Format {
-                path: path.display().to_string(),
-                message: err.to_string(),
-            })?;
-            file.new_dataset_builder()
-                .with_data(&view)
-                .create(*name)
-                .map_err(&e)?;
-        }
-        file.flush().map_err(&e)?;
-    }
-    Ok(())
 }
