@@ -235,13 +235,11 @@ fn item02_a_full_disk_stops_the_run_at_once_marks_it_failed_and_it_resumes_exact
     let args = |out: &Path| -> Vec<String> {
         [
             "run",
-            "s1_modes",
+            "travelling",
             "--set",
-            "domain.n=128",
+            "domain.n=64",
             "--set",
-            "time.t_end=2",
-            "--set",
-            "output.every=0.01",
+            "time.t_end=600",
             "--out",
             s(out),
         ]
@@ -249,38 +247,41 @@ fn item02_a_full_disk_stops_the_run_at_once_marks_it_failed_and_it_resumes_exact
         .map(|x| x.to_string())
         .collect()
     };
-    let as_str = |v: &[String]| -> Vec<String> { v.to_vec() };
+    let start = |out: &Path| {
+        let a = args(out);
+        cmd(&a.iter().map(String::as_str).collect::<Vec<_>>())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn")
+    };
     let d = tempfile::tempdir().expect("tempdir");
     let reference = d.path().join("ref");
-    let a = as_str(&args(&reference));
-    let o = cmd(&a.iter().map(String::as_str).collect::<Vec<_>>())
-        .output()
-        .expect("run");
-    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
-    let full = std::fs::metadata(reference.join("run.h5"))
-        .expect("size")
-        .len();
-    let Some(fs) = Tmpfs::new(16 << 20, false) else {
+    let st = wait_for(start(&reference), 120).expect("reference run");
+    assert_eq!(st.code(), Some(0));
+    let Some(fs) = Tmpfs::new(32 << 20, false) else {
         return;
     };
-    // leave room for a megabyte of reserve and about half the run: the up-front estimate
-    // passes, the run fills the disk on the way
+    // the disk fills while the run writes (another process takes the space): once the run
+    // has written some snapshots, all but 512 KiB are taken
+    let out = fs.path().join("run");
+    let child = start(&out);
+    let t = Instant::now();
+    while std::fs::metadata(out.join("run.h5")).map_or(0, |m| m.len()) < 64 << 10 {
+        assert!(t.elapsed() < Duration::from_secs(60), "the run never wrote");
+        std::thread::sleep(Duration::from_millis(2));
+    }
     let filler = fs.path().join("filler");
     let free = stresslet_io::files::free_space(fs.path()).expect("statvfs");
-    let leave = (1 << 20) + full / 2;
-    std::fs::write(&filler, vec![1u8; (free - leave) as usize]).expect("filler");
-    let out = fs.path().join("run");
-    let a = as_str(&args(&out));
-    let o = cmd(&a.iter().map(String::as_str).collect::<Vec<_>>())
-        .output()
-        .expect("run");
+    std::fs::write(&filler, vec![1u8; (free - (512 << 10)) as usize]).expect("filler");
+    let o = child.wait_with_output().expect("wait");
     assert_eq!(o.status.code(), Some(1), "{}", err(&o));
     assert!(err(&o).contains("disk full"), "{}", err(&o));
     assert!(!err(&o).contains("0x"), "no buffer addresses: {}", err(&o));
     let data = stresslet_io::read_run(&out.join("run.h5")).expect("readable");
     assert_eq!(data.status, "failed");
     assert!(
-        data.t.len() > 2 && data.t.len() < 200,
+        data.t.len() > 2 && data.t.len() < 600,
         "{} snapshots",
         data.t.len()
     );

@@ -497,7 +497,13 @@ impl Prepared {
     pub fn check_output(&self, opts: &RunOptions) -> Result<(), RunError> {
         let n_fields = self.stepper.model().n_fields();
         let (bytes, what) = outdir::output_estimate(&self.scene, n_fields, 0.0);
-        outdir::check(&opts.out_dir, opts.force, bytes, &what)
+        // the run also keeps a reserve free for its last state (see `drive`)
+        let reserve = reserve_bytes(&*self.stepper);
+        let what = format!(
+            "{what}, and {} kept free for the final state and a checkpoint",
+            stresslet_io::files::human_bytes(reserve)
+        );
+        outdir::check(&opts.out_dir, opts.force, bytes + reserve as f64, &what)
     }
 
     /// Runs to `time.t_end`, writing `run.h5`, `summary.json` and (when interrupted or with
@@ -680,16 +686,15 @@ pub fn write_checkpoint(
 }
 
 /// Bytes kept free while a run writes: its final state, a checkpoint and the summary.
-fn reserve_bytes(driver: &Driver) -> u64 {
-    let state: usize = driver
-        .stepper()
+fn reserve_bytes(stepper: &dyn Stepper) -> u64 {
+    let state: usize = stepper
         .save_state()
         .arrays
         .iter()
         .map(|(_, a)| a.len())
         .sum();
-    let fields: usize = driver.fields().iter().map(Vec::len).sum();
-    (1 << 20) + 8 * (2 * state + 2 * fields) as u64
+    let values = stepper.x().len() * stepper.model().n_fields();
+    (1 << 20) + 8 * (2 * state + 2 * values) as u64
 }
 
 /// The CLI run loop around a driver: progress, periodic checkpoints, the interrupt, the final
@@ -703,7 +708,7 @@ fn drive(
     progress: Option<&mut dyn FnMut(f64, f64)>,
     interrupt: Option<Arc<AtomicBool>>,
 ) -> Result<Summary, RunError> {
-    writer.set_reserve(reserve_bytes(driver));
+    writer.set_reserve(reserve_bytes(driver.stepper()));
     match drive_loop(driver, writer, dir, progress, interrupt) {
         Ok(s) => Ok(s),
         Err(e) => {
