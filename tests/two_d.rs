@@ -396,3 +396,74 @@ fn results_do_not_depend_on_the_thread_count() {
         );
     }
 }
+
+#[test]
+fn the_linear_theory_of_a_2d_scene_is_its_runs_mode_growth() {
+    // what `stresslet linear` and Python's `stresslet.linear` report for a 2D scene, against
+    // a run of that scene: mode (2, 1) seeded along its eigenvector grows at λ(|k|)
+    let sets = [
+        "domain.nx=32",
+        "domain.ny=32",
+        "domain.Lx=35.0",
+        "domain.Ly=30.0",
+        "params.mu=1.5",
+        "params.eta_s=0.7",
+        "time.tol=1e-10",
+    ];
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    // chains_2d: the open periodic sheet (no cell, no anchors), as the linear theory assumes
+    let scene = stresslet::scene::load("chains_2d", &sets).expect("scene");
+    let lin = scene.build_linear_model().expect("linear model");
+    let raw = scene.build_model().expect("model");
+    let td = scene.two_d.clone().expect("2D");
+    assert!(td.cell.is_none() && td.anchors.is_empty());
+    let (mx, my) = (2.0, 1.0);
+    let (kx, ky) = (2.0 * PI * mx / td.lx, 2.0 * PI * my / td.ly);
+    let q = kx.hypot(ky);
+    assert!(
+        scene.linear_modes().iter().any(|m| (m - q).abs() < 1e-12),
+        "q on the lattice"
+    );
+    let lam = linear::lambda_max(&*lin, q);
+    assert!(lam.re > 0.0, "the mode grows: {lam}");
+    let v = eig::eigenvector3(&lin.linear_matrix(q), lam);
+    let ss = raw.steady_state();
+    let n = td.nx * td.ny;
+    let fields: Vec<Vec<f64>> = (0..3)
+        .map(|f| {
+            (0..n)
+                .map(|i| {
+                    let (x, y) = td.point(i);
+                    ss[f] + 1e-7 * (v[f] * Complex64::from_polar(1.0, kx * x + ky * y)).re
+                })
+                .collect()
+        })
+        .collect();
+    let mut st = stresslet::run::build_stepper(&scene, raw, &fields).expect("stepper");
+    let coefficient = |st: &mut Box<dyn Stepper>| {
+        let mut f = vec![];
+        st.fields_into(&mut f);
+        (0..n)
+            .map(|i| {
+                let (x, y) = td.point(i);
+                (f[2][i] - ss[2]) * Complex64::from_polar(1.0, -(kx * x + ky * y))
+            })
+            .sum::<Complex64>()
+    };
+    let c0 = coefficient(&mut st);
+    while st.t() < 1.0 {
+        st.step(1.0).expect("step");
+    }
+    let c1 = coefficient(&mut st);
+    let rate = (c1 / c0).ln() / st.t();
+    assert!(
+        (rate.re - lam.re).abs() < 1e-4 * lam.re.abs(),
+        "measured {rate} vs the scene's linear theory {lam}"
+    );
+    // B̃0 of the 2D scene is the sheet's: B̃0 + μ
+    let flat = stresslet::scene::load("chains_2d", &[]).expect("scene");
+    let with_mu = stresslet::scene::load("chains_2d", &["params.mu=50".into()]).expect("scene");
+    let bt = |s: &stresslet::scene::Scene| s.build_linear_model().expect("m").bt0().expect("bt0");
+    let mu0 = flat.two_d.as_ref().map_or(0.0, |t| t.mu);
+    assert!((bt(&with_mu) - bt(&flat) - (50.0 - mu0)).abs() < 1e-12);
+}

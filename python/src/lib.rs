@@ -390,7 +390,8 @@ impl PySim {
 }
 
 fn model_of(scene: &PyScene) -> PyResult<std::sync::Arc<dyn stresslet_model::Model>> {
-    scene.parse()?.build_model().map_err(value_error)
+    // in 2D the longitudinal reduction (B + mu, eta + eta_s), as `stresslet linear`
+    scene.parse()?.build_linear_model().map_err(value_error)
 }
 
 /// The linear matrix M(q) of the scene's model (n × n).
@@ -437,8 +438,8 @@ fn linear_dispersion<'py>(
 #[pyfunction]
 fn linear_phase(scene: &PyScene) -> PyResult<String> {
     let s = scene.parse()?;
-    let m = s.build_model().map_err(value_error)?;
-    let modes = stresslet_model::linear::box_modes(s.l, s.n / 2);
+    let m = s.build_linear_model().map_err(value_error)?;
+    let modes = s.linear_modes();
     let r = stresslet_model::linear::analyse(&*m, &modes);
     let v = serde_json::json!({
         "phase": r.phase.as_str(),

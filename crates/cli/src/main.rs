@@ -640,10 +640,11 @@ fn linear_cmd(
     nq: usize,
 ) -> anyhow::Result<ExitCode> {
     let scene = stresslet_scene::load(scene, set).map_err(input)?;
-    let model = scene.build_model().map_err(input)?;
+    // in 2D the longitudinal reduction (B + mu, eta + eta_s) over the |k| of the lattice
+    let model = scene.build_linear_model().map_err(input)?;
     // sizes refused before anything is allocated
     stresslet_run::check_linear(&scene, if q_max.is_some() { nq } else { 0 }).map_err(input)?;
-    let modes = linear::box_modes(scene.l, scene.n / 2);
+    let modes = scene.linear_modes();
     let report = linear::analyse(&*model, &modes);
     let (q, lam) = match q_max {
         Some(qm) => {
@@ -666,7 +667,19 @@ fn linear_cmd(
     let eps = linear::exceptional_points(&*model, qscan * 1e-4, qscan, 4000);
     let wp = &report.well_posedness;
     let summary_numbers = model.linear_summary();
-    let n_fastest = (report.q_fastest * scene.l / (2.0 * std::f64::consts::PI)).round() as usize;
+    let tau = 2.0 * std::f64::consts::PI;
+    // the box mode of the fastest q: n in 1D, [n_x, n_y] in 2D (the lattice point nearest q)
+    let n_fastest = match scene.mode_lattice() {
+        None => serde_json::json!((report.q_fastest * scene.l / tau).round() as usize),
+        Some(lattice) => {
+            let d = |q: f64| (q - report.q_fastest).abs();
+            let best = lattice
+                .iter()
+                .min_by(|a, b| d(a.1).total_cmp(&d(b.1)))
+                .map_or((0, 0), |m| m.0);
+            serde_json::json!([best.0, best.1])
+        }
+    };
     if let Some(path) = plot {
         let re: Vec<f64> = lam.iter().map(|z| z.re).collect();
         let im: Vec<f64> = lam.iter().map(|z| z.im).collect();
@@ -717,6 +730,15 @@ fn linear_cmd(
         scene.name,
         scene.model_name()
     ));
+    if let (Some(td), stresslet_scene::ModelSpec::Mixture(p)) = (&scene.two_d, &scene.model) {
+        s.push_str(&format!(
+            "2D (M5): longitudinal modes grow as the 1D model with B + mu = {} and eta + eta_s = {} at q = |k|; transverse modes decay at -mu k^2/(1 + eta_s k^2) (mu = {}, eta_s = {})\n",
+            p.B + td.mu,
+            p.eta + td.eta_s,
+            td.mu,
+            td.eta_s
+        ));
+    }
     s.push_str(&format!(
         "phase: {}{}\n",
         report.phase.as_str(),

@@ -300,6 +300,28 @@ fn linear_json_reports_phase_and_dispersion() {
     }
     let o = stresslet(&["scenes"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("s5"));
+    // a 2D scene reports the sheet's theory: B̃0 + μ, over the |k| of its lattice
+    let bt0 = |mu: &str| {
+        let o = stresslet(&[
+            "linear",
+            "chains_2d",
+            "--set",
+            &format!("params.mu={mu}"),
+            "--set",
+            "domain.nx=16",
+            "--set",
+            "domain.ny=8",
+            "--json",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        // (m_x, m_y) with 0 <= m_x < 8, |m_y| < 4, one of each ±k pair: 27 wave vectors,
+        // fewer distinct |k|
+        let nq = v["q"].as_array().expect("q").len();
+        assert!((4..=27).contains(&nq), "{nq} wavenumbers");
+        v["bt0"].as_f64().expect("bt0")
+    };
+    assert!((bt0("50") - bt0("0") - 50.0).abs() < 1e-12);
 }
 
 #[test]

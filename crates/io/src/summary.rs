@@ -7,7 +7,8 @@ use std::path::Path;
 /// The run summary written next to `run.h5`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
-    /// `completed`, `diverged`, `interrupted` or `blowup`.
+    /// `completed`, `blowup`, `diverged`, `ill_posed`, `interrupted`, or `failed` (a write failed,
+    /// e.g. a full disk; `reason` says which).
     pub status: String,
     /// Why the run stopped early, if it did.
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -234,7 +234,11 @@ pub fn check_linear(scene: &Scene, nq: usize) -> Result<(), RunError> {
     let limit = available_memory().unwrap_or(f64::INFINITY).min(1e15);
     // per point: q, the eigenvalues and their copies in the report (≈ 16 numbers)
     let per = 16.0 * 8.0;
-    for (key, count) in [("domain.n", scene.n as f64 / 2.0), ("--nq", nq as f64)] {
+    let modes = scene
+        .two_d
+        .as_ref()
+        .map_or(scene.n as f64 / 2.0, |td| td.nx as f64 * td.ny as f64 / 2.0);
+    for (key, count) in [("domain.n", modes), ("--nq", nq as f64)] {
         if count * per > 0.5 * limit {
             return Err(RunError::Scene(SceneError::Invalid {
                 key: key.into(),

@@ -894,6 +894,57 @@ impl Scene {
         self.model.name()
     }
 
+    /// The model whose linear theory is this scene's: the model itself in 1D; in 2D (M5) the
+    /// longitudinal reduction, the 1D mixture with B + μ and η + η_s, which is what a mode of
+    /// wave vector k grows by at q = |k| (the transverse part only decays, at
+    /// −μk²/(1 + η_s k²)).
+    ///
+    /// # Errors
+    /// [`SceneError::Invalid`] naming the parameter if the model rejects it.
+    pub fn build_linear_model(&self) -> Result<Arc<dyn Model>, SceneError> {
+        match (&self.two_d, &self.model) {
+            (Some(td), ModelSpec::Mixture(p)) => {
+                let reduced = MixtureParams {
+                    B: p.B + td.mu,
+                    eta: p.eta + td.eta_s,
+                    ..p.clone()
+                };
+                Ok(Arc::new(Mixture::new(reduced).map_err(model_error)?))
+            }
+            _ => self.build_model(),
+        }
+    }
+
+    /// The wavenumbers the scene's box holds, ascending and distinct: 2π m/L for m = 1 …
+    /// n/2 in 1D; |k| over the (m_x, m_y) lattice below both Nyquist modes in 2D.
+    pub fn linear_modes(&self) -> Vec<f64> {
+        let Some(lattice) = self.mode_lattice() else {
+            return stresslet_model::linear::box_modes(self.l, self.n / 2);
+        };
+        let mut q: Vec<f64> = lattice.into_iter().map(|(_, q)| q).collect();
+        q.sort_by(f64::total_cmp);
+        q.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs());
+        q
+    }
+
+    /// A 2D scene's Fourier modes: each `(m_x, m_y)` below both Nyquist modes, one of each ±k
+    /// pair (m_x > 0, or m_x = 0 and m_y > 0), with |k|; `None` in 1D.
+    pub fn mode_lattice(&self) -> Option<Vec<((i64, i64), f64)>> {
+        let td = self.two_d.as_ref()?;
+        let tau = 2.0 * std::f64::consts::PI;
+        let (mx, my) = ((td.nx / 2) as i64, (td.ny / 2) as i64);
+        Some(
+            (0..mx)
+                .flat_map(|a| (-my + 1..my).map(move |b| (a, b)))
+                .filter(|&(a, b)| a > 0 || b > 0)
+                .map(|(a, b)| {
+                    let (kx, ky) = (tau * a as f64 / td.lx, tau * b as f64 / td.ly);
+                    ((a, b), kx.hypot(ky))
+                })
+                .collect(),
+        )
+    }
+
     /// Grid coordinates of the output: `j L/n` (periodic spectral) or the cell centres
     /// `(j + ½) L/n` (walls, or finite volumes).
     pub fn grid(&self) -> Vec<f64> {

@@ -191,7 +191,9 @@ fn compute(
         Kind::Linear => {
             // a point too large for the machine is a failed row, not an abort of the sweep
             stresslet_run::check_linear(&scene, 0).map_err(|e| SweepError::Run(e.to_string()))?;
-            let modes = linear::box_modes(scene.l, scene.n / 2);
+            // in 2D the longitudinal reduction (B + mu, eta + eta_s) over the lattice's |k|
+            let model = scene.build_linear_model()?;
+            let modes = scene.linear_modes();
             let r = linear::analyse(&*model, &modes);
             let qmax = modes.last().copied().unwrap_or(1.0);
             let ep = linear::exceptional_points(&*model, qmax * 1e-3, qmax, 400);
