@@ -3,6 +3,7 @@
 //! times without a false alarm.
 
 use stresslet::io::{read_run, Summary};
+use stresslet::model::Status;
 use stresslet::run::{analyse_blowup, prepare, BlowupOptions, RunOptions};
 use stresslet::scene::load;
 
@@ -23,7 +24,7 @@ fn blowup_field(s: &Summary, key: &str) -> f64 {
 
 /// Checks the common contract of a run stopped by the detector and returns (t0, x0, p).
 fn assert_clean_blowup(s: &Summary, dir: &std::path::Path) -> (f64, f64, f64) {
-    assert_eq!(s.status, "blowup", "{:?}", s.reason);
+    assert_eq!(s.status, Status::Blowup, "{:?}", s.reason);
     let (t0, t0_err) = (blowup_field(s, "t0"), blowup_field(s, "t0_err"));
     assert!(
         t0 > s.t_final && t0_err > 0.0 && t0_err < 0.05,
@@ -145,7 +146,12 @@ fn damped_and_stable_scenes_raise_no_false_alarm() {
         let set: Vec<&str> = set.iter().map(String::as_str).collect();
         let out = dir.path().join(format!("c{k}"));
         let s = run(scene, &set, &out);
-        assert_eq!(s.status, "completed", "{scene} {set:?}: {:?}", s.reason);
+        assert_eq!(
+            s.status,
+            Status::Completed,
+            "{scene} {set:?}: {:?}",
+            s.reason
+        );
         assert!(
             !s.reports.contains_key("blowup"),
             "{scene}: {:?}",

@@ -4,6 +4,7 @@
 
 use crate::util::*;
 use stresslet::model::linear;
+use stresslet::model::Status;
 
 #[test]
 fn stiff_elasticity_b_1000_decays_at_the_linear_rate_without_limiting_the_step() {
@@ -139,7 +140,7 @@ fn travelling_wave_keeps_its_speed_over_a_long_run() {
         .expect("prepare")
         .execute(stresslet::run::RunOptions::new(dir.path()))
         .expect("run");
-    assert_eq!(s.status, "completed", "{:?}", s.reason);
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
     let data = stresslet::io::read_run(&dir.path().join("run.h5")).expect("run file");
     let phi = data.field("phi").expect("phi");
     let nt = data.t.len();

@@ -3,6 +3,7 @@
 //! positivity and no spurious oscillation at sharp fronts, η = 0.
 
 use crate::util::*;
+use stresslet::model::Status;
 
 /// Relative RMS error of FV runs at n against a spectral reference at n_ref, at t_end.
 fn fv_errors(base: &str, set: &[&str], ns: &[usize], n_ref: usize, t_end: f64) -> Vec<f64> {
@@ -242,7 +243,7 @@ fn s1_at_eta_zero_turns_locally_ill_posed_near_t_2_36_and_the_run_says_so() {
                 dir.path().join(format!("r{k}")),
             ))
             .expect("run");
-        assert_eq!(s.status, "ill_posed", "{method} {n}: {:?}", s.reason);
+        assert_eq!(s.status, Status::IllPosed, "{method} {n}: {:?}", s.reason);
         assert!(
             (2.3..2.45).contains(&s.t_final),
             "{method} {n}: t = {}",
@@ -265,7 +266,7 @@ fn s1_at_eta_zero_turns_locally_ill_posed_near_t_2_36_and_the_run_says_so() {
         .expect("prepare")
         .execute(stresslet::run::RunOptions::new(dir.path().join("allowed")))
         .expect("run");
-    assert_eq!(s.status, "completed");
+    assert_eq!(s.status, Status::Completed);
     assert!(s.reports.contains_key("locally_ill_posed"));
 }
 
@@ -307,7 +308,7 @@ fn s3_at_eta_zero_with_the_papers_upwind_scheme_breaks_down_sooner_on_finer_grid
     };
     let (a, b) = (run(0.0, 176, 0), run(0.0, 350, 1));
     for s in [&a, &b] {
-        assert_eq!(s.status, "diverged", "{:?}", s.reason);
+        assert_eq!(s.status, Status::Diverged, "{:?}", s.reason);
         assert!(s
             .reason
             .as_deref()
@@ -322,8 +323,8 @@ fn s3_at_eta_zero_with_the_papers_upwind_scheme_breaks_down_sooner_on_finer_grid
         b.t_final
     );
     let (c, d) = (run(1.0, 176, 2), run(1.0, 350, 3));
-    assert_eq!(c.status, "completed");
-    assert_eq!(d.status, "completed");
+    assert_eq!(c.status, Status::Completed);
+    assert_eq!(d.status, Status::Completed);
     assert!(
         (c.phi_max - d.phi_max).abs() < 0.02 * d.phi_max,
         "{} vs {}",

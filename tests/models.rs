@@ -5,6 +5,7 @@
 use crate::util::*;
 use num_complex::Complex64;
 use std::sync::Arc;
+use stresslet::model::Status;
 use stresslet::model::{
     eig, linear, ActiveStress, Fluid, FluidParams, MixtureParams, Model, Single, SingleParams,
     Stepper, Unbinding,
@@ -196,7 +197,7 @@ fn species(scene: &str, dir: &std::path::Path) -> (Vec<f64>, Vec<f64>, Vec<f64>)
         .expect("prepare")
         .execute(RunOptions::new(dir))
         .expect("run");
-    assert_eq!(s.status, "completed", "{:?}", s.reason);
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
     let data = stresslet::io::read_run(&dir.join("run.h5")).expect("run file");
     let last = |f: &str| {
         data.field(f)
@@ -274,7 +275,8 @@ fn s6_segregates_into_dense_and_dilute_regions() {
         .execute(RunOptions::new(dir.path()))
         .expect("run");
     assert_eq!(
-        s.status, "blowup",
+        s.status,
+        Status::Blowup,
         "S6 ends in singular peaks: {:?}",
         s.reason
     );
@@ -319,7 +321,7 @@ fn every_bundled_scene_runs_from_a_clean_checkout() {
             .execute(RunOptions::new(dir.path().join(name)))
             .expect("runs");
         assert!(
-            s.status == "completed" || s.status == "blowup",
+            s.status == Status::Completed || s.status == Status::Blowup,
             "{name}: {} ({:?})",
             s.status,
             s.reason
@@ -378,14 +380,14 @@ fn exponential_unbinding_keeps_rates_positive_and_removes_the_t_4_singularity() 
             .expect("run")
     };
     let lin = run("linear", "lin");
-    assert_eq!(lin.status, "blowup");
+    assert_eq!(lin.status, Status::Blowup);
     assert!(lin.t_final < 4.05);
     assert!(lin
         .warnings
         .iter()
         .any(|w| w["kind"] == "negative_unbinding_rate"));
     let exp = run("exponential", "exp");
-    assert_eq!(exp.status, "completed", "{:?}", exp.reason);
+    assert_eq!(exp.status, Status::Completed, "{:?}", exp.reason);
     assert!(!exp
         .warnings
         .iter()

@@ -6,6 +6,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use stresslet::io::{read_run, RunData, Summary};
+use stresslet::model::Status;
 use stresslet::run::{prepare, resume, RunOptions};
 
 /// Runs `scene` with `set` into `dir`, interrupting it when t first passes each of `stops`
@@ -35,7 +36,7 @@ fn run_with_stops(dir: &Path, set: &[&str], stops: &[f64]) -> (RunData, Summary)
         } else {
             resume(opts).expect("resume")
         };
-        if s.status == "interrupted" {
+        if s.status == Status::Interrupted {
             assert!(next.is_some(), "interrupted without a stop");
             remaining.remove(0);
             continue;

@@ -10,6 +10,7 @@
 //! near t ≈ 49: neither runs 10^6 interesting steps.) `STRESSLET_SOAK_STEPS` sets the length.
 
 use std::cell::RefCell;
+use stresslet::model::Status;
 use stresslet::run::{prepare, RunOptions};
 
 fn rss_kib() -> f64 {
@@ -62,7 +63,7 @@ fn soak_s3_a_million_steps_keeps_invariants_and_memory_flat() {
     let start = std::time::Instant::now();
     let summary = prepared.execute(opts).expect("run");
     let wall = start.elapsed().as_secs_f64();
-    assert_eq!(summary.status, "completed", "{:?}", summary.reason);
+    assert_eq!(summary.status, Status::Completed, "{:?}", summary.reason);
     let data = stresslet::io::read_run(&dir.path().join("soak/run.h5")).expect("read");
     let col = |name: &str| data.diagnostic(name).expect("diagnostic").to_vec();
     let eps_worst = col("mass_eps").iter().fold(0.0f64, |a, v| a.max(v.abs()));

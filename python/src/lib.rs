@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-use stresslet_run::{Driver, MemorySink, Pause, RunError, Sink};
+use stresslet_run::{Driver, MemorySink, Pause, RunError, Sink, Status};
 use stresslet_scene::Scene;
 
 /// How long native code runs before it checks for Ctrl-C.
@@ -362,7 +362,7 @@ impl PySim {
     fn status(&self) -> String {
         self.driver
             .end()
-            .map_or_else(|| "running".into(), |e| e.status.clone())
+            .map_or_else(|| Status::Running.to_string(), |e| e.status.to_string())
     }
 
     /// The summary (as `summary.json` would hold it), as JSON text.
@@ -383,7 +383,7 @@ impl PySim {
             w.append_snapshot(*t, s).map_err(io)?;
         }
         w.append_diagnostics(&self.sink.diagnostics).map_err(io)?;
-        let status = d.end().map_or("running", |e| e.status.as_str());
+        let status = d.end().map_or(Status::Running, |e| e.status);
         w.finish(d.stepper().t(), d.fields(), status).map_err(io)?;
         Ok(())
     }

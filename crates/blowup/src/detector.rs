@@ -3,7 +3,7 @@
 use crate::estimate::{estimate, Estimate, Sample};
 use crate::profile::extreme_peak;
 use crate::BlowupConfig;
-use stresslet_model::{Control, Observer, StepError, StepView};
+use stresslet_model::{Control, Observer, Status, StepError, StepView};
 
 /// Points used by each online fit (the window is thinned to this many).
 const FIT_POINTS: usize = 200;
@@ -148,7 +148,7 @@ impl Detector {
         };
         self.stop = Some((reason.clone(), at));
         Control::Stop {
-            status: "blowup".into(),
+            status: Status::Blowup,
             reason,
         }
     }
@@ -205,7 +205,7 @@ impl Observer for Detector {
         let name = view.names.get(fi).copied().unwrap_or("field");
         if pk.value.abs() > SANITY * pk.mean.abs().max(1.0) {
             return Control::Stop {
-                status: "diverged".into(),
+                status: Status::Diverged,
                 reason: format!(
                     "{name} reached {:.3e}, beyond any meaningful value: the solution is no longer resolved",
                     pk.value
@@ -250,7 +250,7 @@ impl Observer for Detector {
                 // no spectrum to look at (finite volumes): a nonlinear peak narrower than two
                 // cells is no longer resolved
                 return Control::Stop {
-                    status: "diverged".into(),
+                    status: Status::Diverged,
                     reason: format!(
                         "lost resolution: the {name} peak is {:.2} grid cells wide and no finite-time singularity is in sight; raise domain.n",
                         at.width_cells
@@ -262,7 +262,7 @@ impl Observer for Detector {
                 Some(tail) if tail <= self.cfg.max_tail => self.resolved_once = true,
                 Some(tail) if self.resolved_once => {
                     return Control::Stop {
-                        status: "diverged".into(),
+                        status: Status::Diverged,
                         reason: format!(
                             "lost resolution: {tail:.2e} of the {name} spectrum is in the top third of the modes (blowup.max_tail = {:.1e}) and no finite-time singularity is in sight; raise domain.n",
                             self.cfg.max_tail
@@ -310,7 +310,7 @@ impl Observer for Detector {
         Some(t + self.cfg.cadence * (e.t0 - t).max(0.0))
     }
 
-    fn on_failure(&mut self, err: &StepError) -> Option<(String, String)> {
+    fn on_failure(&mut self, err: &StepError) -> Option<(Status, String)> {
         if !self.suspected {
             return None;
         }

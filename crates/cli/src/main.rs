@@ -412,12 +412,7 @@ fn report_run(
     if let Some(r) = &summary.reason {
         eprintln!("{}: {r}", summary.status);
     }
-    Ok(match summary.status.as_str() {
-        "completed" => ExitCode::SUCCESS,
-        "interrupted" => ExitCode::from(130),
-        "blowup" => ExitCode::from(4),
-        _ => ExitCode::from(3),
-    })
+    Ok(ExitCode::from(summary.status.exit_code()))
 }
 
 /// A progress bar with ETA on a terminal, hidden in pipes; `what` is the text after the bar.

@@ -5,6 +5,7 @@ use hdf5::types::VarLenUnicode;
 use ndarray::{s, ArrayView1, ArrayView2};
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
+use stresslet_model::Status;
 
 /// Appends snapshots and diagnostics to `run.h5`, flushing after each append.
 pub struct RunWriter {
@@ -159,7 +160,7 @@ impl RunWriter {
         }
         write_str_attr(&file, "scene", scene_toml).map_err(&e)?;
         write_str_attr(&file, "version", version).map_err(&e)?;
-        write_str_attr(&file, "status", "running").map_err(&e)?;
+        write_str_attr(&file, "status", Status::Running.as_str()).map_err(&e)?;
         file.flush().map_err(&e)?;
         Ok(Self::assemble(
             file,
@@ -271,7 +272,7 @@ impl RunWriter {
             }
             ds.resize(nd).map_err(&e)?;
         }
-        write_str_attr(&file, "status", "running").map_err(&e)?;
+        write_str_attr(&file, "status", Status::Running.as_str()).map_err(&e)?;
         file.flush().map_err(&e)?;
         Ok(Self::assemble(
             file,
@@ -401,7 +402,7 @@ impl RunWriter {
     ///
     /// # Errors
     /// [`IoError::Hdf5`] on write failure.
-    pub fn finish(&mut self, t: f64, fields: &[Vec<f64>], status: &str) -> Result<(), IoError> {
+    pub fn finish(&mut self, t: f64, fields: &[Vec<f64>], status: Status) -> Result<(), IoError> {
         let e = h5err(&self.path);
         let g = match self.f()?.group("final") {
             Ok(g) => g,
@@ -423,7 +424,7 @@ impl RunWriter {
             g.new_attr::<f64>().shape(()).create("t").map_err(&e)?;
         }
         g.attr("t").map_err(&e)?.write_scalar(&t).map_err(&e)?;
-        write_str_attr(self.f()?, "status", status).map_err(&e)?;
+        write_str_attr(self.f()?, "status", status.as_str()).map_err(&e)?;
         self.f()?.flush().map_err(&e)
     }
 }

@@ -7,9 +7,9 @@ use std::path::Path;
 /// The run summary written next to `run.h5`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
-    /// `completed`, `blowup`, `diverged`, `ill_posed`, `interrupted`, or `failed` (a write failed,
-    /// e.g. a full disk; `reason` says which).
-    pub status: String,
+    /// How the run stands (`completed`, `blowup`, `diverged`, `ill_posed`, `interrupted`,
+    /// `failed` when a write failed, e.g. a full disk; `reason` says which).
+    pub status: stresslet_model::Status,
     /// Why the run stopped early, if it did.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,

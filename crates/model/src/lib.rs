@@ -22,6 +22,7 @@ pub mod mixture;
 pub mod model;
 pub mod observer;
 pub mod single;
+pub mod status;
 pub mod stepper;
 pub mod wetting;
 
@@ -30,6 +31,7 @@ pub use mixture::{Mixture, MixtureParams, Unbinding};
 pub use model::{Mat3, Model, RateViolation};
 pub use observer::{Control, Observer, StepView};
 pub use single::{ActiveStress, Fluid, FluidParams, Single, SingleParams};
+pub use status::Status;
 pub use stepper::{StateError, StepError, StepReport, StepStats, Stepper, StepperState};
 pub use wetting::{Wetting, WettingParams};
 

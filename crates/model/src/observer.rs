@@ -2,7 +2,7 @@
 //! reclassify a failure (the blow-up detector does all three). Shaped like ripgrep's `Sink`:
 //! the run driver owns the loop, observers only look.
 
-use crate::{StepError, Stepper};
+use crate::{Status, StepError, Stepper};
 
 /// What an observer sees after an accepted step.
 pub struct StepView<'a> {
@@ -27,8 +27,8 @@ pub enum Control {
     Continue,
     /// stop the run
     Stop {
-        /// summary status (e.g. `blowup`)
-        status: String,
+        /// how the run ends (e.g. [`Status::Blowup`])
+        status: Status,
         /// one sentence
         reason: String,
     },
@@ -46,7 +46,7 @@ pub trait Observer {
     /// The stepper failed with `err`; an observer that understands why may return the status
     /// and reason the run should end with (e.g. `blowup` when the step size collapsed at a
     /// singularity it was tracking).
-    fn on_failure(&mut self, _err: &StepError) -> Option<(String, String)> {
+    fn on_failure(&mut self, _err: &StepError) -> Option<(Status, String)> {
         None
     }
     /// A named entry for `summary.json` (e.g. `("blowup", {...})`), if the observer has one.

@@ -7,7 +7,7 @@ use crate::{Diagnostics, LocalWellPosedness, Prepared, RunError, VERSION};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use stresslet_io::{Checkpoint, RunWriter, Summary};
-use stresslet_model::{Control, Observer, StepError, StepView, Stepper, StepperState};
+use stresslet_model::{Control, Observer, Status, StepError, StepView, Stepper, StepperState};
 use stresslet_scene::Scene;
 
 /// Where the driver puts snapshots and diagnostic rows.
@@ -75,8 +75,8 @@ impl Sink for MemorySink {
 /// How the run ended (none while it can go on).
 #[derive(Debug, Clone, PartialEq)]
 pub struct End {
-    /// `completed`, `blowup`, `diverged`, `ill_posed`, …
-    pub status: String,
+    /// how it ended
+    pub status: Status,
     /// One sentence (none for a plain completion).
     pub reason: Option<String>,
     /// Where a failure happened.
@@ -221,7 +221,12 @@ impl<'a> Driver<'a> {
         self.every = every;
         let t = self.stepper.t();
         self.k_out = ((t / every) * (1.0 + 1e-12)).floor() as u64 + 1;
-        if self.end.as_ref().is_some_and(|e| e.status == "completed") && t < t_end {
+        if self
+            .end
+            .as_ref()
+            .is_some_and(|e| e.status == Status::Completed)
+            && t < t_end
+        {
             self.end = None;
         }
     }
@@ -261,7 +266,7 @@ impl<'a> Driver<'a> {
         }
         if self.stepper.t() >= self.t_end {
             self.end = Some(End {
-                status: "completed".into(),
+                status: Status::Completed,
                 reason: None,
                 diverged_at: None,
             });
@@ -329,7 +334,7 @@ impl<'a> Driver<'a> {
                     });
                 } else if t_now >= self.t_end {
                     self.end = Some(End {
-                        status: "completed".into(),
+                        status: Status::Completed,
                         reason: None,
                         diverged_at: None,
                     });
@@ -344,8 +349,7 @@ impl<'a> Driver<'a> {
             }
             Err(e) => {
                 let claimed = self.observers.iter_mut().find_map(|o| o.on_failure(&e));
-                let (status, reason) =
-                    claimed.unwrap_or_else(|| ("diverged".into(), e.to_string()));
+                let (status, reason) = claimed.unwrap_or_else(|| (Status::Diverged, e.to_string()));
                 let at = match e {
                     StepError::NonFinite { t, x, field } => {
                         serde_json::json!({"t": t, "x": x, "field": field})
@@ -386,7 +390,7 @@ impl<'a> Driver<'a> {
                 // at the end time: the run is complete (a resumed run that had reached it
                 // must not report `Reached` forever)
                 self.end = Some(End {
-                    status: "completed".into(),
+                    status: Status::Completed,
                     reason: None,
                     diverged_at: None,
                 });
@@ -536,11 +540,13 @@ impl<'a> Driver<'a> {
         } else {
             let v: serde_json::Value =
                 serde_json::from_str(&ck.end).map_err(|e| bad(format!("checkpoint end: {e}")))?;
-            let status = v["status"]
+            let status: Status = v["status"]
                 .as_str()
-                .ok_or_else(|| bad(format!("checkpoint end without a status: {v}")))?;
+                .ok_or_else(|| bad(format!("checkpoint end without a status: {v}")))?
+                .parse()
+                .map_err(bad)?;
             Some(End {
-                status: status.to_string(),
+                status,
                 reason: v["reason"].as_str().map(str::to_string),
                 diverged_at: Some(v["diverged_at"].clone()).filter(|d| !d.is_null()),
             })
@@ -560,16 +566,16 @@ impl<'a> Driver<'a> {
     }
 
     /// The summary of the run so far; `status` overrides the end's (e.g. `interrupted`).
-    pub fn summary(&self, status: Option<&str>, counts: (usize, usize)) -> Summary {
+    pub fn summary(&self, status: Option<Status>, counts: (usize, usize)) -> Summary {
         let st = &*self.stepper;
         let fields = &self.fields;
         let stats = st.stats();
         let integrals = st.integrals();
         let last = self.diag.last_state(fields, st.model(), &integrals);
         let (status, reason, diverged_at) = match (status, &self.end) {
-            (Some(s), _) => (s.to_string(), Some(format!("{s} at t = {}", st.t())), None),
-            (None, Some(e)) => (e.status.clone(), e.reason.clone(), e.diverged_at.clone()),
-            (None, None) => ("running".into(), None, None),
+            (Some(s), _) => (s, Some(format!("{s} at t = {}", st.t())), None),
+            (None, Some(e)) => (e.status, e.reason.clone(), e.diverged_at.clone()),
+            (None, None) => (Status::Running, None, None),
         };
         Summary {
             status,

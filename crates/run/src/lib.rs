@@ -19,7 +19,7 @@ pub use convergence::{convergence, Convergence, LadderRun};
 pub use diagnostics::Diagnostics;
 pub use driver::{Driver, End, MemorySink, Pause, Sink};
 pub use outdir::MAX_SNAPSHOTS;
-pub use stresslet_model::{Control, Observer, StepView};
+pub use stresslet_model::{Control, Observer, Status, StepView};
 pub use wellposed::LocalWellPosedness;
 
 use std::path::{Path, PathBuf};
@@ -643,7 +643,7 @@ pub fn resume_to(opts: RunOptions, t_end: Option<f64>) -> Result<Summary, RunErr
     // whose last output a failed write left owed is resumed to write it, and no further)
     if let Some(end) = driver.end().filter(|_| !driver.owes_output()) {
         let why = end.reason.as_deref().unwrap_or("");
-        return Err(bad(if end.status == "completed" {
+        return Err(bad(if end.status == Status::Completed {
             format!(
                 "{}: the run completed at t = {t}; pass --t-end T (> {t}) to extend it",
                 dir.display()
@@ -720,9 +720,9 @@ fn drive(
             writer.set_reserve(0);
             let message = e.to_string();
             let _ = write_checkpoint(driver, writer, dir);
-            let mut summary = driver.summary(Some("failed"), writer.counts());
+            let mut summary = driver.summary(Some(Status::Failed), writer.counts());
             summary.reason = Some(format!("{message} (at t = {})", driver.stepper().t()));
-            let _ = writer.finish(driver.stepper().t(), driver.fields(), "failed");
+            let _ = writer.finish(driver.stepper().t(), driver.fields(), Status::Failed);
             let _ = stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary);
             Err(e)
         }
@@ -761,7 +761,7 @@ fn drive_loop(
     let status = match pause {
         Pause::Interrupted => {
             write_checkpoint(driver, writer, dir)?;
-            Some("interrupted")
+            Some(Status::Interrupted)
         }
         _ => {
             if every_ck.is_some() {
@@ -773,7 +773,7 @@ fn drive_loop(
     };
     driver.flush(writer)?;
     let summary = driver.summary(status, writer.counts());
-    writer.finish(driver.stepper().t(), driver.fields(), &summary.status)?;
+    writer.finish(driver.stepper().t(), driver.fields(), summary.status)?;
     stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;
     Ok(summary)
 }

@@ -3,7 +3,7 @@
 //! homogeneous state can pass (MODEL.md's check before the run) and a segregating state fail
 //! later: S1 at η = 0 does so near t ≈ 2.3. From then on the answer is set by the grid.
 
-use stresslet_model::{eig, Control, Observer, StepView};
+use stresslet_model::{eig, Control, Observer, Status, StepView};
 
 /// Checks the local principal symbol after every accepted step (η = 0 only).
 pub struct LocalWellPosedness {
@@ -80,7 +80,7 @@ impl Observer for LocalWellPosedness {
             return Control::Continue;
         }
         Control::Stop {
-            status: "ill_posed".into(),
+            status: Status::IllPosed,
             reason: format!(
                 "the problem became locally ill posed at t = {:.4}, x = {x:.4}: with eta = 0 the local principal symbol A_inf has an eigenvalue with real part {worst:.3e} > 0, so growth rates rise without bound as q^2 and the answer is set by the grid; use eta > 0, or allow_ill_posed = true to continue",
                 view.t

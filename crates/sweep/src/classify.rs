@@ -25,6 +25,7 @@
 //!    sign changes: swap, else segregation).
 
 use num_complex::Complex64 as C;
+use stresslet_model::Status;
 
 /// A run's class and the numbers behind it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -125,7 +126,7 @@ fn sustained(t: &[f64], c: &[C], k: f64) -> (&'static str, f64, f64, f64) {
 
 /// Classifies a run from snapshot times `t` and snapshots `u` of one field on a periodic box of
 /// length `l`; `status` is the run's status and `bt0` the linear B̃0.
-pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: &str, bt0: Option<f64>) -> Classified {
+pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f64>) -> Classified {
     let amp: Vec<f64> = u.iter().map(|s| rms_dev(s)).collect();
     let a_end = amp.last().copied().unwrap_or(f64::NAN);
     let a0 = amp.first().copied().unwrap_or(f64::NAN);
@@ -143,11 +144,11 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: &str, bt0: Option<f64
         return out;
     }
     match status {
-        "blowup" => {
+        Status::Blowup => {
             out.class = "blowup";
             return out;
         }
-        "completed" => {}
+        Status::Completed => {}
         _ => return out,
     }
     let nt = t.len();
@@ -226,12 +227,12 @@ mod tests {
         let t: Vec<f64> = (0..200).map(|i| i as f64 * 0.5).collect();
         let k = 2.0 * std::f64::consts::PI * 3.0 / l;
         let trav = field(|x, t| 0.1 * (k * (x + 1.5 * t)).cos(), n, l, &t);
-        let c = classify(&t, &trav, l, "completed", Some(1.0));
+        let c = classify(&t, &trav, l, Status::Completed, Some(1.0));
         assert_eq!(c.class, "travelling");
         assert_eq!(c.mode, 3);
         assert!((c.speed + 1.5).abs() < 1e-6, "{c:?}");
         let swap = field(|x, t| 0.1 * (k * x).cos() * (0.7 * t).cos(), n, l, &t);
-        let c = classify(&t, &swap, l, "completed", Some(1.0));
+        let c = classify(&t, &swap, l, Status::Completed, Some(1.0));
         assert_eq!(c.class, "swap");
         assert!(
             (c.period - 2.0 * std::f64::consts::PI / 0.7).abs() < 0.5,
@@ -239,7 +240,7 @@ mod tests {
         );
         let seg = field(|x, _| 0.3 * (k * x).cos(), n, l, &t);
         assert_eq!(
-            classify(&t, &seg, l, "completed", Some(1.0)).class,
+            classify(&t, &seg, l, Status::Completed, Some(1.0)).class,
             "segregation"
         );
         let damped = field(
@@ -249,12 +250,12 @@ mod tests {
             &t,
         );
         assert_eq!(
-            classify(&t, &damped, l, "completed", Some(1.0)).class,
+            classify(&t, &damped, l, Status::Completed, Some(1.0)).class,
             "damped"
         );
         let stable = field(|x, t| 0.1 * (-0.1 * t).exp() * (k * x).cos(), n, l, &t);
         assert_eq!(
-            classify(&t, &stable, l, "completed", Some(1.0)).class,
+            classify(&t, &stable, l, Status::Completed, Some(1.0)).class,
             "stable"
         );
         let coex = field(
@@ -270,13 +271,19 @@ mod tests {
             &t,
         );
         assert_eq!(
-            classify(&t, &coex, l, "completed", Some(1.0)).class,
+            classify(&t, &coex, l, Status::Completed, Some(1.0)).class,
             "coexistence"
         );
-        assert_eq!(classify(&t, &seg, l, "blowup", Some(1.0)).class, "blowup");
-        assert_eq!(classify(&t, &seg, l, "diverged", Some(1.0)).class, "failed");
         assert_eq!(
-            classify(&t, &seg, l, "completed", Some(-1.0)).class,
+            classify(&t, &seg, l, Status::Blowup, Some(1.0)).class,
+            "blowup"
+        );
+        assert_eq!(
+            classify(&t, &seg, l, Status::Diverged, Some(1.0)).class,
+            "failed"
+        );
+        assert_eq!(
+            classify(&t, &seg, l, Status::Completed, Some(-1.0)).class,
             "contractile"
         );
     }

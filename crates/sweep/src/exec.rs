@@ -238,7 +238,7 @@ fn compute(
             }
             let status = driver
                 .end()
-                .map_or_else(|| "completed".to_string(), |e| e.status.clone());
+                .map_or(stresslet_run::Status::Completed, |e| e.status);
             let regular = |t: f64| {
                 let k = (t / every).round();
                 (t - k * every).abs() <= 1e-9 * every || t >= t_end
@@ -253,7 +253,7 @@ fn compute(
                 }
             }
             let t_final = driver.stepper().t();
-            let c: Classified = classify(&times, &snaps, l, &status, bt0);
+            let c: Classified = classify(&times, &snaps, l, status, bt0);
             let nums = vec![
                 ("amplitude".to_string(), c.amplitude),
                 ("growth".into(), c.growth),
@@ -263,7 +263,7 @@ fn compute(
                 ("period".into(), c.period),
                 ("t_final".into(), t_final),
             ];
-            Ok((c.class.to_string(), nums, status))
+            Ok((c.class.to_string(), nums, status.to_string()))
         }
     }
 }

@@ -1,0 +1,107 @@
+//! How a run stands: one type for the driver, observers, run files, summaries, sweeps, the CLI
+//! (its exit code) and Python, spelled in files as the snake_case names below.
+
+use std::fmt;
+use std::str::FromStr;
+
+/// The state of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Still going (a run file of a process that was killed says this too).
+    Running,
+    /// Reached its end time.
+    Completed,
+    /// The blow-up detector stopped it at a finite-time singularity.
+    Blowup,
+    /// The state went non-finite or lost resolution; the last good state is kept.
+    Diverged,
+    /// The local well-posedness monitor stopped it (η = 0, an elliptic principal symbol).
+    IllPosed,
+    /// SIGINT/SIGTERM: a checkpoint was written and `--resume` continues it.
+    Interrupted,
+    /// A write failed (a full disk): a checkpoint was kept where the disk allowed.
+    Failed,
+}
+
+impl Status {
+    /// Every status, in the order above.
+    pub const ALL: [Status; 7] = [
+        Status::Running,
+        Status::Completed,
+        Status::Blowup,
+        Status::Diverged,
+        Status::IllPosed,
+        Status::Interrupted,
+        Status::Failed,
+    ];
+
+    /// The name in files (`run.h5`'s `status`, `summary.json`, `points.csv`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Running => "running",
+            Status::Completed => "completed",
+            Status::Blowup => "blowup",
+            Status::Diverged => "diverged",
+            Status::IllPosed => "ill_posed",
+            Status::Interrupted => "interrupted",
+            Status::Failed => "failed",
+        }
+    }
+
+    /// The CLI's exit code for a run that ended so: 0 completed, 4 blow-up, 3 diverged or
+    /// ill posed, 130 interrupted, 1 failed (or still running, which a finished command
+    /// never reports).
+    pub fn exit_code(self) -> u8 {
+        match self {
+            Status::Completed => 0,
+            Status::Blowup => 4,
+            Status::Diverged | Status::IllPosed => 3,
+            Status::Interrupted => 130,
+            Status::Failed | Status::Running => 1,
+        }
+    }
+
+    /// Whether the result is final: a run that ended so is not continued by a resume (a
+    /// completed one may be extended to a later end time).
+    pub fn is_final(self) -> bool {
+        matches!(self, Status::Blowup | Status::Diverged | Status::IllPosed)
+    }
+}
+
+impl fmt::Display for Status {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Status {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Status::ALL
+            .into_iter()
+            .find(|x| x.as_str() == s)
+            .ok_or_else(|| {
+                let known: Vec<&str> = Status::ALL.iter().map(|x| x.as_str()).collect();
+                format!("unknown run status `{s}` (known: {})", known.join(", "))
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_through_text_and_json() {
+        for s in Status::ALL {
+            assert_eq!(s.as_str().parse::<Status>(), Ok(s));
+            let j = serde_json::to_string(&s).expect("json");
+            assert_eq!(j, format!("\"{}\"", s.as_str()));
+            assert_eq!(serde_json::from_str::<Status>(&j).expect("back"), s);
+        }
+        assert!("exploded".parse::<Status>().is_err());
+        assert_eq!(Status::Blowup.exit_code(), 4);
+        assert_eq!(Status::Interrupted.exit_code(), 130);
+    }
+}
