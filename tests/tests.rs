@@ -7,6 +7,7 @@ mod conservation;
 mod convergence;
 mod extremes;
 mod fv;
+mod golden;
 mod linear_growth;
 mod linear_theory;
 mod models;

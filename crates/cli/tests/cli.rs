@@ -63,6 +63,22 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
     assert!(stderr(&o).contains("no_such_scene.toml"));
     let o = stresslet(&["run", "s1", "--set", "params.B"]);
     assert_eq!(o.status.code(), Some(2));
+    // typos get the nearest valid name
+    for (args, near) in [
+        (
+            vec!["run", "s1", "--set", "params.b=8"],
+            "did you mean \"B\"",
+        ),
+        (
+            vec!["run", "s1", "--set", "initial.kind=nosie"],
+            "did you mean \"noise\"",
+        ),
+        (vec!["run", "s1_mode"], "did you mean \"s1_modes\""),
+    ] {
+        let o = stresslet(&args);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains(near), "{args:?}: {}", stderr(&o));
+    }
 }
 
 #[test]

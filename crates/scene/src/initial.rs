@@ -91,8 +91,9 @@ impl Initial {
                 Err(SceneError::invalid(
                     key,
                     format!(
-                        "\"{f}\": not a field of this model (fields: {})",
-                        fields.join(", ")
+                        "\"{f}\": not a field of this model (fields: {}){}",
+                        fields.join(", "),
+                        crate::did_you_mean(f, fields)
                     ),
                 ))
             }
@@ -174,7 +175,7 @@ impl Initial {
             }
             other => Err(SceneError::invalid(
                 s.key("kind"),
-                format!("\"{other}\": unknown initial condition (known: steady, noise, modes, tanh_domain, file)"),
+                format!("\"{other}\": unknown initial condition (known: steady, noise, modes, tanh_domain, file){}", crate::did_you_mean(other, &["steady", "noise", "modes", "tanh_domain", "file"])),
             )),
         }
     }

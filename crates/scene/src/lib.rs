@@ -269,8 +269,9 @@ pub fn load(path_or_name: &str, overrides: &[String]) -> Result<Scene, SceneErro
         return Err(SceneError::Read {
             path: path_or_name.to_string(),
             message: format!(
-                "no such file, and not a bundled scene (bundled: {})",
-                bundled_names().join(", ")
+                "no such file, and not a bundled scene (bundled: {}){}",
+                bundled_names().join(", "),
+                did_you_mean(path_or_name, &bundled_names())
             ),
         });
     };
@@ -334,6 +335,52 @@ pub fn open_regular(path: &Path) -> std::io::Result<std::fs::File> {
         std::io::ErrorKind::InvalidInput,
         format!("is {what}, not a regular file"),
     ))
+}
+
+/// The candidate nearest to `word`, as a clause for an error message (`; did you mean "B"?`),
+/// or nothing when none is near: the same word in another case, or one within an edit
+/// distance of a third of its length (at least 1).
+pub fn did_you_mean(word: &str, candidates: &[&str]) -> String {
+    let lower = word.to_lowercase();
+    let near = candidates
+        .iter()
+        .find(|c| c.to_lowercase() == lower)
+        .or_else(|| {
+            let limit = (word.chars().count() / 3).max(1);
+            candidates
+                .iter()
+                .map(|c| (edit_distance(&lower, &c.to_lowercase()), c))
+                .filter(|(d, _)| *d <= limit)
+                .min_by_key(|(d, _)| *d)
+                .map(|(_, c)| c)
+        });
+    near.map_or_else(String::new, |c| format!("; did you mean \"{c}\"?"))
+}
+
+/// Edit distance over characters, a swap of neighbours counting as one edit (optimal string
+/// alignment): "nosie" is one edit from "noise".
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
+    }
+    for j in 0..=b.len() {
+        d[0][j] = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            let mut v = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                v = v.min(d[i - 2][j - 2] + 1);
+            }
+            d[i][j] = v;
+        }
+    }
+    d[a.len()][b.len()]
 }
 
 /// The longest scene `name` (it names the output directory `out/<name>`).
@@ -469,7 +516,11 @@ pub fn parse(
             let known: Vec<&str> = MODELS.iter().map(|m| m.0).collect();
             return Err(SceneError::invalid(
                 "model",
-                format!("\"{other}\": unknown model (known: {})", known.join(", ")),
+                format!(
+                    "\"{other}\": unknown model (known: {}){}",
+                    known.join(", "),
+                    did_you_mean(other, &known)
+                ),
             ));
         }
     };
@@ -501,7 +552,10 @@ pub fn parse(
         Some(other) => {
             return Err(SceneError::invalid(
                 "domain.boundary",
-                format!("\"{other}\": unknown (known: periodic, walls)"),
+                format!(
+                    "\"{other}\": unknown (known: periodic, walls){}",
+                    did_you_mean(other, &["periodic", "walls"])
+                ),
             ))
         }
     };
@@ -532,7 +586,10 @@ pub fn parse(
                 other => {
                     return Err(SceneError::invalid(
                         "space.limiter",
-                        format!("\"{other}\": unknown (known: minmod, vanleer, mc, upwind)"),
+                        format!(
+                            "\"{other}\": unknown (known: minmod, vanleer, mc, upwind){}",
+                            did_you_mean(other, &["minmod", "vanleer", "mc", "upwind"])
+                        ),
                     ))
                 }
             };
@@ -553,7 +610,10 @@ pub fn parse(
         other => {
             return Err(SceneError::invalid(
                 "space.method",
-                format!("\"{other}\": unknown method (known: spectral, fv)"),
+                format!(
+                    "\"{other}\": unknown method (known: spectral, fv){}",
+                    did_you_mean(other, &["spectral", "fv"])
+                ),
             ))
         }
     };
@@ -579,7 +639,10 @@ pub fn parse(
         other => {
             return Err(SceneError::invalid(
                 "time.scheme",
-                format!("\"{other}\": unknown scheme (known: ark4, sbdf2)"),
+                format!(
+                    "\"{other}\": unknown scheme (known: ark4, sbdf2){}",
+                    did_you_mean(other, &["ark4", "sbdf2"])
+                ),
             ))
         }
     };
@@ -735,7 +798,11 @@ fn blowup_config(s: &Section, fields: &[&str]) -> Result<BlowupConfig, SceneErro
         if !fields.contains(&f.as_str()) {
             return Err(SceneError::invalid(
                 s.key("field"),
-                format!("\"{f}\": not a field of this model ({})", fields.join(", ")),
+                format!(
+                    "\"{f}\": not a field of this model ({}){}",
+                    fields.join(", "),
+                    did_you_mean(f, fields)
+                ),
             ));
         }
     }
@@ -839,7 +906,10 @@ fn mixture_params(s: &mut Section) -> Result<MixtureParams, SceneError> {
         other => {
             return Err(SceneError::invalid(
                 "params.unbinding",
-                format!("\"{other}\": unknown (known: linear, exponential)"),
+                format!(
+                    "\"{other}\": unknown (known: linear, exponential){}",
+                    did_you_mean(other, &["linear", "exponential"])
+                ),
             ));
         }
     };
@@ -952,5 +1022,29 @@ impl Scene {
         let centred = self.walls || matches!(self.method, Method::Fv { .. });
         let off = if centred { 0.5 * dx } else { 0.0 };
         (0..self.n).map(|j| off + j as f64 * dx).collect()
+    }
+}
+
+#[cfg(test)]
+mod suggestion_tests {
+    use super::did_you_mean;
+
+    #[test]
+    fn near_names_are_suggested_and_far_ones_are_not() {
+        assert_eq!(did_you_mean("b", &["B", "C"]), "; did you mean \"B\"?");
+        assert_eq!(
+            did_you_mean("nosie", &["steady", "noise"]),
+            "; did you mean \"noise\"?"
+        );
+        assert_eq!(
+            did_you_mean("bondary", &["L", "n", "boundary"]),
+            "; did you mean \"boundary\"?"
+        );
+        assert_eq!(
+            did_you_mean("zeta_avgg", &["zeta_avg", "zeta_rel"]),
+            "; did you mean \"zeta_avg\"?"
+        );
+        assert_eq!(did_you_mean("xyz", &["B", "eta"]), "");
+        assert_eq!(did_you_mean("temperature", &["t_end", "tol"]), "");
     }
 }

@@ -48,7 +48,11 @@ impl Section {
             if !allowed.contains(&k.as_str()) {
                 return Err(SceneError::invalid(
                     self.key(k),
-                    format!("unknown key (allowed here: {})", allowed.join(", ")),
+                    format!(
+                        "unknown key (allowed here: {}){}",
+                        allowed.join(", "),
+                        crate::did_you_mean(k, allowed)
+                    ),
                 ));
             }
         }
@@ -61,8 +65,9 @@ impl Section {
                 return Err(SceneError::invalid(
                     self.key(k),
                     format!(
-                        "not a parameter of model \"{model}\" (its parameters: {})",
-                        allowed.join(", ")
+                        "not a parameter of model \"{model}\" (its parameters: {}){}",
+                        allowed.join(", "),
+                        crate::did_you_mean(k, allowed)
                     ),
                 ));
             }

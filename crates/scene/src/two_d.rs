@@ -198,7 +198,10 @@ impl TwoD {
                     other => {
                         return Err(SceneError::invalid(
                             "cell.shape",
-                            format!("\"{other}\": unknown (known: disk, rectangle)"),
+                            format!(
+                                "\"{other}\": unknown (known: disk, rectangle){}",
+                                crate::did_you_mean(other, &["disk", "rectangle"])
+                            ),
                         ))
                     }
                 };

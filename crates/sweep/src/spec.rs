@@ -114,9 +114,14 @@ impl SweepSpec {
             })?;
         for k in t.keys() {
             if !["scene", "kind", "set", "axis", "repeats", "description"].contains(&k.as_str()) {
+                let allowed = ["scene", "kind", "set", "axis", "repeats", "description"];
                 return Err(invalid(
                     k.as_str(),
-                    "unknown key (allowed: scene, kind, set, axis, repeats, description)",
+                    format!(
+                        "unknown key (allowed: {}){}",
+                        allowed.join(", "),
+                        stresslet_scene::did_you_mean(k, &allowed)
+                    ),
                 ));
             }
         }
@@ -177,9 +182,14 @@ impl SweepSpec {
                 .ok_or_else(|| invalid(&name, "expected a table"))?;
             for k in tab.keys() {
                 if !["key", "values", "linspace", "logspace"].contains(&k.as_str()) {
+                    let allowed = ["key", "values", "linspace", "logspace"];
                     return Err(invalid(
                         format!("{name}.{k}"),
-                        "unknown key (allowed: key, values, linspace, logspace)",
+                        format!(
+                            "unknown key (allowed: {}){}",
+                            allowed.join(", "),
+                            stresslet_scene::did_you_mean(k, &allowed)
+                        ),
                     ));
                 }
             }
