@@ -1,7 +1,7 @@
 //! The online detector: an [`Observer`] that tracks the peak after every accepted step.
 
-use crate::estimate::{estimate, Estimate, Sample};
-use crate::profile::extreme_peak;
+use crate::estimate::{estimate_plane, Estimate, Sample};
+use crate::profile::{extreme_peak, plane_peak};
 use crate::BlowupConfig;
 use stresslet_model::{Control, Observer, Status, StepError, StepView};
 
@@ -32,6 +32,10 @@ struct AtStop {
 pub struct Detector {
     cfg: BlowupConfig,
     period: Option<f64>,
+    /// on a plane: the box's height (learnt from the stepper's grid at the first step)
+    period_y: Option<f64>,
+    /// on a plane: the principal widths (narrower first) and the narrow axis's angle
+    plane: Option<([f64; 2], f64)>,
     field: Option<usize>,
     eps: Option<usize>,
     samples: Vec<Sample>,
@@ -55,6 +59,8 @@ impl Detector {
         Detector {
             cfg,
             period,
+            period_y: None,
+            plane: None,
             field: None,
             eps: None,
             samples: vec![],
@@ -90,7 +96,13 @@ impl Detector {
     }
 
     fn refit(&mut self) {
-        let est = estimate(&self.samples, self.cfg.window, FIT_POINTS, self.period);
+        let est = estimate_plane(
+            &self.samples,
+            self.cfg.window,
+            FIT_POINTS,
+            self.period,
+            self.period_y,
+        );
         let Some(last) = self.samples.last().copied() else {
             return;
         };
@@ -141,8 +153,17 @@ impl Detector {
         self.refit();
         let reason = match self.est {
             Some(e) => format!(
-                "{reason}; estimated blow-up at t0 = {:.5} ± {:.1e}, x0 = {:.4}, p = {:.3} ± {:.3}",
-                e.t0, e.t0_err, e.x0, e.p, e.p_err
+                "{reason}; estimated blow-up at t0 = {:.5} ± {:.1e}, x0 = {:.4}{}, p = {:.3} ± {:.3}",
+                e.t0,
+                e.t0_err,
+                e.x0,
+                if e.y0.is_finite() {
+                    format!(", y0 = {:.4}", e.y0)
+                } else {
+                    String::new()
+                },
+                e.p,
+                e.p_err
             ),
             None => reason,
         };
@@ -169,19 +190,33 @@ impl Observer for Detector {
         if self.eps.is_none() && view.stepper.model().has_strain() {
             self.eps = Some(0);
         }
-        let Some(pk) = view
-            .fields
-            .get(fi)
-            .and_then(|u| extreme_peak(u, view.x, self.period.is_some()))
-        else {
+        let Some(u) = view.fields.get(fi) else {
             return Control::Continue;
         };
-        let dx = view.x.get(1).map_or(1.0, |b| b - view.x[0]);
+        // a plane's peak is found in the plane (x0, y0, principal widths), a line's on the line
+        let (pk, y, dx) = match view.stepper.grid2d() {
+            Some((xs, ys)) => {
+                let Some(pp) = plane_peak(u, xs, ys) else {
+                    return Control::Continue;
+                };
+                let (dx, dy) = (xs[1] - xs[0], ys[1] - ys[0]);
+                self.period_y = Some(dy * ys.len() as f64);
+                self.plane = Some((pp.widths, pp.angle));
+                (pp.peak, pp.y, dx.min(dy))
+            }
+            None => {
+                let Some(pk) = extreme_peak(u, view.x, self.period.is_some()) else {
+                    return Control::Continue;
+                };
+                (pk, f64::NAN, view.x.get(1).map_or(1.0, |b| b - view.x[0]))
+            }
+        };
         self.samples.push(Sample {
             t: view.t,
             value: pk.value,
             base: pk.mean,
             x: pk.x,
+            y,
             width: pk.width,
         });
         if self.samples.len() > MAX_SAMPLES {
@@ -351,6 +386,11 @@ impl Observer for Detector {
         obj.insert("stopped".into(), self.stop.is_some().into());
         obj.insert("reason".into(), reason.into());
         obj.insert("at_stop".into(), serde_json::to_value(at).ok()?);
+        if let Some((widths, angle)) = self.plane {
+            // the shape of the peak on a plane: a line-like ridge has one wide axis
+            obj.insert("principal_widths".into(), serde_json::json!(widths));
+            obj.insert("narrow_axis_angle".into(), angle.into());
+        }
         obj.insert(
             "field".into(),
             self.cfg

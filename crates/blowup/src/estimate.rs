@@ -14,7 +14,10 @@ pub struct Sample {
     pub base: f64,
     /// peak position
     pub x: f64,
-    /// full width at half maximum (NaN if undefined)
+    /// its y on a plane (NaN on a line)
+    pub y: f64,
+    /// full width at half maximum (NaN if undefined); on a plane, along the narrower principal
+    /// axis
     pub width: f64,
 }
 
@@ -34,6 +37,10 @@ pub struct Estimate {
     pub x0: f64,
     /// its uncertainty
     pub x0_err: f64,
+    /// its y on a plane (NaN on a line)
+    pub y0: f64,
+    /// its uncertainty
+    pub y0_err: f64,
     /// amplitude exponent
     pub p: f64,
     /// its uncertainty
@@ -103,6 +110,18 @@ pub fn estimate(
     max_points: usize,
     period: Option<f64>,
 ) -> Option<Estimate> {
+    estimate_plane(samples, factor, max_points, period, None)
+}
+
+/// [`estimate`] of a peak on a plane: `period_y` is the box's height (positions in y are
+/// compared modulo it); y0 is estimated as x0 is.
+pub fn estimate_plane(
+    samples: &[Sample],
+    factor: f64,
+    max_points: usize,
+    period: Option<f64>,
+    period_y: Option<f64>,
+) -> Option<Estimate> {
     let v: Vec<f64> = samples.iter().map(Sample::height).collect();
     let lo = window_start(&v, factor);
     let fit_from = |lo: usize| {
@@ -164,29 +183,39 @@ pub fn estimate(
     };
     // position: the last sample, with the spread over the later half as its uncertainty
     let last = samples[samples.len() - 1];
-    let xs: Vec<f64> = idx
-        .iter()
-        .map(|&i| samples[i])
-        .filter(|s| s.height() >= mid && s.x.is_finite())
-        .map(|s| wrap(s.x - last.x, period))
-        .collect();
-    let xm = xs.iter().sum::<f64>() / xs.len().max(1) as f64;
-    let xvar = xs.iter().map(|d| (d - xm).powi(2)).sum::<f64>() / xs.len().max(1) as f64;
     let dx_floor = samples
         .iter()
         .map(|s| s.width)
         .filter(|w| w.is_finite())
         .fold(f64::INFINITY, f64::min);
-    let x0_err = xvar.sqrt().max(if dx_floor.is_finite() {
-        0.05 * dx_floor
+    let spread = |pos: &dyn Fn(&Sample) -> f64, period: Option<f64>| -> f64 {
+        let d: Vec<f64> = idx
+            .iter()
+            .map(|&i| samples[i])
+            .filter(|s| s.height() >= mid && pos(s).is_finite())
+            .map(|s| wrap(pos(&s) - pos(&last), period))
+            .collect();
+        let m = d.iter().sum::<f64>() / d.len().max(1) as f64;
+        let var = d.iter().map(|v| (v - m).powi(2)).sum::<f64>() / d.len().max(1) as f64;
+        var.sqrt().max(if dx_floor.is_finite() {
+            0.05 * dx_floor
+        } else {
+            0.0
+        })
+    };
+    let x0_err = spread(&|s| s.x, period);
+    let y0_err = if last.y.is_finite() {
+        spread(&|s| s.y, period_y)
     } else {
-        0.0
-    });
+        f64::NAN
+    };
     Some(Estimate {
         t0: full.t0,
         t0_err,
         x0: last.x,
         x0_err,
+        y0: last.y,
+        y0_err,
         p: full.p,
         p_err,
         r,

@@ -19,7 +19,7 @@ pub mod fit;
 pub mod profile;
 
 pub use detector::Detector;
-pub use estimate::{estimate, Estimate, Sample};
+pub use estimate::{estimate, estimate_plane, Estimate, Sample};
 
 /// Detector settings: the scene's `[blowup]` section.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

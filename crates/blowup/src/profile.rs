@@ -164,3 +164,204 @@ mod tests {
         );
     }
 }
+
+/// The peak of a field on a periodic plane (row-major `ny × nx` on the axes `xs`, `ys`): the
+/// largest deviation from the mean (of either sign, as [`extreme_peak`]), its position refined
+/// by the quadratic through its neighbours, and its full widths at half maximum along the
+/// principal axes of its curvature, measured by walking the bilinear interpolant in both
+/// directions of each axis (periodically; a width is `NaN` if the profile does not fall to
+/// half maximum within half the box).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanePeak {
+    /// the peak; its `x` is the refined x position and its `width` the narrower principal width
+    pub peak: Peak,
+    /// refined y position
+    pub y: f64,
+    /// principal widths, narrower first
+    pub widths: [f64; 2],
+    /// angle of the narrower axis from the x axis, in radians (−π/2, π/2]
+    pub angle: f64,
+}
+
+/// See [`PlanePeak`].
+pub fn plane_peak(u: &[f64], xs: &[f64], ys: &[f64]) -> Option<PlanePeak> {
+    let (nx, ny) = (xs.len(), ys.len());
+    if nx < 3 || ny < 3 || u.len() != nx * ny {
+        return None;
+    }
+    let (dx, dy) = (xs[1] - xs[0], ys[1] - ys[0]);
+    let (lx, ly) = (dx * nx as f64, dy * ny as f64);
+    let mean = u.iter().sum::<f64>() / u.len() as f64;
+    let (lo, hi) = u
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    // work on the deviation that stands furthest from the mean, as a maximum
+    let sign = if mean - lo > hi - mean { -1.0 } else { 1.0 };
+    let at = |i: isize, j: isize| -> f64 {
+        let (i, j) = (
+            i.rem_euclid(nx as isize) as usize,
+            j.rem_euclid(ny as isize) as usize,
+        );
+        sign * u[j * nx + i]
+    };
+    let (index, _) = u
+        .iter()
+        .map(|v| sign * v)
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    let (i, j) = ((index % nx) as isize, (index / nx) as isize);
+    let c = at(i, j);
+    if !c.is_finite() {
+        return None;
+    }
+    let m = sign * mean;
+    // gradient and Hessian by central differences of ln(u − ū) (exact for a Gaussian peak),
+    // or of u itself where a neighbour is not above the mean
+    let log_ok = (-1..=1).all(|a| (-1..=1).all(|b| at(i + a, j + b) > m));
+    let g = |a: isize, b: isize| {
+        let v = at(i + a, j + b);
+        if log_ok {
+            (v - m).ln()
+        } else {
+            v
+        }
+    };
+    let g0 = g(0, 0);
+    let gx = (g(1, 0) - g(-1, 0)) / (2.0 * dx);
+    let gy = (g(0, 1) - g(0, -1)) / (2.0 * dy);
+    let hxx = (g(1, 0) - 2.0 * g0 + g(-1, 0)) / (dx * dx);
+    let hyy = (g(0, 1) - 2.0 * g0 + g(0, -1)) / (dy * dy);
+    let hxy = (g(1, 1) - g(1, -1) - g(-1, 1) + g(-1, -1)) / (4.0 * dx * dy);
+    let det = hxx * hyy - hxy * hxy;
+    // the refined maximum −H⁻¹g, when H is negative definite, within a cell (on a tilted
+    // peak the highest grid point need not be the one nearest the maximum)
+    let (ox, oy) = if hxx < 0.0 && det > 0.0 {
+        (
+            (-(hyy * gx - hxy * gy) / det).clamp(-dx, dx),
+            (-(-hxy * gx + hxx * gy) / det).clamp(-dy, dy),
+        )
+    } else {
+        (0.0, 0.0)
+    };
+    let (x0, y0) = (xs[i as usize] + ox, ys[j as usize] + oy);
+    // principal axes: the eigenvector of the most negative curvature is the narrow axis
+    let angle = 0.5 * (2.0 * hxy).atan2(hxx - hyy);
+    let (a1, a2) = (angle + std::f64::consts::FRAC_PI_2, angle);
+    let curv =
+        |a: f64| hxx * a.cos().powi(2) + 2.0 * hxy * a.sin() * a.cos() + hyy * a.sin().powi(2);
+    let narrow = if curv(a1) < curv(a2) { a1 } else { a2 };
+    let narrow = if narrow > std::f64::consts::FRAC_PI_2 {
+        narrow - std::f64::consts::PI
+    } else {
+        narrow
+    };
+    // bilinear interpolation of the (signed) field at (x, y), periodic
+    let value_at = |x: f64, y: f64| -> f64 {
+        let (fx, fy) = ((x - xs[0]) / dx, (y - ys[0]) / dy);
+        let (i0, j0) = (fx.floor(), fy.floor());
+        let (tx, ty) = (fx - i0, fy - j0);
+        let (i0, j0) = (i0 as isize, j0 as isize);
+        (1.0 - tx) * (1.0 - ty) * at(i0, j0)
+            + tx * (1.0 - ty) * at(i0 + 1, j0)
+            + (1.0 - tx) * ty * at(i0, j0 + 1)
+            + tx * ty * at(i0 + 1, j0 + 1)
+    };
+    let top = value_at(x0, y0).max(c);
+    let half = 0.5 * (top + m);
+    let h = 0.25 * dx.min(dy);
+    let reach = 0.5 * lx.min(ly);
+    let walk = |a: f64, dir: f64| -> Option<f64> {
+        let (ex, ey) = (dir * a.cos(), dir * a.sin());
+        let mut prev = top;
+        let mut s = 0.0;
+        while s < reach {
+            let v = value_at(x0 + (s + h) * ex, y0 + (s + h) * ey);
+            if v <= half {
+                let frac = if prev > v {
+                    (prev - half) / (prev - v)
+                } else {
+                    1.0
+                };
+                return Some(s + frac * h);
+            }
+            prev = v;
+            s += h;
+        }
+        None
+    };
+    let width = |a: f64| match (walk(a, 1.0), walk(a, -1.0)) {
+        (Some(l), Some(r)) => l + r,
+        _ => f64::NAN,
+    };
+    let wide = narrow + std::f64::consts::FRAC_PI_2;
+    let widths = [width(narrow), width(wide)];
+    let wrap = |v: f64, l: f64, o: f64| o + (v - o).rem_euclid(l);
+    Some(PlanePeak {
+        peak: Peak {
+            index,
+            value: sign * c,
+            x: wrap(x0, lx, xs[0]),
+            width: widths[0],
+            mean,
+        },
+        y: wrap(y0, ly, ys[0]),
+        widths,
+        angle: narrow,
+    })
+}
+
+#[cfg(test)]
+mod plane_tests {
+    use super::*;
+
+    /// An anisotropic Gaussian of height 5 on a mean of 1, centred at (x0, y0), rotated by
+    /// `theta`, with standard deviations `s1` (narrow) and `s2`, on a periodic 64 × 48 grid.
+    fn blob(x0: f64, y0: f64, s1: f64, s2: f64, theta: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (nx, ny, lx, ly) = (64, 48, 32.0, 24.0);
+        let xs: Vec<f64> = (0..nx).map(|i| i as f64 * lx / nx as f64).collect();
+        let ys: Vec<f64> = (0..ny).map(|j| j as f64 * ly / ny as f64).collect();
+        let wrap = |d: f64, l: f64| d - l * (d / l).round();
+        let mut u = vec![0.0; nx * ny];
+        for j in 0..ny {
+            for i in 0..nx {
+                let (dx, dy) = (wrap(xs[i] - x0, lx), wrap(ys[j] - y0, ly));
+                let a = dx * theta.cos() + dy * theta.sin();
+                let b = -dx * theta.sin() + dy * theta.cos();
+                u[j * nx + i] =
+                    1.0 + 5.0 * (-(a * a) / (2.0 * s1 * s1) - b * b / (2.0 * s2 * s2)).exp();
+            }
+        }
+        (u, xs, ys)
+    }
+
+    #[test]
+    fn a_peak_near_the_corner_is_found_with_its_principal_widths() {
+        // centred a third of a cell off the grid, across the periodic corner of the box
+        let (x0, y0, s1, s2, theta) = (31.7, 0.15, 0.8, 2.0, 0.4);
+        let (u, xs, ys) = blob(x0, y0, s1, s2, theta);
+        let p = plane_peak(&u, &xs, &ys).expect("peak");
+        let fwhm = |s: f64| 2.0 * (2.0 * 2f64.ln()).sqrt() * s;
+        assert!((p.peak.x - x0).abs() < 0.05, "x0 {}", p.peak.x);
+        assert!((p.y - y0).abs() < 0.05, "y0 {}", p.y);
+        assert!(
+            (p.widths[0] - fwhm(s1)).abs() < 0.05 * fwhm(s1),
+            "{:?}",
+            p.widths
+        );
+        assert!(
+            (p.widths[1] - fwhm(s2)).abs() < 0.05 * fwhm(s2),
+            "{:?}",
+            p.widths
+        );
+        assert!((p.angle - theta).abs() < 0.05, "angle {}", p.angle);
+        assert_eq!(p.peak.width, p.widths[0]);
+        // a downward spike is found as the extreme too
+        let neg: Vec<f64> = u.iter().map(|v| 2.0 - v).collect();
+        let q = plane_peak(&neg, &xs, &ys).expect("peak");
+        let lowest = neg.iter().copied().fold(f64::INFINITY, f64::min);
+        assert_eq!(q.peak.value, lowest, "the grid extreme, signed");
+        assert!((q.peak.x - x0).abs() < 0.05 && (q.y - y0).abs() < 0.05);
+    }
+}

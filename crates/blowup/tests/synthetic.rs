@@ -31,6 +31,7 @@ fn series(t0: f64, p: f64, r: f64, noise: f64, seed: u64) -> Vec<Sample> {
             value: 0.8 * tau.powf(-p) * (noise * g.next()).exp(),
             base: 0.0,
             x: 12.0 + 0.01 * noise * g.next(),
+            y: f64::NAN,
             width: 0.5 * tau.powf(r) * (noise * g.next()).exp(),
         });
         t += (0.02 * tau).min(0.01);
@@ -83,6 +84,7 @@ fn exponential_growth_is_not_reported_as_a_blowup() {
                 value: 1e-3 * (1.1 * t).exp(),
                 base: 0.0,
                 x: 3.0,
+                y: f64::NAN,
                 width: 2.0,
             }
         })

@@ -943,3 +943,53 @@ fn a_2d_run_writes_x_y_and_ny_by_nx_planes_with_pictures_and_a_checkpoint() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--t-end"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_2d_blowup_reports_x0_and_y0_of_a_peak_near_the_box_edge() {
+    // six long-wave modes all peaking at (x0, y0) = (0.92, 0.04) × 35: the punctum that
+    // collapses straddles the periodic edge y = 0
+    let (l, x0, y0) = (35.0f64, 0.92 * 35.0, 0.04 * 35.0);
+    let modes: Vec<String> = [(1, 0), (0, 1), (1, 1), (1, -1), (2, 0), (0, 2)]
+        .iter()
+        .map(|&(a, b): &(i32, i32)| {
+            let phase = -2.0 * std::f64::consts::PI * (f64::from(a) * x0 + f64::from(b) * y0) / l;
+            format!("{{field=\"phi\",n=[{a},{b}],amp=0.04,phase={phase:?}}}")
+        })
+        .collect();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("b2d");
+    let o = stresslet(&[
+        "run",
+        "chains_2d",
+        "--set",
+        "domain.nx=64",
+        "--set",
+        "domain.ny=64",
+        "--set",
+        "blowup.max_tail=1e-4",
+        "--set",
+        "initial.kind=modes",
+        "--set",
+        &format!("initial.modes=[{}]", modes.join(",")),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    let s = summary(&out);
+    let b = &s["blowup"];
+    let num = |k: &str| b[k].as_f64().unwrap_or(f64::NAN);
+    assert!((num("x0") - x0).abs() < 0.3, "x0 {}", b);
+    assert!((num("y0") - y0).abs() < 0.3, "y0 {}", b);
+    assert!(num("y0_err") < 0.5, "{b}");
+    assert!(stderr(&o).contains("y0 = 1.4"), "{}", stderr(&o));
+    // a punctum: two finite principal widths of one size
+    let w: Vec<f64> = b["principal_widths"]
+        .as_array()
+        .expect("widths")
+        .iter()
+        .filter_map(serde_json::Value::as_f64)
+        .collect();
+    assert_eq!(w.len(), 2);
+    let (lo, hi) = (w[0].min(w[1]), w[0].max(w[1]));
+    assert!(hi < 1.5 * lo && lo > 0.5, "{w:?}");
+}

@@ -98,6 +98,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
                 value: v[i],
                 base: mass.map_or(0.0, |m| m[i] / l),
                 x: xs.map_or(f64::NAN, |xs| xs[i]),
+                y: f64::NAN,
                 width: f64::NAN,
             });
         }
@@ -109,6 +110,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
                 value: pk.value,
                 base: pk.mean,
                 x: pk.x,
+                y: f64::NAN,
                 width: pk.width,
             });
         }
