@@ -328,6 +328,26 @@ fn run(
     report_run(&out, &summary, t_end, &fields, plot, frames)
 }
 
+/// A PNG to be written at `p`: its directory exists and `p` is not a directory (checked before
+/// any computing, so a bad path is an input error, exit 2).
+fn png_path(p: &Path, what: &str) -> anyhow::Result<()> {
+    let parent = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        return Err(input(format!(
+            "{what} {}: {} is not a directory",
+            p.display(),
+            parent.display()
+        )));
+    }
+    if p.is_dir() {
+        return Err(input(format!("{what} {}: is a directory", p.display())));
+    }
+    Ok(())
+}
+
 /// HDF5 and summary.json name their files as UTF-8: other paths are refused up front.
 fn utf8_path(p: &Path, what: &str) -> anyhow::Result<()> {
     if p.to_str().is_none() {
@@ -459,6 +479,13 @@ fn sweep_cmd(
         )
     });
     utf8_path(&out, "--out")?;
+    // more threads than this is a typo, not a machine (and would exhaust the process)
+    const MAX_THREADS: usize = 4096;
+    if threads > MAX_THREADS {
+        return Err(input(format!(
+            "--threads {threads}: at most {MAX_THREADS} (0: one per core)"
+        )));
+    }
     let flag = interrupt_flag();
     let bar = progress_bar(spec.len() as u64, "{pos}/{len} {msg}");
     let progress = |done: usize, total: usize, failed: usize| {
@@ -553,6 +580,20 @@ fn blowup_cmd(
     if let Some(w) = window.filter(|w| !(w.is_finite() && *w > 1.0)) {
         return Err(input(format!("--window {w}: must be > 1")));
     }
+    // the products go beside the run (or into --out): not while a run writes there
+    let dir = out.clone().unwrap_or_else(|| {
+        run.parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+    });
+    let _lock = if dir.is_dir() {
+        Some(
+            stresslet_io::DirLock::acquire(&dir)
+                .map_err(|e| input(format!("{}: {e}", dir.display())))?,
+        )
+    } else {
+        None
+    };
     let opts = stresslet_run::BlowupOptions {
         field,
         range,
@@ -635,6 +676,9 @@ fn linear_cmd(
     nq: usize,
 ) -> anyhow::Result<ExitCode> {
     let scene = stresslet_scene::load(scene, set).map_err(input)?;
+    if let Some(p) = plot {
+        png_path(p, "--plot")?;
+    }
     // in 2D the longitudinal reduction (B + mu, eta + eta_s) over the |k| of the lattice
     let model = scene.build_linear_model().map_err(input)?;
     // sizes refused before anything is allocated

@@ -627,6 +627,11 @@ fn item11_12_19_23_bad_scenes_are_refused_naming_the_key() {
             "time.dt",
         ),
         (vec!["--set", "params.B="], "empty value"),
+        // an adaptive run of at least 10^12 steps (t_end / dt_max)
+        (
+            vec!["--set", "time.t_end=1e12", "--set", "output.every=1e6"],
+            "time.dt_max",
+        ),
         (vec!["--set", "domain.L=1e-300"], "domain.L"),
         (vec!["--set", "initial.fields=[\"phi\",\"phi\"]"], "twice"),
         (vec!["--set", &deep], "levels"),
@@ -890,6 +895,21 @@ fn item21_22_23_bad_output_paths_exit_2_under_one_rule() {
         ]);
         assert_eq!(o.status.code(), Some(2), "read-only: {}", err(&o));
     }
+    // linear's PNG, and a sweep asking for a million threads
+    let o = run(&["linear", "s1", "--plot", s(&file.join("x.png"))]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    let fig1a = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/sweeps/fig1a.toml");
+    let o = run(&[
+        "sweep",
+        fig1a,
+        "--threads",
+        "1000000",
+        "--out",
+        s(&d.path().join("th")),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("--threads"), "{}", err(&o));
+    assert!(!d.path().join("th").exists());
     // convergence fails on its path before computing
     let t = Instant::now();
     let o = run(&["convergence", "s1_modes", "--t-end", "3", "--out", s(&file)]);

@@ -733,6 +733,15 @@ pub fn parse(
             format!("{dt_min:e}: must be <= time.dt_max = {dt_max:e}"),
         ));
     }
+    if tol.is_some() && t_end / dt_max > MAX_STEPS {
+        return Err(SceneError::invalid(
+            "time.dt_max",
+            format!(
+                "{dt_max:e}: time.t_end / time.dt_max = {:.3e}, so at least that many steps, more than {MAX_STEPS:e}",
+                t_end / dt_max
+            ),
+        ));
+    }
     if tol.is_none() && t_end / dt > MAX_STEPS {
         return Err(SceneError::invalid(
             "time.dt",
