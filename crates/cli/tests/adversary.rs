@@ -898,7 +898,10 @@ fn item21_22_23_bad_output_paths_exit_2_under_one_rule() {
     // linear's PNG, and a sweep asking for a million threads
     let o = run(&["linear", "s1", "--plot", s(&file.join("x.png"))]);
     assert_eq!(o.status.code(), Some(2), "{}", err(&o));
-    let fig1a = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/sweeps/fig1a.toml");
+    let fig1a = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/sweeps/fig1a.toml"
+    );
     let o = run(&[
         "sweep",
         fig1a,

@@ -1,0 +1,97 @@
+//! The stepper a scene asks for: spectral or finite volumes in 1D, the 2D spectral stepper.
+
+use crate::RunError;
+use std::sync::Arc;
+use stresslet_fv::{FvConfig, FvStepper, Limiter};
+use stresslet_imex::TimeConfig;
+use stresslet_model::{Model, Stepper};
+use stresslet_scene::{FvLimiter, Method, Scene, SchemeName};
+use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
+
+/// Builds the stepper for a scene from given initial fields.
+///
+/// # Errors
+/// [`RunError::Initial`] if the fields do not fit the grid.
+pub fn build_stepper(
+    scene: &Scene,
+    model: Arc<dyn Model>,
+    fields: &[Vec<f64>],
+) -> Result<Box<dyn Stepper>, RunError> {
+    let scheme = match scene.scheme {
+        SchemeName::Ark4 => Scheme::Ark4,
+        SchemeName::Sbdf2 => Scheme::Sbdf2,
+    };
+    let initial_error = |e: &dyn std::fmt::Display| RunError::Initial {
+        key: "initial".into(),
+        message: e.to_string(),
+    };
+    if let Some(td) = &scene.two_d {
+        let stresslet_scene::ModelSpec::Mixture(p) = &scene.model else {
+            return Err(RunError::Initial {
+                key: "model".into(),
+                message: "dim = 2 solves the mixture".into(),
+            });
+        };
+        let mixture = stresslet_model::Mixture::new(p.clone()).map_err(|e| initial_error(&e))?;
+        let cfg = stresslet_spectral2d::Spectral2dConfig {
+            nx: td.nx,
+            ny: td.ny,
+            lx: td.lx,
+            ly: td.ly,
+            mu: td.mu,
+            eta_s: td.eta_s,
+            dealias: scene.dealias > 1.0,
+            time: time_config(scene, scheme),
+            mask: td.mask(),
+            kappa: td.kappa(),
+        };
+        let st = stresslet_spectral2d::Spectral2dStepper::new(Arc::new(mixture), cfg, fields)
+            .map_err(|e| initial_error(&e))?;
+        return Ok(Box::new(st));
+    }
+    match scene.method {
+        Method::Spectral => {
+            let cfg = SpectralConfig {
+                n: scene.n,
+                l: scene.l,
+                dealias: scene.dealias,
+                scheme,
+                dt: scene.dt,
+                tol: scene.tol,
+                dt_min: scene.dt_min,
+                dt_max: scene.dt_max,
+                walls: scene.walls,
+            };
+            let st = SpectralStepper::new(model, cfg, fields).map_err(|e| initial_error(&e))?;
+            Ok(Box::new(st))
+        }
+        Method::Fv { limiter, cfl } => {
+            let cfg = FvConfig {
+                n: scene.n,
+                l: scene.l,
+                walls: scene.walls,
+                limiter: match limiter {
+                    FvLimiter::Minmod => Limiter::Minmod,
+                    FvLimiter::VanLeer => Limiter::VanLeer,
+                    FvLimiter::Mc => Limiter::Mc,
+                    FvLimiter::Upwind => Limiter::Upwind,
+                },
+                cfl,
+                time: time_config(scene, scheme),
+            };
+            let st = FvStepper::new(model, cfg, fields).map_err(|e| initial_error(&e))?;
+            Ok(Box::new(st))
+        }
+    }
+}
+
+/// The time settings of a scene, as the IMEX schemes take them.
+fn time_config(scene: &Scene, scheme: Scheme) -> TimeConfig {
+    TimeConfig {
+        scheme,
+        dt: scene.dt,
+        tol: scene.tol,
+        dt_min: scene.dt_min,
+        dt_max: scene.dt_max,
+    }
+}
