@@ -573,6 +573,15 @@ fn item09_a_killed_force_run_leaves_nothing_of_the_old_run_beside_it() {
     let data = stresslet_io::read_run(&out.join("run.h5")).expect("the new run's file");
     assert_eq!(data.status, "running");
     assert!(data.scene.contains("travelling"));
+    // without --force, files of the user's in a directory that holds no run stay
+    let mine = d.path().join("mine");
+    std::fs::create_dir(&mine).expect("mkdir");
+    std::fs::write(mine.join("phi.png"), "my figure").expect("write");
+    s1_checkpointed(&mine, "0.1", "0.05");
+    assert_eq!(
+        std::fs::read_to_string(mine.join("phi.png")).expect("kept"),
+        "my figure"
+    );
 }
 
 // 10 ------------------------------------------------------------------------------------

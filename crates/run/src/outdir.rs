@@ -125,7 +125,21 @@ pub(crate) fn open(dir: &Path, force: bool) -> Result<DirLock, RunError> {
             "already holds a run (run.h5); choose another --out, pass --force, or continue it with --resume",
         ));
     }
-    remove_products(dir)?;
+    if force {
+        remove_products(dir)?;
+    } else {
+        // a directory without a run may still hold an old checkpoint: it is not this run's
+        // (other files there are the user's, and stay)
+        for name in [crate::CHECKPOINT, "checkpoint.h5.tmp"] {
+            let p = dir.join(name);
+            match std::fs::remove_file(&p) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(RunError::output(&p, format!("cannot remove it: {e}")))
+                }
+                _ => {}
+            }
+        }
+    }
     Ok(lock)
 }
 
