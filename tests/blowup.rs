@@ -64,7 +64,7 @@ fn s1_modes_blowup_is_detected_and_its_exponent_converges_with_n() {
         let out = dir.path().join(format!("n{n}"));
         let s = run("s1_modes", &[&format!("domain.n={n}")], &out);
         let (t0, x0, p) = assert_clean_blowup(&s, &out);
-        // MODEL.md: phi_max passes 2.4 near t = 3.9 and diverges just after 4.0
+        // docs/model.md: phi_max passes 2.4 near t = 3.9 and diverges just after 4.0
         let data = read_run(&out.join("run.h5")).expect("run");
         let (t, phi) = (
             data.diagnostic("t").expect("t"),

@@ -272,7 +272,7 @@ fn s1_at_eta_zero_turns_locally_ill_posed_near_t_2_36_and_the_run_says_so() {
 
 #[test]
 fn s3_at_eta_zero_with_the_papers_upwind_scheme_breaks_down_sooner_on_finer_grids() {
-    // MODEL.md: S3 at eta = 0 is ill posed. With the paper's procedure (first-order upwind,
+    // docs/model.md: S3 at eta = 0 is ill posed. With the paper's procedure (first-order upwind,
     // dx = 0.2, here from a smooth single mode) the run loses resolution, and it does so sooner
     // when dx is halved (grid-scale growth rates rise as 1/dx²); at eta = 1 the same runs
     // agree between the grids

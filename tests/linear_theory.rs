@@ -1,4 +1,4 @@
-//! Linear stability: the paper's closed form, MODEL.md's well-posedness numbers, the phase table.
+//! Linear stability: the paper's closed form, docs/model.md's well-posedness numbers, the phase table.
 
 use crate::util::*;
 use num_complex::Complex64;
@@ -115,7 +115,7 @@ fn phase_table_on_fig_s5_sets() {
             r.bt0, r.lambda_fastest, r.q_fastest
         );
     }
-    // S3-S5 are damped at eta = 1 (MODEL.md)
+    // S3-S5 are damped at eta = 1 (docs/model.md)
     for za in [2.4, 2.2, 2.35] {
         let m = Mixture::new(MixtureParams {
             zeta_avg: za,

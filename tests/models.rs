@@ -1,5 +1,5 @@
 //! Models M2, M3, M4 (issue "model variants"): linear growth against each model's own theory,
-//! the band conditions of MODEL.md, the exponential unbinding law, wall profiles, and every
+//! the band conditions of docs/model.md, the exponential unbinding law, wall profiles, and every
 //! bundled scene running from a clean checkout.
 
 use crate::util::*;

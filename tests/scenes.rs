@@ -1,4 +1,4 @@
-//! The scenes do what MODEL.md says: S1 segregates from noise; S3–S5 decay at η = 1 at the
+//! The scenes do what docs/model.md says: S1 segregates from noise; S3–S5 decay at η = 1 at the
 //! rate of the linear theory's slowest box mode.
 
 use crate::util::*;
@@ -114,7 +114,7 @@ fn s3_s4_s5_decay_at_the_linear_rate_at_eta_1() {
 
 #[test]
 fn eta_zero_is_stiff_but_runs_and_matches_the_eta_to_zero_trend() {
-    // S1 at eta = 0 is well posed (MODEL.md); the elastic term is then stiff (∝ q²) and sits in
+    // S1 at eta = 0 is well posed (docs/model.md); the elastic term is then stiff (∝ q²) and sits in
     // the implicit part, so the adaptive ARK4 run completes with steps far above 1/(D k_max²).
     let solve = |eta: f64| {
         let (n, l) = (128, 35.0);

@@ -23,7 +23,7 @@ pub fn fig_s5(b: f64, zeta_avg: f64, k3: f64, zeta_rel: f64, k4: f64) -> Mixture
     }
 }
 
-/// S1 of MODEL.md.
+/// S1 of docs/model.md.
 pub fn s1() -> MixtureParams {
     MixtureParams::default()
 }

@@ -69,7 +69,7 @@ def test_fields_are_copies_and_the_api_shapes(tmp_path):
 
 
 def _closed_form(p, q):
-    """MODEL.md, Linear stability: the rows of M(q)."""
+    """docs/model.md, Linear stability: the rows of M(q)."""
     C, A, D, k1, k2, k3, k4, kb = p["C"], p["A"], p["D"], p["k1"], p["k2"], p["k3"], p["k4"], p["kb_rel"]
     rho0 = (k1 - k2 * kb) / (k1**2 - k2**2)
     phi0 = (k1 * kb - k2) / (k1**2 - k2**2)

@@ -169,7 +169,7 @@ pub fn power_law(t: &[f64], y: &[f64]) -> Option<PowerLaw> {
     })
 }
 
-/// The robust check of MODEL.md: for a known exponent `p`, `y^(−1/p)` is linear in `t` and
+/// The robust check of docs/model.md: for a known exponent `p`, `y^(−1/p)` is linear in `t` and
 /// vanishes at `t0`. Returns the extrapolated `t0` and its standard error.
 pub fn linear_t0(t: &[f64], y: &[f64], p: f64) -> Option<(f64, f64)> {
     if p.is_nan() || p <= 0.0 {

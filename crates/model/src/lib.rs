@@ -2,10 +2,10 @@
 //!
 //! The physics layer of stresslet: parameters, homogeneous steady states, the local kinetics
 //! (stress and source terms evaluated on a grid) and the linear operator M(q) of each model,
-//! exactly as `shared/MODEL.md` states them. Steppers (spectral, finite-volume) are generic over
+//! exactly as `docs/model.md` states them. Steppers (spectral, finite-volume) are generic over
 //! the [`Model`] trait and never look at a model's parameters.
 //!
-//! | model | name | fields | MODEL.md |
+//! | model | name | fields | docs/model.md |
 //! |---|---|---|---|
 //! | [`Mixture`] | `"mixture"` | ε, ρ, φ | M1, binary mixture on an elastomer |
 //! | [`Single`] | `"single"` | ε, ρ | M2, one species on an elastomer |
@@ -42,7 +42,7 @@ pub enum ModelError {
     /// A parameter violates a constraint.
     #[error("params.{key} = {value}: {constraint}")]
     Invalid {
-        /// parameter name, as in MODEL.md
+        /// parameter name, as in docs/model.md
         key: &'static str,
         /// offending value
         value: f64,

@@ -1,4 +1,4 @@
-//! Linear stability about the homogeneous steady state (MODEL.md, "Linear stability" and
+//! Linear stability about the homogeneous steady state (docs/model.md, "Linear stability" and
 //! "Well-posedness"): dispersion curves, the phase table, exceptional points.
 
 use crate::eig::{char_poly3, cubic_discriminant, eigenvalues};
@@ -33,7 +33,7 @@ impl Phase {
     }
 }
 
-/// Whether the initial-value problem is well posed (MODEL.md, "Well-posedness").
+/// Whether the initial-value problem is well posed (docs/model.md, "Well-posedness").
 #[derive(Debug, Clone, PartialEq)]
 pub struct WellPosedness {
     /// False when some growth rate rises without bound with q.
@@ -133,7 +133,7 @@ pub fn well_posedness(model: &dyn Model) -> WellPosedness {
     }
 }
 
-/// Classifies the linear phase on the wave vectors `q` (MODEL.md's table).
+/// Classifies the linear phase on the wave vectors `q` (docs/model.md's table).
 ///
 /// # Panics
 /// If `q` is empty.

@@ -1,4 +1,4 @@
-//! Model M1: binary stresslet mixture on an active elastomer (MODEL.md, "M1").
+//! Model M1: binary stresslet mixture on an active elastomer (docs/model.md, "M1").
 
 use crate::model::{Mat3, Model, RateViolation};
 use crate::ModelError;
@@ -22,7 +22,7 @@ impl Unbinding {
     }
 }
 
-/// Parameters of M1, named as in MODEL.md.
+/// Parameters of M1, named as in docs/model.md.
 #[derive(Debug, Clone, PartialEq)]
 #[allow(missing_docs)]
 pub struct MixtureParams {
@@ -47,7 +47,7 @@ pub struct MixtureParams {
 }
 
 impl Default for MixtureParams {
-    /// MODEL.md's "common unless stated" values with the S1 scene values for the rest.
+    /// docs/model.md's "common unless stated" values with the S1 scene values for the rest.
     fn default() -> Self {
         MixtureParams {
             B: 10.0,
@@ -193,7 +193,7 @@ impl Mixture {
         self.bp - 2.0 * self.p.chi1 * self.c * z
     }
 
-    /// Upper edge of the segregation band (symmetric case, MODEL.md):
+    /// Upper edge of the segregation band (symmetric case, docs/model.md):
     /// `2(ζ_avg/k1)(C/A + k3/k1) + 2(ζ_rel/k1)(k4/k1)`.
     pub fn segregation_band_upper(&self) -> f64 {
         let p = &self.p;

@@ -3,7 +3,7 @@
 /// A small dense matrix; models with fewer than three fields use the top-left block.
 pub type Mat3 = [[f64; 3]; 3];
 
-/// First place where a physically meaningful rate went negative (MODEL.md asks the engine to
+/// First place where a physically meaningful rate went negative (docs/model.md asks the engine to
 /// report this instead of silently continuing).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RateViolation {

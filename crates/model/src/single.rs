@@ -1,5 +1,5 @@
 //! Models M2 (one stresslet species on an elastomer, movie S6) and M3 (one species in a
-//! fluid, movie S7): MODEL.md "M2", "M3"; SI Secs. 4, 5.
+//! fluid, movie S7): docs/model.md "M2", "M3"; SI Secs. 4, 5.
 
 use crate::model::{Mat3, Model, RateViolation};
 use crate::ModelError;
@@ -61,7 +61,7 @@ fn check(
     }
 }
 
-/// Parameters of M2, named as in MODEL.md.
+/// Parameters of M2, named as in docs/model.md.
 #[derive(Debug, Clone, PartialEq)]
 #[allow(missing_docs)]
 pub struct SingleParams {
@@ -80,7 +80,7 @@ pub struct SingleParams {
 }
 
 impl Default for SingleParams {
-    /// The S6 scene values (B = 6, ku = 1, z1 = 2, χ′ = 1, η = 1, α = 3) with MODEL.md's
+    /// The S6 scene values (B = 6, ku = 1, z1 = 2, χ′ = 1, η = 1, α = 3) with docs/model.md's
     /// common values for the rest.
     fn default() -> Self {
         SingleParams {
@@ -166,7 +166,7 @@ impl Single {
         self.bp - self.p.chi1 * self.c * self.p.z.z(self.rho0)
     }
 
-    /// Upper edge of the segregation band: `χ0 z′(ρ0)(C/A + α)/ku` (MODEL.md; χ0 = 1 there).
+    /// Upper edge of the segregation band: `χ0 z′(ρ0)(C/A + α)/ku` (docs/model.md; χ0 = 1 there).
     pub fn segregation_band_upper(&self) -> f64 {
         self.p.chi0 * self.p.z.dz(self.rho0) * (self.c + self.p.alpha) / self.p.ku
     }
@@ -283,7 +283,7 @@ impl Model for Single {
     }
 }
 
-/// Parameters of M3, named as in MODEL.md.
+/// Parameters of M3, named as in docs/model.md.
 #[derive(Debug, Clone, PartialEq)]
 #[allow(missing_docs)]
 pub struct FluidParams {

@@ -1,4 +1,4 @@
-//! Model M4: the M1 mixture in a closed box with a wetting substrate at x = 0 (MODEL.md "M4";
+//! Model M4: the M1 mixture in a closed box with a wetting substrate at x = 0 (docs/model.md "M4";
 //! SI Sec. 9; movies S8, S9).
 
 use crate::mixture::{Mixture, MixtureParams};

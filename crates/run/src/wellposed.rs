@@ -1,6 +1,6 @@
 //! The local well-posedness monitor: with η = 0 the equations are well posed only while the
 //! local principal symbol A∞(u(x)) has no eigenvalue with positive real part anywhere. The
-//! homogeneous state can pass (MODEL.md's check before the run) and a segregating state fail
+//! homogeneous state can pass (docs/model.md's check before the run) and a segregating state fail
 //! later: S1 at η = 0 does so near t ≈ 2.3. From then on the answer is set by the grid.
 
 use stresslet_model::{eig, Control, Observer, Status, StepView};

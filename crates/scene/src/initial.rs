@@ -258,7 +258,7 @@ pub fn initial_fields(
         Initial::File { .. } => return None,
     }
     // ε = ∂x u with u periodic (or pinned at both walls) has zero mean: remove any mean a
-    // profile such as ε = −φ brings (MODEL.md: ∫ε = 0 always)
+    // profile such as ε = −φ brings (docs/model.md: ∫ε = 0 always)
     if let Some(ie) = idx("eps") {
         let mean = f[ie].iter().sum::<f64>() / n.max(1) as f64;
         for v in f[ie].iter_mut() {

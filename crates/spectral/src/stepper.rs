@@ -31,7 +31,7 @@ pub struct SpectralConfig {
     pub dt_max: f64,
     /// Closed walls at x = 0 and x = L (v = 0, no flux): solved as the mirror-even extension
     /// on a periodic box of length 2L with 2n points at the cell centres `(j + ½) L/n`
-    /// (MODEL.md, M4). Otherwise periodic on `j L/n`.
+    /// (docs/model.md, M4). Otherwise periodic on `j L/n`.
     pub walls: bool,
 }
 

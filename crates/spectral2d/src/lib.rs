@@ -1,6 +1,6 @@
 //! # stresslet-spectral2d
 //!
-//! The binary mixture in 2D (MODEL.md, M5) on a periodic Lx × Ly box, pseudo-spectral, with the
+//! The binary mixture in 2D (docs/model.md, M5) on a periodic Lx × Ly box, pseudo-spectral, with the
 //! same IMEX schemes and tolerance control as the 1D steppers ([`stresslet_imex`]).
 //!
 //! **State.** The full vector displacement u is carried as its divergence ε = ∇·u (the
@@ -15,7 +15,7 @@
 //! binding only), likewise φ.
 //!
 //! **Implicit part**: per mode, the longitudinal block (ε, ρ, φ) is the 1D mixture's M(|k|)
-//! with B → B + μ and η → η + η_s (MODEL.md's longitudinal reduction), and θ relaxes at
+//! with B → B + μ and η → η + η_s (docs/model.md's longitudinal reduction), and θ relaxes at
 //! −μk²/(1 + η_s k²). Everything else (nonlinear terms, mask, tethers) is explicit.
 //!
 //! **Layout** (field-major, `nk = 2 × ny × (nx/2+1)` coefficients per field): field 0 holds

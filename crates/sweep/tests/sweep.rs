@@ -1,4 +1,4 @@
-//! Sweeps: linear diagrams against the closed forms of MODEL.md, the classifier on real runs,
+//! Sweeps: linear diagrams against the closed forms of docs/model.md, the classifier on real runs,
 //! resume after an interruption, shards merged, failures recorded.
 
 use std::path::Path;
@@ -42,7 +42,7 @@ fn fig1a_segregation_exactly_where_zeta_rel_k4_is_positive_inside_the_band() {
     assert_eq!(r.len(), 81 * 81);
     for f in &r {
         let p: f64 = f[zr].parse::<f64>().expect("zr") * f[k4].parse::<f64>().expect("k4");
-        // band (MODEL.md): 0 < Bt0 = 5 < 2 zeta_avg (C/A + k3) + 2 zeta_rel k4 = 4 + 2 p
+        // band (docs/model.md): 0 < Bt0 = 5 < 2 zeta_avg (C/A + k3) + 2 zeta_rel k4 = 4 + 2 p
         let c = f[class].as_str();
         if p > 0.8 {
             assert_eq!(c, "segregation", "zeta_rel k4 = {p}");
