@@ -180,6 +180,7 @@ fn step_2d(c: &mut Criterion) {
                 tol: Some(1e-5),
                 dt_min: 1e-12,
                 dt_max: 0.1,
+                parallel: stresslet::imex::Parallelism::Threads,
             },
             mask: None,
             kappa: None,

@@ -24,6 +24,7 @@ fn fixed(dt: f64) -> TimeConfig {
         tol: None,
         dt_min: 1e-12,
         dt_max: 1.0,
+        parallel: stresslet::imex::Parallelism::Threads,
     }
 }
 
@@ -188,6 +189,7 @@ fn a_y_independent_2d_run_equals_the_1d_solver_to_round_off() {
         tol: Some(1e-7),
         dt_min: 1e-12,
         dt_max: 0.1,
+        parallel: stresslet::imex::Parallelism::Threads,
     };
     let mut c2 = cfg(nx, ny, l, 10.0, mu, eta_s, time);
     c2.dealias = false;
@@ -309,6 +311,7 @@ fn a_2d_restart_with_anchors_and_a_mask_is_bit_identical() {
             tol: None,
             dt_min: 1e-12,
             dt_max: 1.0,
+            parallel: stresslet::imex::Parallelism::Threads,
         },
     );
     let (x0, y0) = (l / 2.0, l / 2.0);
@@ -374,6 +377,7 @@ fn results_do_not_depend_on_the_thread_count() {
                 tol: Some(1e-6),
                 dt_min: 1e-12,
                 dt_max: 0.1,
+                parallel: stresslet::imex::Parallelism::Threads,
             };
             let mut st =
                 Spectral2dStepper::new(model.clone(), cfg(n, n, l, l, 1.0, 0.5, time), &ic)

@@ -194,7 +194,7 @@ impl Observer for Detector {
             return Control::Continue;
         };
         // a plane's peak is found in the plane (x0, y0, principal widths), a line's on the line
-        let (pk, y, dx) = match view.stepper.grid2d() {
+        let (pk, y, dx) = match view.stepper.grid().plane() {
             Some((xs, ys)) => {
                 let Some(pp) = plane_peak(u, xs, ys) else {
                     return Control::Continue;

@@ -3,8 +3,8 @@
 use num_complex::Complex64 as C;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use std::sync::Arc;
-use stresslet_imex::{mat, Discretization, ImexStepper, Scheme, TimeConfig};
-use stresslet_model::{Mat3, Model};
+use stresslet_imex::{mat, Block, Component, Discretization, ImexStepper, Scheme, TimeConfig};
+use stresslet_model::{Boundary, Domain, Grid, Mat3, Model};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -78,6 +78,7 @@ impl FvConfig {
                 tol,
                 dt_min: 1e-12,
                 dt_max: 1.0,
+                parallel: stresslet_imex::Parallelism::Serial,
             },
         }
     }
@@ -128,9 +129,9 @@ pub struct FiniteVolume {
     ng: usize,
     nk: usize,
     dx: f64,
-    l: f64,
     x_cells: Vec<f64>,
-    x_out: Vec<f64>,
+    out_grid: Grid,
+    components: Vec<Component>,
     lin: Vec<Mat3>,
     /// δ⁺/(1 + η q_h²) per mode: face velocity from the stress
     vel: Vec<C>,
@@ -200,8 +201,23 @@ impl FiniteVolume {
             ng,
             nk,
             dx,
-            l: cfg.l,
-            x_out: x_cells[..cfg.n].to_vec(),
+            out_grid: Grid::new(
+                Domain::Line {
+                    length: cfg.l,
+                    n: cfg.n,
+                    boundary: if cfg.walls {
+                        Boundary::Walls
+                    } else {
+                        Boundary::Periodic
+                    },
+                },
+                vec![x_cells[..cfg.n].to_vec()],
+            ),
+            components: model
+                .field_names()
+                .iter()
+                .map(|name| Component { name, len: nk })
+                .collect(),
             x_cells,
             lin,
             vel,
@@ -291,34 +307,34 @@ impl Discretization for FiniteVolume {
     fn model(&self) -> &dyn Model {
         &*self.model
     }
-    fn nk(&self) -> usize {
-        self.nk
+    fn components(&self) -> &[Component] {
+        &self.components
     }
-    fn lin(&self) -> &[Mat3] {
-        &self.lin
+    fn blocks(&self) -> Vec<Block> {
+        vec![Block::from_rows(
+            (0..self.model.n_fields()).collect(),
+            &self.lin,
+        )]
     }
     fn evals(&self) -> usize {
         self.evals
     }
-    fn weight(&self, m: usize) -> f64 {
+    fn weight(&self, _c: usize, m: usize) -> f64 {
         if m == 0 || m == self.nk - 1 {
             1.0
         } else {
             2.0
         }
     }
-    fn x(&self) -> &[f64] {
-        &self.x_out
-    }
-    fn length(&self) -> f64 {
-        self.l
+    fn grid(&self) -> &stresslet_model::Grid {
+        &self.out_grid
     }
     fn to_grid(&mut self, c: &[C], out: &mut Vec<f64>) {
         let mut spec = std::mem::take(&mut self.spec);
         let mut buf = std::mem::take(&mut self.buf);
         self.inverse(c, &mut spec, &mut buf);
         out.clear();
-        out.extend_from_slice(&buf[..self.x_out.len()]);
+        out.extend_from_slice(&buf[..self.out_grid.len()]);
         self.spec = spec;
         self.buf = buf;
     }
@@ -337,7 +353,7 @@ impl Discretization for FiniteVolume {
         self.cfl_dt()
     }
 
-    fn explicit(&mut self, y: &[C], out: &mut [C]) {
+    fn rhs(&mut self, y: &[C], out: &mut [C]) {
         self.evals += 1;
         let (ng, nk, dx) = (self.ng, self.nk, self.dx);
         self.load_cells(y);
@@ -427,18 +443,6 @@ impl Discretization for FiniteVolume {
             self.rhs[f] = r;
         }
         self.spec = spec;
-        for m in 0..nk {
-            let l = &self.lin[m];
-            let mut ly = [ZERO; 3];
-            for (f, lyf) in ly.iter_mut().enumerate().take(nf) {
-                for g in 0..nf {
-                    *lyf += y[g * nk + m] * l[f][g];
-                }
-            }
-            for (f, lyf) in ly.iter().enumerate().take(nf) {
-                out[f * nk + m] -= *lyf;
-            }
-        }
     }
 
     fn admissible(&mut self, y_old: &[C], y_new: &[C]) -> bool {
@@ -501,7 +505,7 @@ impl FvStepper {
             if let Some(j) = u.iter().position(|v| !v.is_finite()) {
                 return Err(FvError::InitialNonFinite {
                     field: name,
-                    x: disc.x_out[j],
+                    x: disc.out_grid.x()[j],
                 });
             }
             for j in 0..ng {

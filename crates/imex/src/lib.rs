@@ -3,8 +3,9 @@
 //! The time integrators shared by the spectral and finite-volume steppers. A discretisation
 //! ([`Discretization`]) stores its state as Fourier coefficients of its grid values (field-major,
 //! `nk` per field), provides the per-mode linear operator `L(k)` (the model's M(q) with the
-//! discretisation's own symbols) and the explicit remainder `N(Y) = F(Y) − L Y`. The
-//! [`ImexStepper`] treats `L` implicitly (an exact 3×3 solve per mode) and `N` explicitly:
+//! discretisation's own symbols, as [`Block`]s over any number of fields) and the full
+//! right-hand side `F(Y)`. The [`ImexStepper`] treats `L` implicitly (an exact solve per mode
+//! and block) and `N(Y) = F(Y) − L Y` explicitly:
 //!
 //! - [`Scheme::Ark4`] — ARK4(3)6L[2]SA (Kennedy & Carpenter, Appl. Numer. Math. 44, 2003),
 //!   L-stable ESDIRK + ERK, 4th order with an embedded 3rd-order estimate; adaptive under a
@@ -18,6 +19,8 @@
 
 mod ark;
 pub mod mat;
+mod operator;
 mod stepper;
 
+pub use operator::{Block, Component, Operator, Parallelism, MAX_BLOCK};
 pub use stepper::{Discretization, ImexStepper, Scheme, TimeConfig};

@@ -1,20 +1,14 @@
 //! The generic IMEX stepper: state, schemes, step-size control.
 
 use crate::ark::{AE, AI, B, BHAT, GAMMA, S};
-use crate::mat;
+use crate::operator::{Block, Component, Operator, Parallelism, CHUNK};
 use num_complex::Complex64 as C;
 use rayon::prelude::*;
 use stresslet_model::{
-    Mat3, Model, StateError, StepError, StepReport, StepStats, Stepper, StepperState,
+    Grid, Model, StateError, StepError, StepReport, StepStats, Stepper, StepperState,
 };
 
 const ZERO: C = C::new(0.0, 0.0);
-/// States at least this long (2D grids) have their per-coefficient loops split over rayon's
-/// threads, in fixed chunks: every coefficient is computed by the same operations in the same
-/// order whatever the thread count, so results do not depend on it. (1D states are far
-/// smaller and stay serial.)
-const PAR_MIN: usize = 1 << 15;
-const CHUNK: usize = 4096;
 
 /// Time-stepping scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,35 +49,48 @@ pub struct TimeConfig {
     pub dt_min: f64,
     /// Largest step an adaptive run takes.
     pub dt_max: f64,
+    /// Whether the per-coefficient loops run on rayon's threads (in fixed chunks, so the
+    /// result does not depend on the thread count) or on one.
+    pub parallel: Parallelism,
 }
 
 /// A spatial discretisation in the form the IMEX schemes need.
 ///
-/// The state `y` is field-major: coefficients `y[f * nk + m]`, `m = 0..nk`, of the Fourier
-/// transform of the field's grid values (scaled by 1/N), so that `y[f * nk]` is the field's mean.
+/// The state `y` is a list of [`Component`]s stored one after another: each field's Fourier
+/// coefficients (of its grid values, scaled by 1/N, so that a field's first coefficient is its
+/// mean), and any scalars the discretisation carries. The implicit part is a list of per-mode
+/// [`Block`]s; the stepper forms the explicit remainder N = F − L y itself from the full
+/// right-hand side F.
 pub trait Discretization: Send {
     /// The model.
     fn model(&self) -> &dyn Model;
-    /// Coefficients stored per field.
-    fn nk(&self) -> usize;
-    /// The per-mode linear operator treated implicitly (top-left `n_fields` block).
-    fn lin(&self) -> &[Mat3];
-    /// `out = N(y) = F(y) − L y`.
-    fn explicit(&mut self, y: &[C], out: &mut [C]);
+    /// The state's components.
+    fn components(&self) -> &[Component];
+    /// The implicit operator (read once, when the stepper is built).
+    fn blocks(&self) -> Vec<Block>;
+    /// The component that holds model field `f`.
+    fn field_component(&self, f: usize) -> usize {
+        f
+    }
+    /// Groups of components whose joint RMS the error controller bounds (one per model field
+    /// unless a discretisation says otherwise).
+    fn norm_groups(&self) -> Vec<Vec<usize>> {
+        (0..self.model().n_fields()).map(|f| vec![f]).collect()
+    }
+    /// `out = F(y)`, the whole right-hand side.
+    fn rhs(&mut self, y: &[C], out: &mut [C]);
     /// Right-hand-side evaluations so far.
     fn evals(&self) -> usize;
-    /// Weight of mode `m` in the RMS norm (Parseval: 1 for the mean and Nyquist, 2 otherwise;
-    /// 0 for modes the discretisation keeps at zero).
-    fn weight(&self, m: usize) -> f64;
-    /// Output grid.
-    fn x(&self) -> &[f64];
-    /// Domain length (integrals are `mean × length`).
-    fn length(&self) -> f64;
-    /// Grid values of one field at the output points.
+    /// Weight of coefficient `m` of component `c` in the RMS norm (Parseval: 1 for the mean
+    /// and Nyquist, 2 otherwise; 0 for modes the discretisation keeps at zero).
+    fn weight(&self, c: usize, m: usize) -> f64;
+    /// The grid of the output values.
+    fn grid(&self) -> &Grid;
+    /// Grid values of a field from the coefficients of its component.
     fn to_grid(&mut self, c: &[C], out: &mut Vec<f64>);
     /// Projects the state onto the discretisation's symmetry (mirror-even fields with walls).
     fn project(&self, _y: &mut [C]) {}
-    /// Largest step allowed from the state of the last [`Discretization::explicit`] call (an
+    /// Largest step allowed from the state of the last [`Discretization::rhs`] call (an
     /// advective CFL bound); infinite when there is none.
     fn max_dt(&self) -> f64 {
         f64::INFINITY
@@ -93,12 +100,8 @@ pub trait Discretization: Send {
     fn admissible(&mut self, _y_old: &[C], _y_new: &[C]) -> bool {
         true
     }
-    /// A resolution indicator for field `f` of state `y` (the spectral tail).
+    /// A resolution indicator for model field `f` of state `y` (the spectral tail).
     fn tail_fraction(&self, _y: &[C], _f: usize) -> Option<f64> {
-        None
-    }
-    /// The x and y axes of a 2D grid (the output points are then row-major ny × nx).
-    fn grid2d(&self) -> Option<(&[f64], &[f64])> {
         None
     }
 }
@@ -108,8 +111,10 @@ pub struct ImexStepper<D: Discretization> {
     /// The discretisation.
     pub disc: D,
     cfg: TimeConfig,
+    /// model fields
     nf: usize,
-    nk: usize,
+    op: Operator,
+    norm_groups: Vec<Vec<usize>>,
     y: Vec<C>,
     t: f64,
     h: f64,
@@ -124,8 +129,6 @@ pub struct ImexStepper<D: Discretization> {
     /// the discretisation's step bound at the current state (set with the first stage)
     bound: f64,
     err_prev: f64,
-    inv: Vec<Mat3>,
-    inv_key: (f64, f64),
     // SBDF2 history
     y_prev: Vec<C>,
     n_prev: Vec<C>,
@@ -137,20 +140,23 @@ pub struct ImexStepper<D: Discretization> {
 }
 
 impl<D: Discretization> ImexStepper<D> {
-    /// A stepper at time 0 from the state `y0` (length `n_fields × nk`).
+    /// A stepper at time 0 from the state `y0` (the discretisation's components, one after
+    /// another).
     ///
     /// # Panics
     /// If `y0` has the wrong length (the discretisation builds it).
     pub fn new(disc: D, cfg: TimeConfig, y0: Vec<C>) -> Self {
         let nf = disc.model().n_fields();
-        let nk = disc.nk();
-        let size = nf * nk;
+        let op = Operator::new(disc.components(), disc.blocks(), cfg.parallel);
+        let size = op.size;
         assert_eq!(y0.len(), size, "ImexStepper: state length");
+        let norm_groups = disc.norm_groups();
         let mut st = ImexStepper {
             h: cfg.dt,
             cfg,
             nf,
-            nk,
+            op,
+            norm_groups,
             y: y0,
             t: 0.0,
             stats: StepStats::default(),
@@ -162,8 +168,6 @@ impl<D: Discretization> ImexStepper<D> {
             n1_valid: false,
             bound: f64::INFINITY,
             err_prev: 1.0,
-            inv: vec![[[0.0; 3]; 3]; nk],
-            inv_key: (f64::NAN, f64::NAN),
             y_prev: vec![ZERO; size],
             n_prev: vec![ZERO; size],
             n_cur: vec![ZERO; size],
@@ -186,9 +190,24 @@ impl<D: Discretization> ImexStepper<D> {
         &self.y
     }
 
-    /// Coefficients of field `f`.
+    /// Coefficients of component `c`.
+    pub fn component(&self, c: usize) -> &[C] {
+        self.slab(&self.y, c)
+    }
+
+    /// Coefficients of model field `f`.
     pub fn coefficients(&self, f: usize) -> &[C] {
-        &self.y[f * self.nk..(f + 1) * self.nk]
+        self.component(self.disc.field_component(f))
+    }
+
+    fn slab<'a>(&self, v: &'a [C], c: usize) -> &'a [C] {
+        let start = self.op.offsets[c];
+        let end = self.op.offsets.get(c + 1).copied().unwrap_or(self.op.size);
+        &v[start..end]
+    }
+
+    fn threaded(&self) -> bool {
+        self.cfg.parallel == Parallelism::Threads
     }
 
     /// Sets the time (used when continuing from a snapshot).
@@ -214,74 +233,21 @@ impl<D: Discretization> ImexStepper<D> {
     }
 
     fn implicit(&self, y: &[C], out: &mut [C]) {
-        let lin = self.disc.lin();
-        let nk = self.nk;
-        if self.nf == 3 && y.len() >= PAR_MIN {
-            mat::par_modes3(out, nk, CHUNK, |m, [a, b, d]| {
-                let l = &lin[m];
-                let (p, q, r) = (y[m], y[nk + m], y[2 * nk + m]);
-                *a = p * l[0][0] + q * l[0][1] + r * l[0][2];
-                *b = p * l[1][0] + q * l[1][1] + r * l[1][2];
-                *d = p * l[2][0] + q * l[2][1] + r * l[2][2];
-            });
-            return;
-        }
-        for m in 0..nk {
-            mat::apply(&lin[m], self.nf, y, nk, m, out);
-        }
+        self.op.apply(y, out);
     }
 
     fn ensure_inv(&mut self, a: f64, h: f64) {
-        if self.inv_key == (a, h) {
-            return;
-        }
-        let nf = self.nf;
-        for (m, l) in self.disc.lin().iter().enumerate() {
-            // (a I − h L) is non-singular for the dissipative L of a well-posed model; a
-            // singular mode (h L with an eigenvalue exactly a) falls back to the identity.
-            self.inv[m] = mat::inv(&mat::shifted(l, nf, a, h), nf).unwrap_or_else(|| {
-                let mut id = [[0.0; 3]; 3];
-                for (i, row) in id.iter_mut().enumerate() {
-                    row[i] = 1.0 / a;
-                }
-                id
-            });
-        }
-        self.inv_key = (a, h);
+        self.op.prepare(a, h);
     }
 
     fn solve_in_place(&self, v: &mut [C]) {
-        let (nk, nf) = (self.nk, self.nf);
-        if nf == 3 && v.len() >= PAR_MIN {
-            let inv = &self.inv;
-            mat::par_modes3(v, nk, CHUNK, |m, vals| {
-                let iv = &inv[m];
-                let x = [*vals[0], *vals[1], *vals[2]];
-                // the same sums, in the same order, as the serial loop below
-                for (f, o) in vals.into_iter().enumerate() {
-                    let mut s = ZERO;
-                    for (g, xg) in x.iter().enumerate() {
-                        s += *xg * iv[f][g];
-                    }
-                    *o = s;
-                }
-            });
-            return;
-        }
-        let mut tmp = [ZERO; 3];
-        for m in 0..nk {
-            let inv = &self.inv[m];
-            for (f, t) in tmp.iter_mut().enumerate().take(nf) {
-                let mut s = ZERO;
-                for g in 0..nf {
-                    s += v[g * nk + m] * inv[f][g];
-                }
-                *t = s;
-            }
-            for f in 0..nf {
-                v[f * nk + m] = tmp[f];
-            }
-        }
+        self.op.solve(v);
+    }
+
+    /// `out = N(y) = F(y) − L y`: the one place the explicit remainder is formed.
+    fn explicit(disc: &mut D, op: &Operator, y: &[C], out: &mut [C]) {
+        disc.rhs(y, out);
+        op.subtract(y, out);
     }
 
     /// N(y) and L y of the current state (the first ARK stage), unless already current.
@@ -290,7 +256,7 @@ impl<D: Discretization> ImexStepper<D> {
             return;
         }
         let mut n0 = std::mem::take(&mut self.nst[0]);
-        self.disc.explicit(&self.y, &mut n0);
+        Self::explicit(&mut self.disc, &self.op, &self.y, &mut n0);
         self.nst[0] = n0;
         self.bound = self.disc.max_dt();
         let mut l0 = std::mem::take(&mut self.lst[0]);
@@ -307,7 +273,7 @@ impl<D: Discretization> ImexStepper<D> {
         for i in 1..S {
             let mut ys = std::mem::take(&mut self.ystage);
             ys.copy_from_slice(&self.y);
-            if size >= PAR_MIN {
+            if self.threaded() {
                 let (nst, lst) = (&self.nst, &self.lst);
                 ys.par_chunks_mut(CHUNK).enumerate().for_each(|(c, ch)| {
                     let off = c * CHUNK;
@@ -333,13 +299,13 @@ impl<D: Discretization> ImexStepper<D> {
             self.implicit(&ys, &mut li);
             self.lst[i] = li;
             let mut ni = std::mem::take(&mut self.nst[i]);
-            self.disc.explicit(&ys, &mut ni);
+            Self::explicit(&mut self.disc, &self.op, &ys, &mut ni);
             self.nst[i] = ni;
             self.ystage = ys;
         }
         self.ynew.copy_from_slice(&self.y);
         self.yerr.fill(ZERO);
-        if size >= PAR_MIN {
+        if self.threaded() {
             let (nst, lst) = (&self.nst, &self.lst);
             self.ynew
                 .par_chunks_mut(CHUNK)
@@ -374,21 +340,29 @@ impl<D: Discretization> ImexStepper<D> {
         }
     }
 
-    fn rms(&self, c: &[C]) -> f64 {
-        let s: f64 = c
+    /// Weighted sum of squares of component `c` of `v`.
+    fn sum_sq(&self, v: &[C], c: usize) -> f64 {
+        self.slab(v, c)
             .iter()
             .enumerate()
-            .map(|(m, z)| self.disc.weight(m) * z.norm_sqr())
-            .sum();
+            .map(|(m, z)| self.disc.weight(c, m) * z.norm_sqr())
+            .sum()
+    }
+
+    /// RMS of a group of components (their sums of squares added in order).
+    fn rms(&self, v: &[C], group: &[usize]) -> f64 {
+        let mut s = 0.0;
+        for &c in group {
+            s += self.sum_sq(v, c);
+        }
         s.sqrt()
     }
 
     fn error_norm(&self, tol: f64) -> f64 {
-        let nk = self.nk;
         let mut worst: f64 = 0.0;
-        for f in 0..self.nf {
-            let e = self.rms(&self.yerr[f * nk..(f + 1) * nk]);
-            let y = self.rms(&self.ynew[f * nk..(f + 1) * nk]);
+        for g in &self.norm_groups {
+            let e = self.rms(&self.yerr, g);
+            let y = self.rms(&self.ynew, g);
             let r = e / (tol * (1.0 + y));
             if !r.is_finite() {
                 return f64::NAN;
@@ -401,7 +375,7 @@ impl<D: Discretization> ImexStepper<D> {
     /// N(y) of the current state for SBDF2 (and the step bound it implies).
     fn sbdf_explicit(&mut self) {
         let mut nc = std::mem::take(&mut self.n_cur);
-        self.disc.explicit(&self.y, &mut nc);
+        Self::explicit(&mut self.disc, &self.op, &self.y, &mut nc);
         self.n_cur = nc;
         self.bound = self.disc.max_dt();
     }
@@ -439,20 +413,30 @@ impl<D: Discretization> ImexStepper<D> {
     }
 
     fn non_finite_error(&mut self, t: f64) -> StepError {
-        let nk = self.nk;
         let names = self.disc.model().field_names();
         let mut u = std::mem::take(&mut self.grid_buf);
+        let at = |st: &Self, j: usize| {
+            let p = st.disc.grid().point(j);
+            (
+                p.first().copied().unwrap_or(f64::NAN),
+                p.get(1).copied(),
+            )
+        };
         for f in 0..self.nf {
-            let c = self.ynew[f * nk..(f + 1) * nk].to_vec();
-            if c.iter().all(|z| z.re.is_finite() && z.im.is_finite()) {
+            let c = self.disc.field_component(f);
+            let coefficients = self.slab(&self.ynew, c).to_vec();
+            if coefficients
+                .iter()
+                .all(|z| z.re.is_finite() && z.im.is_finite())
+            {
                 continue;
             }
-            self.disc.to_grid(&c, &mut u);
+            self.disc.to_grid(&coefficients, &mut u);
             let mut j = u.iter().position(|v| !v.is_finite()).unwrap_or(0);
             if u.iter().all(|v| !v.is_finite()) {
                 // the transform spread the bad value everywhere: point at the extreme of the
                 // last good state instead, where the run was going bad
-                let good = self.y[f * nk..(f + 1) * nk].to_vec();
+                let good = self.slab(&self.y, c).to_vec();
                 self.disc.to_grid(&good, &mut u);
                 let mean = u.iter().sum::<f64>() / u.len().max(1) as f64;
                 j = u
@@ -462,9 +446,15 @@ impl<D: Discretization> ImexStepper<D> {
                     .map_or(0, |(i, _)| i);
             }
             self.grid_buf = u;
+            let (x, y) = if j < self.disc.grid().len() {
+                at(self, j)
+            } else {
+                (f64::NAN, None)
+            };
             return StepError::NonFinite {
                 t,
-                x: self.disc.x().get(j).copied().unwrap_or(f64::NAN),
+                x,
+                y,
                 field: names[f],
             };
         }
@@ -472,6 +462,7 @@ impl<D: Discretization> ImexStepper<D> {
         StepError::NonFinite {
             t,
             x: f64::NAN,
+            y: None,
             field: names[0],
         }
     }
@@ -614,8 +605,8 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
         self.h
     }
 
-    fn x(&self) -> &[f64] {
-        self.disc.x()
+    fn grid(&self) -> &Grid {
+        self.disc.grid()
     }
 
     fn model(&self) -> &dyn Model {
@@ -633,10 +624,12 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
     }
 
     fn fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
-        let (nf, nk) = (self.nf, self.nk);
-        out.resize_with(nf, Vec::new);
+        out.resize_with(self.nf, Vec::new);
         for (f, o) in out.iter_mut().enumerate() {
-            self.disc.to_grid(&self.y[f * nk..(f + 1) * nk], o);
+            let c = self.disc.field_component(f);
+            let start = self.op.offsets[c];
+            let end = self.op.offsets.get(c + 1).copied().unwrap_or(self.op.size);
+            self.disc.to_grid(&self.y[start..end], o);
         }
     }
 
@@ -645,8 +638,9 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
     }
 
     fn integrals(&self) -> Vec<f64> {
+        let measure = self.disc.grid().domain().measure();
         (0..self.nf)
-            .map(|f| self.y[f * self.nk].re * self.disc.length())
+            .map(|f| self.coefficients(f)[0].re * measure)
             .collect()
     }
 
@@ -656,10 +650,6 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
         } else {
             None
         }
-    }
-
-    fn grid2d(&self) -> Option<(&[f64], &[f64])> {
-        self.disc.grid2d()
     }
 
     fn save_state(&self) -> StepperState {
@@ -680,8 +670,7 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
                 ("accepted".into(), self.stats.accepted as f64),
                 ("rejected".into(), self.stats.rejected as f64),
                 ("rhs_evals".into(), self.stats.rhs_evals as f64),
-                ("n_fields".into(), self.nf as f64),
-                ("nk".into(), self.nk as f64),
+                ("state_len".into(), self.op.size as f64),
             ],
             arrays,
         }
@@ -694,11 +683,16 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
                 s.kind
             )));
         }
-        let (nf, nk) = (s.scalar("n_fields")?, s.scalar("nk")?);
-        if nf != self.nf as f64 || nk != self.nk as f64 {
+        let len = s.scalar("state_len").map_err(|_| {
+            StateError(
+                "the state was written in an older layout (fields × coefficients); rerun from the scene"
+                    .into(),
+            )
+        })?;
+        if len != self.op.size as f64 {
             return Err(StateError(format!(
-                "the state has {nf} fields × {nk} coefficients, this stepper {} × {}",
-                self.nf, self.nk
+                "the state has {len} coefficients, this stepper {} (another grid or model?)",
+                self.op.size
             )));
         }
         let size = self.y.len();
@@ -759,8 +753,8 @@ macro_rules! delegate_stepper {
             fn dt(&self) -> f64 {
                 self.$field.dt()
             }
-            fn x(&self) -> &[f64] {
-                self.$field.x()
+            fn grid(&self) -> &stresslet_model::Grid {
+                self.$field.grid()
             }
             fn model(&self) -> &dyn stresslet_model::Model {
                 self.$field.model()
@@ -785,9 +779,6 @@ macro_rules! delegate_stepper {
             }
             fn save_state(&self) -> stresslet_model::StepperState {
                 self.$field.save_state()
-            }
-            fn grid2d(&self) -> Option<(&[f64], &[f64])> {
-                self.$field.grid2d()
             }
             fn load_state(
                 &mut self,

@@ -16,6 +16,7 @@
 //! obeys `ε_t = ∂x v`; every density obeys `c_t = −∂x(c v) + D c_xx + s(ε, ρ, φ, x)`.
 #![allow(non_snake_case)]
 
+pub mod domain;
 pub mod eig;
 pub mod linear;
 pub mod mixture;
@@ -26,6 +27,7 @@ pub mod status;
 pub mod stepper;
 pub mod wetting;
 
+pub use domain::{Boundary, Domain, Grid};
 pub use linear::{LinearReport, Phase, WellPosedness};
 pub use mixture::{Mixture, MixtureParams, Unbinding};
 pub use model::{Mat3, Model, RateViolation};

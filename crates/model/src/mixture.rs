@@ -298,6 +298,18 @@ impl Model for Mixture {
         }
     }
 
+    fn mask_binding(&self, f: &[&[f64]], mask: &[f64], out: &mut [&mut [f64]]) {
+        let eps = f[0];
+        let (c, kb) = (self.c, self.p.kb_rel);
+        let (orho, ophi) = out.split_at_mut(1);
+        let (orho, ophi) = (&mut *orho[0], &mut *ophi[0]);
+        for j in 0..eps.len() {
+            let bind = (1.0 - c * eps[j]) * (1.0 - mask[j]);
+            orho[j] -= bind;
+            ophi[j] -= kb * bind;
+        }
+    }
+
     fn linear_matrix(&self, q: f64) -> Mat3 {
         let p = &self.p;
         let q2 = q * q;

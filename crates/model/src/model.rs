@@ -45,6 +45,10 @@ pub trait Model: Send + Sync {
     /// Local sources of the densities: `out[d]` for density `d` (field `d + 1` when there is a
     /// strain). `x` are the grid coordinates (models with walls use them).
     fn sources(&self, x: &[f64], fields: &[&[f64]], out: &mut [&mut [f64]]);
+    /// Takes binding away outside a cell: adds −(1 − m) × (each species' binding term) to
+    /// `out` (the sources), for a mask `m ∈ [0, 1]` on the grid, so that stresslets bind only
+    /// where m > 0. A model without binding leaves the sources as they are.
+    fn mask_binding(&self, _fields: &[&[f64]], _mask: &[f64], _out: &mut [&mut [f64]]) {}
     /// Linearisation M(q) about the homogeneous steady state (top-left `n_fields` block).
     fn linear_matrix(&self, q: f64) -> Mat3;
     /// The effective linear bulk modulus B̃0, where the model has one (contractile test).

@@ -29,12 +29,14 @@ pub struct StepStats {
 #[non_exhaustive]
 pub enum StepError {
     /// A field turned non-finite.
-    #[error("field `{field}` turned non-finite at t = {t:.6e}, x = {x:.6e}")]
+    #[error("field `{field}` turned non-finite at t = {t:.6e}, x = {x:.6e}{}", y.map_or(String::new(), |y| format!(", y = {y:.6e}")))]
     NonFinite {
         /// time of the failed attempt
         t: f64,
         /// first grid position with a non-finite value
         x: f64,
+        /// its y on a plane
+        y: Option<f64>,
         /// the field
         field: &'static str,
     },
@@ -55,8 +57,12 @@ pub trait Stepper: Send {
     fn t(&self) -> f64;
     /// Size of the next step the stepper would attempt.
     fn dt(&self) -> f64;
-    /// Grid coordinates.
-    fn x(&self) -> &[f64];
+    /// Where the values are: the domain and its axes.
+    fn grid(&self) -> &crate::Grid;
+    /// x of every grid point, in the fields' order (row-major in 2D).
+    fn x(&self) -> &[f64] {
+        self.grid().x()
+    }
     /// The model being solved.
     fn model(&self) -> &dyn crate::Model;
     /// Takes one accepted step, never past `t_stop`.
@@ -73,11 +79,6 @@ pub trait Stepper: Send {
     /// A resolution indicator for field `f`, where the discretisation has one: for spectral
     /// steppers the fraction of the field's spectral energy in the top third of the modes.
     fn tail_fraction(&self, _f: usize) -> Option<f64> {
-        None
-    }
-    /// The x and y axes when the grid is 2D (then `x()` and the fields are row-major ny × nx,
-    /// `x()` giving each point's x coordinate).
-    fn grid2d(&self) -> Option<(&[f64], &[f64])> {
         None
     }
     /// Everything needed to continue this run bit-for-bit (see [`StepperState`]).

@@ -351,9 +351,10 @@ impl<'a> Driver<'a> {
                 let claimed = self.observers.iter_mut().find_map(|o| o.on_failure(&e));
                 let (status, reason) = claimed.unwrap_or_else(|| (Status::Diverged, e.to_string()));
                 let at = match e {
-                    StepError::NonFinite { t, x, field } => {
-                        serde_json::json!({"t": t, "x": x, "field": field})
-                    }
+                    StepError::NonFinite { t, x, y, field } => match y {
+                        None => serde_json::json!({"t": t, "x": x, "field": field}),
+                        Some(y) => serde_json::json!({"t": t, "x": x, "y": y, "field": field}),
+                    },
                     StepError::StepSizeTooSmall { t, dt } => serde_json::json!({"t": t, "dt": dt}),
                     other => serde_json::json!({"message": other.to_string()}),
                 };

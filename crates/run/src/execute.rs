@@ -20,7 +20,7 @@ use stresslet_scene::Scene;
 pub fn create_run_file(path: &Path, driver: &Driver) -> Result<RunWriter, RunError> {
     let st = driver.stepper();
     let diag = driver.diagnostic_names();
-    let mut w = match st.grid2d() {
+    let mut w = match st.grid().plane() {
         Some((xs, ys)) => RunWriter::create_2d(
             path,
             xs,

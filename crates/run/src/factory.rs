@@ -93,5 +93,10 @@ fn time_config(scene: &Scene, scheme: Scheme) -> TimeConfig {
         tol: scene.tol,
         dt_min: scene.dt_min,
         dt_max: scene.dt_max,
+        parallel: if scene.two_d.is_some() {
+            stresslet_imex::Parallelism::Threads
+        } else {
+            stresslet_imex::Parallelism::Serial
+        },
     }
 }

@@ -1,5 +1,5 @@
 //! The right-hand side in Fourier space: the full F(Y) assembled from the model's local
-//! kernels on the padded grid, and its explicit part N(Y) = F(Y) − L Y.
+//! kernels on the padded grid (the IMEX stepper forms N(Y) = F(Y) − L Y).
 
 use crate::grid::Grid;
 use num_complex::Complex64 as C;
@@ -83,8 +83,8 @@ impl Rhs {
             .expect("fine forward: sizes are set by Grid");
     }
 
-    /// Writes N(Y) = F(Y) − L Y into `out` (both field-major, `nf × nk`).
-    pub fn explicit(&mut self, y: &[C], out: &mut [C]) {
+    /// Writes the right-hand side F(Y) into `out` (both field-major, `nf × nk`).
+    pub fn rhs(&mut self, y: &[C], out: &mut [C]) {
         self.evals += 1;
         let (nk, nact, nf) = (self.nk, self.nact, self.nf);
         let grid = &self.grid;
@@ -142,21 +142,6 @@ impl Rhs {
                 for m in 0..nact {
                     o[m] += self.cm2[m] * scale;
                 }
-            }
-        }
-        // subtract the implicit part
-        let mut ly = [ZERO; 3];
-        for m in 0..nact {
-            let l = &self.lin[m];
-            for (f, lyf) in ly.iter_mut().enumerate().take(nf) {
-                let mut s = ZERO;
-                for g in 0..nf {
-                    s += y[g * nk + m] * l[f][g];
-                }
-                *lyf = s;
-            }
-            for (f, lyf) in ly.iter().enumerate().take(nf) {
-                out[f * nk + m] -= *lyf;
             }
         }
     }

@@ -5,8 +5,8 @@ use crate::rhs::Rhs;
 use num_complex::Complex64 as C;
 use std::sync::Arc;
 pub use stresslet_imex::Scheme;
-use stresslet_imex::{Discretization, ImexStepper, TimeConfig};
-use stresslet_model::{Mat3, Model, Stepper};
+use stresslet_imex::{Block, Component, Discretization, ImexStepper, Parallelism, TimeConfig};
+use stresslet_model::{Boundary, Domain, Model, Stepper};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -80,8 +80,8 @@ pub enum SpectralError {
 /// The pseudo-spectral discretisation (periodic, or mirror-even on a doubled box for walls).
 pub struct Pseudospectral {
     rhs: Rhs,
-    l: f64,
-    x_out: Vec<f64>,
+    components: Vec<Component>,
+    out_grid: stresslet_model::Grid,
     /// e^{−i k_m x_0}: with walls, a mirror-even field has real `c_m e^{−i k_m x_0}`
     mirror_phase: Option<Vec<C>>,
     full: Vec<f64>,
@@ -91,19 +91,22 @@ impl Discretization for Pseudospectral {
     fn model(&self) -> &dyn Model {
         &*self.rhs.model
     }
-    fn nk(&self) -> usize {
-        self.rhs.nk
+    fn components(&self) -> &[Component] {
+        &self.components
     }
-    fn lin(&self) -> &[Mat3] {
-        &self.rhs.lin
+    fn blocks(&self) -> Vec<Block> {
+        vec![Block::from_rows(
+            (0..self.rhs.nf).collect(),
+            &self.rhs.lin,
+        )]
     }
-    fn explicit(&mut self, y: &[C], out: &mut [C]) {
-        self.rhs.explicit(y, out);
+    fn rhs(&mut self, y: &[C], out: &mut [C]) {
+        self.rhs.rhs(y, out);
     }
     fn evals(&self) -> usize {
         self.rhs.evals
     }
-    fn weight(&self, m: usize) -> f64 {
+    fn weight(&self, _c: usize, m: usize) -> f64 {
         let nact = self.rhs.grid.n / 2;
         match m {
             0 => 1.0,
@@ -111,17 +114,14 @@ impl Discretization for Pseudospectral {
             _ => 0.0,
         }
     }
-    fn x(&self) -> &[f64] {
-        &self.x_out
-    }
-    fn length(&self) -> f64 {
-        self.l
+    fn grid(&self) -> &stresslet_model::Grid {
+        &self.out_grid
     }
     fn to_grid(&mut self, c: &[C], out: &mut Vec<f64>) {
         self.full.resize(self.rhs.grid.n, 0.0);
         self.rhs.grid.inverse(c, &mut self.full);
         out.clear();
-        out.extend_from_slice(&self.full[..self.x_out.len()]);
+        out.extend_from_slice(&self.full[..self.out_grid.len()]);
     }
     fn project(&self, y: &mut [C]) {
         let Some(ph) = &self.mirror_phase else {
@@ -204,10 +204,23 @@ impl SpectralStepper {
                 .map(|&k| C::from_polar(1.0, -k * off))
                 .collect()
         });
+        let domain = Domain::Line {
+            length: cfg.l,
+            n: cfg.n,
+            boundary: if cfg.walls {
+                Boundary::Walls
+            } else {
+                Boundary::Periodic
+            },
+        };
+        let components = names
+            .iter()
+            .map(|name| Component { name, len: nk })
+            .collect();
         let disc = Pseudospectral {
             rhs: Rhs::new(model, grid),
-            l: cfg.l,
-            x_out,
+            components,
+            out_grid: stresslet_model::Grid::new(domain, vec![x_out]),
             mirror_phase,
             full: vec![],
         };
@@ -217,6 +230,7 @@ impl SpectralStepper {
             tol: cfg.tol,
             dt_min: cfg.dt_min,
             dt_max: cfg.dt_max,
+            parallel: Parallelism::Serial,
         };
         Ok(SpectralStepper {
             inner: ImexStepper::new(disc, time, y),
@@ -229,8 +243,8 @@ impl SpectralStepper {
         &self.cfg
     }
 
-    /// The grid (the doubled box when there are walls).
-    pub fn grid(&self) -> &Grid {
+    /// The Fourier grid (the doubled box when there are walls).
+    pub fn fourier_grid(&self) -> &Grid {
         &self.inner.disc.rhs.grid
     }
 
@@ -247,7 +261,7 @@ impl SpectralStepper {
     /// Values of field `f` at arbitrary points: the Fourier series evaluated exactly (with
     /// walls, the mirror-even series on the doubled box).
     pub fn values_at(&self, f: usize, xs: &[f64]) -> Vec<f64> {
-        let g = self.grid();
+        let g = self.fourier_grid();
         let c = self.coefficients(f);
         let x0 = g.x[0];
         xs.iter()

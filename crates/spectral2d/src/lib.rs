@@ -18,9 +18,11 @@
 //! with B → B + μ and η → η + η_s (docs/model.md's longitudinal reduction), and θ relaxes at
 //! −μk²/(1 + η_s k²). Everything else (nonlinear terms, mask, tethers) is explicit.
 //!
-//! **Layout** (field-major, `nk = 2 × ny × (nx/2+1)` coefficients per field): field 0 holds
-//! ε̂ then θ̂; fields 1, 2 hold ρ̂, φ̂, and in the first slot of their second half the mean
-//! displacement ū_x, ū_y (ε̂ and θ̂ have zero mean, so nothing else is stored there).
+//! **Layout**: six components, `nm = ny × (nx/2+1)` coefficients each for ε̂, θ̂, ρ̂, φ̂, and
+//! one each for the mean displacement ū_x, ū_y. The implicit operator has two blocks: the
+//! longitudinal (ε, ρ, φ) and the transverse (θ). The error controller bounds three norms, of
+//! (ε, θ), (ρ, ū_x) and (φ, ū_y): the grouping of the first 2D stepper, kept so that its results
+//! stay the same to the bit.
 //! Dealiasing: the 2/3 rule (modes with |k_x| > nx/3 or |k_y| > ny/3 are kept at zero).
 
 mod fft2;
@@ -30,16 +32,55 @@ pub use fft2::Fft2;
 use num_complex::Complex64 as C;
 use rayon::prelude::*;
 use std::sync::Arc;
-use stresslet_imex::{Discretization, ImexStepper, TimeConfig};
-use stresslet_model::{Mat3, Mixture, MixtureParams, Model};
+use stresslet_imex::{Block, Component, Discretization, ImexStepper, Parallelism, TimeConfig};
+use stresslet_model::{Domain, Grid, Mat3, Mixture, MixtureParams, Model};
 
 const ZERO: C = C::new(0.0, 0.0);
 const I: C = C::new(0.0, 1.0);
-/// Modes per parallel task of the per-mode loops.
-const MODE_CHUNK: usize = 4096;
 /// Grid rows per parallel task of the pointwise kernels (whole rows, so the split is the same
 /// for any thread count and the results do not depend on it).
 const CHUNK_ROWS: usize = 8;
+
+/// Components of the state.
+const EPS: usize = 0;
+const THETA: usize = 1;
+const RHO: usize = 2;
+const PHI: usize = 3;
+const UX: usize = 4;
+const UY: usize = 5;
+
+/// `f(chunk index, chunk)` over `out` in chunks of `chunk`, on rayon's threads or on one (the
+/// chunks, and so the results, are the same either way).
+fn chunked<F>(parallel: bool, out: &mut [f64], chunk: usize, f: F)
+where
+    F: Fn(usize, &mut [f64]) + Sync + Send,
+{
+    if parallel {
+        out.par_chunks_mut(chunk)
+            .enumerate()
+            .for_each(|(i, o)| f(i, o));
+    } else {
+        out.chunks_mut(chunk).enumerate().for_each(|(i, o)| f(i, o));
+    }
+}
+
+/// [`chunked`] over two outputs.
+fn chunked2<F>(parallel: bool, a: &mut [f64], b: &mut [f64], chunk: usize, f: F)
+where
+    F: Fn(usize, &mut [f64], &mut [f64]) + Sync + Send,
+{
+    if parallel {
+        a.par_chunks_mut(chunk)
+            .zip(b.par_chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(i, (x, y))| f(i, x, y));
+    } else {
+        a.chunks_mut(chunk)
+            .zip(b.chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(i, (x, y))| f(i, x, y));
+    }
+}
 
 /// Errors building a 2D stepper.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -100,21 +141,21 @@ pub struct Pseudospectral2d {
     k: Vec<(f64, f64, f64)>,
     /// per spectrum entry: kept by the 2/3 rule
     keep: Vec<bool>,
-    /// Parseval weight per stored coefficient index
+    /// Parseval weight per coefficient of a field
     weights: Vec<f64>,
+    /// longitudinal block M(|k|) of the reduced mixture, per mode
     lin: Vec<Mat3>,
+    /// transverse rate −μk²/(1 + η_s k²), per mode
+    transverse: Vec<f64>,
+    components: Vec<Component>,
     mu: f64,
     eta: f64,
     eta_s: f64,
-    c: f64,
-    kb: f64,
     diff: f64,
     mask: Option<Vec<f64>>,
     kappa: Option<Vec<f64>>,
-    x_flat: Vec<f64>,
-    xs: Vec<f64>,
-    ys: Vec<f64>,
-    area: f64,
+    grid: Grid,
+    parallel: bool,
     evals: usize,
     // scratch (grid: ny*nx, spectra: nm)
     g: Vec<Vec<f64>>,
@@ -134,15 +175,24 @@ impl Pseudospectral2d {
         self.fft.inverse(tmp, out);
     }
 
+    /// Coefficients of component `c` of `y`.
+    fn part<'a>(&self, y: &'a [C], c: usize) -> &'a [C] {
+        let nm = self.nm;
+        match c {
+            UX => &y[4 * nm..4 * nm + 1],
+            UY => &y[4 * nm + 1..4 * nm + 2],
+            c => &y[c * nm..(c + 1) * nm],
+        }
+    }
+
     /// û (x and y components) from ε̂, θ̂ and ū.
     fn displacement(&self, y: &[C], ux: &mut [C], uy: &mut [C]) {
-        let nk = 2 * self.nm;
-        let (eps, theta) = (&y[..self.nm], &y[self.nm..nk]);
+        let (eps, theta) = (self.part(y, EPS), self.part(y, THETA));
         for m in 0..self.nm {
             let (kx, ky, k2) = self.k[m];
             if m == 0 {
-                ux[0] = C::new(y[nk + self.nm].re, 0.0);
-                uy[0] = C::new(y[2 * nk + self.nm].re, 0.0);
+                ux[0] = C::new(self.part(y, UX)[0].re, 0.0);
+                uy[0] = C::new(self.part(y, UY)[0].re, 0.0);
             } else {
                 ux[m] = (-I * kx * eps[m] + I * ky * theta[m]) / k2;
                 uy[m] = (-I * ky * eps[m] - I * kx * theta[m]) / k2;
@@ -167,41 +217,49 @@ impl Discretization for Pseudospectral2d {
         &*self.model
     }
 
-    fn nk(&self) -> usize {
-        2 * self.nm
+    fn components(&self) -> &[Component] {
+        &self.components
     }
 
-    fn lin(&self) -> &[Mat3] {
-        &self.lin
+    fn blocks(&self) -> Vec<Block> {
+        let transverse: Vec<[[f64; 1]; 1]> = self.transverse.iter().map(|&t| [[t]]).collect();
+        vec![
+            Block::from_rows(vec![EPS, RHO, PHI], &self.lin),
+            Block::from_rows(vec![THETA], &transverse),
+        ]
     }
 
-    fn explicit(&mut self, y: &[C], out: &mut [C]) {
+    fn field_component(&self, f: usize) -> usize {
+        [EPS, RHO, PHI][f]
+    }
+
+    fn norm_groups(&self) -> Vec<Vec<usize>> {
+        vec![vec![EPS, THETA], vec![RHO, UX], vec![PHI, UY]]
+    }
+
+    fn rhs(&mut self, y: &[C], out: &mut [C]) {
         self.evals += 1;
-        let (nm, nk, n) = (self.nm, 2 * self.nm, self.n());
+        let (nm, n) = (self.nm, self.n());
+        let par = self.parallel;
         // scratch, reused: grids g[0..3] fields, 3 σ, 4–5 v (or u for the tethers), 6–7
         // sources, 8–9 fluxes; spectra s[0] σ̂, 1–2 û, 3–4 f̂, 5–6 v̂, 7–9 flux and source
         let mut g = std::mem::take(&mut self.g);
         let mut s = std::mem::take(&mut self.s);
         let mut tmp = std::mem::take(&mut self.tmp);
         // grid values of ε, ρ, φ (ε has zero mean)
-        for f in 0..3 {
-            let spec = &y[f * nk..f * nk + nm];
-            self.grid_of(spec, &mut g[f], &mut tmp);
+        for (f, c) in [EPS, RHO, PHI].into_iter().enumerate() {
+            self.grid_of(self.part(y, c), &mut g[f], &mut tmp);
         }
         // stress and its spectrum
         {
             let (fields, rest) = g.split_at_mut(3);
             let chunk = self.fft.nx * CHUNK_ROWS;
             let model = &*self.model;
-            rest[0]
-                .par_chunks_mut(chunk)
-                .enumerate()
-                .for_each(|(i, out)| {
-                    let r = i * chunk..i * chunk + out.len();
-                    let fl: [&[f64]; 3] =
-                        [&fields[0][r.clone()], &fields[1][r.clone()], &fields[2][r]];
-                    model.stress(&fl, out);
-                });
+            chunked(par, &mut rest[0], chunk, |i, out| {
+                let r = i * chunk..i * chunk + out.len();
+                let fl: [&[f64]; 3] = [&fields[0][r.clone()], &fields[1][r.clone()], &fields[2][r]];
+                model.stress(&fl, out);
+            });
         }
         let (sig_grid, s_sig) = (&g[3], &mut s[0]);
         self.fft.forward(sig_grid, s_sig);
@@ -242,8 +300,8 @@ impl Discretization for Pseudospectral2d {
             s[5][m] = vx;
             s[6][m] = vy;
             if m == 0 {
-                out[nk + nm] = C::new(vx.re, 0.0);
-                out[2 * nk + nm] = C::new(vy.re, 0.0);
+                out[4 * nm] = C::new(vx.re, 0.0);
+                out[4 * nm + 1] = C::new(vy.re, 0.0);
             } else if self.keep[m] {
                 out[m] = I * (vx * kx + vy * ky);
                 out[nm + m] = I * (vy * kx - vx * ky);
@@ -255,23 +313,19 @@ impl Discretization for Pseudospectral2d {
         {
             let (mut a, mut b) = (std::mem::take(&mut g[6]), std::mem::take(&mut g[7]));
             let chunk = self.fft.nx * CHUNK_ROWS;
-            let (model, xf) = (&*self.model, &self.x_flat);
+            let (model, xf) = (&*self.model, self.grid.x());
             let (g0, g1, g2) = (&g[0], &g[1], &g[2]);
-            a.par_chunks_mut(chunk)
-                .zip(b.par_chunks_mut(chunk))
-                .enumerate()
-                .for_each(|(i, (oa, ob))| {
-                    let r = i * chunk..i * chunk + oa.len();
-                    let fl: [&[f64]; 3] = [&g0[r.clone()], &g1[r.clone()], &g2[r.clone()]];
-                    let mut outs: [&mut [f64]; 2] = [oa, ob];
-                    model.sources(&xf[r], &fl, &mut outs);
-                });
+            chunked2(par, &mut a, &mut b, chunk, |i, oa, ob| {
+                let r = i * chunk..i * chunk + oa.len();
+                let fl: [&[f64]; 3] = [&g0[r.clone()], &g1[r.clone()], &g2[r.clone()]];
+                let mut outs: [&mut [f64]; 2] = [oa, ob];
+                model.sources(&xf[r], &fl, &mut outs);
+            });
             if let Some(mask) = &self.mask {
-                for j in 0..n {
-                    let bind = (1.0 - self.c * g[0][j]) * (1.0 - mask[j]);
-                    a[j] -= bind;
-                    b[j] -= self.kb * bind;
-                }
+                // binding only inside the cell: the model's law, weighted by the mask
+                let fl: [&[f64]; 3] = [g0, g1, g2];
+                let mut outs: [&mut [f64]; 2] = [&mut a, &mut b];
+                model.mask_binding(&fl, mask, &mut outs);
             }
             g[6] = a;
             g[7] = b;
@@ -281,12 +335,14 @@ impl Discretization for Pseudospectral2d {
             let (mut fx, mut fy) = (std::mem::take(&mut g[8]), std::mem::take(&mut g[9]));
             {
                 let (gf, vx, vy) = (&g[f], &g[4], &g[5]);
-                fx.par_iter_mut()
-                    .zip(gf.par_iter().zip(vx.par_iter()))
-                    .for_each(|(o, (a, b))| *o = a * b);
-                fy.par_iter_mut()
-                    .zip(gf.par_iter().zip(vy.par_iter()))
-                    .for_each(|(o, (a, b))| *o = a * b);
+                let chunk = self.fft.nx * CHUNK_ROWS;
+                chunked2(par, &mut fx, &mut fy, chunk, |i, ox, oy| {
+                    let o = i * chunk;
+                    for k in 0..ox.len() {
+                        ox[k] = gf[o + k] * vx[o + k];
+                        oy[k] = gf[o + k] * vy[o + k];
+                    }
+                });
             }
             let (mut sx, mut sy, mut src) = (
                 std::mem::take(&mut s[7]),
@@ -300,7 +356,7 @@ impl Discretization for Pseudospectral2d {
             } else {
                 src.iter_mut().for_each(|z| *z = ZERO);
             }
-            let base = f * nk;
+            let base = [RHO, PHI][d] * nm;
             for m in 0..nm {
                 if !self.keep[m] {
                     continue;
@@ -315,19 +371,6 @@ impl Discretization for Pseudospectral2d {
             s[8] = sy;
             s[9] = src;
         }
-        // N = F − L y, per mode (in parallel chunks: each entry's arithmetic is fixed)
-        let lin = &self.lin;
-        stresslet_imex::mat::par_modes3(out, nk, MODE_CHUNK, |m, outs| {
-            let l = &lin[m];
-            let yv = [y[m], y[nk + m], y[2 * nk + m]];
-            for (f, o) in outs.into_iter().enumerate() {
-                let mut ly = ZERO;
-                for (gi, yg) in yv.iter().enumerate() {
-                    ly += *yg * l[f][gi];
-                }
-                *o -= ly;
-            }
-        });
         self.g = g;
         self.s = s;
         self.tmp = tmp;
@@ -337,16 +380,15 @@ impl Discretization for Pseudospectral2d {
         self.evals
     }
 
-    fn weight(&self, m: usize) -> f64 {
-        self.weights[m]
+    fn weight(&self, c: usize, m: usize) -> f64 {
+        match c {
+            UX | UY => 1.0,
+            _ => self.weights[m],
+        }
     }
 
-    fn x(&self) -> &[f64] {
-        &self.x_flat
-    }
-
-    fn length(&self) -> f64 {
-        self.area
+    fn grid(&self) -> &Grid {
+        &self.grid
     }
 
     fn to_grid(&mut self, c: &[C], out: &mut Vec<f64>) {
@@ -356,11 +398,11 @@ impl Discretization for Pseudospectral2d {
     }
 
     fn project(&self, y: &mut [C]) {
-        let (nm, nk) = (self.nm, 2 * self.nm);
-        for f in 0..3 {
+        let nm = self.nm;
+        for c in [EPS, RHO, PHI] {
             for m in 0..nm {
                 if !self.keep[m] {
-                    y[f * nk + m] = ZERO;
+                    y[c * nm + m] = ZERO;
                 }
             }
         }
@@ -370,21 +412,13 @@ impl Discretization for Pseudospectral2d {
                 y[nm + m] = ZERO; // θ likewise
             }
         }
-        for f in 1..3 {
-            let u = y[f * nk + nm].re;
-            for z in &mut y[f * nk + nm..(f + 1) * nk] {
-                *z = ZERO;
-            }
-            y[f * nk + nm] = C::new(u, 0.0);
+        for q in [4 * nm, 4 * nm + 1] {
+            y[q] = C::new(y[q].re, 0.0);
         }
     }
 
-    fn grid2d(&self) -> Option<(&[f64], &[f64])> {
-        Some((&self.xs, &self.ys))
-    }
-
     fn tail_fraction(&self, y: &[C], f: usize) -> Option<f64> {
-        let nk = 2 * self.nm;
+        let coefficients = self.part(y, self.field_component(f));
         let (nx, ny, mx) = (self.fft.nx, self.fft.ny, self.fft.mx);
         let (mut tail, mut all) = (0.0, 0.0);
         for m in 1..self.nm {
@@ -393,7 +427,7 @@ impl Discretization for Pseudospectral2d {
             }
             let (r, c) = (m / mx, m % mx);
             let iy = if r <= ny / 2 { r } else { ny - r };
-            let e = self.weights[m] * y[f * nk + m].norm_sqr();
+            let e = self.weights[m] * coefficients[m].norm_sqr();
             all += e;
             let reach = (c as f64 / (nx as f64 / 3.0)).max(iy as f64 / (ny as f64 / 3.0));
             if reach > 2.0 / 3.0 {
@@ -483,9 +517,7 @@ impl Spectral2dStepper {
                 w1.push(if kept { w } else { 0.0 });
             }
         }
-        let mut weights = w1.clone();
-        weights.extend_from_slice(&w1);
-        weights[nm] = 1.0; // ū
+        let weights = w1;
         let p = model.params().clone();
         let longitudinal = Mixture::new(MixtureParams {
             B: p.B + cfg.mu,
@@ -499,23 +531,39 @@ impl Spectral2dStepper {
                 "the longitudinal model (B + mu, eta + eta_s) is invalid",
             )
         })?;
-        let mut lin: Vec<Mat3> = k
+        let lin: Vec<Mat3> = k
             .iter()
             .map(|&(_, _, k2)| longitudinal.linear_matrix(k2.sqrt()))
             .collect();
-        lin.extend(k.iter().enumerate().map(|(m, &(_, _, k2))| {
-            let mut a = [[0.0; 3]; 3];
-            if m > 0 {
-                a[0][0] = -cfg.mu * k2 / (1.0 + cfg.eta_s * k2);
-            }
-            a
-        }));
+        let transverse = k
+            .iter()
+            .enumerate()
+            .map(|(m, &(_, _, k2))| {
+                if m > 0 {
+                    -cfg.mu * k2 / (1.0 + cfg.eta_s * k2)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         let xs: Vec<f64> = (0..nx).map(|j| j as f64 * cfg.lx / nx as f64).collect();
         let ys: Vec<f64> = (0..ny).map(|j| j as f64 * cfg.ly / ny as f64).collect();
-        let x_flat = (0..n).map(|i| xs[i % nx]).collect();
+        let domain = Domain::Plane {
+            lx: cfg.lx,
+            ly: cfg.ly,
+            nx,
+            ny,
+        };
         let names = model.field_names();
-        let nk = 2 * nm;
-        let mut y0 = vec![ZERO; 3 * nk];
+        let components = ["eps", "theta", "rho", "phi", "u_x", "u_y"]
+            .into_iter()
+            .enumerate()
+            .map(|(c, name)| Component {
+                name,
+                len: if c < 4 { nm } else { 1 },
+            })
+            .collect();
+        let mut y0 = vec![ZERO; 4 * nm + 2];
         for f in 0..3 {
             let u = initial.get(f).map(Vec::as_slice).unwrap_or(&[]);
             if u.len() != n {
@@ -530,9 +578,9 @@ impl Spectral2dStepper {
                     message: "not finite".into(),
                 });
             }
-            fft.forward(u, &mut y0[f * nk..f * nk + nm]);
+            let c = [EPS, RHO, PHI][f];
+            fft.forward(u, &mut y0[c * nm..(c + 1) * nm]);
         }
-        let c = p.C / p.A;
         let disc = Pseudospectral2d {
             fft,
             nm,
@@ -540,18 +588,16 @@ impl Spectral2dStepper {
             keep,
             weights,
             lin,
+            transverse,
+            components,
             mu: cfg.mu,
             eta: p.eta,
             eta_s: cfg.eta_s,
-            c,
-            kb: p.kb_rel,
-            diff: p.D,
+            diff: model.diffusion(),
             mask: cfg.mask.clone(),
             kappa: cfg.kappa.clone(),
-            x_flat,
-            xs,
-            ys,
-            area: cfg.lx * cfg.ly,
+            grid: Grid::new(domain, vec![xs, ys]),
+            parallel: cfg.time.parallel == Parallelism::Threads,
             evals: 0,
             g: vec![vec![0.0; n]; 10],
             s: vec![vec![ZERO; nm]; 10],
@@ -571,19 +617,18 @@ impl Spectral2dStepper {
 
     /// Grid axes (x: nx values, y: ny values).
     pub fn axes(&self) -> (&[f64], &[f64]) {
-        (&self.inner.disc.xs, &self.inner.disc.ys)
+        let g = &self.inner.disc.grid;
+        (g.axis(0), g.axis(1))
     }
 
-    /// The spectrum of field `f` (ny × (nx/2+1), row-major; for ε, f = 0).
+    /// The spectrum of model field `f` (ny × (nx/2+1), row-major; for ε, f = 0).
     pub fn spectrum(&self, f: usize) -> &[C] {
-        let nm = self.inner.disc.nm;
-        &self.inner.coefficients(f)[..nm]
+        self.inner.coefficients(f)
     }
 
     /// The spectrum of the curl θ of the displacement.
     pub fn curl_spectrum(&self) -> &[C] {
-        let nm = self.inner.disc.nm;
-        &self.inner.coefficients(0)[nm..2 * nm]
+        self.inner.component(THETA)
     }
 
     /// The displacement (u_x, u_y) on the grid.
@@ -602,7 +647,7 @@ impl Spectral2dStepper {
         let mut spec = vec![ZERO; nm];
         d.fft.forward(theta, &mut spec);
         let mut y = self.inner.state().to_vec();
-        y[nm..2 * nm].copy_from_slice(&spec);
+        y[THETA * nm..(THETA + 1) * nm].copy_from_slice(&spec);
         self.inner.set_state(y);
     }
 

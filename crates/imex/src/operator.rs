@@ -1,0 +1,483 @@
+//! The state's layout and the implicit operator, generic over the number of fields per mode.
+//!
+//! A state is a list of [`Component`]s (a field's Fourier coefficients, or a few scalars such
+//! as a mean displacement) stored one after another. The implicit operator is a list of
+//! [`Block`]s: a block couples coefficient `m` of each of its components through a small dense
+//! real matrix `L_m`, for every mode `m` it covers. Coefficients no block covers are treated
+//! explicitly only (their `L` is zero). The 1D steppers have one block over all fields; the 2D
+//! stepper has the longitudinal block (ε, ρ, φ) and the transverse one (θ).
+
+use crate::mat;
+use num_complex::Complex64 as C;
+use rayon::prelude::*;
+
+const ZERO: C = C::new(0.0, 0.0);
+
+/// One part of the state vector.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Component {
+    /// Name (the field it holds).
+    pub name: &'static str,
+    /// Coefficients stored.
+    pub len: usize,
+}
+
+/// Per-mode dense blocks of the implicit operator over some components.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Block {
+    /// The components it couples, ascending.
+    pub components: Vec<usize>,
+    /// Modes it covers: coefficients `0..modes` of each component.
+    pub modes: usize,
+    /// `modes` row-major `b × b` matrices, `b = components.len()`.
+    pub matrices: Vec<f64>,
+}
+
+impl Block {
+    /// A block from one matrix per mode, each given as rows (`b` rows of `b` entries, the
+    /// top-left of a larger array is fine: `b` is the number of components).
+    pub fn from_rows<M: AsRef<[R]>, R: AsRef<[f64]>>(components: Vec<usize>, rows: &[M]) -> Block {
+        let b = components.len();
+        let mut matrices = Vec::with_capacity(rows.len() * b * b);
+        for m in rows {
+            let m = m.as_ref();
+            for row in &m[..b] {
+                matrices.extend_from_slice(&row.as_ref()[..b]);
+            }
+        }
+        Block {
+            components,
+            modes: rows.len(),
+            matrices,
+        }
+    }
+
+    /// Size of each matrix.
+    pub fn size(&self) -> usize {
+        self.components.len()
+    }
+
+    /// The matrix of mode `m`, row-major.
+    pub fn matrix(&self, m: usize) -> &[f64] {
+        let b2 = self.size() * self.size();
+        &self.matrices[m * b2..(m + 1) * b2]
+    }
+}
+
+/// Most components one block may couple.
+pub const MAX_BLOCK: usize = 8;
+
+/// Disjoint mutable views of the components `comps` (ascending) of `v`, each `modes` long.
+fn views<'a>(
+    v: &'a mut [C],
+    offsets: &[usize],
+    comps: &[usize],
+    modes: usize,
+) -> [&'a mut [C]; MAX_BLOCK] {
+    let mut out: [&'a mut [C]; MAX_BLOCK] = Default::default();
+    let mut rest = v;
+    let mut consumed = 0;
+    for (slot, &c) in out.iter_mut().zip(comps) {
+        let (_, tail) = rest.split_at_mut(offsets[c] - consumed);
+        let (mine, tail) = tail.split_at_mut(modes);
+        consumed = offsets[c] + modes;
+        *slot = mine;
+        rest = tail;
+    }
+    out
+}
+
+/// Read-only views of the components `comps` of `y`, each `modes` long.
+fn sources<'a>(y: &'a [C], offsets: &[usize], comps: &[usize], modes: usize) -> [&'a [C]; MAX_BLOCK] {
+    let mut out: [&'a [C]; MAX_BLOCK] = Default::default();
+    for (slot, &c) in out.iter_mut().zip(comps) {
+        *slot = &y[offsets[c]..offsets[c] + modes];
+    }
+    out
+}
+
+/// `out_f = Σ_g a[f][g] x_g` for a `b × b` row-major `a`. For b = 3 the sums are written out
+/// (the order the 1D steppers have always used); otherwise they start from zero.
+#[inline]
+fn mat_vec(a: &[f64], x: &[C], out: &mut [C]) {
+    let b = x.len();
+    if b == 3 {
+        out[0] = x[0] * a[0] + x[1] * a[1] + x[2] * a[2];
+        out[1] = x[0] * a[3] + x[1] * a[4] + x[2] * a[5];
+        out[2] = x[0] * a[6] + x[1] * a[7] + x[2] * a[8];
+        return;
+    }
+    for f in 0..b {
+        let mut s = ZERO;
+        for g in 0..b {
+            s += x[g] * a[f * b + g];
+        }
+        out[f] = s;
+    }
+}
+
+/// Σ_g a[f][g] x_g, every sum started from zero (the order of an explicit N = F − L y).
+#[inline]
+fn mat_vec_from_zero(a: &[f64], x: &[C], out: &mut [C]) {
+    let b = x.len();
+    for f in 0..b {
+        let mut s = ZERO;
+        for g in 0..b {
+            s += x[g] * a[f * b + g];
+        }
+        out[f] = s;
+    }
+}
+
+/// How per-mode loops run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Parallelism {
+    /// One thread.
+    #[default]
+    Serial,
+    /// rayon's current pool, in fixed chunks of modes: every coefficient is computed by the
+    /// same operations in the same order whatever the thread count, so results do not depend
+    /// on it.
+    Threads,
+}
+
+/// Modes per parallel task.
+pub const CHUNK: usize = 4096;
+
+/// The operator with its layout: offsets of the components, the blocks, and the inverses of
+/// `(a I − h L)` for the current `(a, h)`.
+#[derive(Debug, Clone)]
+pub struct Operator {
+    /// Start of each component in the state.
+    pub offsets: Vec<usize>,
+    /// State length.
+    pub size: usize,
+    blocks: Vec<Block>,
+    inverses: Vec<Vec<f64>>,
+    key: (f64, f64),
+    /// ranges of the state no block covers
+    uncovered: Vec<(usize, usize)>,
+    /// How the per-mode loops run.
+    pub parallel: Parallelism,
+}
+
+impl Operator {
+    /// The operator over `components` with `blocks`.
+    ///
+    /// # Panics
+    /// If a block names a component that does not exist, is not ascending, or covers more
+    /// modes than one of its components holds.
+    pub fn new(components: &[Component], blocks: Vec<Block>, parallel: Parallelism) -> Operator {
+        let mut offsets = Vec::with_capacity(components.len());
+        let mut size = 0;
+        for c in components {
+            offsets.push(size);
+            size += c.len;
+        }
+        for b in &blocks {
+            assert!(
+                (1..=MAX_BLOCK).contains(&b.size()),
+                "Operator: a block couples 1 to {MAX_BLOCK} components"
+            );
+            assert!(
+                b.components.windows(2).all(|w| w[0] < w[1]),
+                "Operator: block components must ascend"
+            );
+            for &c in &b.components {
+                assert!(
+                    c < components.len() && components[c].len >= b.modes,
+                    "Operator: block over a missing or short component"
+                );
+            }
+            assert_eq!(b.matrices.len(), b.modes * b.size() * b.size());
+        }
+        let inverses = blocks.iter().map(|b| vec![0.0; b.matrices.len()]).collect();
+        let mut covered = vec![false; size];
+        for b in &blocks {
+            for &c in &b.components {
+                covered[offsets[c]..offsets[c] + b.modes].fill(true);
+            }
+        }
+        let mut uncovered = vec![];
+        let mut q = 0;
+        while q < size {
+            if covered[q] {
+                q += 1;
+                continue;
+            }
+            let start = q;
+            while q < size && !covered[q] {
+                q += 1;
+            }
+            uncovered.push((start, q));
+        }
+        Operator {
+            offsets,
+            size,
+            blocks,
+            inverses,
+            key: (f64::NAN, f64::NAN),
+            uncovered,
+            parallel,
+        }
+    }
+
+    fn threaded(&self, modes: usize) -> bool {
+        self.parallel == Parallelism::Threads && modes >= CHUNK
+    }
+
+    /// Runs `f(m, mode values)` over every mode of block `bi` of `v` (in place).
+    fn per_mode<F>(&self, bi: usize, v: &mut [C], f: F)
+    where
+        F: Fn(usize, &mut [C]) + Sync,
+    {
+        let b = &self.blocks[bi];
+        let n = b.size();
+        let mut vs = views(v, &self.offsets, &b.components, b.modes);
+        let run = |base: usize, parts: &mut [&mut [C]]| {
+            let mut x = [ZERO; MAX_BLOCK];
+            let len = parts[0].len();
+            for k in 0..len {
+                for (g, p) in parts.iter().enumerate() {
+                    x[g] = p[k];
+                }
+                f(base + k, &mut x[..n]);
+                for (g, p) in parts.iter_mut().enumerate() {
+                    p[k] = x[g];
+                }
+            }
+        };
+        if self.threaded(b.modes) {
+            // the same chunks of every component, zipped
+            let mut chunks: Vec<Vec<&mut [C]>> = vec![];
+            for s in vs[..n].iter_mut() {
+                for (i, c) in s.chunks_mut(CHUNK).enumerate() {
+                    if chunks.len() <= i {
+                        chunks.push(vec![]);
+                    }
+                    chunks[i].push(c);
+                }
+            }
+            chunks
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(i, mut parts)| run(i * CHUNK, &mut parts));
+        } else {
+            run(0, &mut vs[..n]);
+        }
+    }
+
+    /// `out = L y` (zero where no block acts).
+    pub fn apply(&self, y: &[C], out: &mut [C]) {
+        out.fill(ZERO);
+        for (bi, b) in self.blocks.iter().enumerate() {
+            let n = b.size();
+            // gather y's values mode by mode, then write L y into out
+            let src = sources(y, &self.offsets, &b.components, b.modes);
+            self.per_mode(bi, out, |m, vals| {
+                let mut x = [ZERO; MAX_BLOCK];
+                for (g, s) in src[..n].iter().enumerate() {
+                    x[g] = s[m];
+                }
+                mat_vec(b.matrix(m), &x[..n], vals);
+            });
+        }
+    }
+
+    /// `out −= L y`: the explicit remainder N = F − L y from a full right-hand side F in `out`.
+    pub fn subtract(&self, y: &[C], out: &mut [C]) {
+        for (bi, b) in self.blocks.iter().enumerate() {
+            let n = b.size();
+            let src = sources(y, &self.offsets, &b.components, b.modes);
+            self.per_mode(bi, out, |m, vals| {
+                let mut x = [ZERO; MAX_BLOCK];
+                for (g, s) in src[..n].iter().enumerate() {
+                    x[g] = s[m];
+                }
+                let mut ly = [ZERO; MAX_BLOCK];
+                mat_vec_from_zero(b.matrix(m), &x[..n], &mut ly[..n]);
+                for (o, l) in vals.iter_mut().zip(&ly) {
+                    *o -= *l;
+                }
+            });
+        }
+    }
+
+    /// Makes the inverses of `(a I − h L)` current (kept until `(a, h)` changes).
+    pub fn prepare(&mut self, a: f64, h: f64) {
+        if self.key == (a, h) {
+            return;
+        }
+        for (b, inv) in self.blocks.iter().zip(self.inverses.iter_mut()) {
+            let n = b.size();
+            for m in 0..b.modes {
+                let out = &mut inv[m * n * n..(m + 1) * n * n];
+                invert_shifted(b.matrix(m), n, a, h, out);
+            }
+        }
+        self.key = (a, h);
+    }
+
+    /// `v ← (a I − h L)⁻¹ v` for the `(a, h)` of the last [`Operator::prepare`]; coefficients no
+    /// block covers are divided by `a`.
+    pub fn solve(&self, v: &mut [C]) {
+        let a = self.key.0;
+        if a != 1.0 {
+            for &(start, end) in &self.uncovered {
+                for z in &mut v[start..end] {
+                    *z /= a;
+                }
+            }
+        }
+        for (bi, b) in self.blocks.iter().enumerate() {
+            let n = b.size();
+            let inv = &self.inverses[bi];
+            self.per_mode(bi, v, |m, vals| {
+                let iv = &inv[m * n * n..(m + 1) * n * n];
+                let mut x = [ZERO; MAX_BLOCK];
+                x[..n].copy_from_slice(vals);
+                // the sums of the 1D steppers' solve, in their order (from zero)
+                mat_vec_from_zero(iv, &x[..n], vals);
+            });
+        }
+    }
+}
+
+/// `out = (a I − h M)⁻¹` for an `n × n` row-major `M`; where that is singular (h M with an
+/// eigenvalue exactly `a`), `I/a`.
+fn invert_shifted(m: &[f64], n: usize, a: f64, h: f64, out: &mut [f64]) {
+    if n <= 3 {
+        let mut m3 = [[0.0; 3]; 3];
+        for i in 0..n {
+            m3[i][..n].copy_from_slice(&m[i * n..(i + 1) * n]);
+        }
+        let r = mat::inv(&mat::shifted(&m3, n, a, h), n);
+        for i in 0..n {
+            for j in 0..n {
+                out[i * n + j] = match &r {
+                    Some(r) => r[i][j],
+                    None if i == j => 1.0 / a,
+                    None => 0.0,
+                };
+            }
+        }
+        return;
+    }
+    // Gauss–Jordan with partial pivoting for larger blocks
+    let mut w: Vec<f64> = (0..n * n)
+        .map(|k| {
+            let (i, j) = (k / n, k % n);
+            -h * m[k] + if i == j { a } else { 0.0 }
+        })
+        .collect();
+    out.fill(0.0);
+    for i in 0..n {
+        out[i * n + i] = 1.0;
+    }
+    for col in 0..n {
+        let p = (col..n)
+            .max_by(|&r, &s| w[r * n + col].abs().total_cmp(&w[s * n + col].abs()))
+            .unwrap_or(col);
+        let piv = w[p * n + col];
+        if piv == 0.0 || !piv.is_finite() {
+            out.fill(0.0);
+            for i in 0..n {
+                out[i * n + i] = 1.0 / a;
+            }
+            return;
+        }
+        for j in 0..n {
+            w.swap(col * n + j, p * n + j);
+            out.swap(col * n + j, p * n + j);
+        }
+        for j in 0..n {
+            w[col * n + j] /= piv;
+            out[col * n + j] /= piv;
+        }
+        for r in 0..n {
+            if r != col {
+                let f = w[r * n + col];
+                if f != 0.0 {
+                    for j in 0..n {
+                        w[r * n + j] -= f * w[col * n + j];
+                        out[r * n + j] -= f * out[col * n + j];
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(s: &mut u64) -> f64 {
+        *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+
+    /// A 4-field block solved by (a I − h L)⁻¹ returns x with (a I − h L) x = v, and the same
+    /// state split over threads gives the same bits.
+    #[test]
+    fn blocks_of_any_size_solve_exactly_and_independently_of_threads() {
+        let mut s = 7u64;
+        let modes = 2 * CHUNK + 5;
+        let comps: Vec<Component> = ["a", "b", "c", "d", "mean"]
+            .iter()
+            .map(|n| Component {
+                name: n,
+                len: if *n == "mean" { 2 } else { modes },
+            })
+            .collect();
+        let mats: Vec<f64> = (0..modes * 16).map(|_| lcg(&mut s)).collect();
+        let block = Block {
+            components: vec![0, 1, 2, 3],
+            modes,
+            matrices: mats,
+        };
+        let v: Vec<C> = (0..4 * modes + 2)
+            .map(|_| C::new(lcg(&mut s), lcg(&mut s)))
+            .collect();
+        let mut results = vec![];
+        for par in [Parallelism::Serial, Parallelism::Threads] {
+            let mut op = Operator::new(&comps, vec![block.clone()], par);
+            op.prepare(1.5, 0.3);
+            let mut x = v.clone();
+            op.solve(&mut x);
+            let mut lx = vec![ZERO; x.len()];
+            op.apply(&x, &mut lx);
+            for q in 0..x.len() {
+                let back = x[q] * 1.5 - lx[q] * 0.3;
+                assert!((back - v[q]).norm() < 1e-9 * (1.0 + v[q].norm()), "at {q}");
+            }
+            results.push(x);
+        }
+        assert_eq!(results[0], results[1]);
+    }
+
+    #[test]
+    fn a_three_block_over_separated_components_leaves_the_others_alone() {
+        let comps: Vec<Component> = ["e", "t", "r", "p"]
+            .iter()
+            .map(|n| Component { name: n, len: 3 })
+            .collect();
+        let rows: Vec<[[f64; 3]; 3]> = (0..3)
+            .map(|m| [[1.0 + m as f64, 0.5, 0.0], [0.0, 2.0, 0.1], [0.2, 0.0, 3.0]])
+            .collect();
+        let op = Operator::new(
+            &comps,
+            vec![Block::from_rows(vec![0, 2, 3], &rows)],
+            Parallelism::Serial,
+        );
+        let y: Vec<C> = (0..12).map(|q| C::new(q as f64, 0.0)).collect();
+        let mut out = vec![ZERO; 12];
+        op.apply(&y, &mut out);
+        // component t (3..6) has no block
+        assert!(out[3..6].iter().all(|z| *z == ZERO));
+        // mode 1: y = (1, 7, 10) over (e, r, p)
+        assert_eq!(out[1].re, 2.0 * 1.0 + 0.5 * 7.0);
+        assert_eq!(out[7].re, 2.0 * 7.0 + 0.1 * 10.0);
+        assert_eq!(out[10].re, 0.2 * 1.0 + 3.0 * 10.0);
+    }
+}
