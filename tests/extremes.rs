@@ -43,6 +43,7 @@ fn stiff_elasticity_b_1000_decays_at_the_linear_rate_without_limiting_the_step()
         let ic: Vec<Vec<f64>> = (0..3)
             .map(|f| {
                 sc.grid()
+                    .x()
                     .iter()
                     .map(|&x| ss[f] + 1e-6 * (v[f] * Complex64::from_polar(1.0, k * x)).re)
                     .collect()

@@ -10,16 +10,24 @@ fn stepper_for(scene: &str, set: &[&str]) -> (SpectralStepper, stresslet::scene:
     let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
     let sc = load(scene, &set).expect("scene");
     let model = sc.build_model().expect("model");
-    let x: Vec<f64> = (0..sc.n).map(|j| j as f64 * sc.l / sc.n as f64).collect();
+    let x: Vec<f64> = (0..sc.domain.nx())
+        .map(|j| j as f64 * sc.domain.x_length() / sc.domain.nx() as f64)
+        .collect();
     let ic = initial_fields(
         &sc.initial,
         model.field_names(),
         &model.steady_state(),
         &x,
-        sc.l,
+        sc.domain.x_length(),
     )
     .expect("ic");
-    let cfg = config(sc.n, sc.l, stresslet::spectral::Scheme::Ark4, 1e-3, sc.tol);
+    let cfg = config(
+        sc.domain.nx(),
+        sc.domain.x_length(),
+        stresslet::spectral::Scheme::Ark4,
+        1e-3,
+        sc.tol,
+    );
     (SpectralStepper::new(model, cfg, &ic).expect("stepper"), sc)
 }
 
@@ -60,9 +68,9 @@ fn s1_from_noise_segregates_into_contracted_phi_domains() {
     let n = phi.len();
     let mut best = (0, 0.0);
     for m in 1..n / 2 {
-        let q = 2.0 * std::f64::consts::PI * m as f64 / sc.l;
+        let q = 2.0 * std::f64::consts::PI * m as f64 / sc.domain.x_length();
         let (s, cc) = phi.iter().enumerate().fold((0.0, 0.0), |(s, cc), (j, v)| {
-            let a = q * sc.l * j as f64 / n as f64;
+            let a = q * sc.domain.x_length() * j as f64 / n as f64;
             (s + v * a.sin(), cc + v * a.cos())
         });
         let p = s * s + cc * cc;
@@ -70,7 +78,7 @@ fn s1_from_noise_segregates_into_contracted_phi_domains() {
             best = (m, p);
         }
     }
-    let q = 2.0 * std::f64::consts::PI * best.0 as f64 / sc.l;
+    let q = 2.0 * std::f64::consts::PI * best.0 as f64 / sc.domain.x_length();
     let lam = linear::lambda_max(&*model, q);
     assert!(
         lam.re > 0.0 && lam.im == 0.0,
@@ -84,7 +92,10 @@ fn s3_s4_s5_decay_at_the_linear_rate_at_eta_1() {
     for scene in ["s3", "s4", "s5"] {
         let (mut st, sc) = stepper_for(scene, &["domain.n=128", "time.tol=1e-8"]);
         let model = sc.build_model().expect("model");
-        let r = linear::analyse(&*model, &linear::box_modes(sc.l, sc.n / 2));
+        let r = linear::analyse(
+            &*model,
+            &linear::box_modes(sc.domain.x_length(), sc.domain.nx() / 2),
+        );
         assert_eq!(r.phase, stresslet::model::Phase::Damped, "{scene}");
         let slowest = r.lambda_fastest.re;
         assert!(slowest < 0.0);

@@ -422,7 +422,9 @@ fn the_linear_theory_of_a_2d_scene_is_its_runs_mode_growth() {
     let td = scene.two_d.clone().expect("2D");
     assert!(td.cell.is_none() && td.anchors.is_empty());
     let (mx, my) = (2.0, 1.0);
-    let (kx, ky) = (2.0 * PI * mx / td.lx, 2.0 * PI * my / td.ly);
+    let grid = scene.grid();
+    let l = scene.domain.lengths();
+    let (kx, ky) = (2.0 * PI * mx / l[0], 2.0 * PI * my / l[1]);
     let q = kx.hypot(ky);
     assert!(
         scene.linear_modes().iter().any(|m| (m - q).abs() < 1e-12),
@@ -432,12 +434,16 @@ fn the_linear_theory_of_a_2d_scene_is_its_runs_mode_growth() {
     assert!(lam.re > 0.0, "the mode grows: {lam}");
     let v = eig::eigenvector3(&lin.linear_matrix(q), lam);
     let ss = raw.steady_state();
-    let n = td.nx * td.ny;
+    let n = grid.len();
+    let point = |i: usize| {
+        let p = grid.point(i);
+        (p[0], p[1])
+    };
     let fields: Vec<Vec<f64>> = (0..3)
         .map(|f| {
             (0..n)
                 .map(|i| {
-                    let (x, y) = td.point(i);
+                    let (x, y) = point(i);
                     ss[f] + 1e-7 * (v[f] * Complex64::from_polar(1.0, kx * x + ky * y)).re
                 })
                 .collect()
@@ -449,7 +455,7 @@ fn the_linear_theory_of_a_2d_scene_is_its_runs_mode_growth() {
         st.fields_into(&mut f);
         (0..n)
             .map(|i| {
-                let (x, y) = td.point(i);
+                let (x, y) = point(i);
                 (f[2][i] - ss[2]) * Complex64::from_polar(1.0, -(kx * x + ky * y))
             })
             .sum::<Complex64>()

@@ -98,8 +98,8 @@ pub fn scene_initial(sc: &stresslet::scene::Scene) -> Vec<Vec<f64>> {
         &sc.initial,
         model.field_names(),
         &model.steady_state(),
-        &sc.grid(),
-        sc.l,
+        sc.grid().x(),
+        sc.domain.x_length(),
     )
     .expect("initial fields")
 }
@@ -116,8 +116,8 @@ pub fn spectral_for(sc: &stresslet::scene::Scene) -> SpectralStepper {
     sc.method = stresslet::scene::Method::Spectral;
     let model = sc.build_model().expect("model");
     let mut cfg = SpectralConfig::new(
-        sc.n,
-        sc.l,
+        sc.domain.nx(),
+        sc.domain.x_length(),
         match sc.scheme_name() {
             "sbdf2" => Scheme::Sbdf2,
             _ => Scheme::Ark4,
@@ -125,7 +125,7 @@ pub fn spectral_for(sc: &stresslet::scene::Scene) -> SpectralStepper {
         sc.dt,
         sc.tol,
     );
-    cfg.walls = sc.walls;
+    cfg.walls = sc.domain.walls();
     SpectralStepper::new(model, cfg, &scene_initial(&sc)).expect("spectral stepper")
 }
 

@@ -14,8 +14,8 @@ fuzz_target!(|data: &[u8]| {
         match stresslet_scene::load(base, &overrides) {
             Ok(s) => {
                 assert!(s.t_end / s.every <= stresslet_scene::MAX_SNAPSHOTS);
-                if let Some(td) = &s.two_d {
-                    assert!(td.nx.checked_mul(td.ny).is_some());
+                if let stresslet_model::Domain::Plane { nx, ny, .. } = s.domain {
+                    assert!(nx.checked_mul(ny).is_some());
                 }
             }
             Err(e) => assert!(!e.to_string().is_empty()),

@@ -16,7 +16,7 @@ fuzz_target!(|data: &[u8]| {
             let _ = stresslet_model::linear::well_posedness(&*m);
             let _ = m.linear_matrix(1.0);
         }
-        if s.n <= 1 << 16 {
+        if s.domain.points() <= 1 << 16 {
             let _ = s.grid();
         }
     }

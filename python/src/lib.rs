@@ -115,8 +115,23 @@ impl PyScene {
         d.set_item("name", &s.name)?;
         d.set_item("model", s.model_name())?;
         d.set_item("fields", s.model.field_names().to_vec())?;
-        d.set_item("n", s.n)?;
-        d.set_item("L", s.l)?;
+        // the domain as the scene gives it: n and L on a line; nx, ny, Lx, Ly on a plane
+        let dom = &s.domain;
+        d.set_item("dim", dom.dim())?;
+        match *dom {
+            stresslet_model::Domain::Plane { lx, ly, nx, ny } => {
+                d.set_item("nx", nx)?;
+                d.set_item("ny", ny)?;
+                d.set_item("Lx", lx)?;
+                d.set_item("Ly", ly)?;
+            }
+            _ => {
+                d.set_item("n", dom.nx())?;
+                d.set_item("L", dom.x_length())?;
+                d.set_item("boundary", dom.boundary().as_str())?;
+            }
+        }
+        d.set_item("domain", dom.describe())?;
         d.set_item("t_end", s.t_end)?;
         d.set_item("every", s.every)?;
         d.set_item(
@@ -287,7 +302,8 @@ impl PySim {
     fn y<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.driver
             .stepper()
-            .grid2d()
+            .grid()
+            .plane()
             .map(|(_, ys)| ys.to_vec().into_pyarray(py))
     }
 
@@ -296,7 +312,8 @@ impl PySim {
     fn shape(&self) -> Option<(usize, usize)> {
         self.driver
             .stepper()
-            .grid2d()
+            .grid()
+            .plane()
             .map(|(xs, ys)| (ys.len(), xs.len()))
     }
 
@@ -305,7 +322,8 @@ impl PySim {
     fn x_axis<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.driver
             .stepper()
-            .grid2d()
+            .grid()
+            .plane()
             .map(|(xs, _)| xs.to_vec().into_pyarray(py))
     }
 

@@ -709,7 +709,9 @@ fn linear_cmd(
     let tau = 2.0 * std::f64::consts::PI;
     // the box mode of the fastest q: n in 1D, [n_x, n_y] in 2D (the lattice point nearest q)
     let n_fastest = match scene.mode_lattice() {
-        None => serde_json::json!((report.q_fastest * scene.l / tau).round() as usize),
+        None => {
+            serde_json::json!((report.q_fastest * scene.domain.x_length() / tau).round() as usize)
+        }
         Some(lattice) => {
             let d = |q: f64| (q - report.q_fastest).abs();
             let best = lattice

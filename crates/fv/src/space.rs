@@ -84,6 +84,20 @@ impl FvConfig {
     }
 }
 
+impl FvConfig {
+    /// Bytes a stepper with these settings allocates for a model of `n_fields` fields, `n_species`
+    /// of them densities (an upper estimate): the IMEX state copies, the per-mode operator and
+    /// face velocities, and the cell arrays of the right-hand side.
+    pub fn memory_estimate(&self, n_fields: usize, n_species: usize) -> f64 {
+        let ng = if self.walls { 2 * self.n } else { self.n };
+        let nk = ng / 2 + 1;
+        let state = stresslet_imex::memory_bytes(n_fields * nk);
+        let per_mode = nk as f64 * (2.0 * 9.0 * 8.0 + 3.0 * 16.0);
+        let cells = (2 * n_fields + 3 * n_species + 5) as f64 * ng as f64 * 8.0;
+        state + per_mode + cells
+    }
+}
+
 /// Errors building a stepper.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]

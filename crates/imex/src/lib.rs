@@ -23,4 +23,4 @@ mod operator;
 mod stepper;
 
 pub use operator::{Block, Component, Operator, Parallelism, MAX_BLOCK};
-pub use stepper::{Discretization, ImexStepper, Scheme, TimeConfig};
+pub use stepper::{memory_bytes, Discretization, ImexStepper, Scheme, TimeConfig, STATE_COPIES};

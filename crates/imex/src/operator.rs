@@ -88,7 +88,12 @@ fn views<'a>(
 }
 
 /// Read-only views of the components `comps` of `y`, each `modes` long.
-fn sources<'a>(y: &'a [C], offsets: &[usize], comps: &[usize], modes: usize) -> [&'a [C]; MAX_BLOCK] {
+fn sources<'a>(
+    y: &'a [C],
+    offsets: &[usize],
+    comps: &[usize],
+    modes: usize,
+) -> [&'a [C]; MAX_BLOCK] {
     let mut out: [&'a [C]; MAX_BLOCK] = Default::default();
     for (slot, &c) in out.iter_mut().zip(comps) {
         *slot = &y[offsets[c]..offsets[c] + modes];
@@ -413,7 +418,9 @@ mod tests {
     use super::*;
 
     fn lcg(s: &mut u64) -> f64 {
-        *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (*s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     }
 

@@ -106,6 +106,17 @@ pub trait Discretization: Send {
     }
 }
 
+/// Copies of the state an [`ImexStepper`] holds: the state, the explicit and implicit terms
+/// of each ARK stage, a stage, the new state, its error, and SBDF2's previous state and
+/// explicit terms.
+pub const STATE_COPIES: usize = 1 + 2 * S + 3 + 3;
+
+/// Bytes an [`ImexStepper`] allocates for a state of `len` coefficients (its operator's
+/// matrices and inverses come on top, per block).
+pub fn memory_bytes(len: usize) -> f64 {
+    (STATE_COPIES * len) as f64 * std::mem::size_of::<C>() as f64
+}
+
 /// An IMEX stepper over a discretisation `D`.
 pub struct ImexStepper<D: Discretization> {
     /// The discretisation.
@@ -417,10 +428,7 @@ impl<D: Discretization> ImexStepper<D> {
         let mut u = std::mem::take(&mut self.grid_buf);
         let at = |st: &Self, j: usize| {
             let p = st.disc.grid().point(j);
-            (
-                p.first().copied().unwrap_or(f64::NAN),
-                p.get(1).copied(),
-            )
+            (p.first().copied().unwrap_or(f64::NAN), p.get(1).copied())
         };
         for f in 0..self.nf {
             let c = self.disc.field_component(f);

@@ -61,6 +61,33 @@ impl Domain {
         }
     }
 
+    /// The same domain with other grid counts (x first).
+    ///
+    /// # Panics
+    /// If `counts` does not give one count per axis.
+    pub fn with_counts(self, counts: &[usize]) -> Domain {
+        assert_eq!(
+            counts.len(),
+            self.dim(),
+            "Domain::with_counts: one count per axis"
+        );
+        match self {
+            Domain::Line {
+                length, boundary, ..
+            } => Domain::Line {
+                length,
+                n: counts[0],
+                boundary,
+            },
+            Domain::Plane { lx, ly, .. } => Domain::Plane {
+                lx,
+                ly,
+                nx: counts[0],
+                ny: counts[1],
+            },
+        }
+    }
+
     /// Number of axes.
     pub fn dim(&self) -> usize {
         match self {
@@ -167,7 +194,11 @@ impl Grid {
     /// If the axes do not match the domain's counts.
     pub fn new(domain: Domain, axes: Vec<Vec<f64>>) -> Grid {
         let counts = domain.counts();
-        assert_eq!(axes.len(), counts.len(), "Grid::new: one axis per dimension");
+        assert_eq!(
+            axes.len(),
+            counts.len(),
+            "Grid::new: one axis per dimension"
+        );
         for (a, n) in axes.iter().zip(&counts) {
             assert_eq!(a.len(), *n, "Grid::new: axis length");
         }

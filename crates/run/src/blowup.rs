@@ -53,7 +53,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
     let data = read_run(run)?;
     let scene = stresslet_scene::parse(&data.scene, &run.display().to_string(), "run", &[]).ok();
     let cfg = scene.as_ref().map(|s| s.blowup.clone()).unwrap_or_default();
-    let period = scene.as_ref().filter(|s| !s.walls).map(|s| s.l);
+    let period = scene.as_ref().and_then(|s| s.domain.periods()[0]);
     let field = opts
         .field
         .clone()

@@ -59,11 +59,11 @@ fn io_err(path: &Path, e: std::io::Error) -> RunError {
 
 fn reference(scene: &Scene, n: usize, tol: f64, t_end: f64) -> Result<SpectralStepper, RunError> {
     let mut sc = scene.clone();
-    sc.n = n;
+    sc.domain = sc.domain.with_counts(&[n]);
     let model = sc.build_model()?;
     let ic = initial(&sc, &*model)?;
-    let mut cfg = SpectralConfig::new(n, sc.l, Scheme::Ark4, 1e-4, Some(tol));
-    cfg.walls = sc.walls;
+    let mut cfg = SpectralConfig::new(n, sc.domain.x_length(), Scheme::Ark4, 1e-4, Some(tol));
+    cfg.walls = sc.domain.walls();
     cfg.dealias = 2.0;
     cfg.dt_max = 1.0;
     let mut st = SpectralStepper::new(model, cfg, &ic).map_err(|e| RunError::Initial {
@@ -84,8 +84,8 @@ fn initial(sc: &Scene, model: &dyn stresslet_model::Model) -> Result<Vec<Vec<f64
         &sc.initial,
         model.field_names(),
         &model.steady_state(),
-        &sc.grid(),
-        sc.l,
+        sc.grid().x(),
+        sc.domain.x_length(),
     )
     .ok_or_else(|| RunError::Initial {
         key: "initial.kind".into(),
@@ -126,6 +126,15 @@ pub fn convergence(
     methods: &[&str],
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Convergence, RunError> {
+    if scene.domain.dim() != 1 {
+        return Err(RunError::Initial {
+            key: "dim".into(),
+            message: format!(
+                "a convergence study refines a line; this scene's domain is a {}",
+                scene.domain.describe()
+            ),
+        });
+    }
     if matches!(scene.initial, Initial::Noise { .. } | Initial::File { .. }) {
         return Err(RunError::Initial {
             key: "initial.kind".into(),
@@ -138,7 +147,7 @@ pub fn convergence(
             message: format!("{t_end}: must be > 0"),
         });
     }
-    let n0 = scene.n;
+    let n0 = scene.domain.nx();
     let n_ref = 2 * n0;
     let mut reference_run = reference(scene, n_ref, 1e-11, t_end)?;
     let check = reference(scene, n0, 1e-10, t_end)?;
@@ -166,7 +175,7 @@ pub fn convergence(
     for (i, (method, n, scheme, tol, dt)) in ladder.into_iter().enumerate() {
         progress(i, total);
         let mut sc = scene.clone();
-        sc.n = n.max(8);
+        sc.domain = sc.domain.with_counts(&[n.max(8)]);
         sc.scheme = scheme;
         sc.tol = tol;
         sc.dt = dt;
@@ -210,7 +219,7 @@ pub fn convergence(
         };
         runs.push(LadderRun {
             method,
-            n: sc.n,
+            n: sc.domain.nx(),
             time,
             steps: st.stats().accepted,
             wall_seconds: wall,

@@ -148,7 +148,7 @@ impl<'a> Driver<'a> {
         }
         if scene.blowup.enabled {
             // with walls the box is not periodic: widths stop at the walls
-            let period = (!scene.walls).then_some(scene.l);
+            let period = scene.domain.periods()[0];
             observers.push(Box::new(stresslet_blowup::Detector::new(
                 scene.blowup.clone(),
                 period,

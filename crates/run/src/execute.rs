@@ -152,10 +152,7 @@ pub fn resume_to(opts: RunOptions, t_end: Option<f64>) -> Result<Summary, RunErr
     let model = scene.build_model()?;
     check_memory(&scene, model.n_fields())?;
     // any state of the right shape: the checkpoint replaces it
-    let points = scene
-        .two_d
-        .as_ref()
-        .map_or_else(|| scene.grid().len(), |td| td.nx * td.ny);
+    let points = scene.domain.points();
     let fields = vec![model.steady_state(); points];
     let fields: Vec<Vec<f64>> = (0..model.n_fields())
         .map(|f| fields.iter().map(|s| s[f]).collect())

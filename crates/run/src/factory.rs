@@ -4,7 +4,7 @@ use crate::RunError;
 use std::sync::Arc;
 use stresslet_fv::{FvConfig, FvStepper, Limiter};
 use stresslet_imex::TimeConfig;
-use stresslet_model::{Model, Stepper};
+use stresslet_model::{Boundary, Domain, Model, Stepper};
 use stresslet_scene::{FvLimiter, Method, Scene, SchemeName};
 use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
 
@@ -25,7 +25,16 @@ pub fn build_stepper(
         key: "initial".into(),
         message: e.to_string(),
     };
-    if let Some(td) = &scene.two_d {
+    let line = match scene.domain {
+        Domain::Line {
+            length,
+            n,
+            boundary,
+        } => Some((length, n, boundary == Boundary::Walls)),
+        _ => None,
+    };
+    let td = scene.two_d.as_ref();
+    if let (Some(td), Domain::Plane { lx, ly, nx, ny }) = (td, scene.domain) {
         let stresslet_scene::ModelSpec::Mixture(p) = &scene.model else {
             return Err(RunError::Initial {
                 key: "model".into(),
@@ -34,42 +43,53 @@ pub fn build_stepper(
         };
         let mixture = stresslet_model::Mixture::new(p.clone()).map_err(|e| initial_error(&e))?;
         let cfg = stresslet_spectral2d::Spectral2dConfig {
-            nx: td.nx,
-            ny: td.ny,
-            lx: td.lx,
-            ly: td.ly,
+            nx,
+            ny,
+            lx,
+            ly,
             mu: td.mu,
             eta_s: td.eta_s,
             dealias: scene.dealias > 1.0,
             time: time_config(scene, scheme),
-            mask: td.mask(),
-            kappa: td.kappa(),
+            mask: scene.cell_mask(),
+            kappa: scene.anchor_stiffness(),
         };
         let st = stresslet_spectral2d::Spectral2dStepper::new(Arc::new(mixture), cfg, fields)
             .map_err(|e| initial_error(&e))?;
         return Ok(Box::new(st));
     }
+    let Some((l, n, walls)) = line else {
+        return Err(RunError::Initial {
+            key: "dim".into(),
+            message: format!(
+                "no stepper for a {} with model {}",
+                scene.domain.describe(),
+                scene.model_name()
+            ),
+        });
+    };
     match scene.method {
         Method::Spectral => {
             let cfg = SpectralConfig {
-                n: scene.n,
-                l: scene.l,
+                n,
+                l,
                 dealias: scene.dealias,
                 scheme,
                 dt: scene.dt,
                 tol: scene.tol,
                 dt_min: scene.dt_min,
                 dt_max: scene.dt_max,
-                walls: scene.walls,
+                walls,
+                parallel: time_config(scene, scheme).parallel,
             };
             let st = SpectralStepper::new(model, cfg, fields).map_err(|e| initial_error(&e))?;
             Ok(Box::new(st))
         }
         Method::Fv { limiter, cfl } => {
             let cfg = FvConfig {
-                n: scene.n,
-                l: scene.l,
-                walls: scene.walls,
+                n,
+                l,
+                walls,
                 limiter: match limiter {
                     FvLimiter::Minmod => Limiter::Minmod,
                     FvLimiter::VanLeer => Limiter::VanLeer,
@@ -93,7 +113,7 @@ fn time_config(scene: &Scene, scheme: Scheme) -> TimeConfig {
         tol: scene.tol,
         dt_min: scene.dt_min,
         dt_max: scene.dt_max,
-        parallel: if scene.two_d.is_some() {
+        parallel: if scene.parallel {
             stresslet_imex::Parallelism::Threads
         } else {
             stresslet_imex::Parallelism::Serial

@@ -1,22 +1,38 @@
 //! Sizes refused before anything is allocated: a run's stepper, a linear analysis.
 
 use crate::RunError;
-use stresslet_scene::{Scene, SceneError};
+use stresslet_fv::FvConfig;
+use stresslet_model::{Boundary, Domain};
+use stresslet_scene::{Method, Scene, SceneError};
+use stresslet_spectral::{Scheme, SpectralConfig};
 
-/// Bytes a stepper for this scene will allocate (state, the six ARK stages, SBDF history and the
-/// padded product grids), an upper estimate.
+/// Bytes a stepper for this scene will allocate, as its discretisation estimates them (an
+/// upper estimate, computed before anything is allocated).
 pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
-    if let Some(td) = &scene.two_d {
-        // 3 fields × 2 halves of ny(nx/2+1) complex coefficients × (state, 6 ARK stages ×2,
-        // SBDF history, stage scratch), plus 8 grid and 7 spectrum scratch arrays
-        let n = td.nx as f64 * td.ny as f64;
-        return 3.0 * n * 16.0 * 20.0 + 8.0 * n * 8.0 + 7.0 * n * 8.0 + 2.0 * n * 8.0;
+    let line = match scene.domain {
+        Domain::Line {
+            length,
+            n,
+            boundary,
+        } => (length, n, boundary == Boundary::Walls),
+        Domain::Plane { nx, ny, .. } => return stresslet_spectral2d::memory_estimate(nx, ny),
+        _ => return f64::INFINITY,
+    };
+    let (l, n, walls) = line;
+    match scene.method {
+        Method::Spectral => {
+            let mut cfg = SpectralConfig::new(n, l, Scheme::Ark4, scene.dt, scene.tol);
+            cfg.walls = walls;
+            cfg.dealias = scene.dealias;
+            cfg.memory_estimate(n_fields)
+        }
+        Method::Fv { .. } => {
+            let mut cfg = FvConfig::new(n, l, Scheme::Ark4, scene.dt, scene.tol);
+            cfg.walls = walls;
+            // every field counted as a density: an upper estimate
+            cfg.memory_estimate(n_fields, n_fields)
+        }
     }
-    let ng = if scene.walls { 2 * scene.n } else { scene.n } as f64;
-    let nf = n_fields as f64;
-    let coefficients = nf * (ng / 2.0 + 1.0) * 16.0 * 20.0;
-    let grids = (nf + 8.0) * ng * scene.dealias.max(1.0) * 8.0 * 2.0;
-    coefficients + grids
 }
 
 /// Memory the machine can give (`MemAvailable` of /proc/meminfo), if known.
@@ -32,10 +48,10 @@ pub(crate) fn check_memory(scene: &Scene, n_fields: usize) -> Result<(), RunErro
     let limit = available_memory().unwrap_or(f64::INFINITY).min(1e15);
     if need > 0.8 * limit {
         return Err(RunError::Scene(SceneError::Invalid {
-            key: "domain.n".into(),
+            key: if scene.domain.dim() == 1 { "domain.n" } else { "domain.nx" }.into(),
             message: format!(
                 "{}: a stepper this size needs about {:.1} GiB, more than the {:.1} GiB this machine has free",
-                scene.n,
+                scene.domain.nx(),
                 need / 2f64.powi(30),
                 limit / 2f64.powi(30)
             ),
@@ -53,10 +69,7 @@ pub fn check_linear(scene: &Scene, nq: usize) -> Result<(), RunError> {
     let limit = available_memory().unwrap_or(f64::INFINITY).min(1e15);
     // per point: q, the eigenvalues and their copies in the report (≈ 16 numbers)
     let per = 16.0 * 8.0;
-    let modes = scene
-        .two_d
-        .as_ref()
-        .map_or(scene.n as f64 / 2.0, |td| td.nx as f64 * td.ny as f64 / 2.0);
+    let modes = scene.domain.points() as f64 / 2.0;
     for (key, count) in [("domain.n", modes), ("--nq", nq as f64)] {
         if count * per > 0.5 * limit {
             return Err(RunError::Scene(SceneError::Invalid {

@@ -187,10 +187,7 @@ fn remove_products(dir: &Path) -> Result<(), RunError> {
 /// Bytes of output a scene's run will write at least (its regular snapshots, and the
 /// diagnostic rows of a fixed-step run), and the same in words.
 pub(crate) fn output_estimate(scene: &Scene, n_fields: usize, t0: f64) -> (f64, String) {
-    let points = scene
-        .two_d
-        .as_ref()
-        .map_or(scene.n as f64, |td| td.nx as f64 * td.ny as f64);
+    let points = scene.domain.points() as f64;
     let snaps = ((scene.t_end - t0) / scene.every).max(0.0).floor() + 2.0;
     let per = n_fields as f64 * points * 8.0;
     let steps = if scene.tol.is_none() {

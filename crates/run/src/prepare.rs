@@ -28,11 +28,11 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
         warnings.push(serde_json::json!({"kind": "ill_posed", "message": wp.reason}));
     }
     let names = model.field_names();
-    let x = scene.grid();
+    let grid = scene.grid();
+    let x = grid.x();
     if let Some(td) = &scene.two_d {
         let fields = initial_2d(&scene, td, &*model)?;
-        let xs: Vec<f64> = (0..td.nx * td.ny).map(|i| td.point(i).0).collect();
-        check_densities(&fields, &*model, &xs)?;
+        check_densities(&fields, &*model, x)?;
         let stepper = build_stepper(&scene, model, &fields)?;
         return Ok(Prepared {
             scene,
@@ -50,19 +50,18 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
                         message: e.to_string(),
                     }
                 })?;
-            if snap.x.len() != scene.n {
+            let (l, n) = (scene.domain.x_length(), scene.domain.nx());
+            if snap.x.len() != n {
                 return Err(RunError::Initial {
                     key: "initial.path".into(),
                     message: format!(
-                        "{path}: snapshot has {} grid points, domain.n = {}",
+                        "{path}: snapshot has {} grid points, domain.n = {n}",
                         snap.x.len(),
-                        scene.n
                     ),
                 });
             }
-            let grid = scene.grid();
-            let dx = scene.l / scene.n as f64;
-            if (snap.x[0] - grid[0]).abs() > 1e-9 * dx {
+            let dx = l / n as f64;
+            if (snap.x[0] - x[0]).abs() > 1e-9 * dx {
                 let on = |x0: f64| {
                     if x0.abs() <= 1e-9 * dx {
                         "nodes j L/n (a periodic spectral run)"
@@ -75,20 +74,16 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
                     message: format!(
                         "{path}: the snapshot lies on {}, this run's grid on {}: loading it would shift the state by half a cell",
                         on(snap.x[0]),
-                        on(grid[0])
+                        on(x[0])
                     ),
                 });
             }
-            let l_file = snap
-                .x
-                .get(1)
-                .map_or(0.0, |x1| (x1 - snap.x[0]) * scene.n as f64);
-            if (l_file - scene.l).abs() > 1e-9 * scene.l {
+            let l_file = snap.x.get(1).map_or(0.0, |x1| (x1 - snap.x[0]) * n as f64);
+            if (l_file - l).abs() > 1e-9 * l {
                 return Err(RunError::Initial {
                     key: "initial.path".into(),
                     message: format!(
-                        "{path}: snapshot domain length {l_file} differs from domain.L = {}",
-                        scene.l
+                        "{path}: snapshot domain length {l_file} differs from domain.L = {l}"
                     ),
                 });
             }
@@ -105,11 +100,16 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
             }
             snap.fields.into_iter().map(|(_, v)| v).collect()
         }
-        other => {
-            initial_fields(other, names, &model.steady_state(), &x, scene.l).unwrap_or_default()
-        }
+        other => initial_fields(
+            other,
+            names,
+            &model.steady_state(),
+            x,
+            scene.domain.x_length(),
+        )
+        .unwrap_or_default(),
     };
-    check_densities(&fields, &*model, &x)?;
+    check_densities(&fields, &*model, x)?;
     let stepper = build_stepper(&scene, model, &fields)?;
     Ok(Prepared {
         scene,
@@ -155,7 +155,9 @@ fn initial_2d(
 ) -> Result<Vec<Vec<f64>>, RunError> {
     let names = model.field_names();
     let steady = model.steady_state();
-    let n = td.nx * td.ny;
+    let grid = scene.grid();
+    let n = grid.len();
+    let l = scene.domain.lengths();
     if let Some(modes) = &td.modes {
         let mut f: Vec<Vec<f64>> = steady.iter().map(|s| vec![*s; n]).collect();
         for m in modes {
@@ -166,10 +168,10 @@ fn initial_2d(
                 });
             };
             for (i, v) in f[k].iter_mut().enumerate() {
-                let (x, y) = td.point(i);
+                let p = grid.point(i);
                 let arg = 2.0
                     * std::f64::consts::PI
-                    * (m.n.0 as f64 * x / td.lx + m.n.1 as f64 * y / td.ly);
+                    * (m.n.0 as f64 * p[0] / l[0] + m.n.1 as f64 * p[1] / l[1]);
                 *v += m.amp * (arg + m.phase).cos();
             }
         }
@@ -181,9 +183,10 @@ fn initial_2d(
             message: "\"file\" is not supported in 2D (use steady, noise or modes)".into(),
         });
     }
-    let x: Vec<f64> = (0..n).map(|i| td.point(i).0).collect();
-    initial_fields(&scene.initial, names, &steady, &x, td.lx).ok_or_else(|| RunError::Initial {
-        key: "initial".into(),
-        message: "this initial kind does not apply to a 2D scene".into(),
+    initial_fields(&scene.initial, names, &steady, grid.x(), l[0]).ok_or_else(|| {
+        RunError::Initial {
+            key: "initial".into(),
+            message: "this initial kind does not apply to a 2D scene".into(),
+        }
     })
 }

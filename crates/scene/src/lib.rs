@@ -25,6 +25,7 @@ use stresslet_model::{
     ActiveStress, Fluid, FluidParams, Mixture, MixtureParams, Model, Single, SingleParams,
     Unbinding, Wetting, WettingParams,
 };
+pub use stresslet_model::{Boundary, Domain, Grid};
 
 /// Errors reading or validating a scene. All are the user's to fix (exit code 2).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -154,17 +155,16 @@ pub struct Scene {
     pub model: ModelSpec,
     /// `allow_ill_posed`
     pub allow_ill_posed: bool,
-    /// `domain.L`
-    pub l: f64,
-    /// `domain.n`
-    pub n: usize,
-    /// `domain.boundary = "walls"`: closed walls at x = 0 and x = L (v = 0, no flux);
-    /// otherwise periodic.
-    pub walls: bool,
+    /// `[domain]`: a line (`L`, `n`, `boundary`: periodic, or closed walls at x = 0 and x = L
+    /// with v = 0 and no flux) or, with `dim = 2`, a periodic plane (`Lx`, `Ly`, `nx`, `ny`).
+    pub domain: Domain,
     /// `space.method`
     pub method: Method,
     /// `space.dealias`
     pub dealias: f64,
+    /// `space.parallel`: the stepper's per-coefficient loops on all threads (default for a
+    /// plane) or on one (default for a line, and inside sweeps, which run points in parallel).
+    pub parallel: bool,
     /// `time.t_end`
     pub t_end: f64,
     /// `time.scheme`
@@ -192,6 +192,18 @@ pub struct Scene {
     pub notes: Vec<String>,
     /// `dim = 2`: the 2D domain, moduli, cell and anchors (M5).
     pub two_d: Option<TwoD>,
+}
+
+/// A 1D scene's domain values: `(L, n, walls)`, `None` for a plane.
+fn line_of(d: &Domain) -> Option<(f64, usize, bool)> {
+    match *d {
+        Domain::Line {
+            length,
+            n,
+            boundary,
+        } => Some((length, n, boundary == Boundary::Walls)),
+        _ => None,
+    }
 }
 
 /// Most regular snapshots a scene may ask for (`time.t_end / output.every`).
@@ -461,7 +473,10 @@ pub fn parse(
         apply_override(&mut table, o)?;
     }
     let toml_text = toml::to_string(&table).unwrap_or_default();
-    let two_d = TwoD::extract(&mut table)?;
+    let (two_d, plane) = match TwoD::extract(&mut table)? {
+        Some((t, d)) => (Some(t), Some(d)),
+        None => (None, None),
+    };
     let mut top = Section::new("", table);
     top.check_keys(TOP_KEYS)?;
     let name = match top.opt_str("name")? {
@@ -524,47 +539,14 @@ pub fn parse(
             ));
         }
     };
-    let domain = top.section("domain")?;
-    domain.check_keys(&["L", "n", "boundary"])?;
-    let l = domain.req_f64("L")?;
-    if l <= 0.0 {
-        return Err(SceneError::invalid("domain.L", format!("{l}: must be > 0")));
-    }
-    let n = domain.req_usize("n")?;
-    if n < 8 || n % 2 != 0 {
-        return Err(SceneError::invalid(
-            "domain.n",
-            format!("{n}: must be even and >= 8"),
-        ));
-    }
-    check_wavenumbers("domain.L", l, n)?;
-    let wetting = matches!(model, ModelSpec::Wetting(_));
-    let walls = match domain.opt_str("boundary")?.as_deref() {
-        None => wetting,
-        Some("walls") => true,
-        Some("periodic") if wetting => {
-            return Err(SceneError::invalid(
-                "domain.boundary",
-                "\"periodic\": model \"wetting\" has a wall at x = 0 (use \"walls\")",
-            ))
-        }
-        Some("periodic") => false,
-        Some(other) => {
-            return Err(SceneError::invalid(
-                "domain.boundary",
-                format!(
-                    "\"{other}\": unknown (known: periodic, walls){}",
-                    did_you_mean(other, &["periodic", "walls"])
-                ),
-            ))
-        }
+    let domain = match plane {
+        Some(d) => d,
+        None => line_domain(&mut top, &mut model)?,
     };
-    if let ModelSpec::Wetting(w) = &mut model {
-        w.l = l;
-    }
     let mut notes = vec![];
     let space = top.section("space")?;
-    space.check_keys(&["method", "dealias", "limiter", "cfl"])?;
+    space.check_keys(&["method", "dealias", "limiter", "cfl", "parallel"])?;
+    let parallel = space.opt_bool("parallel")?.unwrap_or(domain.dim() > 1);
     let method = match space.opt_str("method")?.as_deref().unwrap_or("spectral") {
         "spectral" => {
             for k in ["limiter", "cfl"] {
@@ -753,18 +735,17 @@ pub fn parse(
     }
     let field_names = model.field_names();
     let mut init = top.section("initial")?;
-    let initial = Initial::from_section(&mut init, field_names, n, &mut notes)?;
+    let initial = Initial::from_section(&mut init, field_names, domain.nx(), &mut notes)?;
     let blowup = blowup_config(&top.section("blowup")?, field_names)?;
     let scene = Scene {
         name,
         description,
         model,
         allow_ill_posed,
-        l,
-        n,
-        walls,
+        domain,
         method,
         dealias,
+        parallel,
         t_end,
         scheme,
         dt,
@@ -781,6 +762,58 @@ pub fn parse(
     };
     scene.build_model()?;
     Ok(scene)
+}
+
+/// `[domain]` of a 1D scene: `L`, `n`, `boundary` (walls by default for the wetting model, whose
+/// length it sets).
+fn line_domain(top: &mut Section, model: &mut ModelSpec) -> Result<Domain, SceneError> {
+    let domain = top.section("domain")?;
+    domain.check_keys(&["L", "n", "boundary"])?;
+    let l = domain.req_f64("L")?;
+    if l <= 0.0 {
+        return Err(SceneError::invalid("domain.L", format!("{l}: must be > 0")));
+    }
+    let n = domain.req_usize("n")?;
+    if n < 8 || n % 2 != 0 {
+        return Err(SceneError::invalid(
+            "domain.n",
+            format!("{n}: must be even and >= 8"),
+        ));
+    }
+    check_wavenumbers("domain.L", l, n)?;
+    let wetting = matches!(model, ModelSpec::Wetting(_));
+    let walls = match domain.opt_str("boundary")?.as_deref() {
+        None => wetting,
+        Some("walls") => true,
+        Some("periodic") if wetting => {
+            return Err(SceneError::invalid(
+                "domain.boundary",
+                "\"periodic\": model \"wetting\" has a wall at x = 0 (use \"walls\")",
+            ))
+        }
+        Some("periodic") => false,
+        Some(other) => {
+            return Err(SceneError::invalid(
+                "domain.boundary",
+                format!(
+                    "\"{other}\": unknown (known: periodic, walls){}",
+                    did_you_mean(other, &["periodic", "walls"])
+                ),
+            ))
+        }
+    };
+    if let ModelSpec::Wetting(w) = model {
+        w.l = l;
+    }
+    Ok(Domain::Line {
+        length: l,
+        n,
+        boundary: if walls {
+            Boundary::Walls
+        } else {
+            Boundary::Periodic
+        },
+    })
 }
 
 fn blowup_config(s: &Section, fields: &[&str]) -> Result<BlowupConfig, SceneError> {
@@ -998,7 +1031,8 @@ impl Scene {
     /// n/2 in 1D; |k| over the (m_x, m_y) lattice below both Nyquist modes in 2D.
     pub fn linear_modes(&self) -> Vec<f64> {
         let Some(lattice) = self.mode_lattice() else {
-            return stresslet_model::linear::box_modes(self.l, self.n / 2);
+            let d = &self.domain;
+            return stresslet_model::linear::box_modes(d.x_length(), d.nx() / 2);
         };
         let mut q: Vec<f64> = lattice.into_iter().map(|(_, q)| q).collect();
         q.sort_by(f64::total_cmp);
@@ -1009,28 +1043,46 @@ impl Scene {
     /// A 2D scene's Fourier modes: each `(m_x, m_y)` below both Nyquist modes, one of each ±k
     /// pair (m_x > 0, or m_x = 0 and m_y > 0), with |k|; `None` in 1D.
     pub fn mode_lattice(&self) -> Option<Vec<((i64, i64), f64)>> {
-        let td = self.two_d.as_ref()?;
+        let Domain::Plane { lx, ly, nx, ny } = self.domain else {
+            return None;
+        };
         let tau = 2.0 * std::f64::consts::PI;
-        let (mx, my) = ((td.nx / 2) as i64, (td.ny / 2) as i64);
+        let (mx, my) = ((nx / 2) as i64, (ny / 2) as i64);
         Some(
             (0..mx)
                 .flat_map(|a| (-my + 1..my).map(move |b| (a, b)))
                 .filter(|&(a, b)| a > 0 || b > 0)
                 .map(|(a, b)| {
-                    let (kx, ky) = (tau * a as f64 / td.lx, tau * b as f64 / td.ly);
+                    let (kx, ky) = (tau * a as f64 / lx, tau * b as f64 / ly);
                     ((a, b), kx.hypot(ky))
                 })
                 .collect(),
         )
     }
 
-    /// Grid coordinates of the output: `j L/n` (periodic spectral) or the cell centres
-    /// `(j + ½) L/n` (walls, or finite volumes).
-    pub fn grid(&self) -> Vec<f64> {
-        let dx = self.l / self.n as f64;
-        let centred = self.walls || matches!(self.method, Method::Fv { .. });
+    /// The grid of the output: on a line `j L/n` (periodic spectral) or the cell centres
+    /// `(j + ½) L/n` (walls, or finite volumes); on a plane the nodes `(i Lx/nx, j Ly/ny)`.
+    pub fn grid(&self) -> Grid {
+        let Some((l, n, walls)) = line_of(&self.domain) else {
+            return Grid::nodes(self.domain);
+        };
+        let dx = l / n as f64;
+        let centred = walls || matches!(self.method, Method::Fv { .. });
         let off = if centred { 0.5 * dx } else { 0.0 };
-        (0..self.n).map(|j| off + j as f64 * dx).collect()
+        Grid::new(
+            self.domain,
+            vec![(0..n).map(|j| off + j as f64 * dx).collect()],
+        )
+    }
+
+    /// The cell mask of a 2D scene on its grid (`None` without a cell).
+    pub fn cell_mask(&self) -> Option<Vec<f64>> {
+        self.two_d.as_ref()?.mask(&self.grid())
+    }
+
+    /// The anchors' tether stiffness κ(x) of a 2D scene on its grid (`None` without anchors).
+    pub fn anchor_stiffness(&self) -> Option<Vec<f64>> {
+        self.two_d.as_ref()?.kappa(&self.grid())
     }
 }
 

@@ -3,6 +3,7 @@
 
 use crate::section::Section;
 use crate::SceneError;
+use stresslet_model::{Domain, Grid};
 use toml::{Table, Value};
 
 /// The cell inside which stresslets bind (`[cell]`), with a smooth edge.
@@ -51,17 +52,9 @@ pub struct Mode2d {
     pub phase: f64,
 }
 
-/// The 2D part of a scene.
+/// The 2D physics of a scene (its plane is the scene's `domain`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TwoD {
-    /// `domain.Lx`
-    pub lx: f64,
-    /// `domain.Ly`
-    pub ly: f64,
-    /// `domain.nx`
-    pub nx: usize,
-    /// `domain.ny`
-    pub ny: usize,
     /// `params.mu` (shear modulus)
     pub mu: f64,
     /// `params.eta_s` (shear viscosity)
@@ -99,9 +92,9 @@ fn positive(v: f64, key: &str) -> Result<f64, SceneError> {
 }
 
 impl TwoD {
-    /// Takes the 2D keys out of `table` (leaving a table the 1D parser accepts); `None` for a
-    /// 1D scene.
-    pub(crate) fn extract(table: &mut Table) -> Result<Option<TwoD>, SceneError> {
+    /// Takes the 2D keys and the plane out of `table` (leaving a table the rest of the parser
+    /// reads as for a line); `None` for a 1D scene.
+    pub(crate) fn extract(table: &mut Table) -> Result<Option<(TwoD, Domain)>, SceneError> {
         let dim = match table.remove("dim") {
             None => return Ok(None),
             Some(Value::Integer(1)) => return Ok(None),
@@ -149,11 +142,6 @@ impl TwoD {
                 format!("{nx} x domain.ny = {ny}: more than 2^40 grid points"),
             ));
         }
-        // the 1D parser sees the x extent
-        let mut d1 = Table::new();
-        d1.insert("L".into(), Value::Float(lx));
-        d1.insert("n".into(), Value::Integer(nx as i64));
-        table.insert("domain".into(), Value::Table(d1));
         let mut take_param = |k: &str| -> Result<f64, SceneError> {
             let p = table.get_mut("params").and_then(Value::as_table_mut);
             match p.and_then(|t| t.remove(k)) {
@@ -299,49 +287,42 @@ impl TwoD {
                 modes = Some(out);
             }
         }
-        Ok(Some(TwoD {
-            lx,
-            ly,
-            nx,
-            ny,
-            mu,
-            eta_s,
-            cell,
-            edge,
-            anchors,
-            modes,
-        }))
+        Ok(Some((
+            TwoD {
+                mu,
+                eta_s,
+                cell,
+                edge,
+                anchors,
+                modes,
+            },
+            Domain::Plane { lx, ly, nx, ny },
+        )))
     }
 
-    /// Row-major grid coordinates (x, y) of point `i`.
-    pub fn point(&self, i: usize) -> (f64, f64) {
-        (
-            (i % self.nx) as f64 * self.lx / self.nx as f64,
-            (i / self.nx) as f64 * self.ly / self.ny as f64,
-        )
-    }
-
-    /// Periodic distance components from `(x0, y0)`.
-    fn delta(&self, x: f64, y: f64, x0: f64, y0: f64) -> (f64, f64) {
+    /// Periodic distance components from `(x0, y0)` on the plane of `grid`.
+    fn delta(grid: &Grid, x: f64, y: f64, x0: f64, y0: f64) -> (f64, f64) {
         let wrap = |d: f64, l: f64| d - l * (d / l).round();
-        (wrap(x - x0, self.lx), wrap(y - y0, self.ly))
+        let l = grid.domain().lengths();
+        (wrap(x - x0, l[0]), wrap(y - y0, l[1]))
     }
 
-    /// The cell mask m ∈ [0, 1] on the grid, or `None` without a cell.
-    pub fn mask(&self) -> Option<Vec<f64>> {
+    /// The cell mask m ∈ [0, 1] on the plane `grid`, or `None` without a cell.
+    pub(crate) fn mask(&self, grid: &Grid) -> Option<Vec<f64>> {
         let cell = self.cell.as_ref()?;
         let step = |d: f64| 0.5 * (1.0 - (d / self.edge).tanh());
         Some(
-            (0..self.nx * self.ny)
+            (0..grid.len())
                 .map(|i| {
-                    let (x, y) = self.point(i);
+                    let p = grid.point(i);
+                    let (x, y) = (p[0], p[1]);
                     match *cell {
                         Cell::Disk { center, radius } => {
-                            let (dx, dy) = self.delta(x, y, center.0, center.1);
+                            let (dx, dy) = Self::delta(grid, x, y, center.0, center.1);
                             step((dx * dx + dy * dy).sqrt() - radius)
                         }
                         Cell::Rectangle { center, size } => {
-                            let (dx, dy) = self.delta(x, y, center.0, center.1);
+                            let (dx, dy) = Self::delta(grid, x, y, center.0, center.1);
                             step(dx.abs() - size.0 / 2.0) * step(dy.abs() - size.1 / 2.0)
                         }
                     }
@@ -350,19 +331,20 @@ impl TwoD {
         )
     }
 
-    /// The tether stiffness κ(x) on the grid (smooth spots), or `None` without anchors.
-    pub fn kappa(&self) -> Option<Vec<f64>> {
+    /// The tether stiffness κ(x) on the plane `grid` (smooth spots), or `None` without anchors.
+    pub(crate) fn kappa(&self, grid: &Grid) -> Option<Vec<f64>> {
         if self.anchors.is_empty() {
             return None;
         }
         Some(
-            (0..self.nx * self.ny)
+            (0..grid.len())
                 .map(|i| {
-                    let (x, y) = self.point(i);
+                    let p = grid.point(i);
+                    let (x, y) = (p[0], p[1]);
                     self.anchors
                         .iter()
                         .map(|a| {
-                            let (dx, dy) = self.delta(x, y, a.x, a.y);
+                            let (dx, dy) = Self::delta(grid, x, y, a.x, a.y);
                             a.kappa
                                 * 0.5
                                 * (1.0

@@ -33,6 +33,9 @@ pub struct SpectralConfig {
     /// on a periodic box of length 2L with 2n points at the cell centres `(j + ½) L/n`
     /// (docs/model.md, M4). Otherwise periodic on `j L/n`.
     pub walls: bool,
+    /// The per-coefficient loops on rayon's threads or on one (default; a line's state is
+    /// small).
+    pub parallel: Parallelism,
 }
 
 impl SpectralConfig {
@@ -49,7 +52,25 @@ impl SpectralConfig {
             dt_min: 1e-12,
             dt_max: 1.0,
             walls: false,
+            parallel: Parallelism::Serial,
         }
+    }
+}
+
+impl SpectralConfig {
+    /// Bytes a stepper with these settings allocates for a model of `n_fields` fields (an
+    /// upper estimate): the IMEX state copies, the per-mode operator, and the padded product
+    /// grids of the right-hand side.
+    pub fn memory_estimate(&self, n_fields: usize) -> f64 {
+        let ng = if self.walls { 2 * self.n } else { self.n };
+        let nk = ng / 2 + 1;
+        let nf = n_fields as f64;
+        let state = stresslet_imex::memory_bytes(n_fields * nk);
+        let operator = 3.0 * nf * nf * nk as f64 * 8.0;
+        // fields, stress, velocity, work, sources on the padded grid; its spectra
+        let fine = ng as f64 * self.dealias.max(1.0);
+        let grids = (2.0 * nf + 3.0) * fine * 8.0 + 3.0 * (fine / 2.0 + 1.0) * 16.0;
+        state + operator + grids + 2.0 * ng as f64 * 8.0
     }
 }
 
@@ -95,10 +116,7 @@ impl Discretization for Pseudospectral {
         &self.components
     }
     fn blocks(&self) -> Vec<Block> {
-        vec![Block::from_rows(
-            (0..self.rhs.nf).collect(),
-            &self.rhs.lin,
-        )]
+        vec![Block::from_rows((0..self.rhs.nf).collect(), &self.rhs.lin)]
     }
     fn rhs(&mut self, y: &[C], out: &mut [C]) {
         self.rhs.rhs(y, out);
@@ -230,7 +248,7 @@ impl SpectralStepper {
             tol: cfg.tol,
             dt_min: cfg.dt_min,
             dt_max: cfg.dt_max,
-            parallel: Parallelism::Serial,
+            parallel: cfg.parallel,
         };
         Ok(SpectralStepper {
             inner: ImexStepper::new(disc, time, y),

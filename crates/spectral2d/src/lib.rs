@@ -41,6 +41,25 @@ const I: C = C::new(0.0, 1.0);
 /// for any thread count and the results do not depend on it).
 const CHUNK_ROWS: usize = 8;
 
+/// Grid-sized scratch arrays of the right-hand side.
+const GRID_SCRATCH: usize = 10;
+/// Spectrum-sized scratch arrays of the right-hand side.
+const SPECTRUM_SCRATCH: usize = 10;
+
+/// Bytes a 2D stepper on an `nx × ny` grid allocates (an upper estimate): the IMEX state
+/// copies of its `4 ny (nx/2+1) + 2` coefficients, the operator's blocks and inverses, the
+/// right-hand side's scratch, wave vectors, the grid, a mask and anchors.
+pub fn memory_estimate(nx: usize, ny: usize) -> f64 {
+    let n = nx as f64 * ny as f64;
+    let nm = ny as f64 * (nx / 2 + 1) as f64;
+    let state = stresslet_imex::memory_bytes(4 * (ny * (nx / 2 + 1)) + 2);
+    let operator = 2.0 * (9.0 + 1.0) * nm * 8.0 + nm * 9.0 * 8.0;
+    let scratch = GRID_SCRATCH as f64 * n * 8.0 + (SPECTRUM_SCRATCH + 1) as f64 * nm * 16.0;
+    let per_mode = nm * (3.0 * 8.0 + 1.0 + 8.0 + 8.0);
+    let grid = 4.0 * n * 8.0;
+    state + operator + scratch + per_mode + grid
+}
+
 /// Components of the state.
 const EPS: usize = 0;
 const THETA: usize = 1;
@@ -599,8 +618,8 @@ impl Spectral2dStepper {
             grid: Grid::new(domain, vec![xs, ys]),
             parallel: cfg.time.parallel == Parallelism::Threads,
             evals: 0,
-            g: vec![vec![0.0; n]; 10],
-            s: vec![vec![ZERO; nm]; 10],
+            g: vec![vec![0.0; n]; GRID_SCRATCH],
+            s: vec![vec![ZERO; nm]; SPECTRUM_SCRATCH],
             tmp: Vec::with_capacity(nm),
             model,
         };

@@ -20,7 +20,7 @@ fn main() {
         .collect();
     let t = Instant::now();
     for (s, m) in scenes.iter().zip(&models) {
-        let modes = linear::box_modes(s.l, s.n / 2);
+        let modes = linear::box_modes(s.domain.x_length(), s.domain.nx() / 2);
         std::hint::black_box(linear::analyse(&**m, &modes));
     }
     let analyse = t.elapsed().as_secs_f64() / n as f64;

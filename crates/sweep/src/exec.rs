@@ -185,7 +185,9 @@ fn compute(
     id: usize,
     interrupt: Option<&AtomicBool>,
 ) -> Result<Computed, SweepError> {
-    let scene = stresslet_scene::load(&spec.scene, &overrides(spec, id)?)?;
+    let mut scene = stresslet_scene::load(&spec.scene, &overrides(spec, id)?)?;
+    // the sweep runs its points on the pool's threads, each point on one
+    scene.parallel = false;
     let model = scene.build_model()?;
     match spec.kind {
         Kind::Linear => {
@@ -211,7 +213,7 @@ fn compute(
         }
         Kind::Nonlinear => {
             let bt0 = model.bt0();
-            let l = scene.l;
+            let l = scene.domain.x_length();
             let (t_end, every) = (scene.t_end, scene.every);
             let wp = linear::well_posedness(&*model);
             if !wp.well_posed && !scene.allow_ill_posed {
