@@ -7,7 +7,7 @@
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use stresslet_run::{Driver, MemorySink, Pause, RunError, Sink, Status};
@@ -383,11 +383,11 @@ impl PySim {
             .map_or_else(|| Status::Running.to_string(), |e| e.status.to_string())
     }
 
-    /// The summary (as `summary.json` would hold it), as JSON text.
-    fn summary_json(&mut self) -> PyResult<String> {
+    /// The summary (as `summary.json` would hold it), as a dict.
+    fn summary(&mut self, py: Python<'_>) -> PyResult<PyObject> {
         self.driver.flush(&mut self.sink).map_err(run_error)?;
         let s = self.driver.summary(None, self.sink.counts());
-        serde_json::to_string(&s).map_err(value_error)
+        to_py(py, &serde_json::to_value(&s).map_err(value_error)?)
     }
 
     /// Writes everything recorded into an HDF5 run file, the CLI's format.
@@ -452,23 +452,45 @@ fn linear_dispersion<'py>(
     ))
 }
 
-/// The linear phase report over the box modes (what `stresslet linear --json` prints).
+/// A JSON value as the Python object it spells: dicts, lists, floats, ints, str, bool, None.
+fn to_py(py: Python<'_>, v: &serde_json::Value) -> PyResult<PyObject> {
+    use serde_json::Value;
+    Ok(match v {
+        Value::Null => py.None(),
+        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any().unbind(),
+        Value::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => i.into_pyobject(py)?.into_any().unbind(),
+            (None, Some(f)) => f.into_pyobject(py)?.into_any().unbind(),
+            _ => py.None(),
+        },
+        Value::String(t) => t.into_pyobject(py)?.into_any().unbind(),
+        Value::Array(a) => {
+            let items = a
+                .iter()
+                .map(|x| to_py(py, x))
+                .collect::<PyResult<Vec<_>>>()?;
+            PyList::new(py, items)?.into_any().unbind()
+        }
+        Value::Object(o) => {
+            let d = PyDict::new(py);
+            for (k, x) in o {
+                d.set_item(k, to_py(py, x)?)?;
+            }
+            d.into_any().unbind()
+        }
+    })
+}
+
+/// The linear report over the box modes (what `stresslet linear --json` prints), as a dict:
+/// phase, B̃0, fastest mode, λ there, the dispersion (numpy arrays q, re, im),
+/// well-posedness, exceptional points and the model's own numbers.
 #[pyfunction]
-fn linear_phase(scene: &PyScene) -> PyResult<String> {
+fn linear_phase(py: Python<'_>, scene: &PyScene) -> PyResult<PyObject> {
     let s = scene.parse()?;
     let m = s.build_linear_model().map_err(value_error)?;
     let modes = s.linear_modes();
     let r = stresslet_model::linear::analyse(&*m, &modes);
-    let v = serde_json::json!({
-        "phase": r.phase.as_str(),
-        "bt0": r.bt0,
-        "q_fastest": r.q_fastest,
-        "lambda_fastest": [r.lambda_fastest.re, r.lambda_fastest.im],
-        "marginal": r.marginal,
-        "well_posed": r.well_posedness.well_posed,
-        "well_posedness": r.well_posedness.reason,
-    });
-    Ok(v.to_string())
+    to_py(py, &serde_json::to_value(&r).map_err(value_error)?)
 }
 
 /// JSON (from a Python dict) to TOML text.

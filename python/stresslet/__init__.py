@@ -210,7 +210,7 @@ class Simulation:
     @property
     def summary(self) -> Dict[str, Any]:
         """What ``summary.json`` would hold (status, steps, reports such as the blow-up fit)."""
-        return json.loads(self._native.summary_json())
+        return self._native.summary()
 
     def save(self, path: Any) -> None:
         """Writes the run as an HDF5 file in the command line's ``run.h5`` format."""

@@ -7,7 +7,6 @@ defaults the way a scene file's ``[params]`` is.
 
 from __future__ import annotations
 
-import json
 from typing import Any, Dict, Union
 
 import numpy as np
@@ -54,6 +53,8 @@ def dispersion(params: Any, q: Union[float, np.ndarray]) -> np.ndarray:
 def phase(params: Any) -> Dict[str, Any]:
     """The phase of the homogeneous state over the box modes of the scene (or of the
     default box, L = 35 with n = 256, for a parameter dict): phase, B̃0, fastest mode, λ there, well-posedness."""
-    r = json.loads(_native.linear_phase(_scene(params)))
+    r = _native.linear_phase(_scene(params))
     r["lambda_fastest"] = complex(*r["lambda_fastest"])
+    for k in ("q", "re", "im", "exceptional_points"):
+        r[k] = np.asarray(r[k], dtype=float)
     return r

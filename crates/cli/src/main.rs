@@ -663,10 +663,6 @@ fn kymographs(dir: &Path, frames: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn c2(z: num_complex::Complex64) -> serde_json::Value {
-    serde_json::json!([z.re, z.im])
-}
-
 fn linear_cmd(
     scene: &str,
     set: &[String],
@@ -698,12 +694,7 @@ fn linear_cmd(
         }
         None => (report.q.clone(), report.lambda.clone()),
     };
-    let qscan = q
-        .last()
-        .copied()
-        .unwrap_or(1.0)
-        .max(modes.last().copied().unwrap_or(1.0));
-    let eps = linear::exceptional_points(&*model, qscan * 1e-4, qscan, 4000);
+    let eps = &report.exceptional_points;
     let wp = &report.well_posedness;
     let summary_numbers = model.linear_summary();
     let tau = 2.0 * std::f64::consts::PI;
@@ -739,28 +730,22 @@ fn linear_cmd(
         .context("plotting failed")?;
     }
     if json {
-        let v = serde_json::json!({
-            "scene": scene.name,
-            "model": scene.model_name(),
-            "phase": report.phase.as_str(),
-            "bt0": report.bt0,
-            "q_fastest": report.q_fastest,
-            "n_fastest": n_fastest,
-            "lambda_fastest": c2(report.lambda_fastest),
-            "marginal": report.marginal,
-            "well_posed": wp.well_posed,
-            "well_posedness": wp.reason,
-            "a_inf_eigenvalues": wp.a_inf_eigenvalues.iter().map(|z| c2(*z)).collect::<Vec<_>>(),
-            "exceptional_points": eps,
-            "q": q,
-            "re": lam.iter().map(|z| z.re).collect::<Vec<_>>(),
-            "im": lam.iter().map(|z| z.im).collect::<Vec<_>>(),
-        });
-        let mut v = v;
+        // the model crate's report, with the scene's names, the box mode of the fastest q and
+        // (with --q-max) the continuum curve in place of the box modes
+        let mut v = serde_json::to_value(&report)?;
         if let Some(obj) = v.as_object_mut() {
-            for (k, x, _) in &summary_numbers {
-                obj.insert(k.to_string(), serde_json::json!(x));
-            }
+            obj.insert("scene".into(), serde_json::json!(scene.name));
+            obj.insert("model".into(), serde_json::json!(scene.model_name()));
+            obj.insert("n_fastest".into(), n_fastest);
+            obj.insert("q".into(), serde_json::json!(q));
+            obj.insert(
+                "re".into(),
+                serde_json::json!(lam.iter().map(|z| z.re).collect::<Vec<_>>()),
+            );
+            obj.insert(
+                "im".into(),
+                serde_json::json!(lam.iter().map(|z| z.im).collect::<Vec<_>>()),
+            );
         }
         println!("{}", serde_json::to_string(&v)?);
         return Ok(ExitCode::SUCCESS);

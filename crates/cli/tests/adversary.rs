@@ -850,8 +850,10 @@ fn item18_the_phase_diagram_of_a_long_axis_costs_linear_time() {
     let d = tempfile::tempdir().expect("tempdir");
     let time = |n: usize| {
         let xs: Vec<f64> = (0..n).map(|i| i as f64).collect();
-        let cells: Vec<(f64, f64, String)> =
-            xs.iter().map(|&x| (x, 0.0, "stable".to_string())).collect();
+        let cells: Vec<(f64, f64, stresslet_model::Class)> = xs
+            .iter()
+            .map(|&x| (x, 0.0, stresslet_model::Class::Stable))
+            .collect();
         let t = Instant::now();
         stresslet_io::plot::phase_diagram(
             &d.path().join(format!("p{n}.png")),

@@ -55,19 +55,28 @@ fn write_options() -> hdf5::FileBuilder {
 }
 
 impl RunWriter {
-    /// Creates (truncates) the file and writes `/x` and the root attributes.
+    /// Creates the run file of a run on `grid`: `/x` (and `/y` on a plane, whose snapshots are
+    /// then ny × nx planes), the `domain` attribute (JSON), the field and diagnostic datasets,
+    /// the scene and the version, status `running`.
     ///
     /// # Errors
     /// [`IoError::Hdf5`] if the file cannot be created.
     pub fn create(
         path: &Path,
-        x: &[f64],
+        grid: &stresslet_model::Grid,
         field_names: &[&str],
         diag_names: &[&str],
         scene_toml: &str,
         version: &str,
     ) -> Result<Self, IoError> {
-        Self::create_with(path, x, None, field_names, diag_names, scene_toml, version)
+        let (x, y) = match grid.plane() {
+            Some((xs, ys)) => (xs, Some(ys)),
+            None => (grid.axis(0), None),
+        };
+        let w = Self::create_with(path, x, y, field_names, diag_names, scene_toml, version)?;
+        let domain = serde_json::to_string(grid.domain()).unwrap_or_default();
+        write_str_attr(w.f()?, "domain", &domain).map_err(h5err(path))?;
+        Ok(w)
     }
 
     /// Stamps the file with the identity of the run that writes it (`/run_id`, bytes): a resume
@@ -171,30 +180,6 @@ impl RunWriter {
             (0, 0),
             plane,
         ))
-    }
-
-    /// Creates the run file of a 2D run: `/x` (nx), `/y` (ny), fields nt × ny × nx.
-    ///
-    /// # Errors
-    /// [`IoError::Hdf5`] if the file cannot be created.
-    pub fn create_2d(
-        path: &Path,
-        x: &[f64],
-        y: &[f64],
-        field_names: &[&str],
-        diag_names: &[&str],
-        scene_toml: &str,
-        version: &str,
-    ) -> Result<Self, IoError> {
-        Self::create_with(
-            path,
-            x,
-            Some(y),
-            field_names,
-            diag_names,
-            scene_toml,
-            version,
-        )
     }
 
     /// Reopens the run file of an interrupted run to continue it: the snapshots and diagnostic
@@ -511,6 +496,8 @@ pub struct RunData {
     pub status: String,
     /// `/y` of a 2D run (empty in 1D); snapshots are then row-major ny × nx
     pub y: Vec<f64>,
+    /// The run's domain (`None` in files written before it was recorded).
+    pub domain: Option<stresslet_model::Domain>,
 }
 
 impl RunData {
@@ -628,6 +615,7 @@ pub fn read_run(path: &Path) -> Result<RunData, IoError> {
         diagnostics,
         scene: read_str_attr(&file, "scene").unwrap_or_default(),
         status: read_str_attr(&file, "status").unwrap_or_default(),
+        domain: read_str_attr(&file, "domain").and_then(|d| serde_json::from_str(&d).ok()),
         y: file
             .dataset("y")
             .ok()

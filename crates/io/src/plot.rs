@@ -4,6 +4,7 @@ use crate::IoError;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 use std::path::Path;
+use stresslet_model::Class;
 
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
@@ -482,18 +483,18 @@ pub fn scatter_loglog(
 }
 
 /// The colour of a sweep class.
-fn class_colour(c: &str) -> RGBColor {
+fn class_colour(c: Class) -> RGBColor {
     match c {
-        "stable" => RGBColor(190, 190, 190),
-        "damped" => RGBColor(120, 170, 230),
-        "segregation" => RGBColor(60, 160, 80),
-        "growing_oscillation" => RGBColor(240, 170, 40),
-        "travelling" => RGBColor(230, 120, 30),
-        "swap" => RGBColor(160, 90, 200),
-        "coexistence" => RGBColor(220, 90, 160),
-        "contractile" => RGBColor(200, 40, 40),
-        "blowup" => RGBColor(90, 30, 30),
-        _ => RGBColor(30, 30, 30),
+        Class::Stable => RGBColor(190, 190, 190),
+        Class::Damped => RGBColor(120, 170, 230),
+        Class::Segregation => RGBColor(60, 160, 80),
+        Class::GrowingOscillation => RGBColor(240, 170, 40),
+        Class::Travelling => RGBColor(230, 120, 30),
+        Class::Swap => RGBColor(160, 90, 200),
+        Class::Coexistence => RGBColor(220, 90, 160),
+        Class::Contractile => RGBColor(200, 40, 40),
+        Class::Blowup => RGBColor(90, 30, 30),
+        Class::Failed => RGBColor(30, 30, 30),
     }
 }
 
@@ -506,7 +507,7 @@ pub fn phase_diagram(
     path: &Path,
     xs: &[f64],
     ys: &[f64],
-    cells: &[(f64, f64, String)],
+    cells: &[(f64, f64, Class)],
     labels: (&str, &str),
     title: &str,
 ) -> Result<(), IoError> {
@@ -555,19 +556,20 @@ pub fn phase_diagram(
         let (i, j) = (find(&sx, *x)?, find(&sy, *y)?);
         Some(Rectangle::new(
             [(ex[i], ey[j]), (ex[i + 1], ey[j + 1])],
-            class_colour(c).filled(),
+            class_colour(*c).filled(),
         ))
     }))
     .map_err(|e| perr(path, e))?;
-    let mut present: Vec<&str> = cells.iter().map(|c| c.2.as_str()).collect();
-    present.sort_unstable();
-    present.dedup();
+    let present: Vec<Class> = Class::ALL
+        .into_iter()
+        .filter(|c| cells.iter().any(|cell| cell.2 == *c))
+        .collect();
     for (k, c) in present.iter().enumerate() {
         let y = 60 + 34 * k as i32;
         legend
             .draw(&Rectangle::new(
                 [(10, y), (34, y + 22)],
-                class_colour(c).filled(),
+                class_colour(*c).filled(),
             ))
             .map_err(|e| perr(path, e))?;
         legend

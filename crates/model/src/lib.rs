@@ -16,6 +16,7 @@
 //! obeys `ε_t = ∂x v`; every density obeys `c_t = −∂x(c v) + D c_xx + s(ε, ρ, φ, x)`.
 #![allow(non_snake_case)]
 
+pub mod class;
 pub mod domain;
 pub mod eig;
 pub mod linear;
@@ -27,6 +28,7 @@ pub mod status;
 pub mod stepper;
 pub mod wetting;
 
+pub use class::Class;
 pub use domain::{Boundary, Domain, Grid};
 pub use linear::{LinearReport, Phase, WellPosedness};
 pub use mixture::{Mixture, MixtureParams, Unbinding};

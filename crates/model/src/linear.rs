@@ -4,9 +4,11 @@
 use crate::eig::{char_poly3, cubic_discriminant, eigenvalues};
 use crate::model::Model;
 use num_complex::Complex64;
+use serde::Serialize;
 
 /// Linear phases, spelled as in the CLI's JSON and the sweep CSVs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// All Re λ < 0 and λ_max real in the long-wavelength band.
     Stable,
@@ -33,19 +35,40 @@ impl Phase {
     }
 }
 
+/// A complex number as `[re, im]`.
+fn pair<S: serde::Serializer>(z: &Complex64, s: S) -> Result<S::Ok, S::Error> {
+    [z.re, z.im].serialize(s)
+}
+
+/// Complex numbers as `[[re, im], …]`.
+fn pairs<S: serde::Serializer>(v: &[Complex64], s: S) -> Result<S::Ok, S::Error> {
+    v.iter()
+        .map(|z| [z.re, z.im])
+        .collect::<Vec<_>>()
+        .serialize(s)
+}
+
 /// Whether the initial-value problem is well posed (docs/model.md, "Well-posedness").
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct WellPosedness {
     /// False when some growth rate rises without bound with q.
     pub well_posed: bool,
     /// Eigenvalues of A∞ = lim M(q)/q² (only computed when η = 0; empty otherwise).
+    #[serde(serialize_with = "pairs")]
     pub a_inf_eigenvalues: Vec<Complex64>,
     /// One sentence a user can read.
+    #[serde(rename = "well_posedness")]
     pub reason: String,
 }
 
-/// Everything `stresslet linear` reports.
-#[derive(Debug, Clone)]
+/// Wave-vector points of the one exceptional-point scan every report makes: from 10⁻⁴ of the
+/// largest evaluated q up to it.
+pub const EXCEPTIONAL_SCAN: usize = 4000;
+
+/// Everything `stresslet linear` reports, built once here for the CLI, sweeps and Python.
+/// As JSON: the fields below, `lambda` as the columns `re` and `im`, the well-posedness
+/// fields at the top level, and the model's own numbers (`linear_summary`) by name.
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct LinearReport {
     /// The phase from the table.
     pub phase: Phase,
@@ -54,17 +77,29 @@ pub struct LinearReport {
     /// Wave vector of the fastest mode among the evaluated ones.
     pub q_fastest: f64,
     /// λ_max at that mode.
+    #[serde(serialize_with = "pair")]
     pub lambda_fastest: Complex64,
     /// |max Re λ| below 1e-10: a marginal (sustained-oscillation) point.
     pub marginal: bool,
     /// The wave vectors evaluated.
     pub q: Vec<f64>,
     /// λ_max at each of them.
+    #[serde(skip)]
     pub lambda: Vec<Complex64>,
+    /// Re λ_max at each q.
+    pub re: Vec<f64>,
+    /// Im λ_max at each q.
+    pub im: Vec<f64>,
     /// Upper end of the band used for the oscillation test.
     pub oscillation_band: Option<f64>,
     /// Well-posedness of the problem.
+    #[serde(flatten)]
     pub well_posedness: WellPosedness,
+    /// Wave vectors where two eigenvalues of M(q) coalesce, in (10⁻⁴ q_max, q_max).
+    pub exceptional_points: Vec<f64>,
+    /// The model's characteristic numbers (B̃0, the travelling-wave q*, …), by name.
+    #[serde(flatten)]
+    pub numbers: std::collections::BTreeMap<&'static str, f64>,
 }
 
 /// The box's allowed modes `q_n = 2πn/L`, n = 1..=n_max.
@@ -133,7 +168,8 @@ pub fn well_posedness(model: &dyn Model) -> WellPosedness {
     }
 }
 
-/// Classifies the linear phase on the wave vectors `q` (docs/model.md's table).
+/// The linear report on the wave vectors `q` (a box's modes): the phase from docs/model.md's
+/// table, the fastest mode, the dispersion, well-posedness and the exceptional points.
 ///
 /// # Panics
 /// If `q` is empty.
@@ -166,6 +202,7 @@ pub fn analyse(model: &dyn Model, q: &[f64]) -> LinearReport {
     } else {
         Phase::Stable
     };
+    let q_top = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     LinearReport {
         phase,
         bt0,
@@ -173,9 +210,17 @@ pub fn analyse(model: &dyn Model, q: &[f64]) -> LinearReport {
         lambda_fastest: lmax,
         marginal: lmax.re.abs() < 1e-10,
         q: q.to_vec(),
+        re: lambda.iter().map(|z| z.re).collect(),
+        im: lambda.iter().map(|z| z.im).collect(),
         lambda,
         oscillation_band: band,
         well_posedness: well_posedness(model),
+        exceptional_points: exceptional_points(model, q_top * 1e-4, q_top, EXCEPTIONAL_SCAN),
+        numbers: model
+            .linear_summary()
+            .into_iter()
+            .map(|(k, v, _)| (k, v))
+            .collect(),
     }
 }
 

@@ -20,25 +20,14 @@ use stresslet_scene::Scene;
 pub fn create_run_file(path: &Path, driver: &Driver) -> Result<RunWriter, RunError> {
     let st = driver.stepper();
     let diag = driver.diagnostic_names();
-    let mut w = match st.grid().plane() {
-        Some((xs, ys)) => RunWriter::create_2d(
-            path,
-            xs,
-            ys,
-            driver.names(),
-            &diag,
-            &driver.scene.toml,
-            VERSION,
-        )?,
-        None => RunWriter::create(
-            path,
-            st.x(),
-            driver.names(),
-            &diag,
-            &driver.scene.toml,
-            VERSION,
-        )?,
-    };
+    let mut w = RunWriter::create(
+        path,
+        st.grid(),
+        driver.names(),
+        &diag,
+        &driver.scene.toml,
+        VERSION,
+    )?;
     w.set_run_id(driver.run_id())?;
     Ok(w)
 }

@@ -25,14 +25,14 @@
 //!    sign changes: swap, else segregation).
 
 use num_complex::Complex64 as C;
-use stresslet_model::Status;
+use stresslet_model::{Class, Status};
 
 /// A run's class and the numbers behind it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Classified {
-    /// one of `stable`, `damped`, `segregation`, `travelling`, `swap`, `coexistence`,
-    /// `contractile`, `blowup`, `failed`
-    pub class: &'static str,
+    /// stable, damped, segregation, travelling, swap, coexistence, contractile, blowup or
+    /// failed
+    pub class: Class,
     /// RMS amplitude of the field's deviation from its mean at the end
     pub amplitude: f64,
     /// final amplitude over initial amplitude
@@ -98,7 +98,7 @@ fn track(c: &[C]) -> (f64, f64, usize) {
     (phase, swing, changes)
 }
 
-fn sustained(t: &[f64], c: &[C], k: f64) -> (&'static str, f64, f64, f64) {
+fn sustained(t: &[f64], c: &[C], k: f64) -> (Class, f64, f64, f64) {
     let dt = t[t.len() - 1] - t[0];
     let (phase, swing, changes) = track(c);
     let omega = phase / dt;
@@ -109,17 +109,17 @@ fn sustained(t: &[f64], c: &[C], k: f64) -> (&'static str, f64, f64, f64) {
     };
     let turns = phase.abs() > 2.0 * std::f64::consts::PI;
     let class = if turns && swing < 1.3 {
-        "travelling"
+        Class::Travelling
     } else if changes >= 2 && phase.abs() < std::f64::consts::PI {
-        "swap"
+        Class::Swap
     } else if phase.abs() < 0.5 && changes < 2 {
-        "segregation"
+        Class::Segregation
     } else if turns {
-        "travelling"
+        Class::Travelling
     } else if changes >= 2 {
-        "swap"
+        Class::Swap
     } else {
-        "segregation"
+        Class::Segregation
     };
     (class, omega, -omega / k, period)
 }
@@ -131,7 +131,7 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f
     let a_end = amp.last().copied().unwrap_or(f64::NAN);
     let a0 = amp.first().copied().unwrap_or(f64::NAN);
     let mut out = Classified {
-        class: "failed",
+        class: Class::Failed,
         amplitude: a_end,
         growth: a_end / a0,
         mode: 0,
@@ -140,12 +140,12 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f
         period: f64::NAN,
     };
     if bt0.is_some_and(|b| b <= 0.0) {
-        out.class = "contractile";
+        out.class = Class::Contractile;
         return out;
     }
     match status {
         Status::Blowup => {
-            out.class = "blowup";
+            out.class = Class::Blowup;
             return out;
         }
         Status::Completed => {}
@@ -182,14 +182,14 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f
         out.mode = mm;
         out.omega = phase / dt;
         if phase.abs() > 0.5 * std::f64::consts::PI || changes >= 2 {
-            out.class = "damped";
+            out.class = Class::Damped;
             out.period = if changes >= 2 {
                 2.0 * dt / changes as f64
             } else {
                 2.0 * std::f64::consts::PI / out.omega.abs()
             };
         } else {
-            out.class = "stable";
+            out.class = Class::Stable;
         }
         return out;
     }
@@ -198,14 +198,14 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f
     let h = c.len() / 2;
     let first = sustained(&t[half..half + h], &c[..h], k).0;
     let second = sustained(&t[half + h..], &c[h..], k).0;
-    out.class = if first == "swap" && second == "travelling" {
-        "coexistence"
+    out.class = if first == Class::Swap && second == Class::Travelling {
+        Class::Coexistence
     } else {
         class
     };
     match out.class {
-        "travelling" | "coexistence" => out.speed = speed,
-        "swap" => out.period = period,
+        Class::Travelling | Class::Coexistence => out.speed = speed,
+        Class::Swap => out.period = period,
         _ => {}
     }
     out
@@ -228,12 +228,12 @@ mod tests {
         let k = 2.0 * std::f64::consts::PI * 3.0 / l;
         let trav = field(|x, t| 0.1 * (k * (x + 1.5 * t)).cos(), n, l, &t);
         let c = classify(&t, &trav, l, Status::Completed, Some(1.0));
-        assert_eq!(c.class, "travelling");
+        assert_eq!(c.class, Class::Travelling);
         assert_eq!(c.mode, 3);
         assert!((c.speed + 1.5).abs() < 1e-6, "{c:?}");
         let swap = field(|x, t| 0.1 * (k * x).cos() * (0.7 * t).cos(), n, l, &t);
         let c = classify(&t, &swap, l, Status::Completed, Some(1.0));
-        assert_eq!(c.class, "swap");
+        assert_eq!(c.class, Class::Swap);
         assert!(
             (c.period - 2.0 * std::f64::consts::PI / 0.7).abs() < 0.5,
             "{c:?}"
@@ -241,7 +241,7 @@ mod tests {
         let seg = field(|x, _| 0.3 * (k * x).cos(), n, l, &t);
         assert_eq!(
             classify(&t, &seg, l, Status::Completed, Some(1.0)).class,
-            "segregation"
+            Class::Segregation
         );
         let damped = field(
             |x, t| 0.1 * (-0.1 * t).exp() * (k * x - 1.1 * t).cos(),
@@ -251,12 +251,12 @@ mod tests {
         );
         assert_eq!(
             classify(&t, &damped, l, Status::Completed, Some(1.0)).class,
-            "damped"
+            Class::Damped
         );
         let stable = field(|x, t| 0.1 * (-0.1 * t).exp() * (k * x).cos(), n, l, &t);
         assert_eq!(
             classify(&t, &stable, l, Status::Completed, Some(1.0)).class,
-            "stable"
+            Class::Stable
         );
         let coex = field(
             |x, t| {
@@ -272,19 +272,19 @@ mod tests {
         );
         assert_eq!(
             classify(&t, &coex, l, Status::Completed, Some(1.0)).class,
-            "coexistence"
+            Class::Coexistence
         );
         assert_eq!(
             classify(&t, &seg, l, Status::Blowup, Some(1.0)).class,
-            "blowup"
+            Class::Blowup
         );
         assert_eq!(
             classify(&t, &seg, l, Status::Diverged, Some(1.0)).class,
-            "failed"
+            Class::Failed
         );
         assert_eq!(
             classify(&t, &seg, l, Status::Completed, Some(-1.0)).class,
-            "contractile"
+            Class::Contractile
         );
     }
 }

@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use stresslet_model::linear;
+use stresslet_model::Class;
 
 /// How a sweep runs.
 #[derive(Default)]
@@ -38,7 +39,7 @@ pub struct PointResult {
     /// repeat index
     pub repeat: usize,
     /// class
-    pub class: String,
+    pub class: Class,
     /// the numbers behind it, by column name
     pub numbers: Vec<(String, f64)>,
     /// run status (`completed`, `blowup`, …; `linear` for linear points; `error: …`)
@@ -89,7 +90,7 @@ pub fn csv_fields(r: &PointResult) -> Vec<String> {
     let mut f: Vec<String> = vec![r.id.to_string()];
     f.extend(r.values.iter().map(|v| format!("{v}")));
     f.push(r.repeat.to_string());
-    f.push(r.class.clone());
+    f.push(r.class.to_string());
     f.extend(r.numbers.iter().map(|(_, v)| format!("{v}")));
     f.push(r.status.replace('"', "'").replace('\n', " "));
     f.push(format!("{}", r.wall_seconds));
@@ -151,7 +152,7 @@ pub fn run_point_until(
         Ok(Ok(x)) => x,
         Ok(Err(SweepError::Interrupted)) => return None,
         Ok(Err(e)) => (
-            "failed".to_string(),
+            Class::Failed,
             columns(spec.kind)
                 .iter()
                 .map(|c| (c.to_string(), f64::NAN))
@@ -159,7 +160,7 @@ pub fn run_point_until(
             format!("error: {e}"),
         ),
         Err(_) => (
-            "failed".to_string(),
+            Class::Failed,
             columns(spec.kind)
                 .iter()
                 .map(|c| (c.to_string(), f64::NAN))
@@ -178,7 +179,7 @@ pub fn run_point_until(
     })
 }
 
-type Computed = (String, Vec<(String, f64)>, String);
+type Computed = (Class, Vec<(String, f64)>, String);
 
 fn compute(
     spec: &SweepSpec,
@@ -197,8 +198,7 @@ fn compute(
             let model = scene.build_linear_model()?;
             let modes = scene.linear_modes();
             let r = linear::analyse(&*model, &modes);
-            let qmax = modes.last().copied().unwrap_or(1.0);
-            let ep = linear::exceptional_points(&*model, qmax * 1e-3, qmax, 400);
+            let ep = &r.exceptional_points;
             let nums = vec![
                 ("bt0".to_string(), r.bt0.unwrap_or(f64::NAN)),
                 ("lambda_re".into(), r.lambda_fastest.re),
@@ -209,7 +209,7 @@ fn compute(
                     ep.first().copied().unwrap_or(f64::NAN),
                 ),
             ];
-            Ok((r.phase.as_str().to_string(), nums, "linear".into()))
+            Ok((Class::from(r.phase), nums, "linear".into()))
         }
         Kind::Nonlinear => {
             let bt0 = model.bt0();
@@ -265,7 +265,7 @@ fn compute(
                 ("period".into(), c.period),
                 ("t_final".into(), t_final),
             ];
-            Ok((c.class.to_string(), nums, status.to_string()))
+            Ok((c.class, nums, status.to_string()))
         }
     }
 }
@@ -542,7 +542,7 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
         g.0.flush().map_err(|e| io(&csv, e))?;
         g.0.sync_data().map_err(|e| io(&csv, e))?;
         g.1 += results.len();
-        g.2 += results.iter().filter(|r| r.class == "failed").count();
+        g.2 += results.iter().filter(|r| r.class == Class::Failed).count();
         if let Some(p) = opts.progress {
             p(g.1, total, g.2);
         }
@@ -673,7 +673,7 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
         };
         let col = |key: &str| names.iter().position(|&n| n == key);
         let (cx, cy) = (col(xkey), col(ykey));
-        let cells: Vec<(f64, f64, String)> = rows
+        let cells: Vec<(f64, f64, Class)> = rows
             .values()
             .filter(|f| {
                 f.get(names.iter().position(|&n| n == "repeat").unwrap_or(0))
@@ -682,7 +682,8 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
             .map(|f| {
                 let x = cx.and_then(|c| f[c].parse().ok()).unwrap_or(0.0);
                 let y = cy.and_then(|c| f[c].parse().ok()).unwrap_or(0.0);
-                (x, y, f[class_col].clone())
+                // a class this build does not know (a newer file) is drawn as failed
+                (x, y, f[class_col].parse().unwrap_or(Class::Failed))
             })
             .collect();
         stresslet_io::plot::phase_diagram(

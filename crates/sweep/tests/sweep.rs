@@ -102,7 +102,7 @@ fn fig1b_orders_stable_segregation_contractile_with_zeta_avg() {
 fn point_class(text: &str) -> (String, Vec<(String, f64)>) {
     let spec = SweepSpec::parse(text).expect("sweep");
     let r = run_point(&spec, 0);
-    (r.class, r.numbers)
+    (r.class.to_string(), r.numbers)
 }
 
 #[test]
