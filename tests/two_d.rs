@@ -28,6 +28,15 @@ fn fixed(dt: f64) -> TimeConfig {
     }
 }
 
+/// Adaptive ARK4 from a first step `dt` under `tol`, steps at most 0.1.
+fn adaptive(dt: f64, tol: f64) -> TimeConfig {
+    TimeConfig {
+        tol: Some(tol),
+        dt_max: 0.1,
+        ..fixed(dt)
+    }
+}
+
 fn cfg(
     nx: usize,
     ny: usize,
@@ -183,14 +192,7 @@ fn a_y_independent_2d_run_equals_the_1d_solver_to_round_off() {
     let ic1: Vec<Vec<f64>> = (0..3)
         .map(|f| (0..nx).map(|j| prof(f, j as f64 * l / nx as f64)).collect())
         .collect();
-    let time = TimeConfig {
-        scheme: Scheme::Ark4,
-        dt: 1e-3,
-        tol: Some(1e-7),
-        dt_min: 1e-12,
-        dt_max: 0.1,
-        parallel: stresslet::imex::Parallelism::Threads,
-    };
+    let time = adaptive(1e-3, 1e-7);
     let mut c2 = cfg(nx, ny, l, 10.0, mu, eta_s, time);
     c2.dealias = false;
     let mut st2 = Spectral2dStepper::new(model2, c2, &ic2).expect("2d");
@@ -307,11 +309,7 @@ fn a_2d_restart_with_anchors_and_a_mask_is_bit_identical() {
         0.5,
         TimeConfig {
             scheme: Scheme::Sbdf2,
-            dt: 5e-3,
-            tol: None,
-            dt_min: 1e-12,
-            dt_max: 1.0,
-            parallel: stresslet::imex::Parallelism::Threads,
+            ..fixed(5e-3)
         },
     );
     let (x0, y0) = (l / 2.0, l / 2.0);
@@ -371,14 +369,7 @@ fn results_do_not_depend_on_the_thread_count() {
             .build()
             .expect("pool");
         pool.install(|| {
-            let time = TimeConfig {
-                scheme: Scheme::Ark4,
-                dt: 1e-2,
-                tol: Some(1e-6),
-                dt_min: 1e-12,
-                dt_max: 0.1,
-                parallel: stresslet::imex::Parallelism::Threads,
-            };
+            let time = adaptive(1e-2, 1e-6);
             let mut st =
                 Spectral2dStepper::new(model.clone(), cfg(n, n, l, l, 1.0, 0.5, time), &ic)
                     .expect("st");

@@ -192,6 +192,13 @@ where
     }
 }
 
+impl PySim {
+    /// The x and y axes of a plane (`None` on a line).
+    fn plane(&self) -> Option<(&[f64], &[f64])> {
+        self.driver.stepper().grid().plane()
+    }
+}
+
 #[pymethods]
 impl PySim {
     #[new]
@@ -300,31 +307,19 @@ impl PySim {
     /// The 2D grid's y axis (a copy), or `None` for a 1D run.
     #[getter]
     fn y<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.driver
-            .stepper()
-            .grid()
-            .plane()
-            .map(|(_, ys)| ys.to_vec().into_pyarray(py))
+        self.plane().map(|(_, ys)| ys.to_vec().into_pyarray(py))
     }
 
     /// `(ny, nx)` of a 2D run, `None` in 1D.
     #[getter]
     fn shape(&self) -> Option<(usize, usize)> {
-        self.driver
-            .stepper()
-            .grid()
-            .plane()
-            .map(|(xs, ys)| (ys.len(), xs.len()))
+        self.plane().map(|(xs, ys)| (ys.len(), xs.len()))
     }
 
     /// The x axis of a 2D run (a copy), or `None`.
     #[getter]
     fn x_axis<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.driver
-            .stepper()
-            .grid()
-            .plane()
-            .map(|(xs, _)| xs.to_vec().into_pyarray(py))
+        self.plane().map(|(xs, _)| xs.to_vec().into_pyarray(py))
     }
 
     /// Field names.

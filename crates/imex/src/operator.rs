@@ -272,40 +272,39 @@ impl Operator {
         }
     }
 
-    /// `out = L y` (zero where no block acts).
-    pub fn apply(&self, y: &[C], out: &mut [C]) {
-        out.fill(ZERO);
+    /// For every block and mode: `f(L_m, y's values at m, out's values at m)`.
+    fn with_y<F>(&self, y: &[C], out: &mut [C], f: F)
+    where
+        F: Fn(&[f64], &[C], &mut [C]) + Sync,
+    {
         for (bi, b) in self.blocks.iter().enumerate() {
             let n = b.size();
-            // gather y's values mode by mode, then write L y into out
             let src = sources(y, &self.offsets, &b.components, b.modes);
             self.per_mode(bi, out, |m, vals| {
                 let mut x = [ZERO; MAX_BLOCK];
                 for (g, s) in src[..n].iter().enumerate() {
                     x[g] = s[m];
                 }
-                mat_vec(b.matrix(m), &x[..n], vals);
+                f(b.matrix(m), &x[..n], vals);
             });
         }
     }
 
+    /// `out = L y` (zero where no block acts).
+    pub fn apply(&self, y: &[C], out: &mut [C]) {
+        out.fill(ZERO);
+        self.with_y(y, out, mat_vec);
+    }
+
     /// `out −= L y`: the explicit remainder N = F − L y from a full right-hand side F in `out`.
     pub fn subtract(&self, y: &[C], out: &mut [C]) {
-        for (bi, b) in self.blocks.iter().enumerate() {
-            let n = b.size();
-            let src = sources(y, &self.offsets, &b.components, b.modes);
-            self.per_mode(bi, out, |m, vals| {
-                let mut x = [ZERO; MAX_BLOCK];
-                for (g, s) in src[..n].iter().enumerate() {
-                    x[g] = s[m];
-                }
-                let mut ly = [ZERO; MAX_BLOCK];
-                mat_vec_from_zero(b.matrix(m), &x[..n], &mut ly[..n]);
-                for (o, l) in vals.iter_mut().zip(&ly) {
-                    *o -= *l;
-                }
-            });
-        }
+        self.with_y(y, out, |a, x, vals| {
+            let mut ly = [ZERO; MAX_BLOCK];
+            mat_vec_from_zero(a, x, &mut ly[..x.len()]);
+            for (o, l) in vals.iter_mut().zip(&ly) {
+                *o -= *l;
+            }
+        });
     }
 
     /// Makes the inverses of `(a I − h L)` current (kept until `(a, h)` changes).

@@ -251,3 +251,36 @@ fn the_travelling_scene_starts_with_a_swap_phase_coexistence_in_time_order() {
     );
     assert_eq!(c, "coexistence", "{nums:?}");
 }
+
+/// A linear sweep row is the model crate's one report: its class is the report's phase, its
+/// numbers the report's, the exceptional point the first of the report's scan.
+#[test]
+fn a_linear_row_holds_the_model_crates_report() {
+    let text =
+        "scene = \"s1\"\nkind = \"linear\"\n[[axis]]\nkey = \"params.zeta_rel\"\nvalues = [3.0]\n";
+    let spec = SweepSpec::parse(text).expect("sweep");
+    let r = run_point(&spec, 0);
+    let scene = stresslet_scene::load("s1", &["params.zeta_rel=3.0".to_string()]).expect("scene");
+    let model = scene.build_linear_model().expect("model");
+    let report = stresslet_model::linear::analyse(&*model, &scene.linear_modes());
+    assert_eq!(r.class, stresslet_model::Class::from(report.phase));
+    let num = |k: &str| {
+        r.numbers
+            .iter()
+            .find(|(n, _)| n == k)
+            .map(|(_, v)| *v)
+            .expect("column")
+    };
+    assert_eq!(num("q_fastest"), report.q_fastest);
+    assert_eq!(num("lambda_re"), report.lambda_fastest.re);
+    let first = report
+        .exceptional_points
+        .first()
+        .copied()
+        .unwrap_or(f64::NAN);
+    assert!(num("q_exceptional") == first || (first.is_nan() && num("q_exceptional").is_nan()));
+    // the same report, serialised, is what `stresslet linear --json` prints
+    let json = serde_json::to_value(&report).expect("json");
+    assert_eq!(json["phase"], report.phase.as_str());
+    assert_eq!(json["q"].as_array().map(Vec::len), Some(report.q.len()));
+}
