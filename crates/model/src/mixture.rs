@@ -87,7 +87,8 @@ pub struct Mixture {
     a2: f64,
 }
 
-const FIELDS: &[&str] = &["eps", "rho", "phi"];
+/// The mixture's fields (and the wetting model's), in storage order.
+pub const FIELDS: &[&str] = &["eps", "rho", "phi"];
 
 impl Mixture {
     /// Validates the parameters and derives `C/A`, `Bp`, the steady state.

@@ -81,7 +81,7 @@ pub struct SingleParams {
 
 impl Default for SingleParams {
     /// The S6 scene values (B = 6, ku = 1, z1 = 2, χ′ = 1, η = 1, α = 3) with docs/model.md's
-    /// common values for the rest.
+    /// common values for the rest. A scene that omits `chi1` gets the common 0.01, not S6's 1.
     fn default() -> Self {
         SingleParams {
             B: 6.0,
@@ -172,7 +172,8 @@ impl Single {
     }
 }
 
-const SINGLE_FIELDS: &[&str] = &["eps", "rho"];
+/// M2's fields, in storage order.
+pub const SINGLE_FIELDS: &[&str] = &["eps", "rho"];
 
 impl Model for Single {
     fn name(&self) -> &'static str {
@@ -357,7 +358,8 @@ impl Fluid {
     }
 }
 
-const FLUID_FIELDS: &[&str] = &["rho"];
+/// M3's fields.
+pub const FLUID_FIELDS: &[&str] = &["rho"];
 
 impl Model for Fluid {
     fn name(&self) -> &'static str {

@@ -1,7 +1,8 @@
 //! Initial conditions: the homogeneous steady state plus a perturbation.
 
-use crate::section::Section;
-use crate::SceneError;
+use crate::raw::{count, finite, req_f64, required, RawInitial, RawMode};
+use crate::{Mode2d, SceneError};
+use stresslet_model::Domain;
 use toml::Value;
 
 /// One Fourier mode `amp cos(2π n x/L + phase)` added to a field.
@@ -56,31 +57,39 @@ pub enum Initial {
 }
 
 impl Initial {
-    /// Parses `[initial]`. Keys of other kinds (left over when `--set initial.kind=...`
-    /// switches kind) are reported in `notes`, unknown keys are errors.
-    pub(crate) fn from_section(
-        s: &mut Section,
+    /// Validates `[initial]` for a model with `fields` on `domain`. Keys of other kinds (left
+    /// over when `--set initial.kind=...` switches kind) are reported in `notes`. On a plane,
+    /// `kind = "modes"` gives 2D modes (`n = [n_x, n_y]`), returned beside a steady start.
+    pub(crate) fn from_raw(
+        r: RawInitial,
         fields: &[&str],
-        n_grid: usize,
+        domain: &Domain,
         notes: &mut Vec<String>,
-    ) -> Result<Self, SceneError> {
-        const ALL: &[&str] = &[
-            "kind", "amp", "fields", "seed", "modes", "width", "center", "front", "path", "index",
-        ];
-        s.check_keys(ALL)?;
-        let kind = s.opt_str("kind")?.unwrap_or_else(|| "steady".into());
+    ) -> Result<(Self, Option<Vec<Mode2d>>), SceneError> {
+        let kind = r.kind.clone().unwrap_or_else(|| "steady".into());
+        const KINDS: &[&str] = &["steady", "noise", "modes", "tanh_domain", "file"];
         let own: &[&str] = match kind.as_str() {
-            "noise" => &["kind", "amp", "fields", "seed"],
-            "modes" => &["kind", "modes"],
-            "tanh_domain" => &["kind", "width", "center", "amp", "front"],
-            "file" => &["kind", "path", "index"],
-            _ => &["kind"],
+            "noise" => &["amp", "fields", "seed"],
+            "modes" => &["modes"],
+            "tanh_domain" => &["width", "center", "amp", "front"],
+            "file" => &["path", "index"],
+            _ => &[],
         };
-        for k in ALL {
-            if !own.contains(k) && s.value(k).is_some() {
+        let given = [
+            ("amp", r.amp.is_some()),
+            ("fields", r.fields.is_some()),
+            ("seed", r.seed.is_some()),
+            ("modes", r.modes.is_some()),
+            ("width", r.width.is_some()),
+            ("center", r.center.is_some()),
+            ("front", r.front.is_some()),
+            ("path", r.path.is_some()),
+            ("index", r.index.is_some()),
+        ];
+        for (k, set) in given {
+            if set && !own.contains(&k) {
                 notes.push(format!(
-                    "{} is ignored: initial.kind = \"{kind}\" does not use it",
-                    s.key(k)
+                    "initial.{k} is ignored: initial.kind = \"{kind}\" does not use it"
                 ));
             }
         }
@@ -98,87 +107,164 @@ impl Initial {
                 ))
             }
         };
-        match kind.as_str() {
-            "steady" => {
-                Ok(Initial::Steady)
-            }
+        let plane = domain.dim() == 2;
+        let initial = match kind.as_str() {
+            "steady" => Initial::Steady,
             "noise" => {
-                let amp = s.req_f64("amp")?;
+                let amp = req_f64("initial.amp", r.amp)?;
                 if amp < 0.0 {
-                    return Err(SceneError::invalid(s.key("amp"), format!("{amp}: must be >= 0")));
+                    return Err(SceneError::invalid(
+                        "initial.amp",
+                        format!("{amp}: must be >= 0"),
+                    ));
                 }
-                let seed = match s.opt_i64("seed")? {
+                let seed = match r.seed {
                     None => 0,
-                    Some(i) => u64::try_from(i).map_err(|_| SceneError::invalid(s.key("seed"), format!("{i}: must be >= 0")))?,
+                    Some(i) => u64::try_from(i).map_err(|_| {
+                        SceneError::invalid("initial.seed", format!("{i}: must be >= 0"))
+                    })?,
                 };
-                let list = match s.value("fields") {
-                    None => vec!["phi".to_string()],
-                    Some(Value::Array(a)) => a
-                        .iter()
-                        .map(|v| {
-                            v.as_str().map(str::to_string).ok_or_else(|| {
-                                SceneError::invalid(s.key("fields"), format!("expected a list of field names, found {v}"))
-                            })
-                        })
-                        .collect::<Result<Vec<_>, _>>()?,
-                    Some(v) => return Err(SceneError::invalid(s.key("fields"), format!("expected a list of field names, found {v}"))),
-                };
+                let list = r.fields.unwrap_or_else(|| vec!["phi".to_string()]);
                 for (i, f) in list.iter().enumerate() {
-                    field_ok(s.key("fields"), f)?;
+                    field_ok("initial.fields".into(), f)?;
                     if list[..i].contains(f) {
-                        return Err(SceneError::invalid(s.key("fields"), format!("\"{f}\" is listed twice (each field gets its noise once)")));
+                        return Err(SceneError::invalid(
+                            "initial.fields",
+                            format!("\"{f}\" is listed twice (each field gets its noise once)"),
+                        ));
                     }
                 }
                 if list.is_empty() {
-                    return Err(SceneError::invalid(s.key("fields"), "empty: name the fields to perturb"));
+                    return Err(SceneError::invalid(
+                        "initial.fields",
+                        "empty: name the fields to perturb",
+                    ));
                 }
-                Ok(Initial::Noise { amp, fields: list, seed })
+                Initial::Noise {
+                    amp,
+                    fields: list,
+                    seed,
+                }
             }
             "modes" => {
-                let arr = match s.value("modes") {
-                    Some(Value::Array(a)) => a.clone(),
-                    Some(v) => return Err(SceneError::invalid(s.key("modes"), format!("expected an array of tables, found {v}"))),
-                    None => return Err(SceneError::invalid(s.key("modes"), "required, missing")),
-                };
-                let mut out = vec![];
-                for (i, v) in arr.into_iter().enumerate() {
-                    let key = format!("{}[{i}]", s.key("modes"));
-                    let t = match v {
-                        Value::Table(t) => t,
-                        other => return Err(SceneError::invalid(key, format!("expected a table {{field, n, amp, phase}}, found {other}"))),
-                    };
-                    let m = Section::new(&key, t);
-                    m.check_keys(&["field", "n", "amp", "phase"])?;
-                    let field = m.req_str("field")?;
-                    field_ok(m.key("field"), &field)?;
-                    let n = m.req_usize("n")?;
-                    if n >= n_grid / 2 {
-                        return Err(SceneError::invalid(m.key("n"), format!("{n}: must be < domain.n/2 = {}", n_grid / 2)));
+                let list = required("initial.modes", r.modes)?;
+                if plane {
+                    let mut out = vec![];
+                    for (i, m) in list.into_iter().enumerate() {
+                        out.push(mode_2d(
+                            m,
+                            &format!("initial.modes[{i}]"),
+                            domain,
+                            &field_ok,
+                        )?);
                     }
-                    out.push(ModeSpec { field, n, amp: m.req_f64("amp")?, phase: m.opt_f64("phase")?.unwrap_or(0.0) });
+                    return Ok((Initial::Steady, Some(out)));
                 }
-                Ok(Initial::Modes(out))
+                let n_grid = domain.nx();
+                let mut out = vec![];
+                for (i, m) in list.into_iter().enumerate() {
+                    let key = |k: &str| format!("initial.modes[{i}].{k}");
+                    let field = required(&key("field"), m.field)?;
+                    field_ok(key("field"), &field)?;
+                    let n = match required(&key("n"), m.n)? {
+                        Value::Integer(n) => count(&key("n"), n)?,
+                        other => {
+                            return Err(SceneError::invalid(
+                                key("n"),
+                                format!("expected an integer (a mode number), found {other}"),
+                            ))
+                        }
+                    };
+                    if n >= n_grid / 2 {
+                        return Err(SceneError::invalid(
+                            key("n"),
+                            format!("{n}: must be < domain.n/2 = {}", n_grid / 2),
+                        ));
+                    }
+                    out.push(ModeSpec {
+                        field,
+                        n,
+                        amp: req_f64(&key("amp"), m.amp)?,
+                        phase: finite(&key("phase"), m.phase)?.unwrap_or(0.0),
+                    });
+                }
+                Initial::Modes(out)
             }
             "tanh_domain" => {
-                let width = s.opt_f64("width")?.unwrap_or(10.0);
+                let width = finite("initial.width", r.width)?.unwrap_or(10.0);
                 if width <= 0.0 {
-                    return Err(SceneError::invalid(s.key("width"), format!("{width}: must be > 0")));
+                    return Err(SceneError::invalid(
+                        "initial.width",
+                        format!("{width}: must be > 0"),
+                    ));
                 }
-                let front = s.opt_f64("front")?.unwrap_or(1.0);
+                let front = finite("initial.front", r.front)?.unwrap_or(1.0);
                 if front <= 0.0 {
-                    return Err(SceneError::invalid(s.key("front"), format!("{front}: must be > 0")));
+                    return Err(SceneError::invalid(
+                        "initial.front",
+                        format!("{front}: must be > 0"),
+                    ));
                 }
-                Ok(Initial::TanhDomain { width, center: s.opt_f64("center")?, amp: s.opt_f64("amp")?.unwrap_or(1.0), front })
+                Initial::TanhDomain {
+                    width,
+                    center: finite("initial.center", r.center)?,
+                    amp: finite("initial.amp", r.amp)?.unwrap_or(1.0),
+                    front,
+                }
             }
-            "file" => {
-                Ok(Initial::File { path: s.req_str("path")?, index: s.opt_i64("index")?.unwrap_or(-1) })
+            "file" => Initial::File {
+                path: required("initial.path", r.path)?,
+                index: r.index.unwrap_or(-1),
+            },
+            other => {
+                return Err(SceneError::invalid(
+                    "initial.kind",
+                    format!(
+                        "\"{other}\": unknown initial condition (known: {}){}",
+                        KINDS.join(", "),
+                        crate::did_you_mean(other, KINDS)
+                    ),
+                ))
             }
-            other => Err(SceneError::invalid(
-                s.key("kind"),
-                format!("\"{other}\": unknown initial condition (known: steady, noise, modes, tanh_domain, file){}", crate::did_you_mean(other, &["steady", "noise", "modes", "tanh_domain", "file"])),
-            )),
+        };
+        Ok((initial, None))
+    }
+}
+
+/// One 2D mode `{ field, n = [n_x, n_y], amp, phase }` below both Nyquist modes.
+fn mode_2d(
+    m: RawMode,
+    key: &str,
+    domain: &Domain,
+    field_ok: &dyn Fn(String, &str) -> Result<(), SceneError>,
+) -> Result<Mode2d, SceneError> {
+    let k = |s: &str| format!("{key}.{s}");
+    let field = required(&k("field"), m.field)?;
+    field_ok(k("field"), &field)?;
+    let n = required(&k("n"), m.n)?;
+    let bad = || SceneError::invalid(k("n"), format!("{n}: expected [n_x, n_y] (two integers)"));
+    let (a, b) = match n.as_array().map(Vec::as_slice) {
+        Some([Value::Integer(a), Value::Integer(b)]) => (*a, *b),
+        _ => return Err(bad()),
+    };
+    let counts = domain.counts();
+    for (m, g, axis) in [(a, counts[0], "nx"), (b, counts[1], "ny")] {
+        if m.unsigned_abs() >= (g / 2) as u64 {
+            return Err(SceneError::invalid(
+                k("n"),
+                format!(
+                    "{n}: |{m}| must be < domain.{axis}/2 = {} (a higher mode is aliased onto the grid)",
+                    g / 2
+                ),
+            ));
         }
     }
+    Ok(Mode2d {
+        field,
+        n: (a, b),
+        amp: req_f64(&k("amp"), m.amp)?,
+        phase: finite(&k("phase"), m.phase)?.unwrap_or(0.0),
+    })
 }
 
 /// SplitMix64 (Steele, Lea & Flood 2014): tiny, seedable, and stable across versions, so a

@@ -9,7 +9,7 @@
 mod bundled;
 mod initial;
 mod overrides;
-mod section;
+mod raw;
 mod two_d;
 
 pub use bundled::{bundled, bundled_names};
@@ -17,7 +17,10 @@ pub use initial::{initial_fields, Initial, ModeSpec};
 pub use overrides::{apply_override, check_key, MAX_KEY_DEPTH};
 pub use two_d::{Anchor, Cell, Mode2d, TwoD};
 
-use section::Section;
+use raw::{
+    count, finite, req_f64, required, FluidRaw, Mixture2dRaw, MixtureRaw, RawBlowup, RawDomain,
+    RawScene, SingleRaw, WettingRaw,
+};
 use std::path::Path;
 use std::sync::Arc;
 use stresslet_blowup::BlowupConfig;
@@ -115,12 +118,12 @@ pub enum ModelSpec {
     Wetting(WettingParams),
 }
 
-/// The models a scene can name, with their field names.
+/// The models a scene can name, with their field names (the model crate's own lists).
 pub const MODELS: &[(&str, &[&str])] = &[
-    ("mixture", &["eps", "rho", "phi"]),
-    ("single", &["eps", "rho"]),
-    ("fluid", &["rho"]),
-    ("wetting", &["eps", "rho", "phi"]),
+    ("mixture", stresslet_model::mixture::FIELDS),
+    ("single", stresslet_model::single::SINGLE_FIELDS),
+    ("fluid", stresslet_model::single::FLUID_FIELDS),
+    ("wetting", stresslet_model::mixture::FIELDS),
 ];
 
 impl ModelSpec {
@@ -211,52 +214,6 @@ pub const MAX_SNAPSHOTS: f64 = 1e7;
 
 /// Most fixed steps a scene may ask for (`time.t_end / time.dt`).
 pub const MAX_STEPS: f64 = 1e10;
-
-const TOP_KEYS: &[&str] = &[
-    "dim",
-    "cell",
-    "anchors",
-    "name",
-    "description",
-    "model",
-    "allow_ill_posed",
-    "params",
-    "domain",
-    "space",
-    "time",
-    "initial",
-    "output",
-    "blowup",
-];
-
-const SINGLE_PARAMS: &[&str] = &[
-    "B", "C", "A", "D", "eta", "chi0", "chi1", "chi2", "chi3", "z1", "z2", "z3", "ku", "alpha",
-];
-
-const FLUID_PARAMS: &[&str] = &["D", "eta", "z1", "z2", "z3", "kb", "ku"];
-
-const WETTING_EXTRA: &[&str] = &["wetting", "eps_w", "x_w"];
-
-const MIXTURE_PARAMS: &[&str] = &[
-    "B",
-    "C",
-    "A",
-    "D",
-    "eta",
-    "chi0",
-    "chi1",
-    "chi2",
-    "chi3",
-    "zeta_avg",
-    "zeta_rel",
-    "k1",
-    "k2",
-    "k3",
-    "k4",
-    "kb_rel",
-    "unbinding",
-    "turnover",
-];
 
 /// Reads a scene from a path, or a bundled scene by bare name (`s1`, …), and applies overrides.
 ///
@@ -473,116 +430,111 @@ pub fn parse(
         apply_override(&mut table, o)?;
     }
     let toml_text = toml::to_string(&table).unwrap_or_default();
-    let (two_d, plane) = match TwoD::extract(&mut table)? {
-        Some((t, d)) => (Some(t), Some(d)),
-        None => (None, None),
+    let raw: RawScene = raw::read(table, "", None)?;
+    let scene = validate(raw, stem, toml_text)?;
+    scene.build_model()?;
+    Ok(scene)
+}
+
+/// A value from a list of names, or an error naming the key, the known names and the nearest.
+fn one_of<T: Copy>(key: &str, v: &str, what: &str, known: &[(&str, T)]) -> Result<T, SceneError> {
+    if let Some((_, t)) = known.iter().find(|(n, _)| *n == v) {
+        return Ok(*t);
+    }
+    let names: Vec<&str> = known.iter().map(|(n, _)| *n).collect();
+    Err(SceneError::invalid(
+        key,
+        format!(
+            "\"{v}\": unknown{what} (known: {}){}",
+            names.join(", "),
+            did_you_mean(v, &names)
+        ),
+    ))
+}
+
+/// The raw scene checked and completed with its defaults: every constraint named with its key.
+fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, SceneError> {
+    let plane = match raw.dim {
+        None | Some(1) => false,
+        Some(2) => true,
+        Some(v) => return Err(SceneError::invalid("dim", format!("{v}: must be 1 or 2"))),
     };
-    let mut top = Section::new("", table);
-    top.check_keys(TOP_KEYS)?;
-    let name = match top.opt_str("name")? {
+    let name = match raw.name {
         Some(n) => {
             check_name(&n)?;
             n
         }
         None => name_from_stem(stem),
     };
-    let description = top.opt_str("description")?.unwrap_or_default();
-    let model_name = top.req_str("model")?;
-    let allow_ill_posed = top.opt_bool("allow_ill_posed")?.unwrap_or(false);
-    let mut params = top.section("params")?;
-    let mut model = match model_name.as_str() {
-        "mixture" => {
-            params.check_keys_for_model(MIXTURE_PARAMS, "mixture")?;
-            ModelSpec::Mixture(mixture_params(&mut params)?)
-        }
-        "single" => ModelSpec::Single(single_params(&mut params)?),
-        "fluid" => ModelSpec::Fluid(fluid_params(&mut params)?),
-        "wetting" => {
-            let allowed: Vec<&str> = MIXTURE_PARAMS
-                .iter()
-                .chain(WETTING_EXTRA)
-                .copied()
-                .collect();
-            params.check_keys_for_model(&allowed, "wetting")?;
-            let wetting = match params.opt_i64("wetting")? {
-                Some(w @ (1 | 2)) => w as u8,
-                Some(w) => {
-                    return Err(SceneError::invalid(
-                        "params.wetting",
-                        format!("{w}: must be 1 or 2 (the species that wets the wall)"),
-                    ))
-                }
-                None => {
-                    return Err(SceneError::invalid(
-                        "params.wetting",
-                        "required, missing (1 or 2)",
-                    ))
-                }
+    let model_name = required("model", raw.model)?;
+    if plane && model_name != "mixture" {
+        return Err(SceneError::invalid(
+            "model",
+            "dim = 2 solves the mixture (M5): model must be \"mixture\"",
+        ));
+    }
+    let params = raw.params.unwrap_or_default();
+    let (mut model, moduli) = model_spec(&model_name, params, plane)?;
+    let rd = raw.domain.unwrap_or_default();
+    let (domain, two_d) = if plane {
+        let d = plane_domain(&rd)?;
+        let (mu, eta_s) = moduli;
+        let td = TwoD::from_raw(raw.cell, raw.anchors, &d, mu, eta_s)?;
+        (d, Some(td))
+    } else {
+        if raw.cell.is_some() || raw.anchors.is_some() {
+            let key = if raw.cell.is_some() {
+                "cell"
+            } else {
+                "anchors"
             };
-            ModelSpec::Wetting(WettingParams {
-                mixture: mixture_params(&mut params)?,
-                wetting,
-                eps_w: params.opt_f64("eps_w")?.unwrap_or(1.0),
-                x_w: params.opt_f64("x_w")?.unwrap_or(1.0),
-                l: f64::NAN,
-            })
-        }
-        other => {
-            let known: Vec<&str> = MODELS.iter().map(|m| m.0).collect();
             return Err(SceneError::invalid(
-                "model",
-                format!(
-                    "\"{other}\": unknown model (known: {}){}",
-                    known.join(", "),
-                    did_you_mean(other, &known)
-                ),
+                key,
+                "only a 2D scene (dim = 2) has a cell and anchors",
             ));
         }
-    };
-    let domain = match plane {
-        Some(d) => d,
-        None => line_domain(&mut top, &mut model)?,
+        (line_domain(&rd, &mut model)?, None)
     };
     let mut notes = vec![];
-    let space = top.section("space")?;
-    space.check_keys(&["method", "dealias", "limiter", "cfl", "parallel"])?;
-    let parallel = space.opt_bool("parallel")?.unwrap_or(domain.dim() > 1);
-    let method = match space.opt_str("method")?.as_deref().unwrap_or("spectral") {
+    let sp = raw.space.unwrap_or_default();
+    let parallel = sp.parallel.unwrap_or(domain.dim() > 1);
+    let method = match sp.method.as_deref().unwrap_or("spectral") {
         "spectral" => {
-            for k in ["limiter", "cfl"] {
-                if space.value(k).is_some() {
+            for (k, given) in [("limiter", sp.limiter.is_some()), ("cfl", sp.cfl.is_some())] {
+                if given {
                     notes.push(format!(
-                        "{} is ignored: only space.method = \"fv\" uses it",
-                        space.key(k)
+                        "space.{k} is ignored: only space.method = \"fv\" uses it"
                     ));
                 }
             }
             Method::Spectral
         }
         "fv" => {
-            let limiter = match space.opt_str("limiter")?.as_deref().unwrap_or("vanleer") {
-                "minmod" => FvLimiter::Minmod,
-                "vanleer" => FvLimiter::VanLeer,
-                "mc" => FvLimiter::Mc,
-                "upwind" => FvLimiter::Upwind,
-                other => {
-                    return Err(SceneError::invalid(
-                        "space.limiter",
-                        format!(
-                            "\"{other}\": unknown (known: minmod, vanleer, mc, upwind){}",
-                            did_you_mean(other, &["minmod", "vanleer", "mc", "upwind"])
-                        ),
-                    ))
-                }
-            };
-            let cfl = space.opt_f64("cfl")?.unwrap_or(0.5);
+            if plane {
+                return Err(SceneError::invalid(
+                    "space.method",
+                    "\"fv\": a 2D scene is solved spectrally (space.method = \"spectral\")",
+                ));
+            }
+            let limiter = one_of(
+                "space.limiter",
+                sp.limiter.as_deref().unwrap_or("vanleer"),
+                "",
+                &[
+                    ("minmod", FvLimiter::Minmod),
+                    ("vanleer", FvLimiter::VanLeer),
+                    ("mc", FvLimiter::Mc),
+                    ("upwind", FvLimiter::Upwind),
+                ],
+            )?;
+            let cfl = finite("space.cfl", sp.cfl)?.unwrap_or(0.5);
             if !(cfl > 0.0 && cfl <= 1.0) {
                 return Err(SceneError::invalid(
                     "space.cfl",
                     format!("{cfl}: must be in (0, 1] (0.5 keeps species positive)"),
                 ));
             }
-            if space.value("dealias").is_some() {
+            if sp.dealias.is_some() {
                 notes.push(
                     "space.dealias is ignored: only space.method = \"spectral\" uses it".into(),
                 );
@@ -599,49 +551,37 @@ pub fn parse(
             ))
         }
     };
-    let dealias = space.opt_f64("dealias")?.unwrap_or(2.0);
+    let dealias = finite("space.dealias", sp.dealias)?.unwrap_or(2.0);
     if !(1.0..=4.0).contains(&dealias) {
         return Err(SceneError::invalid(
             "space.dealias",
             format!("{dealias}: must be in [1, 4] (2 de-aliases cubic terms)"),
         ));
     }
-    let time = top.section("time")?;
-    time.check_keys(&["t_end", "scheme", "dt", "tol", "dt_min", "dt_max"])?;
-    let t_end = time.req_f64("t_end")?;
+    let time = raw.time.unwrap_or_default();
+    let t_end = req_f64("time.t_end", time.t_end)?;
     if t_end <= 0.0 {
         return Err(SceneError::invalid(
             "time.t_end",
             format!("{t_end}: must be > 0"),
         ));
     }
-    let scheme = match time.opt_str("scheme")?.as_deref().unwrap_or("ark4") {
-        "ark4" => SchemeName::Ark4,
-        "sbdf2" => SchemeName::Sbdf2,
-        other => {
-            return Err(SceneError::invalid(
-                "time.scheme",
-                format!(
-                    "\"{other}\": unknown scheme (known: ark4, sbdf2){}",
-                    did_you_mean(other, &["ark4", "sbdf2"])
-                ),
-            ))
-        }
-    };
-    let dt_given = time.opt_f64("dt")?;
-    let tol_given = time.opt_f64("tol")?;
-    if let Some(dt) = dt_given {
-        if dt <= 0.0 {
-            return Err(SceneError::invalid("time.dt", format!("{dt}: must be > 0")));
-        }
+    let scheme = one_of(
+        "time.scheme",
+        time.scheme.as_deref().unwrap_or("ark4"),
+        " scheme",
+        &[("ark4", SchemeName::Ark4), ("sbdf2", SchemeName::Sbdf2)],
+    )?;
+    let dt_given = finite("time.dt", time.dt)?;
+    let tol_given = finite("time.tol", time.tol)?;
+    if let Some(dt) = dt_given.filter(|dt| *dt <= 0.0) {
+        return Err(SceneError::invalid("time.dt", format!("{dt}: must be > 0")));
     }
-    if let Some(tol) = tol_given {
-        if tol <= 0.0 || tol >= 1.0 {
-            return Err(SceneError::invalid(
-                "time.tol",
-                format!("{tol}: must be in (0, 1)"),
-            ));
-        }
+    if let Some(tol) = tol_given.filter(|t| *t <= 0.0 || *t >= 1.0) {
+        return Err(SceneError::invalid(
+            "time.tol",
+            format!("{tol}: must be in (0, 1)"),
+        ));
     }
     let (dt, tol) = match scheme {
         SchemeName::Ark4 => match (dt_given, tol_given) {
@@ -662,7 +602,7 @@ pub fn parse(
             )
         }
     };
-    let dt_min_given = time.opt_f64("dt_min")?;
+    let dt_min_given = finite("time.dt_min", time.dt_min)?;
     let dt_min = dt_min_given.unwrap_or(1e-10);
     if dt_min <= 0.0 {
         return Err(SceneError::invalid(
@@ -670,10 +610,9 @@ pub fn parse(
             format!("{dt_min}: must be > 0"),
         ));
     }
-    let output = top.section("output")?;
-    output.check_keys(&["every", "checkpoint_every"])?;
-    let every = output.opt_f64("every")?.unwrap_or(t_end / 100.0);
-    let checkpoint_every = output.opt_f64("checkpoint_every")?;
+    let output = raw.output.unwrap_or_default();
+    let every = finite("output.every", output.every)?.unwrap_or(t_end / 100.0);
+    let checkpoint_every = finite("output.checkpoint_every", output.checkpoint_every)?;
     if let Some(c) = checkpoint_every.filter(|c| *c <= 0.0) {
         return Err(SceneError::invalid(
             "output.checkpoint_every",
@@ -696,7 +635,7 @@ pub fn parse(
             ),
         ));
     }
-    let dt_max = time.opt_f64("dt_max")?.unwrap_or(every.min(1.0));
+    let dt_max = finite("time.dt_max", time.dt_max)?.unwrap_or(every.min(1.0));
     // the default floor follows a ceiling set below it
     let dt_min = if dt_min_given.is_none() {
         dt_min.min(dt_max)
@@ -734,14 +673,18 @@ pub fn parse(
         ));
     }
     let field_names = model.field_names();
-    let mut init = top.section("initial")?;
-    let initial = Initial::from_section(&mut init, field_names, domain.nx(), &mut notes)?;
-    let blowup = blowup_config(&top.section("blowup")?, field_names)?;
-    let scene = Scene {
+    let init = raw.initial.unwrap_or_default();
+    let (initial, modes_2d) = Initial::from_raw(init, field_names, &domain, &mut notes)?;
+    let two_d = two_d.map(|td| TwoD {
+        modes: modes_2d,
+        ..td
+    });
+    let blowup = blowup_config(raw.blowup.unwrap_or_default(), field_names)?;
+    Ok(Scene {
         name,
-        description,
+        description: raw.description.unwrap_or_default(),
         model,
-        allow_ill_posed,
+        allow_ill_posed: raw.allow_ill_posed.unwrap_or(false),
         domain,
         method,
         dealias,
@@ -759,48 +702,106 @@ pub fn parse(
         toml: toml_text,
         notes,
         two_d,
+    })
+}
+
+/// Refuses keys of `[domain]` that belong to the other shape, naming the ones allowed.
+fn domain_keys(rd: &RawDomain, plane: bool) -> Result<(), SceneError> {
+    let given = [
+        ("L", rd.L.is_some()),
+        ("n", rd.n.is_some()),
+        ("boundary", rd.boundary.is_some()),
+        ("Lx", rd.Lx.is_some()),
+        ("Ly", rd.Ly.is_some()),
+        ("nx", rd.nx.is_some()),
+        ("ny", rd.ny.is_some()),
+    ];
+    let allowed: &[&str] = if plane {
+        &["Lx", "Ly", "nx", "ny"]
+    } else {
+        &["L", "n", "boundary"]
     };
-    scene.build_model()?;
-    Ok(scene)
+    for (k, set) in given {
+        if set && !allowed.contains(&k) {
+            return Err(SceneError::invalid(
+                format!("domain.{k}"),
+                format!(
+                    "unknown key for a {} scene (allowed here: {}){}",
+                    if plane { "2D" } else { "1D" },
+                    allowed.join(", "),
+                    did_you_mean(k, allowed)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Grid points along one axis: even, at least 8.
+fn points(key: &str, v: Option<i64>) -> Result<usize, SceneError> {
+    let n = count(key, required(key, v)?)?;
+    if n < 8 || n % 2 != 0 {
+        return Err(SceneError::invalid(
+            key,
+            format!("{n}: must be even and >= 8"),
+        ));
+    }
+    Ok(n)
+}
+
+/// `[domain]` of a 2D scene: a periodic plane.
+fn plane_domain(rd: &RawDomain) -> Result<Domain, SceneError> {
+    domain_keys(rd, true)?;
+    let positive = |key: &str, v: Option<f64>| -> Result<f64, SceneError> {
+        let v = req_f64(key, v)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(SceneError::invalid(key, format!("{v}: must be > 0")))
+        }
+    };
+    let lx = positive("domain.Lx", rd.Lx)?;
+    let ly = positive("domain.Ly", rd.Ly)?;
+    let nx = points("domain.nx", rd.nx)?;
+    let ny = points("domain.ny", rd.ny)?;
+    check_wavenumbers("domain.Lx", lx, nx)?;
+    check_wavenumbers("domain.Ly", ly, ny)?;
+    // every later size is a product of these: refuse what the address space cannot hold
+    // (the memory check refuses what the machine cannot)
+    if nx.checked_mul(ny).is_none_or(|p| p > 1 << 40) {
+        return Err(SceneError::invalid(
+            "domain.nx",
+            format!("{nx} x domain.ny = {ny}: more than 2^40 grid points"),
+        ));
+    }
+    Ok(Domain::Plane { lx, ly, nx, ny })
 }
 
 /// `[domain]` of a 1D scene: `L`, `n`, `boundary` (walls by default for the wetting model, whose
 /// length it sets).
-fn line_domain(top: &mut Section, model: &mut ModelSpec) -> Result<Domain, SceneError> {
-    let domain = top.section("domain")?;
-    domain.check_keys(&["L", "n", "boundary"])?;
-    let l = domain.req_f64("L")?;
+fn line_domain(rd: &RawDomain, model: &mut ModelSpec) -> Result<Domain, SceneError> {
+    domain_keys(rd, false)?;
+    let l = req_f64("domain.L", rd.L)?;
     if l <= 0.0 {
         return Err(SceneError::invalid("domain.L", format!("{l}: must be > 0")));
     }
-    let n = domain.req_usize("n")?;
-    if n < 8 || n % 2 != 0 {
-        return Err(SceneError::invalid(
-            "domain.n",
-            format!("{n}: must be even and >= 8"),
-        ));
-    }
+    let n = points("domain.n", rd.n)?;
     check_wavenumbers("domain.L", l, n)?;
     let wetting = matches!(model, ModelSpec::Wetting(_));
-    let walls = match domain.opt_str("boundary")?.as_deref() {
+    let walls = match rd.boundary.as_deref() {
         None => wetting,
-        Some("walls") => true,
         Some("periodic") if wetting => {
             return Err(SceneError::invalid(
                 "domain.boundary",
                 "\"periodic\": model \"wetting\" has a wall at x = 0 (use \"walls\")",
             ))
         }
-        Some("periodic") => false,
-        Some(other) => {
-            return Err(SceneError::invalid(
-                "domain.boundary",
-                format!(
-                    "\"{other}\": unknown (known: periodic, walls){}",
-                    did_you_mean(other, &["periodic", "walls"])
-                ),
-            ))
-        }
+        Some(b) => one_of(
+            "domain.boundary",
+            b,
+            "",
+            &[("periodic", false), ("walls", true)],
+        )?,
     };
     if let ModelSpec::Wetting(w) = model {
         w.l = l;
@@ -816,30 +817,19 @@ fn line_domain(top: &mut Section, model: &mut ModelSpec) -> Result<Domain, Scene
     })
 }
 
-fn blowup_config(s: &Section, fields: &[&str]) -> Result<BlowupConfig, SceneError> {
-    s.check_keys(&[
-        "enabled",
-        "field",
-        "min_cells",
-        "max_tail",
-        "max_value",
-        "t0_margin",
-        "window",
-        "min_growth",
-        "cadence",
-    ])?;
+fn blowup_config(s: RawBlowup, fields: &[&str]) -> Result<BlowupConfig, SceneError> {
     let d = BlowupConfig::default();
     let positive = |k: &str, v: Option<f64>| -> Result<Option<f64>, SceneError> {
-        match v {
-            Some(x) if x <= 0.0 => Err(SceneError::invalid(s.key(k), format!("{x}: must be > 0"))),
+        let key = format!("blowup.{k}");
+        match finite(&key, v)? {
+            Some(x) if x <= 0.0 => Err(SceneError::invalid(key, format!("{x}: must be > 0"))),
             other => Ok(other),
         }
     };
-    let field = s.opt_str("field")?;
-    if let Some(f) = &field {
+    if let Some(f) = &s.field {
         if !fields.contains(&f.as_str()) {
             return Err(SceneError::invalid(
-                s.key("field"),
+                "blowup.field",
                 format!(
                     "\"{f}\": not a field of this model ({}){}",
                     fields.join(", "),
@@ -848,34 +838,34 @@ fn blowup_config(s: &Section, fields: &[&str]) -> Result<BlowupConfig, SceneErro
             ));
         }
     }
-    let window = positive("window", s.opt_f64("window")?)?.unwrap_or(d.window);
+    let window = positive("window", s.window)?.unwrap_or(d.window);
     if window <= 1.0 {
         return Err(SceneError::invalid(
-            s.key("window"),
+            "blowup.window",
             format!("{window}: must be > 1"),
         ));
     }
-    let min_growth = positive("min_growth", s.opt_f64("min_growth")?)?.unwrap_or(d.min_growth);
+    let min_growth = positive("min_growth", s.min_growth)?.unwrap_or(d.min_growth);
     if min_growth <= 1.0 {
         return Err(SceneError::invalid(
-            s.key("min_growth"),
+            "blowup.min_growth",
             format!("{min_growth}: must be > 1"),
         ));
     }
-    let cadence = positive("cadence", s.opt_f64("cadence")?)?.unwrap_or(d.cadence);
+    let cadence = positive("cadence", s.cadence)?.unwrap_or(d.cadence);
     if cadence >= 1.0 {
         return Err(SceneError::invalid(
-            s.key("cadence"),
+            "blowup.cadence",
             format!("{cadence}: must be in (0, 1)"),
         ));
     }
     Ok(BlowupConfig {
-        enabled: s.opt_bool("enabled")?.unwrap_or(d.enabled),
-        field,
-        min_cells: positive("min_cells", s.opt_f64("min_cells")?)?.unwrap_or(d.min_cells),
-        max_tail: positive("max_tail", s.opt_f64("max_tail")?)?.unwrap_or(d.max_tail),
-        max_value: positive("max_value", s.opt_f64("max_value")?)?,
-        t0_margin: positive("t0_margin", s.opt_f64("t0_margin")?)?,
+        enabled: s.enabled.unwrap_or(d.enabled),
+        field: s.field,
+        min_cells: positive("min_cells", s.min_cells)?.unwrap_or(d.min_cells),
+        max_tail: positive("max_tail", s.max_tail)?.unwrap_or(d.max_tail),
+        max_value: positive("max_value", s.max_value)?,
+        t0_margin: positive("t0_margin", s.t0_margin)?,
         window,
         min_growth,
         cadence,
@@ -893,89 +883,153 @@ fn model_error(e: stresslet_model::ModelError) -> SceneError {
     }
 }
 
-fn active_stress(s: &Section) -> Result<ActiveStress, SceneError> {
-    Ok(ActiveStress {
-        z1: s.req_f64("z1")?,
-        z2: s.opt_f64("z2")?.unwrap_or(0.0),
-        z3: s.opt_f64("z3")?.unwrap_or(0.0),
-    })
+/// `params.<k>` of a finite value, or the default.
+fn param(k: &str, v: Option<f64>, default: f64) -> Result<f64, SceneError> {
+    Ok(finite(&format!("params.{k}"), v)?.unwrap_or(default))
 }
 
-fn single_params(s: &mut Section) -> Result<SingleParams, SceneError> {
-    s.check_keys_for_model(SINGLE_PARAMS, "single")?;
-    let d = SingleParams::default();
-    Ok(SingleParams {
-        B: s.req_f64("B")?,
-        eta: s.req_f64("eta")?,
-        z: active_stress(s)?,
-        ku: s.req_f64("ku")?,
-        alpha: s.req_f64("alpha")?,
-        C: s.opt_f64("C")?.unwrap_or(d.C),
-        A: s.opt_f64("A")?.unwrap_or(d.A),
-        D: s.opt_f64("D")?.unwrap_or(d.D),
-        chi0: s.opt_f64("chi0")?.unwrap_or(d.chi0),
-        chi1: s.opt_f64("chi1")?.unwrap_or(0.01),
-        chi2: s.opt_f64("chi2")?.unwrap_or(d.chi2),
-        chi3: s.opt_f64("chi3")?.unwrap_or(d.chi3),
-    })
+/// `params.<k>`, required.
+fn req_param(k: &str, v: Option<f64>) -> Result<f64, SceneError> {
+    req_f64(&format!("params.{k}"), v)
 }
 
-fn fluid_params(s: &mut Section) -> Result<FluidParams, SceneError> {
-    s.check_keys_for_model(FLUID_PARAMS, "fluid")?;
-    Ok(FluidParams {
-        eta: s.req_f64("eta")?,
-        z: active_stress(s)?,
-        kb: s.req_f64("kb")?,
-        ku: s.req_f64("ku")?,
-        D: s.opt_f64("D")?.unwrap_or(1.0),
-    })
-}
-
-fn mixture_params(s: &mut Section) -> Result<MixtureParams, SceneError> {
-    let d = MixtureParams::default();
-    let req = |k: &str| s.req_f64(k);
-    let (b, eta, za, zr, k3, k4) = (
-        req("B")?,
-        req("eta")?,
-        req("zeta_avg")?,
-        req("zeta_rel")?,
-        req("k3")?,
-        req("k4")?,
-    );
-    let unbinding = match s.opt_str("unbinding")?.as_deref().unwrap_or("linear") {
-        "linear" => Unbinding::Linear,
-        "exponential" => Unbinding::Exponential,
+/// The model `name` with its `[params]`, and (2D) the shear modulus and viscosity.
+fn model_spec(
+    name: &str,
+    params: toml::Table,
+    plane: bool,
+) -> Result<(ModelSpec, (f64, f64)), SceneError> {
+    let spec = match name {
+        "mixture" if plane => {
+            let r: Mixture2dRaw = raw::read(params, "params", Some("mixture"))?;
+            let nonneg = |k: &str, v: Option<f64>| -> Result<f64, SceneError> {
+                let v = param(k, v, 0.0)?;
+                if v >= 0.0 {
+                    Ok(v)
+                } else {
+                    Err(SceneError::invalid(
+                        format!("params.{k}"),
+                        format!("{v}: must be a finite number >= 0"),
+                    ))
+                }
+            };
+            let moduli = (nonneg("mu", r.mu)?, nonneg("eta_s", r.eta_s)?);
+            let p = mixture_params(r.base())?;
+            return Ok((ModelSpec::Mixture(p), moduli));
+        }
+        "mixture" => {
+            let r: MixtureRaw = raw::read(params, "params", Some("mixture"))?;
+            ModelSpec::Mixture(mixture_params(r)?)
+        }
+        "single" => {
+            let r: SingleRaw = raw::read(params, "params", Some("single"))?;
+            let d = SingleParams::default();
+            ModelSpec::Single(SingleParams {
+                B: req_param("B", r.B)?,
+                eta: req_param("eta", r.eta)?,
+                z: ActiveStress {
+                    z1: req_param("z1", r.z1)?,
+                    z2: param("z2", r.z2, 0.0)?,
+                    z3: param("z3", r.z3, 0.0)?,
+                },
+                ku: req_param("ku", r.ku)?,
+                alpha: req_param("alpha", r.alpha)?,
+                C: param("C", r.C, d.C)?,
+                A: param("A", r.A, d.A)?,
+                D: param("D", r.D, d.D)?,
+                chi0: param("chi0", r.chi0, d.chi0)?,
+                // not S6's χ′ = 1 (SingleParams::default()), docs/model.md's common value
+                chi1: param("chi1", r.chi1, MixtureParams::default().chi1)?,
+                chi2: param("chi2", r.chi2, d.chi2)?,
+                chi3: param("chi3", r.chi3, d.chi3)?,
+            })
+        }
+        "fluid" => {
+            let r: FluidRaw = raw::read(params, "params", Some("fluid"))?;
+            ModelSpec::Fluid(FluidParams {
+                eta: req_param("eta", r.eta)?,
+                z: ActiveStress {
+                    z1: req_param("z1", r.z1)?,
+                    z2: param("z2", r.z2, 0.0)?,
+                    z3: param("z3", r.z3, 0.0)?,
+                },
+                kb: req_param("kb", r.kb)?,
+                ku: req_param("ku", r.ku)?,
+                D: param("D", r.D, 1.0)?,
+            })
+        }
+        "wetting" => {
+            let r: WettingRaw = raw::read(params, "params", Some("wetting"))?;
+            let wetting = match r.wetting {
+                Some(w @ (1 | 2)) => w as u8,
+                Some(w) => {
+                    return Err(SceneError::invalid(
+                        "params.wetting",
+                        format!("{w}: must be 1 or 2 (the species that wets the wall)"),
+                    ))
+                }
+                None => {
+                    return Err(SceneError::invalid(
+                        "params.wetting",
+                        "required, missing (1 or 2)",
+                    ))
+                }
+            };
+            let mixture = mixture_params(r.base())?;
+            ModelSpec::Wetting(WettingParams {
+                mixture,
+                wetting,
+                eps_w: param("eps_w", r.eps_w, 1.0)?,
+                x_w: param("x_w", r.x_w, 1.0)?,
+                l: f64::NAN,
+            })
+        }
         other => {
+            let known: Vec<&str> = MODELS.iter().map(|m| m.0).collect();
             return Err(SceneError::invalid(
-                "params.unbinding",
+                "model",
                 format!(
-                    "\"{other}\": unknown (known: linear, exponential){}",
-                    did_you_mean(other, &["linear", "exponential"])
+                    "\"{other}\": unknown model (known: {}){}",
+                    known.join(", "),
+                    did_you_mean(other, &known)
                 ),
             ));
         }
     };
-    let p = MixtureParams {
-        B: b,
-        eta,
-        zeta_avg: za,
-        zeta_rel: zr,
-        k3,
-        k4,
-        C: s.opt_f64("C")?.unwrap_or(d.C),
-        A: s.opt_f64("A")?.unwrap_or(d.A),
-        D: s.opt_f64("D")?.unwrap_or(d.D),
-        chi0: s.opt_f64("chi0")?.unwrap_or(d.chi0),
-        chi1: s.opt_f64("chi1")?.unwrap_or(d.chi1),
-        chi2: s.opt_f64("chi2")?.unwrap_or(d.chi2),
-        chi3: s.opt_f64("chi3")?.unwrap_or(d.chi3),
-        k1: s.opt_f64("k1")?.unwrap_or(d.k1),
-        k2: s.opt_f64("k2")?.unwrap_or(d.k2),
-        kb_rel: s.opt_f64("kb_rel")?.unwrap_or(d.kb_rel),
+    Ok((spec, (0.0, 0.0)))
+}
+
+fn mixture_params(r: MixtureRaw) -> Result<MixtureParams, SceneError> {
+    let d = MixtureParams::default();
+    let unbinding = one_of(
+        "params.unbinding",
+        r.unbinding.as_deref().unwrap_or("linear"),
+        "",
+        &[
+            ("linear", Unbinding::Linear),
+            ("exponential", Unbinding::Exponential),
+        ],
+    )?;
+    Ok(MixtureParams {
+        B: req_param("B", r.B)?,
+        eta: req_param("eta", r.eta)?,
+        zeta_avg: req_param("zeta_avg", r.zeta_avg)?,
+        zeta_rel: req_param("zeta_rel", r.zeta_rel)?,
+        k3: req_param("k3", r.k3)?,
+        k4: req_param("k4", r.k4)?,
+        C: param("C", r.C, d.C)?,
+        A: param("A", r.A, d.A)?,
+        D: param("D", r.D, d.D)?,
+        chi0: param("chi0", r.chi0, d.chi0)?,
+        chi1: param("chi1", r.chi1, d.chi1)?,
+        chi2: param("chi2", r.chi2, d.chi2)?,
+        chi3: param("chi3", r.chi3, d.chi3)?,
+        k1: param("k1", r.k1, d.k1)?,
+        k2: param("k2", r.k2, d.k2)?,
+        kb_rel: param("kb_rel", r.kb_rel, d.kb_rel)?,
         unbinding,
-        turnover: s.opt_bool("turnover")?.unwrap_or(true),
-    };
-    Ok(p)
+        turnover: r.turnover.unwrap_or(true),
+    })
 }
 
 impl Scene {
@@ -1083,6 +1137,49 @@ impl Scene {
     /// The anchors' tether stiffness κ(x) of a 2D scene on its grid (`None` without anchors).
     pub fn anchor_stiffness(&self) -> Option<Vec<f64>> {
         self.two_d.as_ref()?.kappa(&self.grid())
+    }
+}
+
+#[cfg(test)]
+mod serde_scene_tests {
+    use super::*;
+
+    const SINGLE: &str = "model = \"single\"\n[params]\nB = 6.0\neta = 1.0\nz1 = 2.0\nku = 1.0\nalpha = 3.0\n[domain]\nL = 10.0\nn = 16\n[time]\nt_end = 1.0\n";
+
+    #[test]
+    fn defaults_come_from_one_place_and_keys_of_the_other_shape_are_refused() {
+        let s = parse(SINGLE, "t", "t", &[]).expect("scene");
+        match s.model {
+            ModelSpec::Single(p) => assert_eq!(p.chi1, MixtureParams::default().chi1),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(s.domain, Domain::periodic_line(10.0, 16));
+        let e = parse(SINGLE, "t", "t", &["domain.nx=16".into()])
+            .expect_err("a plane key on a line")
+            .to_string();
+        assert!(
+            e.starts_with("domain.nx: unknown key for a 1D scene (allowed here: L, n, boundary)"),
+            "{e}"
+        );
+        let e = parse(SINGLE, "t", "t", &["cell.radius=1.0".into()])
+            .expect_err("a cell on a line")
+            .to_string();
+        assert!(e.starts_with("cell: only a 2D scene"), "{e}");
+        let e = parse(SINGLE, "t", "t", &["params.zeta_avg=1.0".into()])
+            .expect_err("a mixture parameter")
+            .to_string();
+        assert!(
+            e.contains("params.zeta_avg: not a parameter of model \"single\""),
+            "{e}"
+        );
+        let e = parse(SINGLE, "t", "t", &["spacee.method=\"fv\"".into()])
+            .expect_err("an unknown table")
+            .to_string();
+        assert!(
+            e.starts_with("spacee: unknown key (allowed here: dim, name,")
+                && e.ends_with("did you mean \"space\"?"),
+            "{e}"
+        );
     }
 }
 

@@ -1,10 +1,8 @@
-//! `dim = 2` scenes (model M5): the 2D domain, μ and η_s, the cell mask and the anchors.
-//! The 2D keys are taken out of the table first; what remains is validated like a 1D scene.
+//! `dim = 2` scenes (model M5): μ and η_s, the cell mask and the anchors on the scene's plane.
 
-use crate::section::Section;
+use crate::raw::{req_f64, RawAnchor, RawCell};
 use crate::SceneError;
 use stresslet_model::{Domain, Grid};
-use toml::{Table, Value};
 
 /// The cell inside which stresslets bind (`[cell]`), with a smooth edge.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,116 +67,55 @@ pub struct TwoD {
     pub modes: Option<Vec<Mode2d>>,
 }
 
-fn pair(v: &Value, key: &str) -> Result<(f64, f64), SceneError> {
-    let bad = || SceneError::invalid(key, format!("{v}: expected [x, y] (two finite numbers)"));
-    let a = v.as_array().ok_or_else(bad)?;
-    let num = |x: &Value| match x {
-        Value::Float(f) if f.is_finite() => Ok(*f),
-        Value::Integer(i) => Ok(*i as f64),
-        _ => Err(bad()),
-    };
-    match a.as_slice() {
-        [x, y] => Ok((num(x)?, num(y)?)),
-        _ => Err(bad()),
-    }
-}
-
 fn positive(v: f64, key: &str) -> Result<f64, SceneError> {
-    if v > 0.0 {
+    if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
         Err(SceneError::invalid(key, format!("{v}: must be > 0")))
     }
 }
 
+fn pair(v: [f64; 2], key: &str) -> Result<(f64, f64), SceneError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok((v[0], v[1]))
+    } else {
+        Err(SceneError::invalid(
+            key,
+            format!("{v:?}: expected [x, y] (two finite numbers)"),
+        ))
+    }
+}
+
 impl TwoD {
-    /// Takes the 2D keys and the plane out of `table` (leaving a table the rest of the parser
-    /// reads as for a line); `None` for a 1D scene.
-    pub(crate) fn extract(table: &mut Table) -> Result<Option<(TwoD, Domain)>, SceneError> {
-        let dim = match table.remove("dim") {
-            None => return Ok(None),
-            Some(Value::Integer(1)) => return Ok(None),
-            Some(Value::Integer(2)) => 2,
-            Some(v) => return Err(SceneError::invalid("dim", format!("{v}: must be 1 or 2"))),
-        };
-        debug_assert_eq!(dim, 2);
-        if table.get("model").and_then(Value::as_str) != Some("mixture") {
-            return Err(SceneError::invalid(
-                "model",
-                "dim = 2 solves the mixture (M5): model must be \"mixture\"",
-            ));
-        }
-        let domain = match table.remove("domain") {
-            Some(Value::Table(t)) => Section::new("domain", t),
-            None => Section::new("domain", Table::new()),
-            Some(v) => {
-                return Err(SceneError::invalid(
-                    "domain",
-                    format!("{v}: expected a table"),
-                ))
-            }
-        };
-        domain.check_keys(&["Lx", "Ly", "nx", "ny"])?;
-        let lx = positive(domain.req_f64("Lx")?, "domain.Lx")?;
-        let ly = positive(domain.req_f64("Ly")?, "domain.Ly")?;
-        let (nx, ny) = (domain.req_usize("nx")?, domain.req_usize("ny")?);
-        for (k, n, (lk, l)) in [
-            ("domain.nx", nx, ("domain.Lx", lx)),
-            ("domain.ny", ny, ("domain.Ly", ly)),
-        ] {
-            if n < 8 || n % 2 != 0 {
-                return Err(SceneError::invalid(
-                    k,
-                    format!("{n}: must be even and >= 8"),
-                ));
-            }
-            crate::check_wavenumbers(lk, l, n)?;
-        }
-        // every later size is a product of these: refuse what the address space cannot hold
-        // (the memory check refuses what the machine cannot)
-        if nx.checked_mul(ny).is_none_or(|p| p > 1 << 40) {
-            return Err(SceneError::invalid(
-                "domain.nx",
-                format!("{nx} x domain.ny = {ny}: more than 2^40 grid points"),
-            ));
-        }
-        let mut take_param = |k: &str| -> Result<f64, SceneError> {
-            let p = table.get_mut("params").and_then(Value::as_table_mut);
-            match p.and_then(|t| t.remove(k)) {
-                None => Ok(0.0),
-                Some(Value::Float(f)) if f.is_finite() && f >= 0.0 => Ok(f),
-                Some(Value::Integer(i)) if i >= 0 => Ok(i as f64),
-                Some(v) => Err(SceneError::invalid(
-                    format!("params.{k}"),
-                    format!("{v}: must be a finite number >= 0"),
-                )),
-            }
-        };
-        let mu = take_param("mu")?;
-        let eta_s = take_param("eta_s")?;
-        let h = (lx / nx as f64).max(ly / ny as f64);
-        let (cell, edge) = match table.remove("cell") {
+    /// The 2D physics of a scene on the plane `domain`: μ and η_s, `[cell]` and `[[anchors]]`
+    /// (2D initial modes are added by the initial-condition reader).
+    pub(crate) fn from_raw(
+        cell: Option<RawCell>,
+        anchors: Option<Vec<RawAnchor>>,
+        domain: &Domain,
+        mu: f64,
+        eta_s: f64,
+    ) -> Result<TwoD, SceneError> {
+        let (l, n) = (domain.lengths(), domain.counts());
+        let h = (l[0] / n[0] as f64).max(l[1] / n[1] as f64);
+        let (cell, edge) = match cell {
             None => (None, 2.0 * h),
-            Some(Value::Table(t)) => {
-                let s = Section::new("cell", t);
-                s.check_keys(&["shape", "center", "radius", "size", "edge"])?;
-                let center = match s.value("center") {
+            Some(c) => {
+                let center = match c.center {
                     Some(v) => pair(v, "cell.center")?,
-                    None => (lx / 2.0, ly / 2.0),
+                    None => (l[0] / 2.0, l[1] / 2.0),
                 };
-                let edge = positive(s.opt_f64("edge")?.unwrap_or(2.0 * h), "cell.edge")?;
-                let cell = match s.opt_str("shape")?.as_deref().unwrap_or("disk") {
+                let edge = positive(c.edge.unwrap_or(2.0 * h), "cell.edge")?;
+                let cell = match c.shape.as_deref().unwrap_or("disk") {
                     "disk" => Cell::Disk {
                         center,
-                        radius: positive(s.req_f64("radius")?, "cell.radius")?,
+                        radius: positive(req_f64("cell.radius", c.radius)?, "cell.radius")?,
                     },
                     "rectangle" => {
-                        let size = pair(
-                            s.value("size").ok_or_else(|| {
-                                SceneError::invalid("cell.size", "required, missing ([w, h])")
-                            })?,
-                            "cell.size",
-                        )?;
+                        let size = c.size.ok_or_else(|| {
+                            SceneError::invalid("cell.size", "required, missing ([w, h])")
+                        })?;
+                        let size = pair(size, "cell.size")?;
                         positive(size.0, "cell.size")?;
                         positive(size.1, "cell.size")?;
                         Cell::Rectangle { center, size }
@@ -195,109 +132,25 @@ impl TwoD {
                 };
                 (Some(cell), edge)
             }
-            Some(v) => {
-                return Err(SceneError::invalid(
-                    "cell",
-                    format!("{v}: expected a table"),
-                ))
-            }
         };
-        let mut anchors = vec![];
-        match table.remove("anchors") {
-            None => {}
-            Some(Value::Array(a)) => {
-                for (i, v) in a.into_iter().enumerate() {
-                    let key = format!("anchors[{i}]");
-                    let Value::Table(t) = v else {
-                        return Err(SceneError::invalid(
-                            key,
-                            "expected a table { x, y, radius, kappa }",
-                        ));
-                    };
-                    let s = Section::new(&key, t);
-                    s.check_keys(&["x", "y", "radius", "kappa"])?;
-                    anchors.push(Anchor {
-                        x: s.req_f64("x")?,
-                        y: s.req_f64("y")?,
-                        radius: positive(s.req_f64("radius")?, &format!("{key}.radius"))?,
-                        kappa: positive(s.req_f64("kappa")?, &format!("{key}.kappa"))?,
-                    });
-                }
-            }
-            Some(v) => {
-                return Err(SceneError::invalid(
-                    "anchors",
-                    format!("{v}: expected an array of tables ([[anchors]])"),
-                ))
-            }
+        let mut spots = vec![];
+        for (i, a) in anchors.unwrap_or_default().into_iter().enumerate() {
+            let key = |k: &str| format!("anchors[{i}].{k}");
+            spots.push(Anchor {
+                x: req_f64(&key("x"), a.x)?,
+                y: req_f64(&key("y"), a.y)?,
+                radius: positive(req_f64(&key("radius"), a.radius)?, &key("radius"))?,
+                kappa: positive(req_f64(&key("kappa"), a.kappa)?, &key("kappa"))?,
+            });
         }
-        // 2D modes: n = [nx, ny]; the 1D parser then sees a homogeneous start
-        let mut modes = None;
-        if let Some(Value::Table(init)) = table.get_mut("initial") {
-            if init.get("kind").and_then(Value::as_str) == Some("modes") {
-                let list = match init.remove("modes") {
-                    Some(Value::Array(a)) => a,
-                    _ => {
-                        return Err(SceneError::invalid(
-                            "initial.modes",
-                            "required: a list of { field, n = [nx, ny], amp, phase }",
-                        ))
-                    }
-                };
-                let mut out = vec![];
-                for (i, v) in list.into_iter().enumerate() {
-                    let key = format!("initial.modes[{i}]");
-                    let Value::Table(t) = v else {
-                        return Err(SceneError::invalid(
-                            key,
-                            "expected { field, n = [nx, ny], amp, phase }",
-                        ));
-                    };
-                    let s = Section::new(&key, t);
-                    s.check_keys(&["field", "n", "amp", "phase"])?;
-                    let n = s.value("n").ok_or_else(|| {
-                        SceneError::invalid(format!("{key}.n"), "required, missing")
-                    })?;
-                    let (a, b) = pair(n, &format!("{key}.n"))?;
-                    if a.fract() != 0.0 || b.fract() != 0.0 {
-                        return Err(SceneError::invalid(
-                            format!("{key}.n"),
-                            format!("{n}: wave numbers are integers"),
-                        ));
-                    }
-                    for (m, g, axis) in [(a, nx, "nx"), (b, ny, "ny")] {
-                        if m.abs() >= (g / 2) as f64 {
-                            return Err(SceneError::invalid(
-                                format!("{key}.n"),
-                                format!(
-                                    "{n}: |{m}| must be < domain.{axis}/2 = {} (a higher mode is aliased onto the grid)",
-                                    g / 2
-                                ),
-                            ));
-                        }
-                    }
-                    out.push(Mode2d {
-                        field: s.req_str("field")?,
-                        n: (a as i64, b as i64),
-                        amp: s.req_f64("amp")?,
-                        phase: s.opt_f64("phase")?.unwrap_or(0.0),
-                    });
-                }
-                init.insert("kind".into(), Value::String("steady".into()));
-                modes = Some(out);
-            }
-        }
-        Ok(Some((
-            TwoD {
-                mu,
-                eta_s,
-                cell,
-                edge,
-                anchors,
-                modes,
-            },
-            Domain::Plane { lx, ly, nx, ny },
-        )))
+        Ok(TwoD {
+            mu,
+            eta_s,
+            cell,
+            edge,
+            anchors: spots,
+            modes: None,
+        })
     }
 
     /// Periodic distance components from `(x0, y0)` on the plane of `grid`.
