@@ -357,12 +357,12 @@ impl Observer for Detector {
     }
 
     fn save(&self) -> Option<Vec<u8>> {
-        bincode::serialize(self).ok()
+        Some(stresslet_model::encode_state(self))
     }
 
     fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let mut d: Detector =
-            bincode::deserialize(bytes).map_err(|e| format!("blow-up detector state: {e}"))?;
+        let mut d: Detector = stresslet_model::decode_state(bytes)
+            .map_err(|e| format!("blow-up detector state: {e}"))?;
         // the settings are the scene's, not the checkpoint's
         d.cfg = self.cfg.clone();
         d.period = self.period;

@@ -106,6 +106,20 @@ pub trait Discretization: Send {
     }
 }
 
+/// What an [`ImexStepper`] saves: time, step, controller memory, counters, the state
+/// (interleaved re, im) and SBDF2's history (previous step, state and explicit term).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct ImexState {
+    t: f64,
+    h: f64,
+    err_prev: f64,
+    accepted: u64,
+    rejected: u64,
+    rhs_evals: u64,
+    y: Vec<f64>,
+    sbdf: Option<(f64, Vec<f64>, Vec<f64>)>,
+}
+
 /// Copies of the state an [`ImexStepper`] holds: the state, the explicit and implicit terms
 /// of each ARK stage, a stage, the new state, its error, and SBDF2's previous state and
 /// explicit terms.
@@ -662,87 +676,71 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
 
     fn save_state(&self) -> StepperState {
         let flat = |c: &[C]| c.iter().flat_map(|z| [z.re, z.im]).collect::<Vec<f64>>();
-        let mut arrays = vec![("y".to_string(), flat(&self.y))];
-        // SBDF2's previous state and explicit term (the step before this one)
-        if self.h_prev.is_some() {
-            arrays.push(("y_prev".into(), flat(&self.y_prev)));
-            arrays.push(("n_prev".into(), flat(&self.n_prev)));
-        }
-        StepperState {
-            kind: "imex".into(),
-            scalars: vec![
-                ("t".into(), self.t),
-                ("h".into(), self.h),
-                ("err_prev".into(), self.err_prev),
-                ("h_prev".into(), self.h_prev.unwrap_or(f64::NAN)),
-                ("accepted".into(), self.stats.accepted as f64),
-                ("rejected".into(), self.stats.rejected as f64),
-                ("rhs_evals".into(), self.stats.rhs_evals as f64),
-                ("state_len".into(), self.op.size as f64),
-            ],
-            arrays,
-        }
+        StepperState::encode(
+            "imex",
+            &ImexState {
+                t: self.t,
+                h: self.h,
+                err_prev: self.err_prev,
+                accepted: self.stats.accepted as u64,
+                rejected: self.stats.rejected as u64,
+                rhs_evals: self.stats.rhs_evals as u64,
+                y: flat(&self.y),
+                // SBDF2's previous state and explicit term (the step before this one)
+                sbdf: self
+                    .h_prev
+                    .map(|hp| (hp, flat(&self.y_prev), flat(&self.n_prev))),
+            },
+        )
     }
 
     fn load_state(&mut self, s: &StepperState) -> Result<(), StateError> {
-        if s.kind != "imex" {
-            return Err(StateError(format!(
-                "the state was written by a `{}` stepper, this one is `imex`",
-                s.kind
-            )));
-        }
-        let len = s.scalar("state_len").map_err(|_| {
-            StateError(
-                "the state was written in an older layout (fields × coefficients); rerun from the scene"
-                    .into(),
-            )
-        })?;
-        if len != self.op.size as f64 {
-            return Err(StateError(format!(
-                "the state has {len} coefficients, this stepper {} (another grid or model?)",
-                self.op.size
-            )));
-        }
+        let st: ImexState = s.decode("imex")?;
         let size = self.y.len();
+        if st.y.len() != 2 * size {
+            return Err(StateError(format!(
+                "the state has {} coefficients, this stepper {size} (another grid or model?)",
+                st.y.len() / 2
+            )));
+        }
+        if !(st.t.is_finite() && st.h.is_finite() && st.h > 0.0 && st.err_prev.is_finite()) {
+            return Err(StateError(format!(
+                "t = {}, h = {}, err_prev = {} must be finite (h > 0)",
+                st.t, st.h, st.err_prev
+            )));
+        }
+        if st.y.iter().any(|v| !v.is_finite()) {
+            return Err(StateError("the saved state is not finite".into()));
+        }
+        let count =
+            |v: u64| usize::try_from(v).map_err(|_| StateError(format!("{v}: not a count")));
+        let stats = StepStats {
+            accepted: count(st.accepted)?,
+            rejected: count(st.rejected)?,
+            rhs_evals: count(st.rhs_evals)?,
+        };
         let unflat = |a: &[f64], out: &mut [C]| {
             for (z, p) in out.iter_mut().zip(a.chunks_exact(2)) {
                 *z = C::new(p[0], p[1]);
             }
         };
-        let count = |v: f64, name: &str| {
-            if v >= 0.0 && v.fract() == 0.0 && v < 2f64.powi(53) {
-                Ok(v as usize)
-            } else {
-                Err(StateError(format!("`{name}` = {v} is not a count")))
+        match &st.sbdf {
+            Some((hp, yp, np)) => {
+                if yp.len() != 2 * size || np.len() != 2 * size || !hp.is_finite() {
+                    return Err(StateError(
+                        "the SBDF2 history does not fit this stepper".into(),
+                    ));
+                }
+                unflat(yp, &mut self.y_prev);
+                unflat(np, &mut self.n_prev);
+                self.h_prev = Some(*hp);
             }
-        };
-        let (t, h, err_prev) = (s.scalar("t")?, s.scalar("h")?, s.scalar("err_prev")?);
-        if !(t.is_finite() && h.is_finite() && h > 0.0 && err_prev.is_finite()) {
-            return Err(StateError(format!(
-                "t = {t}, h = {h}, err_prev = {err_prev} must be finite (h > 0)"
-            )));
+            None => self.h_prev = None,
         }
-        let h_prev = s.scalar("h_prev")?;
-        let y = s.array("y", 2 * size)?;
-        if y.iter().any(|v| !v.is_finite()) {
-            return Err(StateError("the saved state is not finite".into()));
-        }
-        let stats = StepStats {
-            accepted: count(s.scalar("accepted")?, "accepted")?,
-            rejected: count(s.scalar("rejected")?, "rejected")?,
-            rhs_evals: count(s.scalar("rhs_evals")?, "rhs_evals")?,
-        };
-        if h_prev.is_finite() {
-            unflat(s.array("y_prev", 2 * size)?, &mut self.y_prev);
-            unflat(s.array("n_prev", 2 * size)?, &mut self.n_prev);
-            self.h_prev = Some(h_prev);
-        } else {
-            self.h_prev = None;
-        }
-        unflat(y, &mut self.y);
-        self.t = t;
-        self.h = h;
-        self.err_prev = err_prev;
+        unflat(&st.y, &mut self.y);
+        self.t = st.t;
+        self.h = st.h;
+        self.err_prev = st.err_prev;
         self.n1_valid = false;
         self.stats = stats;
         self.evals_base = stats.rhs_evals - self.disc.evals().min(stats.rhs_evals);

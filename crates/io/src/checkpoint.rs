@@ -4,11 +4,14 @@
 //!
 //! | path | meaning |
 //! |---|---|
-//! | `/format`, `/version`, `/scene`, `/notes` | UTF-8 bytes (u8 datasets): `stresslet-checkpoint`, the engine version, the scene TOML, JSON notes |
-//! | `/run_id`, `/end` | UTF-8 bytes: the run's identity (as stamped into its `run.h5`), and how it ended (JSON; empty while it can go on) |
-//! | `/stepper` | dataset `kind` (bytes); one f64 attribute per scalar, one f64 dataset per array |
-//! | `/driver` | one attribute per scalar (output counter, snapshots and rows written, …) |
-//! | `/observers/<i>` | the bytes observer `i` saved (absent: it saved nothing) |
+//! | `/format`, `/layout`, `/version`, `/scene`, `/run_id` | UTF-8 bytes (u8 datasets): `stresslet-checkpoint`, the layout number ([`CHECKPOINT_LAYOUT`]), the engine version, the scene TOML, the run's identity (as stamped into its `run.h5`) |
+//! | `/stepper/kind`, `/stepper/state` | which stepper wrote it; its state |
+//! | `/driver` | the driver's state (output counter, snapshots and rows written, how the run ended, its warnings, …) |
+//! | `/observers/<i>` | the state observer `i` saved (absent: it saved nothing) |
+//!
+//! Every state is one encoding: bincode of a serde struct (`stresslet_model::encode_state`).
+//! Layout 1 (named f64 scalars and arrays, counts as floats) is refused with a message: its
+//! stepper layout is not this engine's.
 //!
 //! Strings are byte datasets, not HDF5 string attributes: variable-length strings live in the
 //! file's global heap, and libhdf5 can loop forever parsing a corrupted one (found by the
@@ -16,12 +19,15 @@
 
 use crate::h5::{check_numeric, file_len, h5err};
 use crate::IoError;
-use hdf5::types::{FloatSize, IntSize, TypeDescriptor};
+use hdf5::types::{IntSize, TypeDescriptor};
 use ndarray::ArrayView1;
 use std::path::{Path, PathBuf};
 
 /// The `format` attribute of a checkpoint file.
 pub const CHECKPOINT_FORMAT: &str = "stresslet-checkpoint";
+
+/// The layout this engine writes and reads: 2, every state one serde encoding.
+pub const CHECKPOINT_LAYOUT: &str = "2";
 
 /// Everything a run needs to continue.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -30,41 +36,16 @@ pub struct Checkpoint {
     pub scene: String,
     /// Engine version that wrote it.
     pub version: String,
-    /// Free-form JSON the driver keeps (warnings so far).
-    pub notes: String,
+    /// The identity of the run (also stamped into its `run.h5` as `/run_id`).
+    pub run_id: String,
     /// Stepper kind.
     pub stepper_kind: String,
-    /// Stepper scalars.
-    pub stepper_scalars: Vec<(String, f64)>,
-    /// Stepper arrays.
-    pub stepper_arrays: Vec<(String, Vec<f64>)>,
-    /// Driver scalars.
-    pub driver: Vec<(String, f64)>,
-    /// Observer memories, by observer index.
+    /// The stepper's state.
+    pub stepper: Vec<u8>,
+    /// The driver's state.
+    pub driver: Vec<u8>,
+    /// Observer states, by observer index.
     pub observers: Vec<Option<Vec<u8>>>,
-    /// The identity of the run (also stamped into its `run.h5` as `/run_id`); empty in
-    /// checkpoints older than the stamp.
-    pub run_id: String,
-    /// How the run ended, as JSON (`{"status": …, "reason": …}`), or empty while it can go on:
-    /// a resume continues only a run that has not ended (or extends a completed one).
-    pub end: String,
-}
-
-impl Checkpoint {
-    /// Driver scalar `name`.
-    ///
-    /// # Errors
-    /// [`IoError::Format`] naming the file if missing.
-    pub fn driver_value(&self, path: &Path, name: &str) -> Result<f64, IoError> {
-        self.driver
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| *v)
-            .ok_or_else(|| IoError::Format {
-                path: path.display().to_string(),
-                message: format!("checkpoint has no driver value `{name}`"),
-            })
-    }
 }
 
 fn os(path: &Path) -> impl Fn(std::io::Error) -> IoError + '_ {
@@ -96,31 +77,12 @@ pub(crate) fn read_text(g: &hdf5::Group, name: &str, len: u64) -> Option<String>
     String::from_utf8(read_bytes(g, name, len)?).ok()
 }
 
-fn is_f64(dtype: hdf5::Result<hdf5::Datatype>) -> bool {
-    dtype
-        .and_then(|d| d.to_descriptor())
-        .is_ok_and(|d| d == TypeDescriptor::Float(FloatSize::U8))
-}
-
-fn write_scalars(g: &hdf5::Group, values: &[(String, f64)]) -> hdf5::Result<()> {
-    for (name, v) in values {
-        g.new_attr::<f64>()
-            .shape(())
-            .create(name.as_str())?
-            .write_scalar(v)?;
+fn write_raw(g: &hdf5::Group, name: &str, bytes: &[u8]) -> hdf5::Result<()> {
+    let ds = g.new_dataset::<u8>().shape(bytes.len()).create(name)?;
+    if !bytes.is_empty() {
+        ds.write(&ArrayView1::from(bytes))?;
     }
     Ok(())
-}
-
-fn read_scalars(g: &hdf5::Group) -> hdf5::Result<Vec<(String, f64)>> {
-    let mut out = vec![];
-    for name in g.attr_names()? {
-        let a = g.attr(&name)?;
-        if is_f64(a.dtype()) && a.ndim() == 0 {
-            out.push((name, a.read_scalar::<f64>()?));
-        }
-    }
-    Ok(out)
 }
 
 /// Writes `ck` to `path` atomically: into `path.tmp`, synced, then renamed over `path`.
@@ -150,24 +112,14 @@ fn write_checkpoint_to(tmp: &Path, ck: &Checkpoint) -> Result<(), IoError> {
         let e = h5err(tmp);
         let file = hdf5::File::create(tmp).map_err(&e)?;
         write_bytes(&file, "format", CHECKPOINT_FORMAT).map_err(&e)?;
+        write_bytes(&file, "layout", CHECKPOINT_LAYOUT).map_err(&e)?;
         write_bytes(&file, "version", &ck.version).map_err(&e)?;
         write_bytes(&file, "scene", &ck.scene).map_err(&e)?;
-        write_bytes(&file, "notes", &ck.notes).map_err(&e)?;
         write_bytes(&file, "run_id", &ck.run_id).map_err(&e)?;
-        write_bytes(&file, "end", &ck.end).map_err(&e)?;
         let st = file.create_group("stepper").map_err(&e)?;
         write_bytes(&st, "kind", &ck.stepper_kind).map_err(&e)?;
-        write_scalars(&st, &ck.stepper_scalars).map_err(&e)?;
-        for (name, a) in &ck.stepper_arrays {
-            st.new_dataset::<f64>()
-                .shape(a.len())
-                .create(name.as_str())
-                .map_err(&e)?
-                .write(&ArrayView1::from(a.as_slice()))
-                .map_err(&e)?;
-        }
-        let dr = file.create_group("driver").map_err(&e)?;
-        write_scalars(&dr, &ck.driver).map_err(&e)?;
+        write_raw(&st, "state", &ck.stepper).map_err(&e)?;
+        write_raw(&file, "driver", &ck.driver).map_err(&e)?;
         let ob = file.create_group("observers").map_err(&e)?;
         ob.new_attr::<u64>()
             .shape(())
@@ -177,14 +129,7 @@ fn write_checkpoint_to(tmp: &Path, ck: &Checkpoint) -> Result<(), IoError> {
             .map_err(&e)?;
         for (i, bytes) in ck.observers.iter().enumerate() {
             if let Some(b) = bytes {
-                let ds = ob
-                    .new_dataset::<u8>()
-                    .shape(b.len())
-                    .create(i.to_string().as_str())
-                    .map_err(&e)?;
-                if !b.is_empty() {
-                    ds.write(&ArrayView1::from(b.as_slice())).map_err(&e)?;
-                }
+                write_raw(&ob, i.to_string().as_str(), b).map_err(&e)?;
             }
         }
         file.flush().map_err(&e)?;
@@ -213,6 +158,15 @@ pub fn read_checkpoint(path: &Path) -> Result<Checkpoint, IoError> {
             "not a stresslet checkpoint (no /format dataset reading `{CHECKPOINT_FORMAT}`)"
         )));
     }
+    match read_text(&file, "layout", len) {
+        Some(l) if l == CHECKPOINT_LAYOUT => {}
+        found => {
+            return Err(fmt(format!(
+                "checkpoint layout {}, this engine reads layout {CHECKPOINT_LAYOUT} (written by an older stresslet: rerun from the scene, or resume with the version that wrote it)",
+                found.as_deref().unwrap_or("1")
+            )))
+        }
+    }
     let attr =
         |name: &str| read_text(&file, name, len).ok_or_else(|| fmt(format!("no /{name} text")));
     let group = |name: &str| {
@@ -222,19 +176,9 @@ pub fn read_checkpoint(path: &Path) -> Result<Checkpoint, IoError> {
     let st = group("stepper")?;
     let stepper_kind =
         read_text(&st, "kind", len).ok_or_else(|| fmt("no /stepper/kind text".into()))?;
-    let mut stepper_arrays = vec![];
-    for name in st.member_names().map_err(&e)? {
-        if name == "kind" {
-            continue;
-        }
-        let ds = st
-            .dataset(&name)
-            .map_err(|_| fmt(format!("/stepper/{name} is not a dataset")))?;
-        if !is_f64(ds.dtype()) || ds.ndim() != 1 || check_numeric(&ds, len).is_err() {
-            return Err(fmt(format!("/stepper/{name} is not a 1D f64 array")));
-        }
-        stepper_arrays.push((name, ds.read_raw::<f64>().map_err(&e)?));
-    }
+    let stepper =
+        read_bytes(&st, "state", len).ok_or_else(|| fmt("no /stepper/state bytes".into()))?;
+    let driver = read_bytes(&file, "driver", len).ok_or_else(|| fmt("no /driver bytes".into()))?;
     let ob = group("observers")?;
     let count = ob
         .attr("count")
@@ -266,13 +210,10 @@ pub fn read_checkpoint(path: &Path) -> Result<Checkpoint, IoError> {
     Ok(Checkpoint {
         scene: attr("scene")?,
         version: attr("version")?,
-        notes: attr("notes")?,
+        run_id: attr("run_id")?,
         stepper_kind,
-        stepper_scalars: read_scalars(&st).map_err(&e)?,
-        stepper_arrays,
-        driver: read_scalars(&group("driver")?).map_err(&e)?,
+        stepper,
+        driver,
         observers,
-        run_id: read_text(&file, "run_id", len).unwrap_or_default(),
-        end: read_text(&file, "end", len).unwrap_or_default(),
     })
 }

@@ -36,7 +36,9 @@ pub use model::{Mat3, Model, RateViolation};
 pub use observer::{Control, Observer, StepView};
 pub use single::{ActiveStress, Fluid, FluidParams, Single, SingleParams};
 pub use status::Status;
-pub use stepper::{StateError, StepError, StepReport, StepStats, Stepper, StepperState};
+pub use stepper::{
+    decode_state, encode_state, StateError, StepError, StepReport, StepStats, Stepper, StepperState,
+};
 pub use wetting::{Wetting, WettingParams};
 
 /// Errors raised while building a model from parameters.

@@ -90,16 +90,40 @@ pub trait Stepper: Send {
     fn load_state(&mut self, state: &StepperState) -> Result<(), StateError>;
 }
 
-/// The complete state of a stepper, enough to continue bit-for-bit: named scalars and named
-/// arrays (complex coefficients stored interleaved `re, im`). Written into `checkpoint.h5`.
+/// The one encoding of everything a checkpoint keeps (stepper, driver, observers): bincode
+/// (fixed-width little-endian integers) of a serde struct.
+pub fn encode_state<T: serde::Serialize>(value: &T) -> Vec<u8> {
+    use bincode::Options;
+    bincode::DefaultOptions::new()
+        .with_fixint_encoding()
+        .allow_trailing_bytes()
+        .serialize(value)
+        .unwrap_or_default()
+}
+
+/// Decodes [`encode_state`] bytes; nothing larger than the bytes themselves is allocated for a
+/// corrupt length.
+///
+/// # Errors
+/// The decoder's message when the bytes are not a `T`.
+pub fn decode_state<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, String> {
+    use bincode::Options;
+    bincode::DefaultOptions::new()
+        .with_fixint_encoding()
+        .allow_trailing_bytes()
+        .with_limit(bytes.len() as u64 + 64)
+        .deserialize(bytes)
+        .map_err(|e| e.to_string())
+}
+
+/// The complete state of a stepper, enough to continue bit-for-bit: which stepper wrote it,
+/// and its serde state in the checkpoint encoding ([`encode_state`]).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StepperState {
     /// What wrote it (e.g. `imex`), checked on restore.
     pub kind: String,
-    /// Named scalars (time, step size, controller memory, counters).
-    pub scalars: Vec<(String, f64)>,
-    /// Named arrays (the state, scheme history).
-    pub arrays: Vec<(String, Vec<f64>)>,
+    /// The stepper's state, [`encode_state`]d.
+    pub data: Vec<u8>,
 }
 
 /// Why a saved state cannot be restored into a stepper.
@@ -108,35 +132,25 @@ pub struct StepperState {
 pub struct StateError(pub String);
 
 impl StepperState {
-    /// The scalar `name`.
-    ///
-    /// # Errors
-    /// [`StateError`] if it is missing.
-    pub fn scalar(&self, name: &str) -> Result<f64, StateError> {
-        self.scalars
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| *v)
-            .ok_or_else(|| StateError(format!("the stepper state has no scalar `{name}`")))
+    /// The state of a `kind` stepper.
+    pub fn encode<T: serde::Serialize>(kind: &str, value: &T) -> StepperState {
+        StepperState {
+            kind: kind.to_string(),
+            data: encode_state(value),
+        }
     }
 
-    /// The array `name`, which must have `len` values.
+    /// The state, if a `kind` stepper wrote it.
     ///
     /// # Errors
-    /// [`StateError`] if it is missing or has another length.
-    pub fn array(&self, name: &str, len: usize) -> Result<&[f64], StateError> {
-        let a = self
-            .arrays
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.as_slice())
-            .ok_or_else(|| StateError(format!("the stepper state has no array `{name}`")))?;
-        if a.len() != len {
+    /// [`StateError`] if another stepper wrote it or the bytes are not its state.
+    pub fn decode<T: serde::de::DeserializeOwned>(&self, kind: &str) -> Result<T, StateError> {
+        if self.kind != kind {
             return Err(StateError(format!(
-                "array `{name}` has {} values, this stepper needs {len} (another grid or model?)",
-                a.len()
+                "the state was written by a `{}` stepper, this one is `{kind}`",
+                self.kind
             )));
         }
-        Ok(a)
+        decode_state(&self.data).map_err(|e| StateError(format!("the `{kind}` stepper state: {e}")))
     }
 }

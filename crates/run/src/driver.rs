@@ -83,6 +83,25 @@ pub struct End {
     pub diverged_at: Option<serde_json::Value>,
 }
 
+/// What a checkpoint keeps of the driver, in the checkpoint encoding.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct DriverState {
+    k_out: u64,
+    extra_out: Option<f64>,
+    t_end: f64,
+    every: f64,
+    snapshots: u64,
+    diagnostic_rows: u64,
+    warned_rate: bool,
+    wall_seconds: f64,
+    /// output owed after a failed write: `Some(regular)` (see [`Driver::advance`])
+    pending_output: Option<bool>,
+    /// the warnings so far, as JSON
+    warnings: String,
+    /// how the run ended: status, reason, where it failed (JSON)
+    end: Option<(Status, Option<String>, Option<String>)>,
+}
+
 /// What [`Driver::advance`] stopped at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Pause {
@@ -445,36 +464,33 @@ impl<'a> Driver<'a> {
     /// The complete state, after [`Driver::flush`] (the sink's counts are part of it).
     pub fn checkpoint(&self, counts: (usize, usize)) -> Checkpoint {
         let s: StepperState = self.stepper.save_state();
+        let state = DriverState {
+            k_out: self.k_out,
+            extra_out: self.extra_out,
+            t_end: self.t_end,
+            every: self.every,
+            snapshots: counts.0 as u64,
+            diagnostic_rows: counts.1 as u64,
+            warned_rate: self.diag.warned(),
+            wall_seconds: self.wall_seconds(),
+            pending_output: self.pending,
+            warnings: serde_json::Value::Array(self.warnings.clone()).to_string(),
+            end: self.end.as_ref().map(|e| {
+                (
+                    e.status,
+                    e.reason.clone(),
+                    e.diverged_at.as_ref().map(ToString::to_string),
+                )
+            }),
+        };
         Checkpoint {
             scene: self.scene.toml.clone(),
             version: VERSION.into(),
-            notes: serde_json::Value::Array(self.warnings.clone()).to_string(),
-            stepper_kind: s.kind,
-            stepper_scalars: s.scalars,
-            stepper_arrays: s.arrays,
-            driver: vec![
-                ("k_out".into(), self.k_out as f64),
-                ("extra_out".into(), self.extra_out.unwrap_or(f64::NAN)),
-                ("t_end".into(), self.t_end),
-                ("every".into(), self.every),
-                ("snapshots".into(), counts.0 as f64),
-                ("diagnostic_rows".into(), counts.1 as f64),
-                (
-                    "warned_rate".into(),
-                    f64::from(u8::from(self.diag.warned())),
-                ),
-                ("wall_seconds".into(), self.wall_seconds()),
-                (
-                    "pending_output".into(),
-                    self.pending.map_or(-1.0, |r| f64::from(u8::from(r))),
-                ),
-            ],
-            observers: self.observers.iter().map(|o| o.save()).collect(),
             run_id: self.run_id.clone(),
-            end: self.end.as_ref().map_or_else(String::new, |e| {
-                serde_json::json!({"status": e.status, "reason": e.reason, "diverged_at": e.diverged_at})
-                    .to_string()
-            }),
+            stepper_kind: s.kind,
+            stepper: s.data,
+            driver: stresslet_model::encode_state(&state),
+            observers: self.observers.iter().map(|o| o.save()).collect(),
         }
     }
 
@@ -485,20 +501,11 @@ impl<'a> Driver<'a> {
     /// [`RunError::Resume`] if the checkpoint does not fit.
     pub fn resume(&mut self, ck: &Checkpoint) -> Result<(usize, usize), RunError> {
         let bad = |m: String| RunError::Resume(m);
-        let value = |name: &str| {
-            ck.driver
-                .iter()
-                .find(|(n, _)| n == name)
-                .map(|(_, v)| *v)
-                .ok_or_else(|| bad(format!("checkpoint has no driver value `{name}`")))
-        };
-        let count = |name: &str| -> Result<usize, RunError> {
-            let v = value(name)?;
-            if v >= 0.0 && v.fract() == 0.0 && v < 2f64.powi(53) {
-                Ok(v as usize)
-            } else {
-                Err(bad(format!("driver value `{name}` = {v} is not a count")))
-            }
+        let d: DriverState = stresslet_model::decode_state(&ck.driver)
+            .map_err(|e| bad(format!("checkpoint driver state: {e}")))?;
+        let count = |v: u64, name: &str| {
+            usize::try_from(v)
+                .map_err(|_| bad(format!("driver value `{name}` = {v} is not a count")))
         };
         if ck.observers.len() != self.observers.len() {
             return Err(bad(format!(
@@ -509,8 +516,7 @@ impl<'a> Driver<'a> {
         }
         let state = StepperState {
             kind: ck.stepper_kind.clone(),
-            scalars: ck.stepper_scalars.clone(),
-            arrays: ck.stepper_arrays.clone(),
+            data: ck.stepper.clone(),
         };
         self.stepper
             .load_state(&state)
@@ -520,45 +526,40 @@ impl<'a> Driver<'a> {
                 o.restore(b).map_err(bad)?;
             }
         }
-        let (t_end, every) = (value("t_end")?, value("every")?);
-        if !(t_end.is_finite() && every.is_finite() && every > 0.0) {
-            return Err(bad(format!("t_end = {t_end}, every = {every}")));
+        if !(d.t_end.is_finite() && d.every.is_finite() && d.every > 0.0) {
+            return Err(bad(format!("t_end = {}, every = {}", d.t_end, d.every)));
         }
-        self.t_end = t_end;
-        self.every = every;
-        self.k_out = count("k_out")? as u64;
-        let extra = value("extra_out")?;
-        self.extra_out = extra.is_finite().then_some(extra);
-        self.diag.set_warned(value("warned_rate")? != 0.0);
-        self.wall_before = value("wall_seconds")?.max(0.0);
+        self.t_end = d.t_end;
+        self.every = d.every;
+        self.k_out = d.k_out;
+        self.extra_out = d.extra_out.filter(|e| e.is_finite());
+        self.diag.set_warned(d.warned_rate);
+        self.wall_before = d.wall_seconds.max(0.0);
         self.clock = Instant::now();
-        self.warnings = serde_json::from_str::<Vec<serde_json::Value>>(&ck.notes)
-            .map_err(|e| bad(format!("checkpoint notes: {e}")))?;
+        self.warnings = serde_json::from_str::<Vec<serde_json::Value>>(&d.warnings)
+            .map_err(|e| bad(format!("checkpoint warnings: {e}")))?;
         self.stepper.fields_into(&mut self.fields);
         self.started = true;
-        self.end = if ck.end.is_empty() {
-            None
-        } else {
-            let v: serde_json::Value =
-                serde_json::from_str(&ck.end).map_err(|e| bad(format!("checkpoint end: {e}")))?;
-            let status: Status = v["status"]
-                .as_str()
-                .ok_or_else(|| bad(format!("checkpoint end without a status: {v}")))?
-                .parse()
-                .map_err(bad)?;
-            Some(End {
+        self.end = match d.end {
+            None => None,
+            Some((status, reason, at)) => Some(End {
                 status,
-                reason: v["reason"].as_str().map(str::to_string),
-                diverged_at: Some(v["diverged_at"].clone()).filter(|d| !d.is_null()),
-            })
+                reason,
+                diverged_at: match at {
+                    None => None,
+                    Some(a) => Some(
+                        serde_json::from_str(&a)
+                            .map_err(|e| bad(format!("checkpoint end: {e}")))?,
+                    ),
+                },
+            }),
         };
         self.run_id = ck.run_id.clone();
-        // checkpoints older than this value owe nothing
-        self.pending = match value("pending_output").unwrap_or(-1.0) {
-            p if p < 0.0 => None,
-            p => Some(p > 0.0),
-        };
-        Ok((count("snapshots")?, count("diagnostic_rows")?))
+        self.pending = d.pending_output;
+        Ok((
+            count(d.snapshots, "snapshots")?,
+            count(d.diagnostic_rows, "diagnostic_rows")?,
+        ))
     }
 
     /// Wall-clock seconds spent in this run, over all its sessions.

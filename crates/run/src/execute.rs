@@ -229,14 +229,9 @@ pub fn write_checkpoint(
 
 /// Bytes kept free while a run writes: its final state, a checkpoint and the summary.
 fn reserve_bytes(stepper: &dyn Stepper) -> u64 {
-    let state: usize = stepper
-        .save_state()
-        .arrays
-        .iter()
-        .map(|(_, a)| a.len())
-        .sum();
+    let state = stepper.save_state().data.len();
     let values = stepper.x().len() * stepper.model().n_fields();
-    (1 << 20) + 8 * (2 * state + 2 * values) as u64
+    (1 << 20) + (2 * state + 16 * values) as u64
 }
 
 /// The CLI run loop around a driver: progress, periodic checkpoints, the interrupt, the final

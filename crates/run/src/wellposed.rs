@@ -20,31 +20,13 @@ impl LocalWellPosedness {
 
 impl Observer for LocalWellPosedness {
     fn save(&self) -> Option<Vec<u8>> {
-        // `first`: none, or (t, x, Re λ) of the first ill-posed step, as 3 × 8 bytes
-        Some(
-            self.first
-                .map(|(a, b, c)| [a, b, c].iter().flat_map(|v| v.to_le_bytes()).collect())
-                .unwrap_or_default(),
-        )
+        // `first`: none, or (t, x, Re λ) of the first ill-posed step
+        Some(stresslet_model::encode_state(&self.first))
     }
 
     fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
-        self.first = match bytes.len() {
-            0 => None,
-            24 => {
-                let v = |i: usize| {
-                    let mut b = [0u8; 8];
-                    b.copy_from_slice(&bytes[8 * i..8 * i + 8]);
-                    f64::from_le_bytes(b)
-                };
-                Some((v(0), v(1), v(2)))
-            }
-            n => {
-                return Err(format!(
-                    "well-posedness monitor state: {n} bytes, want 0 or 24"
-                ))
-            }
-        };
+        self.first = stresslet_model::decode_state(bytes)
+            .map_err(|e| format!("well-posedness monitor state: {e}"))?;
         Ok(())
     }
 
