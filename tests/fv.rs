@@ -326,9 +326,9 @@ fn s3_at_eta_zero_with_the_papers_upwind_scheme_breaks_down_sooner_on_finer_grid
     assert_eq!(c.status, Status::Completed);
     assert_eq!(d.status, Status::Completed);
     assert!(
-        (c.phi_max - d.phi_max).abs() < 0.02 * d.phi_max,
+        (c.last_state["phi_max"] - d.last_state["phi_max"]).abs() < 0.02 * d.last_state["phi_max"],
         "{} vs {}",
-        c.phi_max,
-        d.phi_max
+        c.last_state["phi_max"],
+        d.last_state["phi_max"]
     );
 }

@@ -392,5 +392,6 @@ fn exponential_unbinding_keeps_rates_positive_and_removes_the_t_4_singularity() 
         .warnings
         .iter()
         .any(|w| w["kind"] == "negative_unbinding_rate"));
-    assert!(exp.phi_max < 5.0, "phi_max = {}", exp.phi_max);
+    let phi_max = exp.last_state["phi_max"];
+    assert!(phi_max < 5.0, "phi_max = {phi_max}");
 }

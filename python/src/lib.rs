@@ -513,10 +513,11 @@ fn sweep_info(text: &str) -> PyResult<(usize, Vec<String>, String, Vec<String>)>
     ))
 }
 
-/// Computes the sweep points `ids` (in parallel, without the GIL); each result is one CSV
-/// row of the CLI's `points.csv`, split into fields.
+/// Computes the sweep points `ids` (in parallel, without the GIL); each result is the row of
+/// the CLI's `points.csv` as a dict of typed values by column (ints, floats, None for a
+/// missing number, str for class and status).
 #[pyfunction]
-fn sweep_points(py: Python<'_>, text: &str, ids: Vec<usize>) -> PyResult<Vec<Vec<String>>> {
+fn sweep_points(py: Python<'_>, text: &str, ids: Vec<usize>) -> PyResult<Vec<PyObject>> {
     let spec = stresslet_sweep::SweepSpec::parse(text).map_err(value_error)?;
     if let Some(bad) = ids.iter().find(|i| **i >= spec.len()) {
         return Err(value_error(format!(
@@ -529,24 +530,25 @@ fn sweep_points(py: Python<'_>, text: &str, ids: Vec<usize>) -> PyResult<Vec<Vec
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     while next < ids.len() {
         let block: Vec<usize> = ids[next..(next + threads).min(ids.len())].to_vec();
-        let rows: Vec<Vec<String>> = py.allow_threads(|| {
+        let rows: Vec<Option<serde_json::Value>> = py.allow_threads(|| {
             std::thread::scope(|s| {
                 let handles: Vec<_> = block
                     .iter()
                     .map(|id| {
                         let spec = &spec;
                         s.spawn(move || {
-                            stresslet_sweep::csv_fields(&stresslet_sweep::run_point(spec, *id))
+                            let r = stresslet_sweep::run_point(spec, *id);
+                            serde_json::Value::Object(stresslet_sweep::row_values(spec, &r))
                         })
                     })
                     .collect();
-                handles
-                    .into_iter()
-                    .map(|h| h.join().unwrap_or_default())
-                    .collect()
+                handles.into_iter().map(|h| h.join().ok()).collect()
             })
         });
-        out.extend(rows);
+        for r in rows {
+            let r = r.ok_or_else(|| PyRuntimeError::new_err("a sweep point panicked"))?;
+            out.push(to_py(py, &r)?);
+        }
         next += block.len();
         py.check_signals()?;
     }

@@ -16,7 +16,7 @@ _TEXT = ("class", "status")
 _INT = ("id", "repeat")
 
 
-def _point(text: str, point_id: int) -> List[str]:
+def _point(text: str, point_id: int) -> Dict[str, Any]:
     """One point (runs in a worker: a process pool, Dask, Ray...)."""
     return _native.sweep_points(text, [int(point_id)])[0]
 
@@ -75,12 +75,12 @@ def sweep(spec: Any, executor: Optional[Any] = None) -> SweepResult:
     out = SweepResult()
     out.axes = list(axes)
     out.kind = kind
-    for j, col in enumerate(columns):
-        values = [r[j] for r in rows]
+    for col in columns:
+        values = [r[col] for r in rows]
         if col in _TEXT:
             out[col] = np.array(values, dtype=str)
         elif col in _INT:
-            out[col] = np.array([int(v) for v in values], dtype=np.int64)
+            out[col] = np.array(values, dtype=np.int64)
         else:
-            out[col] = np.array([float(v) for v in values], dtype=float)
+            out[col] = np.array([np.nan if v is None else v for v in values], dtype=float)
     return out

@@ -1,11 +1,13 @@
 //! `summary.json`.
 
 use crate::IoError;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::path::Path;
 
-/// The run summary written next to `run.h5`.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+/// The run summary written next to `run.h5`. Its keys follow the model: the last state's
+/// extremes and integrals are named by the model's fields (`phi_max`, `eps_min`, `mass_rho`
+/// for the mixture; `rho_max`, `mass_rho` for one species in a fluid).
+#[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Summary {
     /// How the run stands (`completed`, `blowup`, `diverged`, `ill_posed`, `interrupted`,
     /// `failed` when a write failed, e.g. a full disk; `reason` says which).
@@ -23,18 +25,11 @@ pub struct Summary {
     pub rhs_evals: usize,
     /// Wall-clock seconds of the time loop.
     pub wall_seconds: f64,
-    /// max φ of the last good state.
-    pub phi_max: f64,
-    /// min ε of the last good state.
-    pub eps_min: f64,
-    /// ∫ρ of the last good state.
-    pub mass_rho: f64,
-    /// ∫φ of the last good state.
-    pub mass_phi: f64,
     /// Snapshots written.
     pub snapshots: usize,
     /// `<field>_max`, `<field>_min` and `mass_<field>` of the last good state, for every field
-    /// of the model (the four keys above are the mixture's, null where a model lacks them).
+    /// of the model, at the top level of the JSON.
+    #[serde(flatten)]
     pub last_state: std::collections::BTreeMap<String, f64>,
     /// Where and when the state first went bad, for `diverged` runs.
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -119,25 +119,6 @@ impl Diagnostics {
             "value": v.value,
         }))
     }
-
-    /// (φ_max, ε_min, ∫ρ, ∫φ) of a state of the mixture; NaN where the model lacks the field.
-    pub fn last_state(
-        &self,
-        fields: &[Vec<f64>],
-        model: &dyn Model,
-        integrals: &[f64],
-    ) -> (f64, f64, f64, f64) {
-        let names = model.field_names();
-        let idx = |n: &str| names.iter().position(|&m| m == n);
-        let phi_max = idx("phi").map_or(f64::NAN, |i| min_max(&fields[i]).1);
-        let eps_min = idx("eps").map_or(f64::NAN, |i| min_max(&fields[i]).0);
-        let mass = |n: &str| {
-            idx(n)
-                .and_then(|i| integrals.get(i).copied())
-                .unwrap_or(f64::NAN)
-        };
-        (phi_max, eps_min, mass("rho"), mass("phi"))
-    }
 }
 
 fn min_max(v: &[f64]) -> (f64, f64) {

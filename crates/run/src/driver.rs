@@ -573,7 +573,6 @@ impl<'a> Driver<'a> {
         let fields = &self.fields;
         let stats = st.stats();
         let integrals = st.integrals();
-        let last = self.diag.last_state(fields, st.model(), &integrals);
         let (status, reason, diverged_at) = match (status, &self.end) {
             (Some(s), _) => (s, Some(format!("{s} at t = {}", st.t())), None),
             (None, Some(e)) => (e.status, e.reason.clone(), e.diverged_at.clone()),
@@ -587,10 +586,6 @@ impl<'a> Driver<'a> {
             rejected_steps: stats.rejected,
             rhs_evals: stats.rhs_evals,
             wall_seconds: self.wall_seconds(),
-            phi_max: last.0,
-            eps_min: last.1,
-            mass_rho: last.2,
-            mass_phi: last.3,
             snapshots: counts.0,
             last_state: self
                 .names

@@ -92,16 +92,77 @@ pub fn csv_fields(r: &PointResult) -> Vec<String> {
     f.push(r.repeat.to_string());
     f.push(r.class.to_string());
     f.extend(r.numbers.iter().map(|(_, v)| format!("{v}")));
-    f.push(r.status.replace('"', "'").replace('\n', " "));
+    // one line per point, for line-oriented tools
+    f.push(r.status.replace('\n', " "));
     f.push(format!("{}", r.wall_seconds));
     f
 }
 
-fn csv_line(r: &PointResult) -> String {
-    let mut f = csv_fields(r);
-    let status = f.len() - 2;
-    f[status] = format!("\"{}\"", f[status]);
-    f.join(",")
+/// The row of a point as typed JSON values by column name (Python's sweep rows): integers for
+/// `id` and `repeat`, strings for `class` and `status`, numbers for the rest.
+pub fn row_values(spec: &SweepSpec, r: &PointResult) -> serde_json::Map<String, serde_json::Value> {
+    use serde_json::json;
+    let mut m = serde_json::Map::new();
+    m.insert("id".into(), json!(r.id));
+    for (a, v) in spec.axes.iter().zip(&r.values) {
+        m.insert(a.key.clone(), json!(v));
+    }
+    m.insert("repeat".into(), json!(r.repeat));
+    m.insert("class".into(), json!(r.class));
+    for (k, v) in &r.numbers {
+        // JSON has no NaN: a missing number is null
+        m.insert(
+            k.clone(),
+            if v.is_finite() {
+                json!(v)
+            } else {
+                serde_json::Value::Null
+            },
+        );
+    }
+    m.insert("status".into(), json!(r.status));
+    m.insert("wall_seconds".into(), json!(r.wall_seconds));
+    m
+}
+
+/// `rows` as CSV lines (the csv crate's quoting: a field with a comma, quote or newline is
+/// quoted, its quotes doubled).
+fn csv_text<'a>(rows: impl IntoIterator<Item = &'a [String]>) -> Result<String, SweepError> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(vec![]);
+    for r in rows {
+        w.write_record(r)
+            .map_err(|e| SweepError::Run(format!("points.csv: {e}")))?;
+    }
+    let bytes = w
+        .into_inner()
+        .map_err(|e| SweepError::Run(format!("points.csv: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| SweepError::Run(format!("points.csv: {e}")))
+}
+
+/// The header line and the complete records of a `points.csv` text. Points are appended as
+/// whole lines, so a last line without its newline was torn by a crash and is dropped, as is
+/// a record with another number of fields than the header.
+fn csv_records(text: &str) -> (String, Vec<Vec<String>>) {
+    let text = match text.rfind('\n') {
+        Some(end) if text.lines().count() > 1 => &text[..=end],
+        _ => text,
+    };
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let mut records = r
+        .records()
+        .map_while(Result::ok)
+        .map(|rec| rec.iter().map(str::to_string).collect::<Vec<String>>());
+    let Some(header) = records.next() else {
+        return (String::new(), vec![]);
+    };
+    let n = header.len();
+    (header.join(","), records.filter(|f| f.len() == n).collect())
 }
 
 /// The overrides of point `id`: the sweep's `set`, its axis values, and for repeat r > 0 the
@@ -289,41 +350,12 @@ fn finished_ids(path: &Path, header: &str) -> Result<Vec<usize>, SweepError> {
         }
         None => return Ok(vec![]),
     }
-    let ncol = header.split(',').count();
-    Ok(lines
-        .filter(|l| split_csv(l).len() == ncol)
-        .filter_map(|l| l.split(',').next()?.parse().ok())
+    let _ = lines;
+    Ok(csv_records(&text)
+        .1
+        .iter()
+        .filter_map(|f| f[0].parse().ok())
         .collect())
-}
-
-fn split_csv(line: &str) -> Vec<String> {
-    let mut out = vec![];
-    let mut cur = String::new();
-    let mut quoted = false;
-    for ch in line.chars() {
-        match ch {
-            '"' => quoted = !quoted,
-            ',' if !quoted => out.push(std::mem::take(&mut cur)),
-            c => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
-
-/// A parsed row back to a CSV line (the status, second to last, quoted).
-fn row_line(f: &[String]) -> String {
-    f.iter()
-        .enumerate()
-        .map(|(i, v)| {
-            if i + 2 == f.len() {
-                format!("\"{v}\"")
-            } else {
-                v.clone()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(",")
 }
 
 /// A text file of a sweep directory, refused unless it is a regular file (a FIFO there would
@@ -531,10 +563,8 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
     };
     // one write of whole lines, then flush and fsync: a crash keeps every recorded point
     let record = |results: Vec<PointResult>| -> Result<(), SweepError> {
-        let text: String = results
-            .iter()
-            .map(|r| format!("{}\n", csv_line(r)))
-            .collect();
+        let fields: Vec<Vec<String>> = results.iter().map(csv_fields).collect();
+        let text = csv_text(fields.iter().map(Vec::as_slice))?;
         let mut g = sink
             .lock()
             .map_err(|_| SweepError::Run("a worker panicked".into()))?;
@@ -588,15 +618,9 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
 /// All rows of a `points.csv`, by id (the last line wins for a duplicated id).
 pub fn read_points(path: &Path) -> Result<(String, BTreeMap<usize, Vec<String>>), SweepError> {
     let text = read_text(path).map_err(|e| io(path, e))?;
-    let mut lines = text.lines();
-    let header = lines.next().unwrap_or_default().to_string();
-    let ncol = header.split(',').count();
+    let (header, records) = csv_records(&text);
     let mut rows = BTreeMap::new();
-    for l in lines {
-        let f = split_csv(l);
-        if f.len() != ncol {
-            continue;
-        }
+    for f in records {
         if let Ok(id) = f[0].parse::<usize>() {
             rows.insert(id, f);
         }
@@ -612,11 +636,7 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
     let csv = dir.join("points.csv");
     let (header, rows) = read_points(&csv)?;
     // rewrite sorted through a temporary file and a rename
-    let mut text = format!("{header}\n");
-    for f in rows.values() {
-        text.push_str(&row_line(f));
-        text.push('\n');
-    }
+    let text = format!("{header}\n{}", csv_text(rows.values().map(Vec::as_slice))?);
     let tmp = dir.join("points.csv.tmp");
     std::fs::write(&tmp, text).map_err(|e| io(&tmp, e))?;
     std::fs::rename(&tmp, &csv).map_err(|e| io(&csv, e))?;
@@ -765,11 +785,7 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, SweepError> {
     let _lock = lock(out)?;
     std::fs::write(out.join("sweep.toml"), &text).map_err(|e| io(out, e))?;
     std::fs::write(out.join(IDENTITY), format!("{identity}\n")).map_err(|e| io(out, e))?;
-    let mut csv = format!("{header}\n");
-    for f in all.values() {
-        csv.push_str(&row_line(f));
-        csv.push('\n');
-    }
+    let csv = format!("{header}\n{}", csv_text(all.values().map(Vec::as_slice))?);
     let tmp = out.join("points.csv.tmp");
     std::fs::write(&tmp, csv).map_err(|e| io(&tmp, e))?;
     std::fs::rename(&tmp, out.join("points.csv")).map_err(|e| io(out, e))?;
@@ -780,6 +796,23 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, SweepError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A status with commas and quotes (an error message) survives points.csv, and a line torn
+    /// by a crash is dropped, not misread.
+    #[test]
+    fn csv_rows_round_trip_and_torn_lines_are_dropped() {
+        let rows = vec![
+            vec!["0".to_string(), "1.5".into(), "error: \"x\", then y".into()],
+            vec!["1".to_string(), "2".into(), "completed".into()],
+        ];
+        let text = csv_text(rows.iter().map(Vec::as_slice)).expect("csv");
+        let full = format!("id,v,status\n{text}");
+        let (header, back) = csv_records(&full);
+        assert_eq!(header, "id,v,status");
+        assert_eq!(back, rows);
+        let torn = &full[..full.len() - 5];
+        assert_eq!(csv_records(torn).1, rows[..1].to_vec());
+    }
 
     fn spec(text: &str) -> SweepSpec {
         SweepSpec::parse(text).expect("sweep")

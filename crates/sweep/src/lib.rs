@@ -26,7 +26,8 @@ mod spec;
 
 pub use classify::{classify, Classified};
 pub use exec::{
-    csv_fields, finish, header, merge, read_points, run_point, run_sweep, PointResult, SweepOptions,
+    csv_fields, finish, header, merge, read_points, row_values, run_point, run_sweep, PointResult,
+    SweepOptions,
 };
 pub use spec::{Axis, Kind, SweepSpec, MAX_POINTS};
 
