@@ -26,7 +26,7 @@ fn stepper_for(scene: &str, set: &[&str]) -> (SpectralStepper, stresslet::scene:
         sc.domain.x_length(),
         stresslet::spectral::Scheme::Ark4,
         1e-3,
-        sc.tol,
+        sc.time.tol,
     );
     (SpectralStepper::new(model, cfg, &ic).expect("stepper"), sc)
 }

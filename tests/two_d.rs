@@ -198,7 +198,7 @@ fn a_y_independent_2d_run_equals_the_1d_solver_to_round_off() {
     let mut st2 = Spectral2dStepper::new(model2, c2, &ic2).expect("2d");
     let mut c1 = SpectralConfig::new(nx, l, Scheme::Ark4, 1e-3, Some(1e-7));
     c1.dealias = 1.0;
-    c1.dt_max = 0.1;
+    c1.time.dt_max = 0.1;
     let mut st1 = SpectralStepper::new(model1, c1, &ic1).expect("1d");
     run_to(&mut st2, 3.0);
     run_to(&mut st1, 3.0);

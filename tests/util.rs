@@ -118,12 +118,9 @@ pub fn spectral_for(sc: &stresslet::scene::Scene) -> SpectralStepper {
     let mut cfg = SpectralConfig::new(
         sc.domain.nx(),
         sc.domain.x_length(),
-        match sc.scheme_name() {
-            "sbdf2" => Scheme::Sbdf2,
-            _ => Scheme::Ark4,
-        },
-        sc.dt,
-        sc.tol,
+        sc.time.scheme,
+        sc.time.dt,
+        sc.time.tol,
     );
     cfg.walls = sc.domain.walls();
     SpectralStepper::new(model, cfg, &scene_initial(&sc)).expect("spectral stepper")

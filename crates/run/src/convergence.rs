@@ -10,7 +10,7 @@ use std::sync::Arc;
 use std::time::Instant;
 use stresslet_io::{plot, IoError};
 use stresslet_model::Stepper;
-use stresslet_scene::{FvLimiter, Initial, Method, Scene, SchemeName};
+use stresslet_scene::{FvLimiter, Initial, Method, Scene};
 use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
 
 /// One run of the ladder.
@@ -65,7 +65,7 @@ fn reference(scene: &Scene, n: usize, tol: f64, t_end: f64) -> Result<SpectralSt
     let mut cfg = SpectralConfig::new(n, sc.domain.x_length(), Scheme::Ark4, 1e-4, Some(tol));
     cfg.walls = sc.domain.walls();
     cfg.dealias = 2.0;
-    cfg.dt_max = 1.0;
+    cfg.time.dt_max = 1.0;
     let mut st = SpectralStepper::new(model, cfg, &ic).map_err(|e| RunError::Initial {
         key: "initial".into(),
         message: e.to_string(),
@@ -154,20 +154,20 @@ pub fn convergence(
     let mut ref_fields = vec![];
     reference_run.fields_into(&mut ref_fields);
     let uncertainty = rel_error(&ref_fields, &check, reference_run.x());
-    let mut ladder: Vec<(String, usize, SchemeName, Option<f64>, f64)> = vec![];
+    let mut ladder: Vec<(String, usize, Scheme, Option<f64>, f64)> = vec![];
     if methods.contains(&"spectral") {
         for n in [n0 / 16, n0 / 8, n0 / 4, n0 / 2, n0] {
             for tol in [1e-3, 1e-5, 1e-7, 1e-9] {
-                ladder.push(("spectral".into(), n, SchemeName::Ark4, Some(tol), 1e-3));
+                ladder.push(("spectral".into(), n, Scheme::Ark4, Some(tol), 1e-3));
             }
         }
         for dt in [1e-2, 1e-3] {
-            ladder.push(("spectral".into(), n0, SchemeName::Sbdf2, None, dt));
+            ladder.push(("spectral".into(), n0, Scheme::Sbdf2, None, dt));
         }
     }
     if methods.contains(&"fv") {
         for n in [n0 / 4, n0 / 2, n0, 2 * n0, 4 * n0] {
-            ladder.push(("fv".into(), n, SchemeName::Ark4, Some(1e-6), 1e-3));
+            ladder.push(("fv".into(), n, Scheme::Ark4, Some(1e-6), 1e-3));
         }
     }
     let total = ladder.len();
@@ -176,12 +176,12 @@ pub fn convergence(
         progress(i, total);
         let mut sc = scene.clone();
         sc.domain = sc.domain.with_counts(&[n.max(8)]);
-        sc.scheme = scheme;
-        sc.tol = tol;
-        sc.dt = dt;
+        sc.time.scheme = scheme;
+        sc.time.tol = tol;
+        sc.time.dt = dt;
         sc.t_end = t_end;
         // no output cadence here: let the tolerance (or the CFL bound) choose the step
-        sc.dt_max = 1.0;
+        sc.time.dt_max = 1.0;
         sc.method = if method == "fv" {
             match scene.method {
                 Method::Fv { .. } => scene.method,
@@ -194,9 +194,9 @@ pub fn convergence(
             Method::Spectral
         };
         let time = match (scheme, tol) {
-            (SchemeName::Ark4, Some(t)) => format!("ark4 tol={t:e}"),
-            (SchemeName::Ark4, None) => format!("ark4 dt={dt:e}"),
-            (SchemeName::Sbdf2, _) => format!("sbdf2 dt={dt:e}"),
+            (Scheme::Ark4, Some(t)) => format!("ark4 tol={t:e}"),
+            (Scheme::Ark4, None) => format!("ark4 dt={dt:e}"),
+            (Scheme::Sbdf2, _) => format!("sbdf2 dt={dt:e}"),
         };
         let model = sc.build_model()?;
         let ic = initial(&sc, &*model)?;

@@ -3,10 +3,9 @@
 use crate::RunError;
 use std::sync::Arc;
 use stresslet_fv::{FvConfig, FvStepper, Limiter};
-use stresslet_imex::TimeConfig;
 use stresslet_model::{Boundary, Domain, Model, Stepper};
-use stresslet_scene::{FvLimiter, Method, Scene, SchemeName};
-use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
+use stresslet_scene::{FvLimiter, Method, Scene};
+use stresslet_spectral::{SpectralConfig, SpectralStepper};
 
 /// Builds the stepper for a scene from given initial fields.
 ///
@@ -17,10 +16,6 @@ pub fn build_stepper(
     model: Arc<dyn Model>,
     fields: &[Vec<f64>],
 ) -> Result<Box<dyn Stepper>, RunError> {
-    let scheme = match scene.scheme {
-        SchemeName::Ark4 => Scheme::Ark4,
-        SchemeName::Sbdf2 => Scheme::Sbdf2,
-    };
     let initial_error = |e: &dyn std::fmt::Display| RunError::Initial {
         key: "initial".into(),
         message: e.to_string(),
@@ -50,7 +45,7 @@ pub fn build_stepper(
             mu: td.mu,
             eta_s: td.eta_s,
             dealias: scene.dealias > 1.0,
-            time: time_config(scene, scheme),
+            time: scene.time,
             mask: scene.cell_mask(),
             kappa: scene.anchor_stiffness(),
         };
@@ -74,13 +69,8 @@ pub fn build_stepper(
                 n,
                 l,
                 dealias: scene.dealias,
-                scheme,
-                dt: scene.dt,
-                tol: scene.tol,
-                dt_min: scene.dt_min,
-                dt_max: scene.dt_max,
+                time: scene.time,
                 walls,
-                parallel: time_config(scene, scheme).parallel,
             };
             let st = SpectralStepper::new(model, cfg, fields).map_err(|e| initial_error(&e))?;
             Ok(Box::new(st))
@@ -97,26 +87,10 @@ pub fn build_stepper(
                     FvLimiter::Upwind => Limiter::Upwind,
                 },
                 cfl,
-                time: time_config(scene, scheme),
+                time: scene.time,
             };
             let st = FvStepper::new(model, cfg, fields).map_err(|e| initial_error(&e))?;
             Ok(Box::new(st))
         }
-    }
-}
-
-/// The time settings of a scene, as the IMEX schemes take them.
-fn time_config(scene: &Scene, scheme: Scheme) -> TimeConfig {
-    TimeConfig {
-        scheme,
-        dt: scene.dt,
-        tol: scene.tol,
-        dt_min: scene.dt_min,
-        dt_max: scene.dt_max,
-        parallel: if scene.parallel {
-            stresslet_imex::Parallelism::Threads
-        } else {
-            stresslet_imex::Parallelism::Serial
-        },
     }
 }

@@ -21,13 +21,13 @@ pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
     let (l, n, walls) = line;
     match scene.method {
         Method::Spectral => {
-            let mut cfg = SpectralConfig::new(n, l, Scheme::Ark4, scene.dt, scene.tol);
+            let mut cfg = SpectralConfig::new(n, l, Scheme::Ark4, scene.time.dt, scene.time.tol);
             cfg.walls = walls;
             cfg.dealias = scene.dealias;
             cfg.memory_estimate(n_fields)
         }
         Method::Fv { .. } => {
-            let mut cfg = FvConfig::new(n, l, Scheme::Ark4, scene.dt, scene.tol);
+            let mut cfg = FvConfig::new(n, l, Scheme::Ark4, scene.time.dt, scene.time.tol);
             cfg.walls = walls;
             // every field counted as a density: an upper estimate
             cfg.memory_estimate(n_fields, n_fields)

@@ -190,8 +190,8 @@ pub(crate) fn output_estimate(scene: &Scene, n_fields: usize, t0: f64) -> (f64, 
     let points = scene.domain.points() as f64;
     let snaps = ((scene.t_end - t0) / scene.every).max(0.0).floor() + 2.0;
     let per = n_fields as f64 * points * 8.0;
-    let steps = if scene.tol.is_none() {
-        (scene.t_end - t0).max(0.0) / scene.dt
+    let steps = if scene.time.tol.is_none() {
+        (scene.t_end - t0).max(0.0) / scene.time.dt
     } else {
         0.0
     };

@@ -24,6 +24,7 @@ use raw::{
 use std::path::Path;
 use std::sync::Arc;
 use stresslet_blowup::BlowupConfig;
+pub use stresslet_imex::{Parallelism, Scheme, TimeConfig};
 use stresslet_model::{
     ActiveStress, Fluid, FluidParams, Mixture, MixtureParams, Model, Single, SingleParams,
     Unbinding, Wetting, WettingParams,
@@ -96,15 +97,6 @@ pub enum FvLimiter {
     Upwind,
 }
 
-/// Time scheme as named in the scene.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SchemeName {
-    /// ARK4(3)6L[2]SA.
-    Ark4,
-    /// IMEX SBDF2.
-    Sbdf2,
-}
-
 /// The model a scene names, with its parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ModelSpec {
@@ -165,21 +157,13 @@ pub struct Scene {
     pub method: Method,
     /// `space.dealias`
     pub dealias: f64,
-    /// `space.parallel`: the stepper's per-coefficient loops on all threads (default for a
-    /// plane) or on one (default for a line, and inside sweeps, which run points in parallel).
-    pub parallel: bool,
+
     /// `time.t_end`
     pub t_end: f64,
-    /// `time.scheme`
-    pub scheme: SchemeName,
-    /// `time.dt` (fixed step, or first step when adaptive)
-    pub dt: f64,
-    /// `time.tol` (adaptive when set)
-    pub tol: Option<f64>,
-    /// `time.dt_min`
-    pub dt_min: f64,
-    /// `time.dt_max`
-    pub dt_max: f64,
+    /// `[time]` (scheme, first or fixed step, tolerance, step bounds) and `space.parallel`
+    /// (the stepper's per-coefficient loops on all threads: default on a plane; off on a line
+    /// and inside sweeps, which run points in parallel), as the IMEX schemes take them.
+    pub time: TimeConfig,
     /// `[initial]`
     pub initial: Initial,
     /// `output.every`
@@ -570,7 +554,7 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         "time.scheme",
         time.scheme.as_deref().unwrap_or("ark4"),
         " scheme",
-        &[("ark4", SchemeName::Ark4), ("sbdf2", SchemeName::Sbdf2)],
+        &[("ark4", Scheme::Ark4), ("sbdf2", Scheme::Sbdf2)],
     )?;
     let dt_given = finite("time.dt", time.dt)?;
     let tol_given = finite("time.tol", time.tol)?;
@@ -584,11 +568,11 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         ));
     }
     let (dt, tol) = match scheme {
-        SchemeName::Ark4 => match (dt_given, tol_given) {
+        Scheme::Ark4 => match (dt_given, tol_given) {
             (Some(dt), None) => (dt, None),
             (dt, tol) => (dt.unwrap_or(1e-3), Some(tol.unwrap_or(1e-6))),
         },
-        SchemeName::Sbdf2 => {
+        Scheme::Sbdf2 => {
             if let Some(tol) = tol_given {
                 notes.push(format!(
                     "time.tol = {tol} is ignored: sbdf2 is a fixed-step scheme (time.dt)"
@@ -688,13 +672,19 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         domain,
         method,
         dealias,
-        parallel,
         t_end,
-        scheme,
-        dt,
-        tol,
-        dt_min,
-        dt_max,
+        time: TimeConfig {
+            scheme,
+            dt,
+            tol,
+            dt_min,
+            dt_max,
+            parallel: if parallel {
+                Parallelism::Threads
+            } else {
+                Parallelism::Serial
+            },
+        },
         initial,
         every,
         checkpoint_every,
@@ -1049,10 +1039,7 @@ impl Scene {
 
     /// The time scheme as the engine names it (`"ark4"`, `"sbdf2"`).
     pub fn scheme_name(&self) -> &'static str {
-        match self.scheme {
-            SchemeName::Ark4 => "ark4",
-            SchemeName::Sbdf2 => "sbdf2",
-        }
+        self.time.scheme.as_str()
     }
 
     /// The model's name.

@@ -19,23 +19,12 @@ pub struct SpectralConfig {
     pub l: f64,
     /// Padding factor for products (1 = none, 1.5, 2 = cubic terms exact).
     pub dealias: f64,
-    /// Scheme.
-    pub scheme: Scheme,
-    /// Fixed step, or the first step of an adaptive run.
-    pub dt: f64,
-    /// Tolerance (mixed absolute/relative, per field RMS): `Some` makes `Ark4` adaptive.
-    pub tol: Option<f64>,
-    /// Adaptive runs stop with [`StepError::StepSizeTooSmall`] below this step.
-    pub dt_min: f64,
-    /// Largest step an adaptive run takes.
-    pub dt_max: f64,
+    /// Time settings.
+    pub time: TimeConfig,
     /// Closed walls at x = 0 and x = L (v = 0, no flux): solved as the mirror-even extension
     /// on a periodic box of length 2L with 2n points at the cell centres `(j + ½) L/n`
     /// (docs/model.md, M4). Otherwise periodic on `j L/n`.
     pub walls: bool,
-    /// The per-coefficient loops on rayon's threads or on one (default; a line's state is
-    /// small).
-    pub parallel: Parallelism,
 }
 
 impl SpectralConfig {
@@ -46,13 +35,16 @@ impl SpectralConfig {
             n,
             l,
             dealias: 2.0,
-            scheme,
-            dt,
-            tol,
-            dt_min: 1e-12,
-            dt_max: 1.0,
+            time: TimeConfig {
+                scheme,
+                dt,
+                tol,
+                dt_min: 1e-12,
+                dt_max: 1.0,
+                // a line's state is small: one thread
+                parallel: Parallelism::Serial,
+            },
             walls: false,
-            parallel: Parallelism::Serial,
         }
     }
 }
@@ -242,16 +234,8 @@ impl SpectralStepper {
             mirror_phase,
             full: vec![],
         };
-        let time = TimeConfig {
-            scheme: cfg.scheme,
-            dt: cfg.dt,
-            tol: cfg.tol,
-            dt_min: cfg.dt_min,
-            dt_max: cfg.dt_max,
-            parallel: cfg.parallel,
-        };
         Ok(SpectralStepper {
-            inner: ImexStepper::new(disc, time, y),
+            inner: ImexStepper::new(disc, cfg.time, y),
             cfg,
         })
     }

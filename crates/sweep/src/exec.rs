@@ -249,7 +249,7 @@ fn compute(
 ) -> Result<Computed, SweepError> {
     let mut scene = stresslet_scene::load(&spec.scene, &overrides(spec, id)?)?;
     // the sweep runs its points on the pool's threads, each point on one
-    scene.parallel = false;
+    scene.time.parallel = stresslet_scene::Parallelism::Serial;
     let model = scene.build_model()?;
     match spec.kind {
         Kind::Linear => {
