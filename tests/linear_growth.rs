@@ -19,16 +19,7 @@ fn measured_rate(
     let v = eig::eigenvector3(&model.linear_matrix(q), lam);
     let amp = 1e-6;
     let ss = model.steady_state();
-    let ic: Vec<Vec<f64>> = (0..3)
-        .map(|f| {
-            (0..n)
-                .map(|j| {
-                    let x = l * j as f64 / n as f64;
-                    ss[f] + amp * (v[f] * Complex64::from_polar(1.0, q * x)).re
-                })
-                .collect()
-        })
-        .collect();
+    let ic = eigenmode_ic(&ss[..3], &v, q, l, n, amp);
     let mut st = SpectralStepper::new(model, config(n, l, scheme, dt, None), &ic).expect("stepper");
     // track the phase of the dominant component over small intervals to unwrap it
     let f = (0..3)

@@ -52,16 +52,7 @@ fn growth_from(
     let lam = linear::lambda_max(&*model, q);
     let v = eigvec(&model.linear_matrix(q), nf, lam);
     let ss = model.steady_state();
-    let ic: Vec<Vec<f64>> = (0..nf)
-        .map(|f| {
-            (0..n)
-                .map(|j| {
-                    let x = l * j as f64 / n as f64;
-                    ss[f] + amp * (v[f] * Complex64::from_polar(1.0, q * x)).re
-                })
-                .collect()
-        })
-        .collect();
+    let ic = eigenmode_ic(&ss[..nf], &v, q, l, n, amp);
     let f = (0..nf)
         .max_by(|&a, &b| v[a].norm().total_cmp(&v[b].norm()))
         .unwrap_or(0);

@@ -89,6 +89,16 @@ fn run_to(st: &mut dyn Stepper, t: f64) {
     }
 }
 
+/// Both steppers run to `t`, and their fields.
+fn both_at(a: &mut dyn Stepper, b: &mut dyn Stepper, t: f64) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    run_to(a, t);
+    run_to(b, t);
+    let (mut fa, mut fb) = (vec![], vec![]);
+    a.fields_into(&mut fa);
+    b.fields_into(&mut fb);
+    (fa, fb)
+}
+
 #[test]
 fn a_2d_mode_grows_at_the_1d_rate_with_bt0_plus_mu_and_eta_plus_eta_s() {
     let (nx, ny, lx, ly) = (32, 32, 35.0, 30.0);
@@ -253,11 +263,7 @@ fn swapping_x_and_y_transposes_the_solution() {
         Spectral2dStepper::new(model.clone(), cfg(n, n, l, l, 1.0, 0.5, time), &ic).expect("a");
     let mut b =
         Spectral2dStepper::new(model, cfg(n, n, l, l, 1.0, 0.5, time), &swapped).expect("b");
-    run_to(&mut a, 1.0);
-    run_to(&mut b, 1.0);
-    let (mut fa, mut fb) = (vec![], vec![]);
-    a.fields_into(&mut fa);
-    b.fields_into(&mut fb);
+    let (fa, fb) = both_at(&mut a, &mut b, 1.0);
     for f in 0..3 {
         for i in 0..n * n {
             let (r, c) = (i / n, i % n);
@@ -334,11 +340,7 @@ fn a_2d_restart_with_anchors_and_a_mask_is_bit_identical() {
     let saved = a.save_state();
     let mut b = Spectral2dStepper::new(model, c, &ic).expect("b");
     b.load_state(&saved).expect("load");
-    run_to(&mut a, 1.0);
-    run_to(&mut b, 1.0);
-    let (mut fa, mut fb) = (vec![], vec![]);
-    a.fields_into(&mut fa);
-    b.fields_into(&mut fb);
+    let (fa, fb) = both_at(&mut a, &mut b, 1.0);
     for f in 0..3 {
         assert!(
             fa[f]

@@ -1,6 +1,7 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+use num_complex::Complex64;
 use std::sync::Arc;
 use stresslet::model::{Mixture, MixtureParams, Model, Stepper};
 use stresslet::scene::{Initial, ModeSpec};
@@ -53,6 +54,28 @@ pub fn modes_ic(model: &dyn Model, n: usize, l: f64, modes: &[(usize, f64, f64)]
 }
 
 /// The S1 deterministic initial condition of the core issue.
+/// The steady state `ss` plus `amp` times the eigenvector `v` as a wave e^{iqx} on `n` points
+/// of a box of length `l` (each field's real part).
+pub fn eigenmode_ic(
+    ss: &[f64],
+    v: &[Complex64],
+    q: f64,
+    l: f64,
+    n: usize,
+    amp: f64,
+) -> Vec<Vec<f64>> {
+    (0..ss.len())
+        .map(|f| {
+            (0..n)
+                .map(|j| {
+                    let x = l * j as f64 / n as f64;
+                    ss[f] + amp * (v[f] * Complex64::from_polar(1.0, q * x)).re
+                })
+                .collect()
+        })
+        .collect()
+}
+
 pub fn s1_modes() -> Vec<(usize, f64, f64)> {
     match Initial::s1_deterministic_modes() {
         Initial::Modes(m) => m.iter().map(|s| (s.n, s.amp, s.phase)).collect(),

@@ -145,13 +145,7 @@ fn write_checkpoint_to(tmp: &Path, ck: &Checkpoint) -> Result<(), IoError> {
 /// [`IoError::Hdf5`] if the file cannot be opened (truncated, not HDF5), [`IoError::Format`]
 /// if it is HDF5 but not a stresslet checkpoint.
 pub fn read_checkpoint(path: &Path) -> Result<Checkpoint, IoError> {
-    let e = h5err(path);
-    let fmt = |message: String| IoError::Format {
-        path: path.display().to_string(),
-        message,
-    };
-    crate::files::regular_file(path)?;
-    let file = hdf5::File::open(path).map_err(&e)?;
+    let (file, fmt) = crate::h5::open_checked(path)?;
     let len = file_len(path);
     if read_text(&file, "format", len).as_deref() != Some(CHECKPOINT_FORMAT) {
         return Err(fmt(format!(

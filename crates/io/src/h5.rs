@@ -31,6 +31,20 @@ pub(crate) fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> IoError + '_ {
     }
 }
 
+/// Opens an HDF5 file for reading after checking it is a regular file, with the error maker
+/// for a file that is HDF5 but not what was expected.
+pub(crate) fn open_checked(
+    path: &Path,
+) -> Result<(hdf5::File, impl Fn(String) -> IoError + '_), IoError> {
+    crate::files::regular_file(path)?;
+    let file = hdf5::File::open(path).map_err(h5err(path))?;
+    let fmt = move |message: String| IoError::Format {
+        path: path.display().to_string(),
+        message,
+    };
+    Ok((file, fmt))
+}
+
 pub(crate) fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
     let v =
         VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
@@ -559,12 +573,7 @@ pub(crate) fn read_str_attr(loc: &hdf5::Location, name: &str) -> Option<String> 
 /// [`IoError::Hdf5`] if the file cannot be opened, [`IoError::Format`] if it is not a run file.
 pub fn read_run(path: &Path) -> Result<RunData, IoError> {
     let e = h5err(path);
-    let fmt = |message: String| IoError::Format {
-        path: path.display().to_string(),
-        message,
-    };
-    crate::files::regular_file(path)?;
-    let file = hdf5::File::open(path).map_err(&e)?;
+    let (file, fmt) = open_checked(path)?;
     let read1 = |name: &str| -> Result<Vec<f64>, IoError> {
         file.dataset(name)
             .map_err(|_| fmt(format!("not a stresslet run file: no /{name} dataset")))?

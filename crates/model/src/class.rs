@@ -85,10 +85,7 @@ impl fmt::Display for Class {
 impl FromStr for Class {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Class::ALL
-            .into_iter()
-            .find(|c| c.as_str() == s)
-            .ok_or_else(|| format!("\"{s}\" is not a class"))
+        crate::status::from_name(s, &Class::ALL, Class::as_str, "class")
     }
 }
 

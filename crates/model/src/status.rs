@@ -75,16 +75,23 @@ impl fmt::Display for Status {
     }
 }
 
+/// The member of `all` whose file name is `s`, or a message naming the known names.
+pub(crate) fn from_name<T: Copy>(
+    s: &str,
+    all: &[T],
+    name: fn(T) -> &'static str,
+    what: &str,
+) -> Result<T, String> {
+    all.iter().copied().find(|x| name(*x) == s).ok_or_else(|| {
+        let known: Vec<&str> = all.iter().map(|x| name(*x)).collect();
+        format!("unknown {what} `{s}` (known: {})", known.join(", "))
+    })
+}
+
 impl FromStr for Status {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Status::ALL
-            .into_iter()
-            .find(|x| x.as_str() == s)
-            .ok_or_else(|| {
-                let known: Vec<&str> = Status::ALL.iter().map(|x| x.as_str()).collect();
-                format!("unknown run status `{s}` (known: {})", known.join(", "))
-            })
+        from_name(s, &Status::ALL, Status::as_str, "run status")
     }
 }
 

@@ -1141,32 +1141,30 @@ mod serde_scene_tests {
             other => panic!("{other:?}"),
         }
         assert_eq!(s.domain, Domain::periodic_line(10.0, 16));
-        let e = parse(SINGLE, "t", "t", &["domain.nx=16".into()])
-            .expect_err("a plane key on a line")
-            .to_string();
-        assert!(
-            e.starts_with("domain.nx: unknown key for a 1D scene (allowed here: L, n, boundary)"),
-            "{e}"
-        );
-        let e = parse(SINGLE, "t", "t", &["cell.radius=1.0".into()])
-            .expect_err("a cell on a line")
-            .to_string();
-        assert!(e.starts_with("cell: only a 2D scene"), "{e}");
-        let e = parse(SINGLE, "t", "t", &["params.zeta_avg=1.0".into()])
-            .expect_err("a mixture parameter")
-            .to_string();
-        assert!(
-            e.contains("params.zeta_avg: not a parameter of model \"single\""),
-            "{e}"
-        );
-        let e = parse(SINGLE, "t", "t", &["spacee.method=\"fv\"".into()])
-            .expect_err("an unknown table")
-            .to_string();
-        assert!(
-            e.starts_with("spacee: unknown key (allowed here: dim, name,")
-                && e.ends_with("did you mean \"space\"?"),
-            "{e}"
-        );
+        let refused = |set: &str| {
+            parse(SINGLE, "t", "t", &[set.to_string()])
+                .expect_err(set)
+                .to_string()
+        };
+        for (set, starts) in [
+            (
+                "domain.nx=16",
+                "domain.nx: unknown key for a 1D scene (allowed here: L, n, boundary)",
+            ),
+            ("cell.radius=1.0", "cell: only a 2D scene"),
+            (
+                "params.zeta_avg=1.0",
+                "params.zeta_avg: not a parameter of model \"single\"",
+            ),
+            (
+                "spacee.method=\"fv\"",
+                "spacee: unknown key (allowed here: dim, name,",
+            ),
+        ] {
+            let e = refused(set);
+            assert!(e.starts_with(starts), "{e}");
+        }
+        assert!(refused("spacee.method=1").ends_with("did you mean \"space\"?"));
     }
 }
 

@@ -30,81 +30,78 @@ pub(crate) struct RawScene {
     pub anchors: Option<Vec<RawAnchor>>,
 }
 
-/// `[domain]`: a line (`L`, `n`, `boundary`) or, with `dim = 2`, a plane (`Lx`, `Ly`, `nx`,
-/// `ny`); `validate` refuses the keys of the other shape.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawDomain {
-    pub L: Option<f64>,
-    pub n: Option<i64>,
-    pub boundary: Option<String>,
-    pub Lx: Option<f64>,
-    pub Ly: Option<f64>,
-    pub nx: Option<i64>,
-    pub ny: Option<i64>,
+/// Raw tables: every key optional, unknown keys refused.
+macro_rules! raw_tables {
+    ($( $(#[$doc:meta])* $name:ident { $($field:ident : $ty:ty),* $(,)? } )*) => {$(
+        $(#[$doc])*
+        #[derive(Debug, Default, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub(crate) struct $name {
+            $(pub $field: Option<$ty>,)*
+        }
+    )*};
 }
 
-/// `[space]`.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawSpace {
-    pub method: Option<String>,
-    pub dealias: Option<f64>,
-    pub limiter: Option<String>,
-    pub cfl: Option<f64>,
-    pub parallel: Option<bool>,
-}
-
-/// `[time]`.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawTime {
-    pub t_end: Option<f64>,
-    pub scheme: Option<String>,
-    pub dt: Option<f64>,
-    pub tol: Option<f64>,
-    pub dt_min: Option<f64>,
-    pub dt_max: Option<f64>,
-}
-
-/// `[output]`.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawOutput {
-    pub every: Option<f64>,
-    pub checkpoint_every: Option<f64>,
-}
-
-/// `[blowup]`.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawBlowup {
-    pub enabled: Option<bool>,
-    pub field: Option<String>,
-    pub min_cells: Option<f64>,
-    pub max_tail: Option<f64>,
-    pub max_value: Option<f64>,
-    pub t0_margin: Option<f64>,
-    pub window: Option<f64>,
-    pub min_growth: Option<f64>,
-    pub cadence: Option<f64>,
-}
-
-/// `[initial]`: the keys of every kind; those of another kind than `kind` are noted and
-/// ignored (a `--set initial.kind=…` leaves the old kind's keys behind).
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawInitial {
-    pub kind: Option<String>,
-    pub amp: Option<f64>,
-    pub fields: Option<Vec<String>>,
-    pub seed: Option<i64>,
-    pub modes: Option<Vec<RawMode>>,
-    pub width: Option<f64>,
-    pub center: Option<f64>,
-    pub front: Option<f64>,
-    pub path: Option<String>,
-    pub index: Option<i64>,
+raw_tables! {
+    /// `[domain]`: a line (`L`, `n`, `boundary`) or, with `dim = 2`, a plane (`Lx`, `Ly`, `nx`,
+    /// `ny`); `validate` refuses the keys of the other shape.
+    RawDomain {
+        L: f64,
+        n: i64,
+        boundary: String,
+        Lx: f64,
+        Ly: f64,
+        nx: i64,
+        ny: i64,
+    }
+    /// `[space]`.
+    RawSpace {
+        method: String,
+        dealias: f64,
+        limiter: String,
+        cfl: f64,
+        parallel: bool,
+    }
+    /// `[time]`.
+    RawTime {
+        t_end: f64,
+        scheme: String,
+        dt: f64,
+        tol: f64,
+        dt_min: f64,
+        dt_max: f64,
+    }
+    /// `[output]`.
+    RawOutput {
+        every: f64,
+        checkpoint_every: f64,
+    }
+    /// `[blowup]`.
+    RawBlowup {
+        enabled: bool,
+        field: String,
+        min_cells: f64,
+        max_tail: f64,
+        max_value: f64,
+        t0_margin: f64,
+        window: f64,
+        min_growth: f64,
+        cadence: f64,
+    }
+    /// `[initial]`: the keys of every kind; those of another kind than `kind` are noted and
+    /// ignored (a `--set initial.kind=…` leaves the old kind's keys behind).
+    RawInitial {
+        kind: String,
+        amp: f64,
+        fields: Vec<String>,
+        seed: i64,
+        modes: Vec<RawMode>,
+        width: f64,
+        center: f64,
+        front: f64,
+        path: String,
+        index: i64,
+    }
 }
 
 /// One entry of `initial.modes`: `n` is a mode number on a line, `[n_x, n_y]` on a plane.
@@ -117,15 +114,15 @@ pub(crate) struct RawMode {
     pub phase: Option<f64>,
 }
 
-/// `[cell]` of a 2D scene.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawCell {
-    pub shape: Option<String>,
-    pub center: Option<[f64; 2]>,
-    pub radius: Option<f64>,
-    pub size: Option<[f64; 2]>,
-    pub edge: Option<f64>,
+raw_tables! {
+    /// `[cell]` of a 2D scene.
+    RawCell {
+        shape: String,
+        center: [f64; 2],
+        radius: f64,
+        size: [f64; 2],
+        edge: f64,
+    }
 }
 
 /// One `[[anchors]]` entry of a 2D scene.
@@ -204,37 +201,37 @@ mixture_params! {
     WettingRaw { wetting: Option<i64>, eps_w: Option<f64>, x_w: Option<f64> }
 }
 
-/// `[params]` of `model = "single"`.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct SingleRaw {
-    pub B: Option<f64>,
-    pub C: Option<f64>,
-    pub A: Option<f64>,
-    pub D: Option<f64>,
-    pub eta: Option<f64>,
-    pub chi0: Option<f64>,
-    pub chi1: Option<f64>,
-    pub chi2: Option<f64>,
-    pub chi3: Option<f64>,
-    pub z1: Option<f64>,
-    pub z2: Option<f64>,
-    pub z3: Option<f64>,
-    pub ku: Option<f64>,
-    pub alpha: Option<f64>,
+raw_tables! {
+    /// `[params]` of `model = "single"`.
+    SingleRaw {
+        B: f64,
+        C: f64,
+        A: f64,
+        D: f64,
+        eta: f64,
+        chi0: f64,
+        chi1: f64,
+        chi2: f64,
+        chi3: f64,
+        z1: f64,
+        z2: f64,
+        z3: f64,
+        ku: f64,
+        alpha: f64,
+    }
 }
 
-/// `[params]` of `model = "fluid"`.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct FluidRaw {
-    pub D: Option<f64>,
-    pub eta: Option<f64>,
-    pub z1: Option<f64>,
-    pub z2: Option<f64>,
-    pub z3: Option<f64>,
-    pub kb: Option<f64>,
-    pub ku: Option<f64>,
+raw_tables! {
+    /// `[params]` of `model = "fluid"`.
+    FluidRaw {
+        D: f64,
+        eta: f64,
+        z1: f64,
+        z2: f64,
+        z3: f64,
+        kb: f64,
+        ku: f64,
+    }
 }
 
 /// The names serde lists after "expected" in an unknown-field message.
