@@ -183,17 +183,7 @@ impl RunWriter {
         }
         write_str_attr(&file, "scene", scene_toml).map_err(&e)?;
         write_str_attr(&file, "version", version).map_err(&e)?;
-        write_str_attr(&file, "status", Status::Running.as_str()).map_err(&e)?;
-        file.flush().map_err(&e)?;
-        Ok(Self::assemble(
-            file,
-            path,
-            nx,
-            field_names,
-            diag_names,
-            (0, 0),
-            plane,
-        ))
+        Self::assemble(file, path, nx, field_names, diag_names, (0, 0), plane)
     }
 
     /// Reopens the run file of an interrupted run to continue it: the snapshots and diagnostic
@@ -271,17 +261,7 @@ impl RunWriter {
             }
             ds.resize(nd).map_err(&e)?;
         }
-        write_str_attr(&file, "status", Status::Running.as_str()).map_err(&e)?;
-        file.flush().map_err(&e)?;
-        Ok(Self::assemble(
-            file,
-            path,
-            nx,
-            field_names,
-            diag_names,
-            (nt, nd),
-            plane,
-        ))
+        Self::assemble(file, path, nx, field_names, diag_names, (nt, nd), plane)
     }
 
     /// The writer over an open file with `counts = (snapshots, diagnostic rows)` written.
@@ -293,8 +273,12 @@ impl RunWriter {
         diag_names: &[&str],
         counts: (usize, usize),
         plane: Option<(usize, usize)>,
-    ) -> Self {
-        RunWriter {
+    ) -> Result<Self, IoError> {
+        // a created or reopened file says it is being written
+        let e = h5err(path);
+        write_str_attr(&file, "status", Status::Running.as_str()).map_err(&e)?;
+        file.flush().map_err(&e)?;
+        Ok(RunWriter {
             file: Some(file),
             path: path.to_path_buf(),
             nx,
@@ -304,7 +288,7 @@ impl RunWriter {
             nd: counts.1,
             plane,
             reserve: 0,
-        }
+        })
     }
 
     fn f(&self) -> Result<&hdf5::File, IoError> {

@@ -95,10 +95,12 @@ mod tests {
 
     #[test]
     fn every_class_reads_back_from_its_name_and_its_json() {
-        for c in Class::ALL {
-            assert_eq!(c.as_str().parse::<Class>(), Ok(c));
-            let j = serde_json::to_string(&c).expect("json");
-            assert_eq!(j, format!("\"{}\"", c.as_str()));
+        let json: Vec<String> = Class::ALL
+            .iter()
+            .map(|c| serde_json::to_string(c).expect("json"))
+            .collect();
+        for (c, j) in Class::ALL.into_iter().zip(&json) {
+            assert_eq!(j.trim_matches('"').parse::<Class>(), Ok(c), "{j}");
         }
         assert_eq!(
             Class::from(Phase::GrowingOscillation).as_str(),

@@ -883,6 +883,19 @@ fn req_param(k: &str, v: Option<f64>) -> Result<f64, SceneError> {
     req_f64(&format!("params.{k}"), v)
 }
 
+/// The active stress z(ρ) = z1 ρ + z2 ρ² + z3 ρ³ (z1 required).
+fn active_stress(
+    z1: Option<f64>,
+    z2: Option<f64>,
+    z3: Option<f64>,
+) -> Result<ActiveStress, SceneError> {
+    Ok(ActiveStress {
+        z1: req_param("z1", z1)?,
+        z2: param("z2", z2, 0.0)?,
+        z3: param("z3", z3, 0.0)?,
+    })
+}
+
 /// The model `name` with its `[params]`, and (2D) the shear modulus and viscosity.
 fn model_spec(
     name: &str,
@@ -917,11 +930,7 @@ fn model_spec(
             ModelSpec::Single(SingleParams {
                 B: req_param("B", r.B)?,
                 eta: req_param("eta", r.eta)?,
-                z: ActiveStress {
-                    z1: req_param("z1", r.z1)?,
-                    z2: param("z2", r.z2, 0.0)?,
-                    z3: param("z3", r.z3, 0.0)?,
-                },
+                z: active_stress(r.z1, r.z2, r.z3)?,
                 ku: req_param("ku", r.ku)?,
                 alpha: req_param("alpha", r.alpha)?,
                 C: param("C", r.C, d.C)?,
@@ -938,11 +947,7 @@ fn model_spec(
             let r: FluidRaw = raw::read(params, "params", Some("fluid"))?;
             ModelSpec::Fluid(FluidParams {
                 eta: req_param("eta", r.eta)?,
-                z: ActiveStress {
-                    z1: req_param("z1", r.z1)?,
-                    z2: param("z2", r.z2, 0.0)?,
-                    z3: param("z3", r.z3, 0.0)?,
-                },
+                z: active_stress(r.z1, r.z2, r.z3)?,
                 kb: req_param("kb", r.kb)?,
                 ku: req_param("ku", r.ku)?,
                 D: param("D", r.D, 1.0)?,
