@@ -99,6 +99,9 @@ def test_linear_matrix_is_model_md_closed_form_and_matches_the_cli(cli):
     assert np.array_equal(np.abs(lam[:, 0].imag), np.abs(np.array(r["im"])))
     ph = stresslet.linear.phase(Scene.from_toml("s1"))
     assert ph["phase"] == r["phase"] and ph["bt0"] == r["bt0"] and ph["q_fastest"] == r["q_fastest"]
+    # the one report of the model crate: the same exceptional points and dispersion as the CLI's
+    assert np.array_equal(ph["exceptional_points"], np.array(r["exceptional_points"], dtype=float))
+    assert np.array_equal(ph["re"], np.array(r["re"])) and isinstance(ph["well_posed"], bool)
 
 
 SWEEP = {

@@ -615,7 +615,7 @@ fn blowup_cmd(
 /// `frames` every snapshot of φ and ε into DIR/frames/.
 fn kymographs(dir: &Path, frames: bool) -> anyhow::Result<()> {
     let data = stresslet_io::read_run(&dir.join("run.h5"))?;
-    if !data.y.is_empty() {
+    if data.is_plane() {
         for (name, snaps) in &data.fields {
             if let (Some(last), Some(t)) = (snaps.last(), data.t.last()) {
                 stresslet_io::plot::snapshot_2d(

@@ -11,6 +11,17 @@ fn stresslet(args: &[&str]) -> Output {
         .expect("run stresslet")
 }
 
+/// `stresslet run SCENE --set S… --out OUT`.
+fn run_scene(scene: &str, sets: &[&str], out: &Path) -> Output {
+    let mut args = vec!["run", scene];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let out = out.to_str().expect("utf8");
+    args.extend(["--out", out]);
+    stresslet(&args)
+}
+
 fn summary(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).expect("summary is JSON")
@@ -152,16 +163,7 @@ fn run_writes_the_output_contract() {
     assert_eq!(s["t_final"], 0.5);
     assert!(out.join("kymograph_phi.png").exists());
     // a second run into the same directory is refused without --force
-    let o = stresslet(&[
-        "run",
-        "s1",
-        "--set",
-        "domain.n=64",
-        "--set",
-        "time.t_end=0.1",
-        "--out",
-        out.to_str().expect("utf8"),
-    ]);
+    let o = run_scene("s1", &["domain.n=64", "time.t_end=0.1"], &out);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     // the snapshot is a valid initial condition
     let o = stresslet(&[
@@ -187,22 +189,17 @@ fn non_finite_state_stops_as_diverged_keeping_the_last_good_state() {
     let out = dir.path().join("div");
     // S1 run into its singularity with a fixed-step scheme and the blow-up detector off: the
     // state overflows to non-finite
-    let o = stresslet(&[
-        "run",
+    let o = run_scene(
         "s1",
-        "--set",
-        "blowup.enabled=false",
-        "--set",
-        "domain.n=128",
-        "--set",
-        "time.scheme=sbdf2",
-        "--set",
-        "time.dt=0.01",
-        "--set",
-        "time.t_end=8",
-        "--out",
-        out.to_str().expect("utf8"),
-    ]);
+        &[
+            "blowup.enabled=false",
+            "domain.n=128",
+            "time.scheme=sbdf2",
+            "time.dt=0.01",
+            "time.t_end=8",
+        ],
+        &out,
+    );
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let s = summary(&out);
     assert_eq!(s["status"], "diverged");
@@ -255,14 +252,7 @@ fn ill_posed_scene_is_named_and_refused_unless_allowed() {
         .contains("ill posed"));
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("ill");
-    let o = stresslet(&[
-        "run",
-        "s3",
-        "--set",
-        "params.eta=0",
-        "--out",
-        out.to_str().expect("utf8"),
-    ]);
+    let o = run_scene("s3", &["params.eta=0"], &out);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("ill posed") && !out.exists());
     let o = stresslet(&[
@@ -344,14 +334,7 @@ fn linear_json_reports_phase_and_dispersion() {
 fn blowup_run_exits_4_and_the_reanalysis_writes_its_products() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("bu");
-    let o = stresslet(&[
-        "run",
-        "s1_modes",
-        "--set",
-        "domain.n=256",
-        "--out",
-        out.to_str().expect("utf8"),
-    ]);
+    let o = run_scene("s1_modes", &["domain.n=256"], &out);
     assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
     let s = summary(&out);
     assert_eq!(s["status"], "blowup");
@@ -736,18 +719,15 @@ fn hostile_resumes_and_scene_files_are_clear_errors_with_exit_2() {
     assert!(stderr(&o).contains("no checkpoint"), "{}", stderr(&o));
     // an interrupted run whose checkpoint is truncated, foreign, or whose run.h5 is gone
     let good = p("good");
-    let o = stresslet(&[
-        "run",
+    let o = run_scene(
         "s1",
-        "--set",
-        "domain.n=64",
-        "--set",
-        "time.t_end=0.5",
-        "--set",
-        "output.checkpoint_every=0.2",
-        "--out",
-        good.to_str().expect("utf8"),
-    ]);
+        &[
+            "domain.n=64",
+            "time.t_end=0.5",
+            "output.checkpoint_every=0.2",
+        ],
+        &good,
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let ck = std::fs::read(good.join("checkpoint.h5")).expect("checkpoint written");
     type Spoil = Box<dyn Fn(&Path)>;
@@ -906,20 +886,16 @@ fn a_2d_run_writes_x_y_and_ny_by_nx_planes_with_pictures_and_a_checkpoint() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let straight = dir.path().join("straight");
-    let o = stresslet(&[
-        "run",
+    let o = run_scene(
         "cell_anchors_2d",
-        "--set",
-        "domain.nx=32",
-        "--set",
-        "domain.ny=24",
-        "--set",
-        "time.t_end=0.6",
-        "--set",
-        "output.every=0.1",
-        "--out",
-        straight.to_str().expect("utf8"),
-    ]);
+        &[
+            "domain.nx=32",
+            "domain.ny=24",
+            "time.t_end=0.6",
+            "output.every=0.1",
+        ],
+        &straight,
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let (a, b) = (
         stresslet_io::read_run(&out.join("run.h5")).expect("read"),

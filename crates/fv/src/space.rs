@@ -3,8 +3,10 @@
 use num_complex::Complex64 as C;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use std::sync::Arc;
-use stresslet_imex::{mat, Block, Component, Discretization, ImexStepper, Scheme, TimeConfig};
-use stresslet_model::{Boundary, Domain, Grid, Mat3, Model};
+use stresslet_imex::{
+    initial_field, mat, Block, Component, Discretization, ImexStepper, Mirror, Scheme, TimeConfig,
+};
+use stresslet_model::{views, views_mut, Domain, Grid, Mat3, Model};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -72,14 +74,7 @@ impl FvConfig {
             walls: false,
             limiter: Limiter::VanLeer,
             cfl: 0.5,
-            time: TimeConfig {
-                scheme,
-                dt,
-                tol,
-                dt_min: 1e-12,
-                dt_max: 1.0,
-                parallel: stresslet_imex::Parallelism::Serial,
-            },
+            time: TimeConfig::new(scheme, dt, tol),
         }
     }
 }
@@ -102,24 +97,9 @@ impl FvConfig {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum FvError {
-    /// The initial fields do not match the grid.
-    #[error("initial field `{field}` has {got} values, the grid has {want}")]
-    InitialLength {
-        /// field name
-        field: &'static str,
-        /// values given
-        got: usize,
-        /// grid cells
-        want: usize,
-    },
-    /// A value of the initial state is not finite.
-    #[error("initial field `{field}` is not finite at x = {x:.6e}")]
-    InitialNonFinite {
-        /// field name
-        field: &'static str,
-        /// position
-        x: f64,
-    },
+    /// The initial fields do not fit the grid.
+    #[error(transparent)]
+    Initial(#[from] stresslet_imex::InitialError),
     /// A species of the initial state is negative.
     #[error("initial species {species} is negative ({value:e}) at x = {x:.6e}")]
     InitialNegative {
@@ -138,7 +118,7 @@ pub struct FiniteVolume {
     limiter: Limiter,
     cfl: f64,
     /// e^{−i k_m Δx/2} per mode with walls (the mirror projection), `None` when periodic
-    mirror_phase: Option<Vec<C>>,
+    mirror: Option<Mirror>,
     /// cells of the computational (periodic, possibly doubled) box
     ng: usize,
     nk: usize,
@@ -207,24 +187,18 @@ impl FiniteVolume {
         FiniteVolume {
             limiter: cfg.limiter,
             cfl: cfg.cfl,
-            mirror_phase: cfg.walls.then(|| {
-                k.iter()
-                    .map(|&k| C::from_polar(1.0, -0.5 * k * dx))
-                    .collect()
+            mirror: cfg.walls.then(|| {
+                Mirror::new(
+                    k.iter()
+                        .map(|&k| C::from_polar(1.0, -0.5 * k * dx))
+                        .collect(),
+                )
             }),
             ng,
             nk,
             dx,
             out_grid: Grid::new(
-                Domain::Line {
-                    length: cfg.l,
-                    n: cfg.n,
-                    boundary: if cfg.walls {
-                        Boundary::Walls
-                    } else {
-                        Boundary::Periodic
-                    },
-                },
+                Domain::line(cfg.l, cfg.n, cfg.walls),
                 vec![x_cells[..cfg.n].to_vec()],
             ),
             components: model
@@ -354,13 +328,8 @@ impl Discretization for FiniteVolume {
     }
     fn project(&self, y: &mut [C]) {
         // mirror-even about x = 0 for cell centres (j + ½)Δx: c_m e^{−i k_m Δx/2} is real
-        let Some(ph) = &self.mirror_phase else {
-            return;
-        };
-        for chunk in y.chunks_mut(self.nk) {
-            for (c, p) in chunk.iter_mut().zip(ph) {
-                *c = C::new((*c * p).re, 0.0) * p.conj();
-            }
+        if let Some(m) = &self.mirror {
+            m.project(y, self.nk);
         }
     }
     fn max_dt(&self) -> f64 {
@@ -375,8 +344,8 @@ impl Discretization for FiniteVolume {
         let d0 = usize::from(strain);
         let nf = self.cells.len();
         {
-            let fields: Vec<&[f64]> = self.cells.iter().map(Vec::as_slice).collect();
-            self.model.stress(&fields, &mut self.sig);
+            let fields = views(&self.cells);
+            self.model.stress(&fields[..nf], &mut self.sig);
         }
         // face velocities v_{j+1/2} (index j) from (1 − η δ²) v = δ⁺σ
         let mut spec = std::mem::take(&mut self.spec);
@@ -388,7 +357,7 @@ impl Discretization for FiniteVolume {
         }
         let mut v = std::mem::take(&mut self.v);
         self.inverse_in_place(&mut spec, &mut v);
-        if self.mirror_phase.is_some() {
+        if self.mirror.is_some() {
             let n = ng / 2;
             v[n - 1] = 0.0;
             v[ng - 1] = 0.0;
@@ -433,9 +402,11 @@ impl Discretization for FiniteVolume {
         let dcoef = self.model.diffusion();
         let sources = self.model.has_sources();
         if sources {
-            let fields: Vec<&[f64]> = self.cells.iter().map(Vec::as_slice).collect();
-            let mut outs: Vec<&mut [f64]> = self.src.iter_mut().map(Vec::as_mut_slice).collect();
-            self.model.sources(&self.x_cells, &fields, &mut outs);
+            let fields = views(&self.cells);
+            let nd = self.src.len();
+            let mut outs = views_mut(&mut self.src);
+            self.model
+                .sources(&self.x_cells, &fields[..nf], &mut outs[..nd]);
         }
         let dx2 = dx * dx;
         for d in 0..(nf - d0) {
@@ -463,8 +434,11 @@ impl Discretization for FiniteVolume {
         // species of the old state: positivity is only owed where the exact solution keeps it
         self.load_cells(y_old);
         {
-            let fields: Vec<&[f64]> = self.cells.iter().map(Vec::as_slice).collect();
-            if !self.model.keeps_species_positive(&fields) {
+            let fields = views(&self.cells);
+            if !self
+                .model
+                .keeps_species_positive(&fields[..self.cells.len()])
+            {
                 return true;
             }
         }
@@ -508,23 +482,8 @@ impl FvStepper {
         let mut y = vec![ZERO; nf * nk];
         let mut ext = vec![0.0; ng];
         for (f, name) in names.iter().enumerate() {
-            let u = initial.get(f).map(Vec::as_slice).unwrap_or(&[]);
-            if u.len() != cfg.n {
-                return Err(FvError::InitialLength {
-                    field: name,
-                    got: u.len(),
-                    want: cfg.n,
-                });
-            }
-            if let Some(j) = u.iter().position(|v| !v.is_finite()) {
-                return Err(FvError::InitialNonFinite {
-                    field: name,
-                    x: disc.out_grid.x()[j],
-                });
-            }
-            for j in 0..ng {
-                ext[j] = if j < cfg.n { u[j] } else { u[ng - 1 - j] };
-            }
+            let u = initial_field(initial, f, name, disc.out_grid.x())?;
+            Mirror::extend(u, &mut ext);
             disc.forward(&ext, &mut y[f * nk..(f + 1) * nk]);
         }
         disc.load_cells(&y);

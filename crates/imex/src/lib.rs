@@ -19,8 +19,10 @@
 
 mod ark;
 pub mod mat;
+pub mod mirror;
 mod operator;
 mod stepper;
 
+pub use mirror::{initial_field, InitialError, Mirror};
 pub use operator::{Block, Component, Operator, Parallelism, MAX_BLOCK};
 pub use stepper::{memory_bytes, Discretization, ImexStepper, Scheme, TimeConfig, STATE_COPIES};

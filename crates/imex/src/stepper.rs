@@ -54,6 +54,21 @@ pub struct TimeConfig {
     pub parallel: Parallelism,
 }
 
+impl TimeConfig {
+    /// `scheme` from a first (or fixed) step `dt`, adaptive under `tol` when given, steps in
+    /// [1e-12, 1], on one thread.
+    pub fn new(scheme: Scheme, dt: f64, tol: Option<f64>) -> TimeConfig {
+        TimeConfig {
+            scheme,
+            dt,
+            tol,
+            dt_min: 1e-12,
+            dt_max: 1.0,
+            parallel: Parallelism::Serial,
+        }
+    }
+}
+
 /// A spatial discretisation in the form the IMEX schemes need.
 ///
 /// The state `y` is a list of [`Component`]s stored one after another: each field's Fourier

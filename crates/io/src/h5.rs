@@ -499,6 +499,11 @@ pub struct RunData {
 }
 
 impl RunData {
+    /// Whether the run lies on a plane (its recorded domain; older files: a `/y` axis).
+    pub fn is_plane(&self) -> bool {
+        self.domain.map_or(!self.y.is_empty(), |d| d.dim() == 2)
+    }
+
     /// A field's snapshots by name.
     pub fn field(&self, name: &str) -> Option<&[Vec<f64>]> {
         self.fields

@@ -52,6 +52,31 @@ pub enum Domain {
 }
 
 impl Domain {
+    /// A line, with walls or periodic.
+    pub fn line(length: f64, n: usize, walls: bool) -> Domain {
+        Domain::Line {
+            length,
+            n,
+            boundary: if walls {
+                Boundary::Walls
+            } else {
+                Boundary::Periodic
+            },
+        }
+    }
+
+    /// A line's `(L, n, walls)`; `None` for other shapes.
+    pub fn as_line(&self) -> Option<(f64, usize, bool)> {
+        match *self {
+            Domain::Line {
+                length,
+                n,
+                boundary,
+            } => Some((length, n, boundary == Boundary::Walls)),
+            _ => None,
+        }
+    }
+
     /// A periodic line.
     pub fn periodic_line(length: f64, n: usize) -> Domain {
         Domain::Line {

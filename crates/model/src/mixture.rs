@@ -228,21 +228,7 @@ impl Mixture {
 }
 
 impl Model for Mixture {
-    fn name(&self) -> &'static str {
-        "mixture"
-    }
-    fn field_names(&self) -> &'static [&'static str] {
-        FIELDS
-    }
-    fn has_strain(&self) -> bool {
-        true
-    }
-    fn eta(&self) -> f64 {
-        self.p.eta
-    }
-    fn diffusion(&self) -> f64 {
-        self.p.D
-    }
+    crate::model::model_identity!("mixture", FIELDS, strain = true);
     fn steady_state(&self) -> Vec<f64> {
         vec![0.0, self.rho0, self.phi0]
     }

@@ -3,6 +3,47 @@
 /// A small dense matrix; models with fewer than three fields use the top-left block.
 pub type Mat3 = [[f64; 3]; 3];
 
+/// A model's identity in its [`Model`] impl: its name, its fields, whether it has a strain,
+/// and its η and D (the parameters `self.p.eta`, `self.p.D`).
+macro_rules! model_identity {
+    ($name:literal, $fields:expr, strain = $strain:expr) => {
+        fn name(&self) -> &'static str {
+            $name
+        }
+        fn field_names(&self) -> &'static [&'static str] {
+            $fields
+        }
+        fn has_strain(&self) -> bool {
+            $strain
+        }
+        fn eta(&self) -> f64 {
+            self.p.eta
+        }
+        fn diffusion(&self) -> f64 {
+            self.p.D
+        }
+    };
+}
+pub(crate) use model_identity;
+
+/// Most fields a model has (the size of [`Mat3`]).
+pub const MAX_FIELDS: usize = 3;
+
+/// Borrowed views of grid fields, without allocating: `views(v)[..v.len()]` is what the
+/// model's pointwise kernels take.
+pub fn views(v: &[Vec<f64>]) -> [&[f64]; MAX_FIELDS] {
+    std::array::from_fn(|i| v.get(i).map_or(&[][..], Vec::as_slice))
+}
+
+/// Mutable views of grid fields, without allocating (the sources' outputs).
+pub fn views_mut(v: &mut [Vec<f64>]) -> [&mut [f64]; MAX_FIELDS] {
+    let mut out: [&mut [f64]; MAX_FIELDS] = Default::default();
+    for (o, f) in out.iter_mut().zip(v.iter_mut()) {
+        *o = f.as_mut_slice();
+    }
+    out
+}
+
 /// First place where a physically meaningful rate went negative (docs/model.md asks the engine to
 /// report this instead of silently continuing).
 #[derive(Debug, Clone, PartialEq)]

@@ -176,21 +176,7 @@ impl Single {
 pub const SINGLE_FIELDS: &[&str] = &["eps", "rho"];
 
 impl Model for Single {
-    fn name(&self) -> &'static str {
-        "single"
-    }
-    fn field_names(&self) -> &'static [&'static str] {
-        SINGLE_FIELDS
-    }
-    fn has_strain(&self) -> bool {
-        true
-    }
-    fn eta(&self) -> f64 {
-        self.p.eta
-    }
-    fn diffusion(&self) -> f64 {
-        self.p.D
-    }
+    crate::model::model_identity!("single", SINGLE_FIELDS, strain = true);
     fn steady_state(&self) -> Vec<f64> {
         vec![0.0, self.rho0]
     }
@@ -362,21 +348,7 @@ impl Fluid {
 pub const FLUID_FIELDS: &[&str] = &["rho"];
 
 impl Model for Fluid {
-    fn name(&self) -> &'static str {
-        "fluid"
-    }
-    fn field_names(&self) -> &'static [&'static str] {
-        FLUID_FIELDS
-    }
-    fn has_strain(&self) -> bool {
-        false
-    }
-    fn eta(&self) -> f64 {
-        self.p.eta
-    }
-    fn diffusion(&self) -> f64 {
-        self.p.D
-    }
+    crate::model::model_identity!("fluid", FLUID_FIELDS, strain = false);
     fn steady_state(&self) -> Vec<f64> {
         vec![self.rho0]
     }

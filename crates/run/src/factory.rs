@@ -3,7 +3,7 @@
 use crate::RunError;
 use std::sync::Arc;
 use stresslet_fv::{FvConfig, FvStepper, Limiter};
-use stresslet_model::{Boundary, Domain, Model, Stepper};
+use stresslet_model::{Domain, Model, Stepper};
 use stresslet_scene::{FvLimiter, Method, Scene};
 use stresslet_spectral::{SpectralConfig, SpectralStepper};
 
@@ -20,14 +20,7 @@ pub fn build_stepper(
         key: "initial".into(),
         message: e.to_string(),
     };
-    let line = match scene.domain {
-        Domain::Line {
-            length,
-            n,
-            boundary,
-        } => Some((length, n, boundary == Boundary::Walls)),
-        _ => None,
-    };
+    let line = scene.domain.as_line();
     let td = scene.two_d.as_ref();
     if let (Some(td), Domain::Plane { lx, ly, nx, ny }) = (td, scene.domain) {
         let stresslet_scene::ModelSpec::Mixture(p) = &scene.model else {

@@ -2,23 +2,19 @@
 
 use crate::RunError;
 use stresslet_fv::FvConfig;
-use stresslet_model::{Boundary, Domain};
+use stresslet_model::Domain;
 use stresslet_scene::{Method, Scene, SceneError};
 use stresslet_spectral::{Scheme, SpectralConfig};
 
 /// Bytes a stepper for this scene will allocate, as its discretisation estimates them (an
 /// upper estimate, computed before anything is allocated).
 pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
-    let line = match scene.domain {
-        Domain::Line {
-            length,
-            n,
-            boundary,
-        } => (length, n, boundary == Boundary::Walls),
-        Domain::Plane { nx, ny, .. } => return stresslet_spectral2d::memory_estimate(nx, ny),
-        _ => return f64::INFINITY,
+    let Some((l, n, walls)) = scene.domain.as_line() else {
+        return match scene.domain {
+            Domain::Plane { nx, ny, .. } => stresslet_spectral2d::memory_estimate(nx, ny),
+            _ => f64::INFINITY,
+        };
     };
-    let (l, n, walls) = line;
     match scene.method {
         Method::Spectral => {
             let mut cfg = SpectralConfig::new(n, l, Scheme::Ark4, scene.time.dt, scene.time.tol);

@@ -177,20 +177,8 @@ pub struct Scene {
     pub toml: String,
     /// Things the user should know about how the scene was read (e.g. ignored keys).
     pub notes: Vec<String>,
-    /// `dim = 2`: the 2D domain, moduli, cell and anchors (M5).
+    /// `dim = 2`: the 2D physics (moduli, cell, anchors, 2D modes; M5).
     pub two_d: Option<TwoD>,
-}
-
-/// A 1D scene's domain values: `(L, n, walls)`, `None` for a plane.
-fn line_of(d: &Domain) -> Option<(f64, usize, bool)> {
-    match *d {
-        Domain::Line {
-            length,
-            n,
-            boundary,
-        } => Some((length, n, boundary == Boundary::Walls)),
-        _ => None,
-    }
 }
 
 /// Most regular snapshots a scene may ask for (`time.t_end / output.every`).
@@ -420,6 +408,20 @@ pub fn parse(
     Ok(scene)
 }
 
+/// The finite-volume limiters by name.
+const LIMITERS: &[(&str, FvLimiter)] = &[
+    ("minmod", FvLimiter::Minmod),
+    ("vanleer", FvLimiter::VanLeer),
+    ("mc", FvLimiter::Mc),
+    ("upwind", FvLimiter::Upwind),
+];
+
+/// The unbinding laws by name.
+const UNBINDINGS: &[(&str, Unbinding)] = &[
+    ("linear", Unbinding::Linear),
+    ("exponential", Unbinding::Exponential),
+];
+
 /// A value from a list of names, or an error naming the key, the known names and the nearest.
 fn one_of<T: Copy>(key: &str, v: &str, what: &str, known: &[(&str, T)]) -> Result<T, SceneError> {
     if let Some((_, t)) = known.iter().find(|(n, _)| *n == v) {
@@ -500,17 +502,8 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
                     "\"fv\": a 2D scene is solved spectrally (space.method = \"spectral\")",
                 ));
             }
-            let limiter = one_of(
-                "space.limiter",
-                sp.limiter.as_deref().unwrap_or("vanleer"),
-                "",
-                &[
-                    ("minmod", FvLimiter::Minmod),
-                    ("vanleer", FvLimiter::VanLeer),
-                    ("mc", FvLimiter::Mc),
-                    ("upwind", FvLimiter::Upwind),
-                ],
-            )?;
+            let limiter = sp.limiter.as_deref().unwrap_or("vanleer");
+            let limiter = one_of("space.limiter", limiter, "", LIMITERS)?;
             let cfl = finite("space.cfl", sp.cfl)?.unwrap_or(0.5);
             if !(cfl > 0.0 && cfl <= 1.0) {
                 return Err(SceneError::invalid(
@@ -638,21 +631,17 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             format!("{dt_min:e}: must be <= time.dt_max = {dt_max:e}"),
         ));
     }
-    if tol.is_some() && t_end / dt_max > MAX_STEPS {
+    // an adaptive run takes at least t_end / dt_max steps, a fixed-step one t_end / dt
+    let (key, step, what) = match tol {
+        Some(_) => ("time.dt_max", dt_max, ", so at least that many steps"),
+        None => ("time.dt", dt, " fixed steps"),
+    };
+    if t_end / step > MAX_STEPS {
         return Err(SceneError::invalid(
-            "time.dt_max",
+            key,
             format!(
-                "{dt_max:e}: time.t_end / time.dt_max = {:.3e}, so at least that many steps, more than {MAX_STEPS:e}",
-                t_end / dt_max
-            ),
-        ));
-    }
-    if tol.is_none() && t_end / dt > MAX_STEPS {
-        return Err(SceneError::invalid(
-            "time.dt",
-            format!(
-                "{dt:e}: time.t_end / time.dt = {:.3e} fixed steps, more than {MAX_STEPS:e}",
-                t_end / dt
+                "{step:e}: time.t_end / {key} = {:.3e}{what}, more than {MAX_STEPS:e}",
+                t_end / step
             ),
         ));
     }
@@ -796,15 +785,7 @@ fn line_domain(rd: &RawDomain, model: &mut ModelSpec) -> Result<Domain, SceneErr
     if let ModelSpec::Wetting(w) = model {
         w.l = l;
     }
-    Ok(Domain::Line {
-        length: l,
-        n,
-        boundary: if walls {
-            Boundary::Walls
-        } else {
-            Boundary::Periodic
-        },
-    })
+    Ok(Domain::line(l, n, walls))
 }
 
 fn blowup_config(s: RawBlowup, fields: &[&str]) -> Result<BlowupConfig, SceneError> {
@@ -996,15 +977,8 @@ fn model_spec(
 
 fn mixture_params(r: MixtureRaw) -> Result<MixtureParams, SceneError> {
     let d = MixtureParams::default();
-    let unbinding = one_of(
-        "params.unbinding",
-        r.unbinding.as_deref().unwrap_or("linear"),
-        "",
-        &[
-            ("linear", Unbinding::Linear),
-            ("exponential", Unbinding::Exponential),
-        ],
-    )?;
+    let unbinding = r.unbinding.as_deref().unwrap_or("linear");
+    let unbinding = one_of("params.unbinding", unbinding, "", UNBINDINGS)?;
     Ok(MixtureParams {
         B: req_param("B", r.B)?,
         eta: req_param("eta", r.eta)?,
@@ -1109,7 +1083,7 @@ impl Scene {
     /// The grid of the output: on a line `j L/n` (periodic spectral) or the cell centres
     /// `(j + ½) L/n` (walls, or finite volumes); on a plane the nodes `(i Lx/nx, j Ly/ny)`.
     pub fn grid(&self) -> Grid {
-        let Some((l, n, walls)) = line_of(&self.domain) else {
+        let Some((l, n, walls)) = self.domain.as_line() else {
             return Grid::nodes(self.domain);
         };
         let dx = l / n as f64;

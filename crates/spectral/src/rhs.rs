@@ -4,7 +4,7 @@
 use crate::grid::Grid;
 use num_complex::Complex64 as C;
 use std::sync::Arc;
-use stresslet_model::{Mat3, Model};
+use stresslet_model::{views, views_mut, Mat3, Model};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -101,8 +101,8 @@ impl Rhs {
         let strain = self.model.has_strain();
         let d0 = usize::from(strain);
         {
-            let fields: Vec<&[f64]> = self.phys.iter().map(|v| v.as_slice()).collect();
-            self.model.stress(&fields, &mut self.sig);
+            let fields = views(&self.phys);
+            self.model.stress(&fields[..nf], &mut self.sig);
         }
         Self::from_fine(grid, &mut self.sig, &mut self.cm);
         for m in 0..nact {
@@ -121,9 +121,11 @@ impl Rhs {
         let dcoef = self.model.diffusion();
         let sources = self.model.has_sources();
         if sources {
-            let fields: Vec<&[f64]> = self.phys.iter().map(|v| v.as_slice()).collect();
-            let mut outs: Vec<&mut [f64]> = self.src.iter_mut().map(|v| v.as_mut_slice()).collect();
-            self.model.sources(&grid.x_fine, &fields, &mut outs);
+            let fields = views(&self.phys);
+            let nd = self.src.len();
+            let mut outs = views_mut(&mut self.src);
+            self.model
+                .sources(&grid.x_fine, &fields[..nf], &mut outs[..nd]);
         }
         for f in d0..nf {
             for ((w, a), b) in self.work.iter_mut().zip(&self.phys[f]).zip(&self.v) {

@@ -5,8 +5,10 @@ use crate::rhs::Rhs;
 use num_complex::Complex64 as C;
 use std::sync::Arc;
 pub use stresslet_imex::Scheme;
-use stresslet_imex::{Block, Component, Discretization, ImexStepper, Parallelism, TimeConfig};
-use stresslet_model::{Boundary, Domain, Model, Stepper};
+use stresslet_imex::{
+    initial_field, Block, Component, Discretization, ImexStepper, Mirror, TimeConfig,
+};
+use stresslet_model::{Domain, Model, Stepper};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -35,15 +37,7 @@ impl SpectralConfig {
             n,
             l,
             dealias: 2.0,
-            time: TimeConfig {
-                scheme,
-                dt,
-                tol,
-                dt_min: 1e-12,
-                dt_max: 1.0,
-                // a line's state is small: one thread
-                parallel: Parallelism::Serial,
-            },
+            time: TimeConfig::new(scheme, dt, tol),
             walls: false,
         }
     }
@@ -66,29 +60,8 @@ impl SpectralConfig {
     }
 }
 
-/// Errors building a stepper.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SpectralError {
-    /// The initial fields do not match the grid.
-    #[error("initial field `{field}` has {got} values, the grid has {want}")]
-    InitialLength {
-        /// field name
-        field: &'static str,
-        /// values given
-        got: usize,
-        /// grid points
-        want: usize,
-    },
-    /// A value of the initial state is not finite.
-    #[error("initial field `{field}` is not finite at x = {x:.6e}")]
-    InitialNonFinite {
-        /// field name
-        field: &'static str,
-        /// position
-        x: f64,
-    },
-}
+/// Errors building a stepper: the initial fields do not fit the grid.
+pub type SpectralError = stresslet_imex::InitialError;
 
 /// The pseudo-spectral discretisation (periodic, or mirror-even on a doubled box for walls).
 pub struct Pseudospectral {
@@ -96,7 +69,7 @@ pub struct Pseudospectral {
     components: Vec<Component>,
     out_grid: stresslet_model::Grid,
     /// e^{−i k_m x_0}: with walls, a mirror-even field has real `c_m e^{−i k_m x_0}`
-    mirror_phase: Option<Vec<C>>,
+    mirror: Option<Mirror>,
     full: Vec<f64>,
 }
 
@@ -134,14 +107,8 @@ impl Discretization for Pseudospectral {
         out.extend_from_slice(&self.full[..self.out_grid.len()]);
     }
     fn project(&self, y: &mut [C]) {
-        let Some(ph) = &self.mirror_phase else {
-            return;
-        };
-        for chunk in y.chunks_mut(self.rhs.nk) {
-            for (c, p) in chunk.iter_mut().zip(ph) {
-                let a = (*c * p).re;
-                *c = C::new(a, 0.0) * p.conj();
-            }
+        if let Some(m) = &self.mirror {
+            m.project(y, self.rhs.nk);
         }
     }
     fn tail_fraction(&self, y: &[C], f: usize) -> Option<f64> {
@@ -187,42 +154,21 @@ impl SpectralStepper {
         let mut y = vec![ZERO; nf * nk];
         let mut ext = vec![0.0; ng];
         for (f, name) in names.iter().enumerate() {
-            let u = initial.get(f).map(Vec::as_slice).unwrap_or(&[]);
-            if u.len() != cfg.n {
-                return Err(SpectralError::InitialLength {
-                    field: name,
-                    got: u.len(),
-                    want: cfg.n,
-                });
-            }
-            if let Some(j) = u.iter().position(|v| !v.is_finite()) {
-                return Err(SpectralError::InitialNonFinite {
-                    field: name,
-                    x: grid.x[j],
-                });
-            }
+            let u = initial_field(initial, f, name, &grid.x[..cfg.n])?;
             // with walls every field (ε, densities) is mirror-even: u(2L − x) = u(x)
-            for j in 0..ng {
-                ext[j] = if j < cfg.n { u[j] } else { u[ng - 1 - j] };
-            }
+            Mirror::extend(u, &mut ext);
             grid.forward(&ext, &mut y[f * nk..(f + 1) * nk]);
         }
         let x_out = grid.x[..cfg.n].to_vec();
-        let mirror_phase = cfg.walls.then(|| {
-            grid.k
-                .iter()
-                .map(|&k| C::from_polar(1.0, -k * off))
-                .collect()
+        let mirror = cfg.walls.then(|| {
+            Mirror::new(
+                grid.k
+                    .iter()
+                    .map(|&k| C::from_polar(1.0, -k * off))
+                    .collect(),
+            )
         });
-        let domain = Domain::Line {
-            length: cfg.l,
-            n: cfg.n,
-            boundary: if cfg.walls {
-                Boundary::Walls
-            } else {
-                Boundary::Periodic
-            },
-        };
+        let domain = Domain::line(cfg.l, cfg.n, cfg.walls);
         let components = names
             .iter()
             .map(|name| Component { name, len: nk })
@@ -231,7 +177,7 @@ impl SpectralStepper {
             rhs: Rhs::new(model, grid),
             components,
             out_grid: stresslet_model::Grid::new(domain, vec![x_out]),
-            mirror_phase,
+            mirror,
             full: vec![],
         };
         Ok(SpectralStepper {

@@ -49,6 +49,26 @@ fn invalid(key: impl Into<String>, message: impl Into<String>) -> SweepError {
     }
 }
 
+/// Refuses a key of `table` (under `prefix`) that is not `allowed`, naming the allowed ones and
+/// the nearest.
+fn check_keys(table: &toml::Table, prefix: &str, allowed: &[&str]) -> Result<(), SweepError> {
+    match table.keys().find(|k| !allowed.contains(&k.as_str())) {
+        None => Ok(()),
+        Some(k) => Err(invalid(
+            if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            },
+            format!(
+                "unknown key (allowed: {}){}",
+                allowed.join(", "),
+                stresslet_scene::did_you_mean(k, allowed)
+            ),
+        )),
+    }
+}
+
 fn number(v: &Value, key: &str) -> Result<f64, SweepError> {
     let x = match v {
         Value::Float(f) => *f,
@@ -112,19 +132,11 @@ impl SweepSpec {
             .map_err(|e: toml::de::Error| SweepError::Parse {
                 message: e.message().to_string(),
             })?;
-        for k in t.keys() {
-            if !["scene", "kind", "set", "axis", "repeats", "description"].contains(&k.as_str()) {
-                let allowed = ["scene", "kind", "set", "axis", "repeats", "description"];
-                return Err(invalid(
-                    k.as_str(),
-                    format!(
-                        "unknown key (allowed: {}){}",
-                        allowed.join(", "),
-                        stresslet_scene::did_you_mean(k, &allowed)
-                    ),
-                ));
-            }
-        }
+        check_keys(
+            &t,
+            "",
+            &["scene", "kind", "set", "axis", "repeats", "description"],
+        )?;
         let scene = t
             .get("scene")
             .and_then(Value::as_str)
@@ -180,19 +192,7 @@ impl SweepSpec {
             let tab = a
                 .as_table()
                 .ok_or_else(|| invalid(&name, "expected a table"))?;
-            for k in tab.keys() {
-                if !["key", "values", "linspace", "logspace"].contains(&k.as_str()) {
-                    let allowed = ["key", "values", "linspace", "logspace"];
-                    return Err(invalid(
-                        format!("{name}.{k}"),
-                        format!(
-                            "unknown key (allowed: {}){}",
-                            allowed.join(", "),
-                            stresslet_scene::did_you_mean(k, &allowed)
-                        ),
-                    ));
-                }
-            }
+            check_keys(tab, &name, &["key", "values", "linspace", "logspace"])?;
             let key = tab
                 .get("key")
                 .and_then(Value::as_str)
