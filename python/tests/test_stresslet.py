@@ -195,11 +195,18 @@ def test_bad_arguments_raise_with_the_cli_messages(cli, tmp_path):
 
 def test_ctrl_c_stops_a_run_and_leaves_it_usable():
     sim = Simulation(Scene.from_toml("travelling", **{"time.t_end": 1e6, "domain.n": 128}))
+    # a process started in the background of a non-interactive shell inherits SIGINT ignored,
+    # and Python then installs no KeyboardInterrupt handler: install it for this test
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.7, lambda: os.kill(os.getpid(), signal.SIGINT))
     start = time.monotonic()
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        sim.run()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sim.run()
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.monotonic() - start < 5.0
     t = sim.t
     assert 0 < t < 1e6 and sim.status == "running"
