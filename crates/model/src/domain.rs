@@ -160,9 +160,13 @@ impl Domain {
         self.counts()[0]
     }
 
-    /// Length, or area: what an integral over the domain is a mean times.
+    /// Length, or area: what an integral over the domain is a mean times (no allocation: it
+    /// is read every step).
     pub fn measure(&self) -> f64 {
-        self.lengths().iter().product()
+        match *self {
+            Domain::Line { length, .. } => length,
+            Domain::Plane { lx, ly, .. } => lx * ly,
+        }
     }
 
     /// The line's boundary (a plane is periodic).

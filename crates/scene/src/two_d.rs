@@ -153,31 +153,34 @@ impl TwoD {
         })
     }
 
-    /// Periodic distance components from `(x0, y0)` on the plane of `grid`.
-    fn delta(grid: &Grid, x: f64, y: f64, x0: f64, y0: f64) -> (f64, f64) {
-        let wrap = |d: f64, l: f64| d - l * (d / l).round();
+    /// For each point of the plane `grid` (row-major), its periodic distance components
+    /// `(dx, dy)` from `(x0, y0)`, as a function of the point index.
+    fn deltas(grid: &Grid) -> impl Fn(usize, f64, f64) -> (f64, f64) + '_ {
+        let (xs, ys) = (grid.axis(0), grid.axis(1));
         let l = grid.domain().lengths();
-        (wrap(x - x0, l[0]), wrap(y - y0, l[1]))
+        let (lx, ly) = (l[0], l[1]);
+        let wrap = |d: f64, l: f64| d - l * (d / l).round();
+        move |i, x0, y0| {
+            let (x, y) = (xs[i % xs.len()], ys[i / xs.len()]);
+            (wrap(x - x0, lx), wrap(y - y0, ly))
+        }
     }
 
     /// The cell mask m ∈ [0, 1] on the plane `grid`, or `None` without a cell.
     pub(crate) fn mask(&self, grid: &Grid) -> Option<Vec<f64>> {
         let cell = self.cell.as_ref()?;
         let step = |d: f64| 0.5 * (1.0 - (d / self.edge).tanh());
+        let delta = Self::deltas(grid);
         Some(
             (0..grid.len())
-                .map(|i| {
-                    let p = grid.point(i);
-                    let (x, y) = (p[0], p[1]);
-                    match *cell {
-                        Cell::Disk { center, radius } => {
-                            let (dx, dy) = Self::delta(grid, x, y, center.0, center.1);
-                            step((dx * dx + dy * dy).sqrt() - radius)
-                        }
-                        Cell::Rectangle { center, size } => {
-                            let (dx, dy) = Self::delta(grid, x, y, center.0, center.1);
-                            step(dx.abs() - size.0 / 2.0) * step(dy.abs() - size.1 / 2.0)
-                        }
+                .map(|i| match *cell {
+                    Cell::Disk { center, radius } => {
+                        let (dx, dy) = delta(i, center.0, center.1);
+                        step((dx * dx + dy * dy).sqrt() - radius)
+                    }
+                    Cell::Rectangle { center, size } => {
+                        let (dx, dy) = delta(i, center.0, center.1);
+                        step(dx.abs() - size.0 / 2.0) * step(dy.abs() - size.1 / 2.0)
                     }
                 })
                 .collect(),
@@ -189,15 +192,14 @@ impl TwoD {
         if self.anchors.is_empty() {
             return None;
         }
+        let delta = Self::deltas(grid);
         Some(
             (0..grid.len())
                 .map(|i| {
-                    let p = grid.point(i);
-                    let (x, y) = (p[0], p[1]);
                     self.anchors
                         .iter()
                         .map(|a| {
-                            let (dx, dy) = Self::delta(grid, x, y, a.x, a.y);
+                            let (dx, dy) = delta(i, a.x, a.y);
                             a.kappa
                                 * 0.5
                                 * (1.0
