@@ -3,6 +3,9 @@
 //! ARK4 at tol 1e-5 (the setting that meets the 1e-4 accuracy target at N = 512), for
 //! N = 256 … 16384. Single-threaded.
 //!
+//! `adaptive_run`: S1 from its modes to t = 4.0 (its singularity is at t0 ≈ 4.03): an adaptive
+//! run from n = 128 refining to 1024 against the fixed n = 1024 run it equals there.
+//!
 //! `model_terms`: the model kernels and one step with optional terms on and off (a zero χ‴,
 //! zero strain slopes k3 = k4 = 0, turnover off): terms whose coefficients are zero cost
 //! nothing in the right-hand side.
@@ -21,6 +24,33 @@ fn stepper(n: usize, scheme: Scheme, dt: f64, tol: Option<f64>) -> SpectralStepp
         .expect("modes");
     let cfg = SpectralConfig::new(n, l, scheme, dt, tol);
     SpectralStepper::new(model, cfg, &f).expect("stepper")
+}
+
+/// S1 from its modes to t = 4.0 through the run driver, adaptive from 128 or fixed at 1024.
+fn adaptive_run(c: &mut Criterion) {
+    let mut g = c.benchmark_group("adaptive_run");
+    g.sample_size(10);
+    for (name, set) in [
+        (
+            "adaptive_128_to_1024",
+            vec!["domain.n=128", "domain.adaptive=true", "domain.n_max=1024"],
+        ),
+        ("fixed_1024", vec!["domain.n=1024"]),
+    ] {
+        let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let sc = stresslet::scene::load("s1_modes", &set).expect("scene");
+                let prepared = stresslet::run::prepare(sc, false).expect("prepare");
+                let mut d = stresslet::run::Driver::new(prepared, vec![]);
+                let mut sink = stresslet::run::MemorySink::default();
+                d.advance(4.0, &mut sink, None, &mut |_, _| Ok(()))
+                    .expect("advance");
+                d.stepper().t()
+            })
+        });
+    }
+    g.finish();
 }
 
 const SIZES: [usize; 7] = [256, 512, 1024, 2048, 4096, 8192, 16384];
@@ -184,6 +214,8 @@ fn step_2d(c: &mut Criterion) {
             },
             mask: None,
             kappa: None,
+            refine: None,
+            coefficients: None,
         };
         for threads in [1usize, 2] {
             let pool = rayon::ThreadPoolBuilder::new()
@@ -213,6 +245,7 @@ fn step_2d(c: &mut Criterion) {
 mod group {
     criterion::criterion_group!(
         benches,
+        super::adaptive_run,
         super::one_step,
         super::unit_time,
         super::model_terms,

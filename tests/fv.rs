@@ -308,7 +308,7 @@ fn s3_at_eta_zero_with_the_papers_upwind_scheme_breaks_down_sooner_on_finer_grid
     };
     let (a, b) = (run(0.0, 176, 0), run(0.0, 350, 1));
     for s in [&a, &b] {
-        assert_eq!(s.status, Status::Diverged, "{:?}", s.reason);
+        assert_eq!(s.status, Status::Unresolved, "{:?}", s.reason);
         assert!(s
             .reason
             .as_deref()

@@ -311,8 +311,14 @@ fn every_bundled_scene_runs_from_a_clean_checkout() {
             .expect("bundled scene is valid and well posed")
             .execute(RunOptions::new(dir.path().join(name)))
             .expect("runs");
+        // a scene whose grid the solution outgrows says so (unresolved, with the reason)
+        // rather than claiming an unconfirmed blow-up
+        let honest = s.status == Status::Unresolved
+            && s.reason
+                .as_deref()
+                .is_some_and(|r| r.contains("is not claimed") || r.starts_with("lost resolution"));
         assert!(
-            s.status == Status::Completed || s.status == Status::Blowup,
+            s.status == Status::Completed || s.status == Status::Blowup || honest,
             "{name}: {} ({:?})",
             s.status,
             s.reason

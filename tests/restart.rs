@@ -147,3 +147,14 @@ fn walls_and_periodic_checkpoints_do_not_change_the_result() {
     assert!(dir.path().join("ck/checkpoint.h5").exists());
     assert_identical(&plain, &ck);
 }
+
+#[test]
+fn an_adaptive_run_resumed_after_its_refinements_is_bit_identical() {
+    // S1 from its modes refines 128 → 256 (t ≈ 3.55) → 512 (t ≈ 3.85) → 1024 (t ≈ 3.95) and
+    // then blows up: interrupts after the first and the second refinement restore the
+    // refined grid, its state, the detector's fits at the coarser grids, and the verdict
+    check(
+        &["domain.n=128", "domain.adaptive=true", "domain.n_max=1024"],
+        &[3.7, 3.9],
+    );
+}

@@ -10,15 +10,12 @@ fn stepper_for(scene: &str, set: &[&str]) -> (SpectralStepper, stresslet::scene:
     let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
     let sc = load(scene, &set).expect("scene");
     let model = sc.build_model().expect("model");
-    let x: Vec<f64> = (0..sc.domain.nx())
-        .map(|j| j as f64 * sc.domain.x_length() / sc.domain.nx() as f64)
-        .collect();
+    let grid = stresslet::model::Grid::nodes(sc.domain);
     let ic = initial_fields(
         &sc.initial,
         model.field_names(),
         &model.steady_state(),
-        &x,
-        sc.domain.x_length(),
+        &grid,
     )
     .expect("ic");
     let cfg = config(

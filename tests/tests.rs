@@ -2,6 +2,7 @@
 
 mod util;
 
+mod adaptive;
 mod blowup;
 mod conservation;
 mod convergence;

@@ -57,6 +57,8 @@ fn cfg(
         time,
         mask: None,
         kappa: None,
+        refine: None,
+        coefficients: None,
     }
 }
 

@@ -121,8 +121,7 @@ pub fn scene_initial(sc: &stresslet::scene::Scene) -> Vec<Vec<f64>> {
         &sc.initial,
         model.field_names(),
         &model.steady_state(),
-        sc.grid().x(),
-        sc.domain.x_length(),
+        &sc.grid(),
     )
     .expect("initial fields")
 }

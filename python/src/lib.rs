@@ -310,10 +310,34 @@ impl PySim {
         self.plane().map(|(_, ys)| ys.to_vec().into_pyarray(py))
     }
 
-    /// `(ny, nx)` of a 2D run, `None` in 1D.
+    /// `(ny, nx)` of a 2D run's working grid, `None` in 1D.
     #[getter]
     fn shape(&self) -> Option<(usize, usize)> {
         self.plane().map(|(xs, ys)| (ys.len(), xs.len()))
+    }
+
+    /// `(ny, nx)` of a 2D run's snapshots (the starting grid, which an adaptive run's working
+    /// grid refines), `None` in 1D.
+    #[getter]
+    fn snapshot_shape(&self) -> Option<(usize, usize)> {
+        self.driver
+            .stepper()
+            .output_grid()
+            .plane()
+            .map(|(xs, ys)| (ys.len(), xs.len()))
+    }
+
+    /// x of the snapshots' grid (on a plane its x axis).
+    #[getter]
+    fn snapshot_x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let g = self.driver.stepper().output_grid();
+        g.axis(0).to_vec().into_pyarray(py)
+    }
+
+    /// Times the working grid has doubled (adaptive resolution, `domain.adaptive`).
+    #[getter]
+    fn refinements(&self) -> u32 {
+        self.driver.stepper().refinements()
     }
 
     /// The x axis of a 2D run (a copy), or `None`.
@@ -388,6 +412,7 @@ impl PySim {
     /// Writes everything recorded into an HDF5 run file, the CLI's format.
     fn save(&mut self, path: &str) -> PyResult<()> {
         self.driver.flush(&mut self.sink).map_err(run_error)?;
+        let final_fields = self.driver.output_fields().to_vec();
         let d = &self.driver;
         let io = |e: stresslet_io::IoError| PyRuntimeError::new_err(e.to_string());
         let mut w =
@@ -397,7 +422,7 @@ impl PySim {
         }
         w.append_diagnostics(&self.sink.diagnostics).map_err(io)?;
         let status = d.end().map_or(Status::Running, |e| e.status);
-        w.finish(d.stepper().t(), d.fields(), status).map_err(io)?;
+        w.finish(d.stepper().t(), &final_fields, status).map_err(io)?;
         Ok(())
     }
 }

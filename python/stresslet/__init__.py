@@ -108,8 +108,11 @@ class Simulation:
     ``step(n)`` takes n accepted steps; ``run(t_end, every, callback)`` runs to a time,
     recording a snapshot every ``every`` (the scene's ``output.every`` by default) and calling
     ``callback(sim)`` after each. The same observers as the command line run: the blow-up
-    detector stops a run at a finite-time singularity (``status == "blowup"``), a run that
-    goes non-finite stops as ``"diverged"`` keeping its last good state. Ctrl-C raises
+    detector stops a run at a finite-time singularity its fits confirm (``status ==
+    "blowup"``), a run that outgrows its grid stops as ``"unresolved"``, a run that goes
+    non-finite stops as ``"diverged"``, each keeping its last good state. With
+    ``domain.adaptive = true`` the working grid refines itself: ``x``, ``fields`` and
+    ``shape`` are the working grid's, snapshots stay on the scene's starting grid. Ctrl-C raises
     ``KeyboardInterrupt`` and leaves the state at the last completed step: call ``run`` again
     to continue.
     """
@@ -194,8 +197,21 @@ class Simulation:
         return self._native.times
 
     def snapshots(self, name: str) -> np.ndarray:
-        """All snapshots of field ``name``, shape (nt, nx), or (nt, ny, nx) in 2D (a copy)."""
-        return self._shaped(self._native.snapshots(name))
+        """All snapshots of field ``name``, shape (nt, nx), or (nt, ny, nx) in 2D (a copy), on
+        the scene's starting grid."""
+        a = self._native.snapshots(name)
+        s = self._native.snapshot_shape
+        return a if s is None else a.reshape(a.shape[:-1] + tuple(s))
+
+    @property
+    def snapshot_x(self) -> np.ndarray:
+        """x of the snapshots' grid (the scene's starting grid; a 2D run's x axis), a copy."""
+        return self._native.snapshot_x
+
+    @property
+    def refinements(self) -> int:
+        """Times the working grid has doubled (``domain.adaptive = true``)."""
+        return self._native.refinements
 
     @property
     def diagnostics(self) -> Dict[str, np.ndarray]:
@@ -204,7 +220,7 @@ class Simulation:
 
     @property
     def status(self) -> str:
-        """``running``, ``completed``, ``blowup``, ``diverged`` or ``ill_posed``."""
+        """``running``, ``completed``, ``blowup``, ``unresolved``, ``diverged`` or ``ill_posed``."""
         return self._native.status
 
     @property

@@ -240,3 +240,30 @@ def test_a_2d_simulation_comes_shaped_ny_by_nx_and_saves_like_the_cli(cli, tmp_p
     assert a["fields/phi"].shape == (4, 24, 32)
     for name in a:
         assert np.array_equal(a[name], b[name], equal_nan=True), name
+
+
+def test_an_adaptive_run_refines_its_working_grid_and_keeps_snapshots_on_the_scene_grid(cli, tmp_path):
+    # S1 from its modes, started at n = 128: it refines three times on the way to its
+    # singularity (t0 ≈ 4.03) and ends as a confirmed blow-up; Python and the CLI agree
+    sets = {"domain.n": 128, "domain.adaptive": True, "domain.n_max": 1024}
+    sim = Simulation(Scene.from_toml("s1_modes", **sets)).run()
+    assert sim.status == "blowup"
+    assert sim.refinements == 3
+    assert sim.x.shape == (1024,) and sim.fields["phi"].shape == (1024,)
+    assert sim.snapshot_x.shape == (128,)
+    snaps = sim.snapshots("phi")
+    assert snaps.shape[1] == 128
+    # the last snapshot is the working field at the starting grid's points
+    assert np.allclose(snaps[-1], sim.fields["phi"][::8], rtol=0, atol=1e-12)
+    verdict = sim.summary["blowup"]["verdict"]
+    assert verdict["confirmed"] and verdict["n_reached"] == 1024
+    sim.save(tmp_path / "py.h5")
+    out = tmp_path / "cli"
+    args = sum((["--set", f"{k}={str(v).lower()}"] for k, v in sets.items()), [])
+    r = subprocess.run([cli, "run", "s1_modes", *args, "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 4, r.stderr
+    a, _, _ = _h5(out / "run.h5")
+    b, _, _ = _h5(tmp_path / "py.h5")
+    assert a["diagnostics/n"][-1] == 1024
+    for name in a:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name

@@ -26,6 +26,61 @@ struct AtStop {
     eps_min: Option<f64>,
 }
 
+/// A fit of the approach, kept as evidence for the verdict.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Fit {
+    /// working grid points along x when it was made
+    pub n: usize,
+    /// time of the fit
+    pub t: f64,
+    /// peak height above the background then
+    pub height: f64,
+    /// fitted blow-up time
+    pub t0: f64,
+    /// its error
+    pub t0_err: f64,
+    /// fitted exponent
+    pub p: f64,
+    /// its error
+    pub p_err: f64,
+}
+
+impl Fit {
+    fn of(e: &Estimate, n: usize, t: f64, height: f64) -> Fit {
+        Fit {
+            n,
+            t,
+            height,
+            t0: e.t0,
+            t0_err: e.t0_err,
+            p: e.p,
+            p_err: e.p_err,
+        }
+    }
+
+    /// Whether a later fit `b` confirms this one: t0 within three combined standard errors
+    /// plus a tenth of the time that was left (t0 − t) at this fit, and p within three
+    /// combined standard errors.
+    pub fn confirmed_by(&self, b: &Fit) -> bool {
+        let tol_t0 = 3.0 * self.t0_err.hypot(b.t0_err) + 0.1 * (self.t0 - self.t).max(0.0);
+        let tol_p = 3.0 * self.p_err.hypot(b.p_err);
+        (self.t0 - b.t0).abs() <= tol_t0 && (self.p - b.p).abs() <= tol_p
+    }
+}
+
+/// The evidence a blow-up verdict rests on (checkpointed after the detector's own state).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+struct Evidence {
+    /// working grid points along x at the last step
+    n: usize,
+    /// fits at coarser grids, taken at each refinement while a blow-up was suspected
+    refined: Vec<Fit>,
+    /// fits of the current approach at each doubling of the peak's height
+    history: Vec<Fit>,
+    /// the verdict at the stop: confirmed, and what it was checked against
+    verdict: Option<(bool, String)>,
+}
+
 /// Tracks the peak of one density field, estimates the singularity online, asks for a denser
 /// output cadence while it approaches, and stops the run by the configured policies.
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -51,6 +106,11 @@ pub struct Detector {
     steps_since_fit: usize,
     stop: Option<(String, AtStop)>,
     last: Option<AtStop>,
+    /// the most points the working grid may reach (`None`: it is fixed)
+    #[serde(skip)]
+    n_max: Option<usize>,
+    #[serde(skip)]
+    evidence: Evidence,
 }
 
 impl Detector {
@@ -75,6 +135,76 @@ impl Detector {
             steps_since_fit: 0,
             stop: None,
             last: None,
+            n_max: None,
+            evidence: Evidence::default(),
+        }
+    }
+
+    /// For a run that refines its grid up to `n_max` points: a blow-up is claimed only when
+    /// the fit survives a refinement, or at `n_max` with a fit that held while the peak doubled.
+    pub fn with_n_max(mut self, n_max: Option<usize>) -> Self {
+        self.n_max = n_max;
+        self
+    }
+
+    /// The verdict on a blow-up stop: confirmed (across a refinement, or by a fit that held
+    /// while the peak doubled), with what it was checked against.
+    fn verdict(&self, now: &Fit) -> (bool, String) {
+        if let Some(f) = self.evidence.refined.last() {
+            let ok = f.confirmed_by(now);
+            return (
+                ok,
+                format!(
+                    "the fit at n = {} (t0 = {:.5} ± {:.1e}, p = {:.3} ± {:.3}) {} the fit at n = {} after refinement",
+                    f.n,
+                    f.t0,
+                    f.t0_err,
+                    f.p,
+                    f.p_err,
+                    if ok { "agrees with" } else { "disagrees with" },
+                    now.n
+                ),
+            );
+        }
+        let at_max = self.n_max.is_none_or(|m| now.n >= m);
+        let half = self
+            .evidence
+            .history
+            .iter()
+            .rev()
+            .find(|f| f.height <= 0.5 * now.height);
+        match half {
+            Some(f) => {
+                let ok = f.confirmed_by(now);
+                let grid = if at_max {
+                    format!("at the finest grid n = {}", now.n)
+                } else {
+                    format!(
+                        "at n = {} without a refinement to check against (domain.n_max = {})",
+                        now.n,
+                        self.n_max.unwrap_or(now.n)
+                    )
+                };
+                (
+                    ok,
+                    format!(
+                        "{grid}, the fit when the peak was half as high (t = {:.5}: t0 = {:.5} ± {:.1e}, p = {:.3} ± {:.3}) {}",
+                        f.t,
+                        f.t0,
+                        f.t0_err,
+                        f.p,
+                        f.p_err,
+                        if ok { "agrees with the last" } else { "disagrees with the last: the approach is not stable" }
+                    ),
+                )
+            }
+            None => (
+                false,
+                format!(
+                    "the peak has not doubled since the blow-up was first suspected, so no fit can confirm it (n = {})",
+                    now.n
+                ),
+            ),
         }
     }
 
@@ -135,6 +265,14 @@ impl Detector {
         });
         if let Some(e) = diverging {
             self.est = Some(e);
+            let h = last.height();
+            let ev = &mut self.evidence;
+            if ev.history.last().is_none_or(|f| h >= 2.0 * f.height) {
+                ev.history.push(Fit::of(&e, ev.n, t, h));
+                if ev.history.len() > 64 {
+                    ev.history.remove(0);
+                }
+            }
             if !self.suspected {
                 self.suspected = true;
                 self.suspected_value = last.height();
@@ -146,32 +284,51 @@ impl Detector {
         {
             // the peak relaxed, or outlived its estimated t0: not a singularity after all
             self.suspected = false;
+            self.evidence.refined.clear();
+            self.evidence.history.clear();
         }
     }
 
     fn stop_with(&mut self, reason: String, at: AtStop) -> Control {
         self.refit();
-        let reason = match self.est {
-            Some(e) => format!(
-                "{reason}; estimated blow-up at t0 = {:.5} ± {:.1e}, x0 = {:.4}{}, p = {:.3} ± {:.3}",
-                e.t0,
-                e.t0_err,
-                e.x0,
-                if e.y0.is_finite() {
-                    format!(", y0 = {:.4}", e.y0)
-                } else {
-                    String::new()
-                },
-                e.p,
-                e.p_err
-            ),
-            None => reason,
+        let Some(e) = self.est else {
+            self.evidence.verdict = Some((false, "no fit of the approach".into()));
+            self.stop = Some((reason.clone(), at));
+            return Control::Stop {
+                status: Status::Unresolved,
+                reason: format!("{reason}; no blow-up is claimed: no fit of the approach"),
+            };
         };
+        let height = self.samples.last().map_or(0.0, Sample::height);
+        let now = Fit::of(&e, self.evidence.n, at.t, height);
+        let (confirmed, why) = self.verdict(&now);
+        let fit = format!(
+            "t0 = {:.5} ± {:.1e}, x0 = {:.4}{}, p = {:.3} ± {:.3}",
+            e.t0,
+            e.t0_err,
+            e.x0,
+            if e.y0.is_finite() {
+                format!(", y0 = {:.4}", e.y0)
+            } else {
+                String::new()
+            },
+            e.p,
+            e.p_err
+        );
+        let (status, reason) = if confirmed {
+            (
+                Status::Blowup,
+                format!("{reason}; estimated blow-up at {fit} (confirmed: {why})"),
+            )
+        } else {
+            (
+                Status::Unresolved,
+                format!("{reason}; a blow-up was suspected ({fit}) but is not claimed: {why}"),
+            )
+        };
+        self.evidence.verdict = Some((confirmed, why));
         self.stop = Some((reason.clone(), at));
-        Control::Stop {
-            status: Status::Blowup,
-            reason,
-        }
+        Control::Stop { status, reason }
     }
 }
 
@@ -193,6 +350,19 @@ impl Observer for Detector {
         let Some(u) = view.fields.get(fi) else {
             return Control::Continue;
         };
+        let n_now = view.stepper.grid().domain().nx();
+        if n_now != self.evidence.n {
+            if self.evidence.n != 0 && self.suspected {
+                // the grid was refined on the approach: keep the coarse grid's fit to check
+                // the fine grid's against
+                if let (Some(e), Some(s)) = (self.est, self.samples.last()) {
+                    let f = Fit::of(&e, self.evidence.n, s.t, s.height());
+                    self.evidence.refined.push(f);
+                }
+                self.evidence.history.clear();
+            }
+            self.evidence.n = n_now;
+        }
         // a plane's peak is found in the plane (x0, y0, principal widths), a line's on the line
         let (pk, y, dx) = match view.stepper.grid().plane() {
             Some((xs, ys)) => {
@@ -285,7 +455,7 @@ impl Observer for Detector {
                 // no spectrum to look at (finite volumes): a nonlinear peak narrower than two
                 // cells is no longer resolved
                 return Control::Stop {
-                    status: Status::Diverged,
+                    status: Status::Unresolved,
                     reason: format!(
                         "lost resolution: the {name} peak is {:.2} grid cells wide and no finite-time singularity is in sight; raise domain.n",
                         at.width_cells
@@ -297,7 +467,7 @@ impl Observer for Detector {
                 Some(tail) if tail <= self.cfg.max_tail => self.resolved_once = true,
                 Some(tail) if self.resolved_once => {
                     return Control::Stop {
-                        status: Status::Diverged,
+                        status: Status::Unresolved,
                         reason: format!(
                             "lost resolution: {tail:.2e} of the {name} spectrum is in the top third of the modes (blowup.max_tail = {:.1e}) and no finite-time singularity is in sight; raise domain.n",
                             self.cfg.max_tail
@@ -357,15 +527,25 @@ impl Observer for Detector {
     }
 
     fn save(&self) -> Option<Vec<u8>> {
-        Some(stresslet_model::encode_state(self))
+        // the detector, then the verdict's evidence (a checkpoint without it, of an earlier
+        // version, restores with none)
+        let mut bytes = stresslet_model::encode_state(self);
+        bytes.extend(stresslet_model::encode_state(&self.evidence));
+        Some(bytes)
     }
 
     fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
         let mut d: Detector = stresslet_model::decode_state(bytes)
             .map_err(|e| format!("blow-up detector state: {e}"))?;
+        let own = stresslet_model::encode_state(&d).len();
+        if let Some(rest) = bytes.get(own..).filter(|r| !r.is_empty()) {
+            d.evidence = stresslet_model::decode_state(rest)
+                .map_err(|e| format!("blow-up detector evidence: {e}"))?;
+        }
         // the settings are the scene's, not the checkpoint's
         d.cfg = self.cfg.clone();
         d.period = self.period;
+        d.n_max = self.n_max;
         *self = d;
         Ok(())
     }
@@ -386,6 +566,18 @@ impl Observer for Detector {
         obj.insert("stopped".into(), self.stop.is_some().into());
         obj.insert("reason".into(), reason.into());
         obj.insert("at_stop".into(), serde_json::to_value(at).ok()?);
+        let ev = &self.evidence;
+        obj.insert(
+            "verdict".into(),
+            serde_json::json!({
+                "confirmed": ev.verdict.as_ref().map(|v| v.0),
+                "why": ev.verdict.as_ref().map(|v| v.1.clone()),
+                "n_reached": ev.n,
+                "n_max": self.n_max.unwrap_or(ev.n),
+                "fits_at_refinements": ev.refined,
+                "fits": ev.history,
+            }),
+        );
         if let Some((widths, angle)) = self.plane {
             // the shape of the peak on a plane: a line-like ridge has one wide axis
             obj.insert("principal_widths".into(), serde_json::json!(widths));
@@ -400,5 +592,40 @@ impl Observer for Detector {
                 .into(),
         );
         Some(("blowup".into(), v))
+    }
+}
+
+#[cfg(test)]
+mod verdict_tests {
+    use super::Fit;
+
+    fn fit(t: f64, t0: f64, t0_err: f64, p: f64, p_err: f64) -> Fit {
+        Fit {
+            n: 512,
+            t,
+            height: 1.0,
+            t0,
+            t0_err,
+            p,
+            p_err,
+        }
+    }
+
+    #[test]
+    fn fits_agree_within_their_errors_and_a_tenth_of_the_time_left() {
+        // S1's fits at n = 512 and 1024 (docs/adaptive.md): they agree
+        let coarse = fit(3.9503, 4.016_67, 2.9e-3, 1.004, 0.021);
+        let fine = fit(4.0114, 4.027_90, 7.9e-3, 1.195, 0.306);
+        assert!(coarse.confirmed_by(&fine));
+        // t0 moved by more than 3σ + (t0 − t)/10 = 0.025 + 0.0066: not confirmed
+        let moved = fit(4.0114, 4.06, 1e-3, 1.0, 0.02);
+        assert!(!coarse.confirmed_by(&moved));
+        // the exponent changed by far more than its errors allow
+        let steeper = fit(4.0114, 4.0167, 1e-3, 1.5, 0.02);
+        assert!(!coarse.confirmed_by(&steeper));
+        // a fit taken far from t0 may move by a tenth of the time it had left
+        let early = fit(3.0, 4.0, 1e-4, 1.0, 0.01);
+        assert!(early.confirmed_by(&fit(3.9, 4.09, 1e-4, 1.0, 0.01)));
+        assert!(!early.confirmed_by(&fit(3.9, 4.11, 1e-4, 1.0, 0.01)));
     }
 }

@@ -18,7 +18,7 @@ pub mod estimate;
 pub mod fit;
 pub mod profile;
 
-pub use detector::Detector;
+pub use detector::{Detector, Fit};
 pub use estimate::{estimate, estimate_plane, Estimate, Sample};
 
 /// Detector settings: the scene's `[blowup]` section.

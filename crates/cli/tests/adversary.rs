@@ -850,9 +850,14 @@ fn item18_the_phase_diagram_of_a_long_axis_costs_linear_time() {
     let d = tempfile::tempdir().expect("tempdir");
     let time = |n: usize| {
         let xs: Vec<f64> = (0..n).map(|i| i as f64).collect();
-        let cells: Vec<(f64, f64, stresslet_model::Class)> = xs
+        let cells: Vec<stresslet_io::plot::PhaseCell> = xs
             .iter()
-            .map(|&x| (x, 0.0, stresslet_model::Class::Stable))
+            .map(|&x| stresslet_io::plot::PhaseCell {
+                x,
+                y: 0.0,
+                class: stresslet_model::Class::Stable,
+                agreement: 1.0,
+            })
             .collect();
         let t = Instant::now();
         stresslet_io::plot::phase_diagram(

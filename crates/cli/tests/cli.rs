@@ -934,22 +934,34 @@ fn a_2d_blowup_reports_x0_and_y0_of_a_peak_near_the_box_edge() {
         .collect();
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("b2d");
-    let o = stresslet(&[
-        "run",
-        "chains_2d",
-        "--set",
-        "domain.nx=64",
-        "--set",
-        "domain.ny=64",
-        "--set",
-        "blowup.max_tail=1e-4",
-        "--set",
-        "initial.kind=modes",
-        "--set",
-        &format!("initial.modes=[{}]", modes.join(",")),
-        "--out",
-        out.to_str().expect("utf8"),
-    ]);
+    let modes = format!("initial.modes=[{}]", modes.join(","));
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            "chains_2d",
+            "--set",
+            "domain.nx=64",
+            "--set",
+            "domain.ny=64",
+            "--set",
+            "blowup.max_tail=1e-4",
+            "--set",
+            "initial.kind=modes",
+            "--set",
+            &modes,
+            "--force",
+            "--out",
+            out.to_str().expect("utf8"),
+        ];
+        args.extend_from_slice(extra);
+        stresslet(&args)
+    };
+    // at 64² the punctum outgrows the grid before its fit can be confirmed: no blow-up claim
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(5), "{}", stderr(&o));
+    assert!(stderr(&o).contains("is not claimed"), "{}", stderr(&o));
+    // refining to 256² it is confirmed (the same t0 as a fixed 256² run: 4.3968)
+    let o = run(&["--set", "domain.adaptive=true", "--set", "domain.n_max=256"]);
     assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
     let s = summary(&out);
     let b = &s["blowup"];

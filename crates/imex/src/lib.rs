@@ -25,4 +25,7 @@ mod stepper;
 
 pub use mirror::{initial_field, InitialError, Mirror};
 pub use operator::{Block, Component, Operator, Parallelism, MAX_BLOCK};
-pub use stepper::{memory_bytes, Discretization, ImexStepper, Scheme, TimeConfig, STATE_COPIES};
+pub use stepper::{
+    levels, memory_bytes, refined_state, split_refined, Discretization, ImexStepper, Scheme,
+    TimeConfig, STATE_COPIES,
+};

@@ -255,6 +255,23 @@ impl<D: Discretization> ImexStepper<D> {
         self.t = t;
     }
 
+    /// Moves the stepper onto another discretisation of the same problem (a refined grid)
+    /// with the state `y` on it. Time, step size, controller memory and work counters carry
+    /// over; SBDF2's history is dropped (it restarts with one SBDF1 step).
+    ///
+    /// # Panics
+    /// If `y` does not fit `disc`.
+    pub fn rebuild(&mut self, disc: D, y: Vec<C>) {
+        let evals = self.evals_base + self.disc.evals();
+        let mut fresh = ImexStepper::new(disc, self.cfg, y);
+        fresh.t = self.t;
+        fresh.h = self.h;
+        fresh.err_prev = self.err_prev;
+        fresh.stats = self.stats;
+        fresh.evals_base = evals;
+        *self = fresh;
+    }
+
     /// Replaces the state (projected onto the discretisation's symmetry); the scheme history
     /// is dropped (SBDF2 restarts with one SBDF1 step).
     ///
@@ -761,6 +778,67 @@ impl<D: Discretization> Stepper for ImexStepper<D> {
         self.evals_base = stats.rhs_evals - self.disc.evals().min(stats.rhs_evals);
         Ok(())
     }
+}
+
+/// The kind of a refined stepper's state (an unrefined one saves the plain `imex` state, so
+/// its checkpoints are those of a fixed-grid run).
+const REFINED: &str = "imex-refined";
+
+/// What a refined stepper's checkpoint holds: its level and the IMEX state on that grid.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct RefinedState {
+    level: u32,
+    imex: Vec<u8>,
+}
+
+/// The state of a stepper whose grid has doubled `level` times, from its IMEX state.
+pub fn refined_state(level: u32, imex: StepperState) -> StepperState {
+    if level == 0 {
+        return imex;
+    }
+    StepperState::encode(
+        REFINED,
+        &RefinedState {
+            level,
+            imex: imex.data,
+        },
+    )
+}
+
+/// The level and IMEX state of a [`refined_state`]; a plain IMEX state is level 0.
+///
+/// # Errors
+/// [`StateError`] if the state is not one, or its level is beyond `max_level`.
+pub fn split_refined(
+    state: &StepperState,
+    max_level: u32,
+) -> Result<(u32, StepperState), StateError> {
+    if state.kind != REFINED {
+        return Ok((0, state.clone()));
+    }
+    let r: RefinedState = state.decode(REFINED)?;
+    if r.level > max_level {
+        return Err(StateError(format!(
+            "the state was refined {} times, beyond this run's limit ({max_level}: domain.n_max)",
+            r.level
+        )));
+    }
+    Ok((
+        r.level,
+        StepperState {
+            kind: "imex".into(),
+            data: r.imex,
+        },
+    ))
+}
+
+/// Doublings from `n` to `n_max` points (0 when `n_max <= n`).
+pub fn levels(n: usize, n_max: usize) -> u32 {
+    let mut k = 0;
+    while (n << (k + 1)) <= n_max && k < 30 {
+        k += 1;
+    }
+    k
 }
 
 /// Implements [`Stepper`] for a wrapper type by delegating to its `ImexStepper` field.

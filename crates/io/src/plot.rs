@@ -495,11 +495,28 @@ fn class_colour(c: Class) -> RGBColor {
         Class::Contractile => RGBColor(200, 40, 40),
         Class::Blowup => RGBColor(90, 30, 30),
         Class::Failed => RGBColor(30, 30, 30),
+        Class::Unresolved => RGBColor(120, 120, 120),
+        Class::Modulated => RGBColor(250, 200, 120),
     }
 }
 
-/// A phase diagram: one rectangle per state point `(x, y, class)` on the grid `xs × ys`,
-/// coloured by class, with a legend; axes labelled with the parameter names.
+/// One state point of a phase diagram: its class (the majority over its repeats) and the
+/// fraction of repeats that agree with it (1 without repeats).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseCell {
+    /// first axis value
+    pub x: f64,
+    /// second axis value
+    pub y: f64,
+    /// class (the majority class over repeats)
+    pub class: Class,
+    /// fraction of repeats in that class
+    pub agreement: f64,
+}
+
+/// A phase diagram: one rectangle per state point on the grid `xs × ys`, coloured by its
+/// class, hatched where its repeats disagree (agreement < 1), with a legend; axes labelled
+/// with the parameter names.
 ///
 /// # Errors
 /// [`IoError::Plot`] if drawing or encoding fails.
@@ -507,7 +524,7 @@ pub fn phase_diagram(
     path: &Path,
     xs: &[f64],
     ys: &[f64],
-    cells: &[(f64, f64, Class)],
+    cells: &[PhaseCell],
     labels: (&str, &str),
     title: &str,
 ) -> Result<(), IoError> {
@@ -552,17 +569,37 @@ pub fn phase_diagram(
         .map_err(|e| perr(path, e))?;
     // sorted and deduplicated: a binary search (a linear scan made long axes quadratic)
     let find = |s: &[f64], v: f64| s.binary_search_by(|a| a.total_cmp(&v)).ok();
-    ch.draw_series(cells.iter().filter_map(|(x, y, c)| {
-        let (i, j) = (find(&sx, *x)?, find(&sy, *y)?);
+    ch.draw_series(cells.iter().filter_map(|c| {
+        let (i, j) = (find(&sx, c.x)?, find(&sy, c.y)?);
         Some(Rectangle::new(
             [(ex[i], ey[j]), (ex[i + 1], ey[j + 1])],
-            class_colour(*c).filled(),
+            class_colour(c.class).filled(),
         ))
     }))
     .map_err(|e| perr(path, e))?;
+    // hatching where the repeats disagree: diagonals inside the cell
+    let hatch = |c: &PhaseCell| -> Vec<PathElement<(f64, f64)>> {
+        let (Some(i), Some(j)) = (find(&sx, c.x), find(&sy, c.y)) else {
+            return vec![];
+        };
+        let (x0, x1, y0, y1) = (ex[i], ex[i + 1], ey[j], ey[j + 1]);
+        let (w, h) = (x1 - x0, y1 - y0);
+        (0..4)
+            .flat_map(|k| {
+                let s = f64::from(k) / 4.0;
+                [
+                    vec![(x0 + s * w, y0), (x1, y1 - s * h)],
+                    vec![(x0, y0 + s * h), (x1 - s * w, y1)],
+                ]
+            })
+            .map(|p| PathElement::new(p, BLACK.stroke_width(1)))
+            .collect()
+    };
+    ch.draw_series(cells.iter().filter(|c| c.agreement < 1.0).flat_map(hatch))
+        .map_err(|e| perr(path, e))?;
     let present: Vec<Class> = Class::ALL
         .into_iter()
-        .filter(|c| cells.iter().any(|cell| cell.2 == *c))
+        .filter(|c| cells.iter().any(|cell| cell.class == *c))
         .collect();
     for (k, c) in present.iter().enumerate() {
         let y = 60 + 34 * k as i32;
@@ -574,6 +611,25 @@ pub fn phase_diagram(
             .map_err(|e| perr(path, e))?;
         legend
             .draw(&Text::new(c.to_string(), (42, y + 3), ("sans-serif", 16)))
+            .map_err(|e| perr(path, e))?;
+    }
+    if cells.iter().any(|c| c.agreement < 1.0) {
+        let y = 60 + 34 * present.len() as i32;
+        for k in 0..4 {
+            let d = 6 * k;
+            legend
+                .draw(&PathElement::new(
+                    vec![(10 + d, y + 22), (10 + d.min(22) + (22 - d).min(22), y + d)],
+                    BLACK.stroke_width(1),
+                ))
+                .map_err(|e| perr(path, e))?;
+        }
+        legend
+            .draw(&Text::new(
+                "seeds disagree",
+                (42, y + 3),
+                ("sans-serif", 16),
+            ))
             .map_err(|e| perr(path, e))?;
     }
     root.present().map_err(|e| perr(path, e))

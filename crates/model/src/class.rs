@@ -30,11 +30,16 @@ pub enum Class {
     Blowup,
     /// The run failed or ended too early to say.
     Failed,
+    /// The run outgrew its finest grid: no class at this resolution.
+    Unresolved,
+    /// A travelling carrier whose sidebands turn at another rate: a quasi-periodic, modulated
+    /// wave (not a rigid one).
+    Modulated,
 }
 
 impl Class {
     /// Every class, in the order above.
-    pub const ALL: [Class; 10] = [
+    pub const ALL: [Class; 12] = [
         Class::Stable,
         Class::Damped,
         Class::Segregation,
@@ -45,6 +50,8 @@ impl Class {
         Class::Coexistence,
         Class::Blowup,
         Class::Failed,
+        Class::Unresolved,
+        Class::Modulated,
     ];
 
     /// The name in files.
@@ -60,6 +67,8 @@ impl Class {
             Class::Coexistence => "coexistence",
             Class::Blowup => "blowup",
             Class::Failed => "failed",
+            Class::Unresolved => "unresolved",
+            Class::Modulated => "modulated",
         }
     }
 }

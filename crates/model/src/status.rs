@@ -14,7 +14,7 @@ pub enum Status {
     Completed,
     /// The blow-up detector stopped it at a finite-time singularity.
     Blowup,
-    /// The state went non-finite or lost resolution; the last good state is kept.
+    /// The state went non-finite (or beyond any meaningful value); the last good state is kept.
     Diverged,
     /// The local well-posedness monitor stopped it (η = 0, an elliptic principal symbol).
     IllPosed,
@@ -22,11 +22,14 @@ pub enum Status {
     Interrupted,
     /// A write failed (a full disk): a checkpoint was kept where the disk allowed.
     Failed,
+    /// The solution outgrew the grid (the finest one an adaptive run may use): no answer at
+    /// this resolution, and no blow-up claimed. The summary names the n it reached.
+    Unresolved,
 }
 
 impl Status {
     /// Every status, in the order above.
-    pub const ALL: [Status; 7] = [
+    pub const ALL: [Status; 8] = [
         Status::Running,
         Status::Completed,
         Status::Blowup,
@@ -34,6 +37,7 @@ impl Status {
         Status::IllPosed,
         Status::Interrupted,
         Status::Failed,
+        Status::Unresolved,
     ];
 
     /// The name in files (`run.h5`'s `status`, `summary.json`, `points.csv`).
@@ -46,17 +50,19 @@ impl Status {
             Status::IllPosed => "ill_posed",
             Status::Interrupted => "interrupted",
             Status::Failed => "failed",
+            Status::Unresolved => "unresolved",
         }
     }
 
     /// The CLI's exit code for a run that ended so: 0 completed, 4 blow-up, 3 diverged or
-    /// ill posed, 130 interrupted, 1 failed (or still running, which a finished command
-    /// never reports).
+    /// ill posed, 5 unresolved, 130 interrupted, 1 failed (or still running, which a finished
+    /// command never reports).
     pub fn exit_code(self) -> u8 {
         match self {
             Status::Completed => 0,
             Status::Blowup => 4,
             Status::Diverged | Status::IllPosed => 3,
+            Status::Unresolved => 5,
             Status::Interrupted => 130,
             Status::Failed | Status::Running => 1,
         }
@@ -65,7 +71,10 @@ impl Status {
     /// Whether the result is final: a run that ended so is not continued by a resume (a
     /// completed one may be extended to a later end time).
     pub fn is_final(self) -> bool {
-        matches!(self, Status::Blowup | Status::Diverged | Status::IllPosed)
+        matches!(
+            self,
+            Status::Blowup | Status::Diverged | Status::IllPosed | Status::Unresolved
+        )
     }
 }
 

@@ -72,6 +72,19 @@ pub trait Stepper: Send {
     fn step(&mut self, t_stop: f64) -> Result<StepReport, StepError>;
     /// The fields on the grid, field-major (`out[f][j]`); `out` is resized as needed.
     fn fields_into(&mut self, out: &mut Vec<Vec<f64>>);
+    /// The grid snapshots are written on: the run's starting grid, which the working grid of
+    /// a stepper that refines itself (see [`Stepper::refinements`]) is finer than.
+    fn output_grid(&self) -> &crate::Grid {
+        self.grid()
+    }
+    /// The fields on [`Stepper::output_grid`] (the working solution sampled there).
+    fn output_fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
+        self.fields_into(out);
+    }
+    /// How many times the working grid has doubled since the start (adaptive resolution).
+    fn refinements(&self) -> u32 {
+        0
+    }
     /// Work counters.
     fn stats(&self) -> StepStats;
     /// Integral of each field over the domain.

@@ -84,13 +84,12 @@ fn initial(sc: &Scene, model: &dyn stresslet_model::Model) -> Result<Vec<Vec<f64
         &sc.initial,
         model.field_names(),
         &model.steady_state(),
-        sc.grid().x(),
-        sc.domain.x_length(),
+        &sc.grid(),
     )
     .ok_or_else(|| RunError::Initial {
         key: "initial.kind".into(),
         message:
-            "a convergence study needs an analytic initial condition (steady, modes, tanh_domain)"
+            "a convergence study needs an initial condition defined on every grid (steady, noise, modes, tanh_domain)"
                 .into(),
     })
 }
@@ -135,10 +134,13 @@ pub fn convergence(
             ),
         });
     }
-    if matches!(scene.initial, Initial::Noise { .. } | Initial::File { .. }) {
+    if matches!(
+        scene.initial,
+        Initial::GridNoise { .. } | Initial::File { .. }
+    ) {
         return Err(RunError::Initial {
             key: "initial.kind".into(),
-            message: "white noise (and a file) is drawn per grid point, so runs at different n start from different states: use an analytic initial condition, e.g. --set initial.kind=\"modes\" --set 'initial.modes=[{field=\"phi\",n=3,amp=0.1,phase=0.0}]'".into(),
+            message: "grid_noise (and a file) is drawn per grid point, so runs at different n start from different states: use the band-limited --set initial.kind=\"noise\" or an analytic initial condition".into(),
         });
     }
     if !(t_end > 0.0 && t_end.is_finite()) {

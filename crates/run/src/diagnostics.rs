@@ -3,16 +3,19 @@
 use stresslet_model::Model;
 
 /// Accumulates one row per accepted step: `t`, `dt`, then `<field>_max`, `<field>_min`,
-/// `mass_<field>` for each field, and `x_<last field>_max` (position of the peak).
+/// `mass_<field>` for each field, `x_<last field>_max` (position of the peak), and for an
+/// adaptive run `n`, the working grid's points along x.
 pub struct Diagnostics {
     names: Vec<String>,
+    resolution: bool,
+    working_n: usize,
     rows: Vec<Vec<f64>>,
     warned_rate: bool,
 }
 
 impl Diagnostics {
-    /// For the given fields.
-    pub fn new(fields: &[&str]) -> Self {
+    /// For the given fields (with the `n` column when the run refines its grid).
+    pub fn new(fields: &[&str], resolution: bool) -> Self {
         let mut names = vec!["t".to_string(), "dt".to_string()];
         for f in fields {
             names.push(format!("{f}_max"));
@@ -24,9 +27,14 @@ impl Diagnostics {
         if let Some(last) = fields.last() {
             names.push(format!("x_{last}_max"));
         }
+        if resolution {
+            names.push("n".to_string());
+        }
         let n = names.len();
         Diagnostics {
             names,
+            resolution,
+            working_n: 0,
             rows: vec![vec![]; n],
             warned_rate: false,
         }
@@ -45,6 +53,11 @@ impl Diagnostics {
     /// Sets whether the rate warning was given (restoring a checkpoint).
     pub fn set_warned(&mut self, w: bool) {
         self.warned_rate = w;
+    }
+
+    /// The working grid's points along x, recorded in the `n` column from the next row on.
+    pub fn set_working_n(&mut self, n: usize) {
+        self.working_n = n;
     }
 
     /// Rows not yet written.
@@ -80,6 +93,9 @@ impl Diagnostics {
         if let Some(last) = fields.last() {
             let j = argmax(last);
             push(x.get(j).copied().unwrap_or(f64::NAN), &mut self.rows);
+        }
+        if self.resolution {
+            push(self.working_n as f64, &mut self.rows);
         }
     }
 

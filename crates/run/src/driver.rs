@@ -122,6 +122,8 @@ pub struct Driver<'a> {
     diag: Diagnostics,
     observers: Vec<Box<dyn Observer + Send + 'a>>,
     fields: Vec<Vec<f64>>,
+    /// the fields on the output grid, when the stepper has refined its working grid
+    out_fields: Vec<Vec<f64>>,
     t_end: f64,
     every: f64,
     k_out: u64,
@@ -168,11 +170,12 @@ impl<'a> Driver<'a> {
         if scene.blowup.enabled {
             // with walls the box is not periodic: widths stop at the walls
             let period = scene.domain.periods()[0];
-            observers.push(Box::new(stresslet_blowup::Detector::new(
-                scene.blowup.clone(),
-                period,
-            )));
+            observers.push(Box::new(
+                stresslet_blowup::Detector::new(scene.blowup.clone(), period)
+                    .with_n_max(scene.refine.map(|r| r.n_max)),
+            ));
         }
+        let adaptive = scene.refine.is_some();
         let mut fields = vec![];
         let mut stepper = stepper;
         stepper.fields_into(&mut fields);
@@ -181,10 +184,11 @@ impl<'a> Driver<'a> {
             every: scene.every,
             scene,
             stepper,
-            diag: Diagnostics::new(&names),
+            diag: Diagnostics::new(&names, adaptive),
             names,
             observers,
             fields,
+            out_fields: vec![],
             k_out: 1,
             extra_out: None,
             warnings,
@@ -259,8 +263,9 @@ impl<'a> Driver<'a> {
             return Ok(());
         }
         self.started = true;
+        self.write_snapshot(sink)?;
         let st = &*self.stepper;
-        sink.snapshot(st.t(), &self.fields)?;
+        self.diag.set_working_n(st.grid().domain().nx());
         self.diag.record(
             st.t(),
             0.0,
@@ -319,6 +324,7 @@ impl<'a> Driver<'a> {
             Ok(rep) => {
                 st.fields_into(&mut self.fields);
                 let fields = &self.fields;
+                self.diag.set_working_n(st.grid().domain().nx());
                 self.diag
                     .record(rep.t, rep.dt, fields, st.x(), st.model(), &st.integrals());
                 if let Some(w) = self
@@ -439,13 +445,30 @@ impl<'a> Driver<'a> {
             // the rows first: once written they are forgotten, so a retry after a failed
             // snapshot writes each row and the snapshot exactly once
             self.diag.write_into(sink)?;
-            sink.snapshot(self.stepper.t(), &self.fields)?;
+            self.write_snapshot(sink)?;
             if regular {
                 self.k_out += 1;
             }
             self.pending = None;
         }
         Ok(())
+    }
+
+    /// The current fields on the output grid (the run file's grid): the working fields
+    /// themselves unless the stepper has refined its grid.
+    pub fn output_fields(&mut self) -> &[Vec<f64>] {
+        if self.stepper.refinements() == 0 {
+            return &self.fields;
+        }
+        self.stepper.output_fields_into(&mut self.out_fields);
+        &self.out_fields
+    }
+
+    /// Writes the snapshot of the current state on the output grid.
+    fn write_snapshot(&mut self, sink: &mut dyn Sink) -> Result<(), RunError> {
+        let t = self.stepper.t();
+        let fields = self.output_fields();
+        sink.snapshot(t, fields)
     }
 
     /// Whether the last step's output is still owed (a write failed; see [`Driver::advance`]).

@@ -22,7 +22,7 @@ pub fn create_run_file(path: &Path, driver: &Driver) -> Result<RunWriter, RunErr
     let diag = driver.diagnostic_names();
     let mut w = RunWriter::create(
         path,
-        st.grid(),
+        st.output_grid(),
         driver.names(),
         &diag,
         &driver.scene.toml,
@@ -255,7 +255,8 @@ fn drive(
             let _ = write_checkpoint(driver, writer, dir);
             let mut summary = driver.summary(Some(Status::Failed), writer.counts());
             summary.reason = Some(format!("{message} (at t = {})", driver.stepper().t()));
-            let _ = writer.finish(driver.stepper().t(), driver.fields(), Status::Failed);
+            let t = driver.stepper().t();
+            let _ = writer.finish(t, driver.output_fields(), Status::Failed);
             let _ = stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary);
             Err(e)
         }
@@ -306,7 +307,8 @@ fn drive_loop(
     };
     driver.flush(writer)?;
     let summary = driver.summary(status, writer.counts());
-    writer.finish(driver.stepper().t(), driver.fields(), summary.status)?;
+    let t = driver.stepper().t();
+    writer.finish(t, driver.output_fields(), summary.status)?;
     stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;
     Ok(summary)
 }

@@ -41,6 +41,16 @@ pub fn build_stepper(
             time: scene.time,
             mask: scene.cell_mask(),
             kappa: scene.anchor_stiffness(),
+            refine: scene.refine.map(|r| stresslet_spectral2d::Refine2d {
+                nx_max: r.n_max,
+                tail: r.tail,
+            }),
+            coefficients: {
+                let td = td.clone();
+                Some(stresslet_spectral2d::OnGrid(Arc::new(move |g| {
+                    (td.mask(g), td.kappa(g))
+                })))
+            },
         };
         let st = stresslet_spectral2d::Spectral2dStepper::new(Arc::new(mixture), cfg, fields)
             .map_err(|e| initial_error(&e))?;
@@ -64,6 +74,10 @@ pub fn build_stepper(
                 dealias: scene.dealias,
                 time: scene.time,
                 walls,
+                refine: scene.refine.map(|r| stresslet_spectral::Refinement {
+                    n_max: r.n_max,
+                    tail: r.tail,
+                }),
             };
             let st = SpectralStepper::new(model, cfg, fields).map_err(|e| initial_error(&e))?;
             Ok(Box::new(st))

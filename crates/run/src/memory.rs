@@ -11,7 +11,11 @@ use stresslet_spectral::{Scheme, SpectralConfig};
 pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
     let Some((l, n, walls)) = scene.domain.as_line() else {
         return match scene.domain {
-            Domain::Plane { nx, ny, .. } => stresslet_spectral2d::memory_estimate(nx, ny),
+            Domain::Plane { nx, ny, .. } => {
+                // an adaptive run ends at its largest grid
+                let k = scene.refine.map_or(1, |r| (r.n_max / nx).max(1));
+                stresslet_spectral2d::memory_estimate(nx * k, ny * k)
+            }
             _ => f64::INFINITY,
         };
     };
@@ -20,6 +24,10 @@ pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
             let mut cfg = SpectralConfig::new(n, l, Scheme::Ark4, scene.time.dt, scene.time.tol);
             cfg.walls = walls;
             cfg.dealias = scene.dealias;
+            cfg.refine = scene.refine.map(|r| stresslet_spectral::Refinement {
+                n_max: r.n_max,
+                tail: r.tail,
+            });
             cfg.memory_estimate(n_fields)
         }
         Method::Fv { .. } => {
@@ -44,10 +52,15 @@ pub(crate) fn check_memory(scene: &Scene, n_fields: usize) -> Result<(), RunErro
     let limit = available_memory().unwrap_or(f64::INFINITY).min(1e15);
     if need > 0.8 * limit {
         return Err(RunError::Scene(SceneError::Invalid {
-            key: if scene.domain.dim() == 1 { "domain.n" } else { "domain.nx" }.into(),
+            key: match (scene.domain.dim(), scene.refine) {
+                (1, None) => "domain.n",
+                (_, Some(_)) => "domain.n_max",
+                _ => "domain.nx",
+            }
+            .into(),
             message: format!(
                 "{}: a stepper this size needs about {:.1} GiB, more than the {:.1} GiB this machine has free",
-                scene.domain.nx(),
+                scene.refine.map_or(scene.domain.nx(), |r| r.n_max),
                 need / 2f64.powi(30),
                 limit / 2f64.powi(30)
             ),

@@ -100,14 +100,7 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
             }
             snap.fields.into_iter().map(|(_, v)| v).collect()
         }
-        other => initial_fields(
-            other,
-            names,
-            &model.steady_state(),
-            x,
-            scene.domain.x_length(),
-        )
-        .unwrap_or_default(),
+        other => initial_fields(other, names, &model.steady_state(), &grid).unwrap_or_default(),
     };
     check_densities(&fields, &*model, x)?;
     let stepper = build_stepper(&scene, model, &fields)?;
@@ -183,10 +176,8 @@ fn initial_2d(
             message: "\"file\" is not supported in 2D (use steady, noise or modes)".into(),
         });
     }
-    initial_fields(&scene.initial, names, &steady, grid.x(), l[0]).ok_or_else(|| {
-        RunError::Initial {
-            key: "initial".into(),
-            message: "this initial kind does not apply to a 2D scene".into(),
-        }
+    initial_fields(&scene.initial, names, &steady, &grid).ok_or_else(|| RunError::Initial {
+        key: "initial".into(),
+        message: "this initial kind does not apply to a 2D scene".into(),
     })
 }

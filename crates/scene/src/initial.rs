@@ -2,7 +2,7 @@
 
 use crate::raw::{count, finite, req_f64, required, RawInitial, RawMode};
 use crate::{Mode2d, SceneError};
-use stresslet_model::Domain;
+use stresslet_model::{Domain, Grid};
 use toml::Value;
 
 /// One Fourier mode `amp cos(2π n x/L + phase)` added to a field.
@@ -23,9 +23,26 @@ pub struct ModeSpec {
 pub enum Initial {
     /// `kind = "steady"`: the homogeneous steady state, unperturbed.
     Steady,
-    /// `kind = "noise"`: uniform white noise in [−amp, amp] at each grid point (SplitMix64 seeded
-    /// by `seed`) on the listed `fields`.
+    /// `kind = "noise"`: band-limited noise defined in Fourier space, the same function of
+    /// position on every grid that resolves it. Each mode up to `n_modes` (per axis) gets a
+    /// Gaussian random amplitude and phase drawn from a stream keyed by the seed, the field's
+    /// name and the mode number alone; the sum is scaled to the RMS `amp/√3` (that of the
+    /// per-point uniform draw of the same `amp`). Periodic axes use `e^{2πi m x/L}`, a line with
+    /// walls the no-flux cosines `cos(π m x/L)`.
     Noise {
+        /// amplitude (RMS amp/√3)
+        amp: f64,
+        /// fields perturbed
+        fields: Vec<String>,
+        /// RNG seed
+        seed: u64,
+        /// the largest mode index drawn per axis
+        n_modes: usize,
+    },
+    /// `kind = "grid_noise"`: uniform white noise in [−amp, amp] at each grid point (SplitMix64
+    /// seeded by `seed`) on the listed `fields`. A different field on every grid: kept so that
+    /// earlier results can be reproduced.
+    GridNoise {
         /// amplitude
         amp: f64,
         /// fields perturbed
@@ -67,9 +84,17 @@ impl Initial {
         notes: &mut Vec<String>,
     ) -> Result<(Self, Option<Vec<Mode2d>>), SceneError> {
         let kind = r.kind.clone().unwrap_or_else(|| "steady".into());
-        const KINDS: &[&str] = &["steady", "noise", "modes", "tanh_domain", "file"];
+        const KINDS: &[&str] = &[
+            "steady",
+            "noise",
+            "grid_noise",
+            "modes",
+            "tanh_domain",
+            "file",
+        ];
         let own: &[&str] = match kind.as_str() {
-            "noise" => &["amp", "fields", "seed"],
+            "noise" => &["amp", "fields", "seed", "n_modes"],
+            "grid_noise" => &["amp", "fields", "seed"],
             "modes" => &["modes"],
             "tanh_domain" => &["width", "center", "amp", "front"],
             "file" => &["path", "index"],
@@ -79,6 +104,7 @@ impl Initial {
             ("amp", r.amp.is_some()),
             ("fields", r.fields.is_some()),
             ("seed", r.seed.is_some()),
+            ("n_modes", r.n_modes.is_some()),
             ("modes", r.modes.is_some()),
             ("width", r.width.is_some()),
             ("center", r.center.is_some()),
@@ -110,7 +136,7 @@ impl Initial {
         let plane = domain.dim() == 2;
         let initial = match kind.as_str() {
             "steady" => Initial::Steady,
-            "noise" => {
+            "noise" | "grid_noise" => {
                 let amp = req_f64("initial.amp", r.amp)?;
                 if amp < 0.0 {
                     return Err(SceneError::invalid(
@@ -140,10 +166,19 @@ impl Initial {
                         "empty: name the fields to perturb",
                     ));
                 }
-                Initial::Noise {
-                    amp,
-                    fields: list,
-                    seed,
+                if kind == "grid_noise" {
+                    Initial::GridNoise {
+                        amp,
+                        fields: list,
+                        seed,
+                    }
+                } else {
+                    Initial::Noise {
+                        amp,
+                        fields: list,
+                        seed,
+                        n_modes: noise_modes(r.n_modes, domain, notes)?,
+                    }
                 }
             }
             "modes" => {
@@ -267,6 +302,47 @@ fn mode_2d(
     })
 }
 
+/// The default cutoff of band-limited noise: a fixed mode index, so the same scene on any
+/// grid starts from the same field (grids too coarse for it get the largest cutoff they
+/// resolve, with a note).
+pub const NOISE_MODES: usize = 16;
+
+/// `initial.n_modes`: at least 1, and below half the points of every axis (a higher mode is
+/// not represented on the grid).
+fn noise_modes(
+    given: Option<i64>,
+    domain: &Domain,
+    notes: &mut Vec<String>,
+) -> Result<usize, SceneError> {
+    let n_min = domain.counts().into_iter().min().unwrap_or(0);
+    let limit = (n_min / 2).saturating_sub(1);
+    let axis = if domain.dim() == 2 {
+        "the smaller of domain.nx, domain.ny"
+    } else {
+        "domain.n"
+    };
+    match given {
+        Some(m) => {
+            let m = count("initial.n_modes", m)?;
+            if m == 0 || m > limit {
+                return Err(SceneError::invalid(
+                    "initial.n_modes",
+                    format!("{m}: must be in 1..={limit} (below half of {axis} = {n_min})"),
+                ));
+            }
+            Ok(m)
+        }
+        None if limit >= NOISE_MODES => Ok(NOISE_MODES),
+        None => {
+            let m = (n_min / 4).max(1);
+            notes.push(format!(
+                "initial.n_modes defaults to {NOISE_MODES}, which {axis} = {n_min} does not resolve: this grid draws modes up to {m}, a different field from finer grids (set initial.n_modes to compare resolutions)"
+            ));
+            Ok(m)
+        }
+    }
+}
+
 /// SplitMix64 (Steele, Lea & Flood 2014): tiny, seedable, and stable across versions, so a
 /// seed reproduces the same noise forever.
 struct SplitMix64(u64);
@@ -285,21 +361,167 @@ impl SplitMix64 {
     }
 }
 
-/// Grid values of the initial fields (steady state plus perturbation), field-major.
+/// The stream of mode `(mx, my)` of field `name`: a SplitMix64 seeded by the seed, the field
+/// and the mode alone, so a mode's draw never depends on the grid or on the cutoff.
+fn mode_stream(seed: u64, name: &str, mx: i64, my: i64) -> SplitMix64 {
+    // FNV-1a of the name: stable across versions, unlike the standard library's hasher
+    let fnv = name.bytes().fold(0xCBF2_9CE4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01B3)
+    });
+    let mut key = seed;
+    for part in [fnv, mx as u64, my as u64] {
+        key = SplitMix64(key ^ part).next_u64();
+    }
+    SplitMix64(key)
+}
+
+/// A complex Gaussian of unit variance per part (Box–Muller): a random amplitude and phase.
+fn gaussian_pair(rng: &mut SplitMix64) -> (f64, f64) {
+    let u1 = 0.5 * (1.0 - rng.symmetric()); // (0, 1]
+    let u2 = 0.5 * (1.0 + rng.symmetric());
+    let r = (-2.0 * u1.ln()).sqrt();
+    let th = 2.0 * std::f64::consts::PI * u2;
+    (r * th.cos(), r * th.sin())
+}
+
+/// Band-limited noise of field `name` at the points of `grid` (see [`Initial::Noise`]).
+pub fn band_limited_noise(
+    grid: &Grid,
+    name: &str,
+    amp: f64,
+    seed: u64,
+    n_modes: usize,
+) -> Vec<f64> {
+    use num_complex::Complex64 as C;
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let m_max = n_modes as i64;
+    let target = amp / 3f64.sqrt();
+    match *grid.domain() {
+        Domain::Line {
+            length, boundary, ..
+        } => {
+            let x = grid.axis(0);
+            let walls = boundary == stresslet_model::Boundary::Walls;
+            let coef: Vec<(f64, f64)> = (1..=m_max)
+                .map(|m| gaussian_pair(&mut mode_stream(seed, name, m, 0)))
+                .collect();
+            let (mut u, rms2): (Vec<f64>, f64) = if walls {
+                // no-flux cosines cos(π m x/L), amplitude the real part
+                let u = x
+                    .iter()
+                    .map(|&xj| {
+                        coef.iter()
+                            .enumerate()
+                            .map(|(i, c)| {
+                                c.0 * (std::f64::consts::PI * (i + 1) as f64 * xj / length).cos()
+                            })
+                            .sum()
+                    })
+                    .collect();
+                (u, coef.iter().map(|c| 0.5 * c.0 * c.0).sum())
+            } else {
+                let u = x
+                    .iter()
+                    .map(|&xj| {
+                        coef.iter()
+                            .enumerate()
+                            .map(|(i, c)| {
+                                let e = C::from_polar(1.0, two_pi * (i + 1) as f64 * xj / length);
+                                2.0 * (C::new(c.0, c.1) * e).re
+                            })
+                            .sum()
+                    })
+                    .collect();
+                (u, coef.iter().map(|c| 2.0 * (c.0 * c.0 + c.1 * c.1)).sum())
+            };
+            let scale = if rms2 > 0.0 {
+                target / rms2.sqrt()
+            } else {
+                0.0
+            };
+            u.iter_mut().for_each(|v| *v *= scale);
+            u
+        }
+        Domain::Plane { lx, ly, .. } => {
+            let (xs, ys) = (grid.axis(0), grid.axis(1));
+            // modes of the upper half plane: my > 0, or my = 0 and mx > 0
+            let width = (2 * m_max + 1) as usize;
+            let mut rms2 = 0.0;
+            let mut c = vec![C::new(0.0, 0.0); width * (n_modes + 1)];
+            for my in 0..=m_max {
+                for mx in -m_max..=m_max {
+                    if my == 0 && mx <= 0 {
+                        continue;
+                    }
+                    let (a, b) = gaussian_pair(&mut mode_stream(seed, name, mx, my));
+                    c[my as usize * width + (mx + m_max) as usize] = C::new(a, b);
+                    rms2 += 2.0 * (a * a + b * b);
+                }
+            }
+            let scale = if rms2 > 0.0 {
+                target / rms2.sqrt()
+            } else {
+                0.0
+            };
+            // row functions r_my(x) = Σ_mx c e^{i kx x}, then u = Σ_my 2 Re(r_my(x) e^{i ky y})
+            let mut rows = vec![C::new(0.0, 0.0); (n_modes + 1) * xs.len()];
+            for (j, &x) in xs.iter().enumerate() {
+                let ex: Vec<C> = (-m_max..=m_max)
+                    .map(|mx| C::from_polar(1.0, two_pi * mx as f64 * x / lx))
+                    .collect();
+                for my in 0..=n_modes {
+                    rows[my * xs.len() + j] =
+                        (0..width).map(|i| c[my * width + i] * ex[i]).sum::<C>();
+                }
+            }
+            let mut u = Vec::with_capacity(xs.len() * ys.len());
+            for &y in ys {
+                let ey: Vec<C> = (0..=m_max)
+                    .map(|my| C::from_polar(1.0, two_pi * my as f64 * y / ly))
+                    .collect();
+                for j in 0..xs.len() {
+                    let v: f64 = (0..=n_modes)
+                        .map(|my| (rows[my * xs.len() + j] * ey[my]).re)
+                        .sum();
+                    u.push(2.0 * scale * v);
+                }
+            }
+            u
+        }
+        _ => vec![0.0; grid.len()],
+    }
+}
+
+/// Grid values of the initial fields (steady state plus perturbation), field-major, at the
+/// points of `grid` (a line's profiles depend on x alone on a plane).
 /// `Initial::File` is resolved by the caller (it needs the HDF5 reader) and returns `None`.
 pub fn initial_fields(
     initial: &Initial,
     names: &[&str],
     steady: &[f64],
-    x: &[f64],
-    l: f64,
+    grid: &Grid,
 ) -> Option<Vec<Vec<f64>>> {
+    let x = grid.x();
+    let l = grid.domain().x_length();
     let n = x.len();
     let mut f: Vec<Vec<f64>> = steady.iter().map(|&v| vec![v; n]).collect();
     let idx = |name: &str| names.iter().position(|&m| m == name);
     match initial {
         Initial::Steady => {}
-        Initial::Noise { amp, fields, seed } => {
+        Initial::Noise {
+            amp,
+            fields,
+            seed,
+            n_modes,
+        } => {
+            for name in fields {
+                if let Some(i) = idx(name) {
+                    let d = band_limited_noise(grid, name, *amp, *seed, *n_modes);
+                    f[i].iter_mut().zip(d).for_each(|(v, d)| *v += d);
+                }
+            }
+        }
+        Initial::GridNoise { amp, fields, seed } => {
             let mut rng = SplitMix64(*seed);
             for name in fields {
                 if let Some(i) = idx(name) {
@@ -371,15 +593,168 @@ impl Initial {
         ])
     }
 
-    /// Grid values of this initial condition on `n` points of [0, L) for `model`
-    /// (`None` for `Initial::File`, which needs the HDF5 reader).
+    /// Grid values of this initial condition on the nodes `j L/n` of a periodic line for
+    /// `model` (`None` for `Initial::File`, which needs the HDF5 reader).
     pub fn fields_on_grid(
         &self,
         model: &dyn stresslet_model::Model,
         n: usize,
         l: f64,
     ) -> Option<Vec<Vec<f64>>> {
-        let x: Vec<f64> = (0..n).map(|j| j as f64 * l / n as f64).collect();
-        initial_fields(self, model.field_names(), &model.steady_state(), &x, l)
+        let grid = Grid::nodes(Domain::periodic_line(l, n));
+        initial_fields(self, model.field_names(), &model.steady_state(), &grid)
+    }
+}
+
+#[cfg(test)]
+mod noise_tests {
+    use super::*;
+
+    /// Values of `grid`'s field at the points of a coarse grid that the fine grid also has
+    /// (every `step`-th point along each axis).
+    fn on_coarse(u: &[f64], counts: &[usize], step: usize) -> Vec<f64> {
+        let nx = counts[0];
+        let ny = counts.get(1).copied().unwrap_or(1);
+        let mut out = vec![];
+        for i in (0..ny).step_by(if counts.len() > 1 { step } else { 1 }) {
+            for j in (0..nx).step_by(step) {
+                out.push(u[i * nx + j]);
+            }
+        }
+        out
+    }
+
+    fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+        assert_eq!(a.len(), b.len());
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max)
+    }
+
+    fn rms(u: &[f64]) -> f64 {
+        (u.iter().map(|v| v * v).sum::<f64>() / u.len() as f64).sqrt()
+    }
+
+    #[test]
+    fn band_limited_noise_is_one_function_on_every_periodic_grid() {
+        for (seed, m) in [(1u64, 16usize), (7, 5)] {
+            let at = |n: usize| {
+                band_limited_noise(
+                    &Grid::nodes(Domain::periodic_line(35.0, n)),
+                    "phi",
+                    0.2,
+                    seed,
+                    m,
+                )
+            };
+            let (a, b, c) = (at(128), at(256), at(1024));
+            assert!(max_diff(&a, &on_coarse(&b, &[256], 2)) < 1e-12);
+            assert!(max_diff(&a, &on_coarse(&c, &[1024], 8)) < 1e-12);
+            // the discrete RMS of a band-limited field is its continuous RMS: amp/√3
+            for u in [&a, &b, &c] {
+                assert!((rms(u) - 0.2 / 3f64.sqrt()).abs() < 1e-13, "{}", rms(u));
+                assert!(u.iter().sum::<f64>().abs() < 1e-11 * u.len() as f64);
+            }
+        }
+    }
+
+    #[test]
+    fn band_limited_noise_with_walls_is_one_function_and_has_no_flux() {
+        // cell centres (j + ½) L/n of a coarse grid are not fine centres: evaluate the
+        // coarse grid's field on the fine grid's own points and compare pointwise through
+        // the series itself at shared points x = (j + ½) L/n_c on a grid with offset
+        let l = 20.0;
+        let centres = |n: usize| {
+            let dx = l / n as f64;
+            Grid::new(
+                Domain::line(l, n, true),
+                vec![(0..n).map(|j| (j as f64 + 0.5) * dx).collect()],
+            )
+        };
+        let a = band_limited_noise(&centres(128), "rho", 0.3, 3, 16);
+        // the fine grid at 3× the points shares the coarse centres: (3j + 1 + ½) L/(3n)
+        let c = band_limited_noise(&centres(384), "rho", 0.3, 3, 16);
+        let shared: Vec<f64> = (0..128).map(|j| c[3 * j + 1]).collect();
+        assert!(max_diff(&a, &shared) < 1e-12);
+        assert!((rms(&a) - 0.3 / 3f64.sqrt()).abs() < 1e-13);
+        // a cosine series: even about both walls, u(−x) = u(x) and u(L + x) = u(L − x), so
+        // its slope (the flux of a density) vanishes at the walls
+        let xs = [0.3, 1.7, 4.1];
+        let pts: Vec<f64> = xs.iter().flat_map(|&x| [x, -x, l - x, l + x]).collect();
+        let g = Grid::new(Domain::line(l, pts.len(), true), vec![pts]);
+        let e = band_limited_noise(&g, "rho", 0.3, 3, 16);
+        for q in e.chunks(4) {
+            assert!(
+                (q[0] - q[1]).abs() < 1e-13 && (q[2] - q[3]).abs() < 1e-13,
+                "{q:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn band_limited_noise_is_one_function_on_every_plane_grid() {
+        let at = |nx: usize, ny: usize| {
+            band_limited_noise(
+                &Grid::nodes(Domain::Plane {
+                    lx: 35.0,
+                    ly: 20.0,
+                    nx,
+                    ny,
+                }),
+                "phi",
+                0.2,
+                11,
+                16,
+            )
+        };
+        let a = at(128, 128);
+        let b = at(256, 256);
+        let c = at(1024, 1024);
+        assert!(max_diff(&a, &on_coarse(&b, &[256, 256], 2)) < 1e-12);
+        assert!(max_diff(&a, &on_coarse(&c, &[1024, 1024], 8)) < 1e-12);
+        for u in [&a, &b] {
+            assert!((rms(u) - 0.2 / 3f64.sqrt()).abs() < 1e-13, "{}", rms(u));
+        }
+        // band limited: the field has no energy beyond mode 16 along x (one row's DFT)
+        let row: Vec<f64> = a[..128].to_vec();
+        for m in 17..64 {
+            let (mut re, mut im) = (0.0, 0.0);
+            for (j, v) in row.iter().enumerate() {
+                let th = 2.0 * std::f64::consts::PI * (m * j) as f64 / 128.0;
+                re += v * th.cos();
+                im += v * th.sin();
+            }
+            assert!(re.hypot(im) < 1e-12, "mode {m}: {}", re.hypot(im));
+        }
+    }
+
+    #[test]
+    fn a_mode_draw_depends_on_the_seed_field_and_mode_only() {
+        let g = Grid::nodes(Domain::periodic_line(10.0, 64));
+        let u = band_limited_noise(&g, "phi", 1.0, 5, 4);
+        assert_ne!(u, band_limited_noise(&g, "phi", 1.0, 6, 4));
+        assert_ne!(u, band_limited_noise(&g, "rho", 1.0, 5, 4));
+        // raising the cutoff adds modes and keeps the old ones: the projection of the wider
+        // draw onto modes 1..=4 is the narrower draw (up to the RMS scale)
+        let w = band_limited_noise(&g, "phi", 1.0, 5, 8);
+        let project = |v: &[f64]| -> Vec<f64> {
+            (1..=4)
+                .flat_map(|m| {
+                    let (mut re, mut im) = (0.0, 0.0);
+                    for (j, x) in v.iter().enumerate() {
+                        let th = 2.0 * std::f64::consts::PI * (m * j) as f64 / 64.0;
+                        re += x * th.cos();
+                        im += x * th.sin();
+                    }
+                    [re, im]
+                })
+                .collect()
+        };
+        let (pu, pw) = (project(&u), project(&w));
+        let ratio = pw[0] / pu[0];
+        for (a, b) in pu.iter().zip(&pw) {
+            assert!((b - ratio * a).abs() < 1e-12 * a.abs().max(1.0), "{a} {b}");
+        }
     }
 }

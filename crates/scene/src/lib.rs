@@ -13,7 +13,7 @@ mod raw;
 mod two_d;
 
 pub use bundled::{bundled, bundled_names};
-pub use initial::{initial_fields, Initial, ModeSpec};
+pub use initial::{band_limited_noise, initial_fields, Initial, ModeSpec, NOISE_MODES};
 pub use overrides::{apply_override, check_key, MAX_KEY_DEPTH};
 pub use two_d::{Anchor, Cell, Mode2d, TwoD};
 
@@ -179,6 +179,8 @@ pub struct Scene {
     pub notes: Vec<String>,
     /// `dim = 2`: the 2D physics (moduli, cell, anchors, 2D modes; M5).
     pub two_d: Option<TwoD>,
+    /// `domain.adaptive`: the refinement of an adaptive run (`None`: the grid is fixed)
+    pub refine: Option<Refine>,
 }
 
 /// Most regular snapshots a scene may ask for (`time.t_end / output.every`).
@@ -528,6 +530,7 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             ))
         }
     };
+    let refine = refinement(&rd, &domain, method, &mut notes)?;
     let dealias = finite("space.dealias", sp.dealias)?.unwrap_or(2.0);
     if !(1.0..=4.0).contains(&dealias) {
         return Err(SceneError::invalid(
@@ -648,6 +651,11 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
     let field_names = model.field_names();
     let init = raw.initial.unwrap_or_default();
     let (initial, modes_2d) = Initial::from_raw(init, field_names, &domain, &mut notes)?;
+    if refine.is_some() && matches!(initial, Initial::GridNoise { .. }) {
+        notes.push(
+            "initial.kind = \"grid_noise\" puts energy in every mode, so an adaptive run refines at once: start it from the band-limited \"noise\"".into(),
+        );
+    }
     let two_d = two_d.map(|td| TwoD {
         modes: modes_2d,
         ..td
@@ -681,7 +689,86 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         toml: toml_text,
         notes,
         two_d,
+        refine,
     })
+}
+
+/// The default refinement trigger of an adaptive run: a field's spectral energy in the top
+/// third of its modes beyond 1e-10 of its variation (an amplitude of about 1e-5 there).
+pub const REFINE_TAIL: f64 = 1e-10;
+
+/// The default `domain.n_max` of an adaptive run: this many times `domain.n`.
+pub const REFINE_FACTOR: usize = 8;
+
+/// Adaptive resolution (`domain.adaptive = true`): the spectral run doubles its working grid
+/// whenever a field's spectral tail exceeds `tail`, up to `n_max` points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Refine {
+    /// `domain.n_max`: the most points (`domain.n` times a power of two).
+    pub n_max: usize,
+    /// `domain.refine_tail`
+    pub tail: f64,
+}
+
+/// `domain.adaptive`, `domain.n_max`, `domain.refine_tail`.
+fn refinement(
+    rd: &RawDomain,
+    domain: &Domain,
+    method: Method,
+    notes: &mut Vec<String>,
+) -> Result<Option<Refine>, SceneError> {
+    if rd.adaptive != Some(true) {
+        for (k, set) in [
+            ("n_max", rd.n_max.is_some()),
+            ("refine_tail", rd.refine_tail.is_some()),
+        ] {
+            if set {
+                notes.push(format!(
+                    "domain.{k} is ignored: only an adaptive run (domain.adaptive = true) uses it"
+                ));
+            }
+        }
+        return Ok(None);
+    }
+    // on a plane both axes double together: n_max bounds nx (ny follows)
+    let n = domain.nx();
+    if let Method::Fv { .. } = method {
+        return Err(SceneError::invalid(
+            "domain.adaptive",
+            "true: the finite-volume method does not refine its grid (use space.method = \"spectral\")",
+        ));
+    }
+    let n_max = match rd.n_max {
+        None => n.saturating_mul(REFINE_FACTOR),
+        Some(v) => {
+            let m = count("domain.n_max", v)?;
+            let ratio = m / n.max(1);
+            if m < n || m % n != 0 || !ratio.is_power_of_two() {
+                return Err(SceneError::invalid(
+                    "domain.n_max",
+                    format!(
+                        "{m}: must be domain.{} = {n} times a power of two (the grid doubles)",
+                        if domain.dim() == 2 { "nx" } else { "n" }
+                    ),
+                ));
+            }
+            m
+        }
+    };
+    if n_max > 1 << 30 {
+        return Err(SceneError::invalid(
+            "domain.n_max",
+            format!("{n_max}: more than 2^30 grid points"),
+        ));
+    }
+    let tail = finite("domain.refine_tail", rd.refine_tail)?.unwrap_or(REFINE_TAIL);
+    if !(tail > 0.0 && tail < 1.0) {
+        return Err(SceneError::invalid(
+            "domain.refine_tail",
+            format!("{tail}: must be in (0, 1)"),
+        ));
+    }
+    Ok(Some(Refine { n_max, tail }))
 }
 
 /// Refuses keys of `[domain]` that belong to the other shape, naming the ones allowed.
@@ -694,11 +781,14 @@ fn domain_keys(rd: &RawDomain, plane: bool) -> Result<(), SceneError> {
         ("Ly", rd.Ly.is_some()),
         ("nx", rd.nx.is_some()),
         ("ny", rd.ny.is_some()),
+        ("adaptive", rd.adaptive.is_some()),
+        ("n_max", rd.n_max.is_some()),
+        ("refine_tail", rd.refine_tail.is_some()),
     ];
     let allowed: &[&str] = if plane {
-        &["Lx", "Ly", "nx", "ny"]
+        &["Lx", "Ly", "nx", "ny", "adaptive", "n_max", "refine_tail"]
     } else {
-        &["L", "n", "boundary"]
+        &["L", "n", "boundary", "adaptive", "n_max", "refine_tail"]
     };
     for (k, set) in given {
         if set && !allowed.contains(&k) {
@@ -1128,7 +1218,7 @@ mod serde_scene_tests {
         for (set, starts) in [
             (
                 "domain.nx=16",
-                "domain.nx: unknown key for a 1D scene (allowed here: L, n, boundary)",
+                "domain.nx: unknown key for a 1D scene (allowed here: L, n, boundary, adaptive, n_max, refine_tail)",
             ),
             ("cell.radius=1.0", "cell: only a 2D scene"),
             (

@@ -53,6 +53,9 @@ raw_tables! {
         Ly: f64,
         nx: i64,
         ny: i64,
+        adaptive: bool,
+        n_max: i64,
+        refine_tail: f64,
     }
     /// `[space]`.
     RawSpace {
@@ -95,6 +98,7 @@ raw_tables! {
         amp: f64,
         fields: Vec<String>,
         seed: i64,
+        n_modes: i64,
         modes: Vec<RawMode>,
         width: f64,
         center: f64,
@@ -346,7 +350,7 @@ mod tests {
         let e = err::<RawDomain>("bondary = \"walls\"", "domain");
         assert_eq!(
             e,
-            "domain.bondary: unknown key (allowed here: L, n, boundary, Lx, Ly, nx, ny); did you mean \"boundary\"?"
+            "domain.bondary: unknown key (allowed here: L, n, boundary, Lx, Ly, nx, ny, adaptive, n_max, refine_tail); did you mean \"boundary\"?"
         );
         let e = err::<RawDomain>("n = 2.5", "domain");
         assert_eq!(

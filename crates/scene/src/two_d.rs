@@ -167,7 +167,7 @@ impl TwoD {
     }
 
     /// The cell mask m ∈ [0, 1] on the plane `grid`, or `None` without a cell.
-    pub(crate) fn mask(&self, grid: &Grid) -> Option<Vec<f64>> {
+    pub fn mask(&self, grid: &Grid) -> Option<Vec<f64>> {
         let cell = self.cell.as_ref()?;
         let step = |d: f64| 0.5 * (1.0 - (d / self.edge).tanh());
         let delta = Self::deltas(grid);
@@ -188,7 +188,7 @@ impl TwoD {
     }
 
     /// The tether stiffness κ(x) on the plane `grid` (smooth spots), or `None` without anchors.
-    pub(crate) fn kappa(&self, grid: &Grid) -> Option<Vec<f64>> {
+    pub fn kappa(&self, grid: &Grid) -> Option<Vec<f64>> {
         if self.anchors.is_empty() {
             return None;
         }

@@ -24,4 +24,6 @@ mod rhs;
 mod stepper;
 
 pub use grid::Grid;
-pub use stepper::{Pseudospectral, Scheme, SpectralConfig, SpectralError, SpectralStepper};
+pub use stepper::{
+    Pseudospectral, Refinement, Scheme, SpectralConfig, SpectralError, SpectralStepper,
+};

@@ -32,8 +32,14 @@ pub use fft2::Fft2;
 use num_complex::Complex64 as C;
 use rayon::prelude::*;
 use std::sync::Arc;
-use stresslet_imex::{Block, Component, Discretization, ImexStepper, Parallelism, TimeConfig};
-use stresslet_model::{Domain, Grid, Mat3, Mixture, MixtureParams, Model};
+use stresslet_imex::{
+    levels, refined_state, split_refined, Block, Component, Discretization, ImexStepper,
+    Parallelism, TimeConfig,
+};
+use stresslet_model::{
+    Domain, Grid, Mat3, Mixture, MixtureParams, Model, StateError, StepError, StepReport,
+    StepStats, Stepper, StepperState,
+};
 
 const ZERO: C = C::new(0.0, 0.0);
 const I: C = C::new(0.0, 1.0);
@@ -149,6 +155,41 @@ pub struct Spectral2dConfig {
     pub mask: Option<Vec<f64>>,
     /// tether stiffness κ(x) ≥ 0 on the grid (anchors)
     pub kappa: Option<Vec<f64>>,
+    /// adaptive resolution: both axes double whenever a field's spectral tail exceeds the
+    /// threshold, up to `nx_max` points along x (`None`: the grid is fixed)
+    pub refine: Option<Refine2d>,
+    /// the mask and the tethers on any grid, for a refined grid (required with `refine` when
+    /// `mask` or `kappa` is given)
+    pub coefficients: Option<OnGrid>,
+}
+
+/// When a 2D run refines: after an accepted step in which a field's spectral tail (its energy
+/// beyond 2/3 of the kept modes along either axis) exceeds `tail`, nx and ny double, the state
+/// is prolonged exactly (zero-padding in Fourier space), up to `nx_max` along x.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Refine2d {
+    /// most points along x (nx times a power of two; ny refines with it)
+    pub nx_max: usize,
+    /// tail fraction that triggers a doubling
+    pub tail: f64,
+}
+
+/// The cell mask and the anchors' tether stiffness evaluated on a grid: what a refined 2D
+/// stepper rebuilds them from.
+#[derive(Clone)]
+#[allow(clippy::type_complexity)]
+pub struct OnGrid(pub Arc<dyn Fn(&Grid) -> (Option<Vec<f64>>, Option<Vec<f64>>) + Send + Sync>);
+
+impl std::fmt::Debug for OnGrid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("OnGrid(..)")
+    }
+}
+
+impl PartialEq for OnGrid {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
 }
 
 /// The 2D discretisation (see the crate documentation).
@@ -437,6 +478,15 @@ impl Discretization for Pseudospectral2d {
     }
 
     fn tail_fraction(&self, y: &[C], f: usize) -> Option<f64> {
+        let (tail, all) = self.tail_parts(y, f);
+        Some(if all > 0.0 { tail / all } else { 0.0 })
+    }
+}
+
+impl Pseudospectral2d {
+    /// Field `f`'s spectral energy beyond 2/3 of the kept modes along either axis, and in all
+    /// kept modes but the mean.
+    fn tail_parts(&self, y: &[C], f: usize) -> (f64, f64) {
         let coefficients = self.part(y, self.field_component(f));
         let (nx, ny, mx) = (self.fft.nx, self.fft.ny, self.fft.mx);
         let (mut tail, mut all) = (0.0, 0.0);
@@ -453,7 +503,7 @@ impl Discretization for Pseudospectral2d {
                 tail += e;
             }
         }
-        Some(if all > 0.0 { tail / all } else { 0.0 })
+        (tail, all)
     }
 }
 
@@ -461,26 +511,31 @@ impl Discretization for Pseudospectral2d {
 pub struct Spectral2dStepper {
     inner: ImexStepper<Pseudospectral2d>,
     cfg: Spectral2dConfig,
+    /// the starting grid, which snapshots stay on
+    out_grid: Grid,
+    /// doublings of the working grid so far
+    level: u32,
 }
 
 impl Spectral2dStepper {
-    /// Builds the stepper from grid values `initial[f][j]` (row-major ny × nx) of ε, ρ, φ.
-    /// The initial displacement is the curl-free one with this ε and zero mean.
+    /// The discretisation on an `nx × ny` grid with this mask and these tethers.
     ///
     /// # Errors
-    /// [`Spectral2dError`] on unusable sizes or initial fields.
-    pub fn new(
+    /// [`Spectral2dError`] on unusable sizes or coefficients.
+    fn build(
         model: Arc<Mixture>,
-        cfg: Spectral2dConfig,
-        initial: &[Vec<f64>],
-    ) -> Result<Self, Spectral2dError> {
+        cfg: &Spectral2dConfig,
+        (nx, ny): (usize, usize),
+        mask: Option<Vec<f64>>,
+        kappa: Option<Vec<f64>>,
+    ) -> Result<Pseudospectral2d, Spectral2dError> {
         let bad =
             |key: &'static str, value: String, message: &'static str| Spectral2dError::Invalid {
                 key,
                 value,
                 message,
             };
-        for (key, n) in [("domain.nx", cfg.nx), ("domain.ny", cfg.ny)] {
+        for (key, n) in [("domain.nx", nx), ("domain.ny", ny)] {
             if n < 8 || n % 2 != 0 {
                 return Err(bad(key, n.to_string(), "must be even and at least 8"));
             }
@@ -495,9 +550,8 @@ impl Spectral2dStepper {
                 return Err(bad(key, v.to_string(), "must be finite and >= 0"));
             }
         }
-        let (nx, ny) = (cfg.nx, cfg.ny);
         let n = nx * ny;
-        for (key, field) in [("mask", &cfg.mask), ("anchors", &cfg.kappa)] {
+        for (key, field) in [("mask", &mask), ("anchors", &kappa)] {
             if let Some(v) = field {
                 if v.len() != n || v.iter().any(|z| !z.is_finite() || *z < 0.0) {
                     return Err(bad(
@@ -573,7 +627,6 @@ impl Spectral2dStepper {
             nx,
             ny,
         };
-        let names = model.field_names();
         let components = ["eps", "theta", "rho", "phi", "u_x", "u_y"]
             .into_iter()
             .enumerate()
@@ -582,6 +635,60 @@ impl Spectral2dStepper {
                 len: if c < 4 { nm } else { 1 },
             })
             .collect();
+        Ok(Pseudospectral2d {
+            fft,
+            nm,
+            k,
+            keep,
+            weights,
+            lin,
+            transverse,
+            components,
+            mu: cfg.mu,
+            eta: p.eta,
+            eta_s: cfg.eta_s,
+            diff: model.diffusion(),
+            mask,
+            kappa,
+            grid: Grid::new(domain, vec![xs, ys]),
+            parallel: cfg.time.parallel == Parallelism::Threads,
+            evals: 0,
+            g: vec![vec![0.0; n]; GRID_SCRATCH],
+            s: vec![vec![ZERO; nm]; SPECTRUM_SCRATCH],
+            tmp: Vec::with_capacity(nm),
+            model,
+        })
+    }
+
+    /// Builds the stepper from grid values `initial[f][j]` (row-major ny × nx) of ε, ρ, φ.
+    /// The initial displacement is the curl-free one with this ε and zero mean.
+    ///
+    /// # Errors
+    /// [`Spectral2dError`] on unusable sizes or initial fields.
+    pub fn new(
+        model: Arc<Mixture>,
+        cfg: Spectral2dConfig,
+        initial: &[Vec<f64>],
+    ) -> Result<Self, Spectral2dError> {
+        if cfg.refine.is_some()
+            && (cfg.mask.is_some() || cfg.kappa.is_some())
+            && cfg.coefficients.is_none()
+        {
+            return Err(Spectral2dError::Invalid {
+                key: "domain.adaptive",
+                value: "true".into(),
+                message: "a refined grid needs the mask and tethers on any grid (coefficients)",
+            });
+        }
+        let names = model.field_names();
+        let disc = Self::build(
+            model,
+            &cfg,
+            (cfg.nx, cfg.ny),
+            cfg.mask.clone(),
+            cfg.kappa.clone(),
+        )?;
+        let (n, nm) = (cfg.nx * cfg.ny, disc.nm);
         let mut y0 = vec![ZERO; 4 * nm + 2];
         for f in 0..3 {
             let u = initial.get(f).map(Vec::as_slice).unwrap_or(&[]);
@@ -598,35 +705,76 @@ impl Spectral2dStepper {
                 });
             }
             let c = [EPS, RHO, PHI][f];
-            fft.forward(u, &mut y0[c * nm..(c + 1) * nm]);
+            disc.fft.forward(u, &mut y0[c * nm..(c + 1) * nm]);
         }
-        let disc = Pseudospectral2d {
-            fft,
-            nm,
-            k,
-            keep,
-            weights,
-            lin,
-            transverse,
-            components,
-            mu: cfg.mu,
-            eta: p.eta,
-            eta_s: cfg.eta_s,
-            diff: model.diffusion(),
-            mask: cfg.mask.clone(),
-            kappa: cfg.kappa.clone(),
-            grid: Grid::new(domain, vec![xs, ys]),
-            parallel: cfg.time.parallel == Parallelism::Threads,
-            evals: 0,
-            g: vec![vec![0.0; n]; GRID_SCRATCH],
-            s: vec![vec![ZERO; nm]; SPECTRUM_SCRATCH],
-            tmp: Vec::with_capacity(nm),
-            model,
-        };
+        let out_grid = disc.grid.clone();
         Ok(Spectral2dStepper {
             inner: ImexStepper::new(disc, cfg.time, y0),
             cfg,
+            out_grid,
+            level: 0,
         })
+    }
+
+    /// Whether any field's spectral tail exceeds `tail` (fields whose variation is below 1e-8
+    /// of their scale do not count).
+    fn needs_refinement(&self, tail: f64) -> bool {
+        let d = &self.inner.disc;
+        let y = self.inner.state();
+        (0..3).any(|f| {
+            let (t, total) = d.tail_parts(y, f);
+            let mean = d.part(y, d.field_component(f))[0].re;
+            t > tail * total.max((1e-8 * mean.abs().max(1.0)).powi(2))
+        })
+    }
+
+    /// Moves the run onto the grid of `(nx, ny) << level` points, prolonging the state exactly
+    /// (zero-padding in Fourier space).
+    ///
+    /// # Errors
+    /// [`Spectral2dError`] if the refined discretisation cannot be built.
+    fn set_level(&mut self, level: u32) -> Result<(), Spectral2dError> {
+        let (nx, ny) = (self.cfg.nx << level, self.cfg.ny << level);
+        let grid = Grid::nodes(Domain::Plane {
+            lx: self.cfg.lx,
+            ly: self.cfg.ly,
+            nx,
+            ny,
+        });
+        let (mask, kappa) = match &self.cfg.coefficients {
+            Some(c) => (c.0)(&grid),
+            None => (None, None),
+        };
+        let old = &self.inner.disc;
+        let disc = Self::build(Arc::clone(&old.model), &self.cfg, (nx, ny), mask, kappa)?;
+        let (ny_old, mx_old, nm_old) = (old.fft.ny, old.fft.mx, old.nm);
+        let (mx_new, nm_new) = (disc.fft.mx, disc.nm);
+        let y = self.inner.state();
+        let mut fine = vec![ZERO; 4 * nm_new + 2];
+        for c in [EPS, THETA, RHO, PHI] {
+            for r in 0..ny_old {
+                if 2 * r == ny_old {
+                    continue; // the old Nyquist row is not a mode of the finer grid
+                }
+                let iy = if r < ny_old / 2 {
+                    r as i64
+                } else {
+                    r as i64 - ny_old as i64
+                };
+                let r_new = iy.rem_euclid(ny as i64) as usize;
+                for col in 0..mx_old.min(mx_new) {
+                    if 2 * col == old.fft.nx {
+                        continue;
+                    }
+                    fine[c * nm_new + r_new * mx_new + col] = y[c * nm_old + r * mx_old + col];
+                }
+            }
+        }
+        fine[4 * nm_new] = y[4 * nm_old];
+        fine[4 * nm_new + 1] = y[4 * nm_old + 1];
+        self.inner.rebuild(disc, fine);
+        self.level = level;
+        Ok(())
     }
 
     /// The configuration.
@@ -678,4 +826,78 @@ impl Spectral2dStepper {
     }
 }
 
-stresslet_imex::delegate_stepper!(Spectral2dStepper, inner);
+impl Stepper for Spectral2dStepper {
+    fn t(&self) -> f64 {
+        self.inner.t()
+    }
+    fn dt(&self) -> f64 {
+        self.inner.dt()
+    }
+    fn grid(&self) -> &Grid {
+        self.inner.grid()
+    }
+    fn model(&self) -> &dyn Model {
+        self.inner.model()
+    }
+    fn step(&mut self, t_stop: f64) -> Result<StepReport, StepError> {
+        let rep = self.inner.step(t_stop)?;
+        if let Some(r) = self.cfg.refine {
+            let nx = self.cfg.nx << self.level;
+            // a refinement that cannot be built (it can: the sizes were checked at the start)
+            // leaves the run on its grid
+            if 2 * nx <= r.nx_max && self.needs_refinement(r.tail) {
+                let _ = self.set_level(self.level + 1);
+            }
+        }
+        Ok(rep)
+    }
+    fn fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
+        self.inner.fields_into(out);
+    }
+    fn output_grid(&self) -> &Grid {
+        &self.out_grid
+    }
+    fn output_fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
+        self.inner.fields_into(out);
+        if self.level == 0 {
+            return;
+        }
+        // the starting grid's nodes are every 2^level-th node of the working grid
+        let step = 1usize << self.level;
+        let nx = self.cfg.nx << self.level;
+        for f in out.iter_mut() {
+            let coarse: Vec<f64> = (0..self.cfg.ny)
+                .flat_map(|i| {
+                    let row = i * step * nx;
+                    (0..self.cfg.nx).map(move |j| row + j * step)
+                })
+                .map(|k| f[k])
+                .collect();
+            *f = coarse;
+        }
+    }
+    fn refinements(&self) -> u32 {
+        self.level
+    }
+    fn stats(&self) -> StepStats {
+        self.inner.stats()
+    }
+    fn integrals(&self) -> Vec<f64> {
+        self.inner.integrals()
+    }
+    fn tail_fraction(&self, f: usize) -> Option<f64> {
+        self.inner.tail_fraction(f)
+    }
+    fn save_state(&self) -> StepperState {
+        refined_state(self.level, self.inner.save_state())
+    }
+    fn load_state(&mut self, state: &StepperState) -> Result<(), StateError> {
+        let nx_max = self.cfg.refine.map_or(self.cfg.nx, |r| r.nx_max);
+        let (level, imex) = split_refined(state, levels(self.cfg.nx, nx_max))?;
+        if level != self.level {
+            self.set_level(level)
+                .map_err(|e| StateError(format!("refining to the saved grid: {e}")))?;
+        }
+        self.inner.load_state(&imex)
+    }
+}

@@ -13,7 +13,15 @@
 //! 4. Sustained pattern, judged on the last half of the run, from the dominant mode's
 //!    coefficient `c(t)`:
 //!    - `travelling`: `|c|` steady (max/min < 1.3) and its phase turns by more than 2π —
-//!      speed `−ω/k` (negative: moving left);
+//!      speed `−ω/k` (negative: moving left) — and rigid: every sideband m ± 1 that carries
+//!      more than 5 % of the carrier's amplitude turns with the carrier, `ω_j ≈ ω j/m`, so the
+//!      profile is still in the frame moving at the carrier's speed;
+//!    - `modulated`: travelling by those tests, but a sideband m ± 1 above 5 % of the carrier
+//!      turns at another rate: in the carrier's frame it rotates at the modulation frequency
+//!      `Ω = |ω_j − ω j/m|`, more than half a turn over the window (`Ω T > π`: a quasi-periodic,
+//!      modulated wave); reported with the
+//!      carrier speed, `Ω` and the sideband ratio (largest sideband amplitude over the
+//!      carrier's);
 //!    - `swap`: the projection of `c` on its mean direction changes sign at least twice while
 //!      the phase does not drift (less than π net): a standing oscillation; period from the
 //!      sign changes;
@@ -45,6 +53,48 @@ pub struct Classified {
     pub speed: f64,
     /// oscillation period (swap, damped; NaN otherwise)
     pub period: f64,
+    /// largest mean amplitude of the sidebands m ± 1 over the carrier's (travelling and
+    /// modulated; NaN otherwise)
+    pub sideband_ratio: f64,
+    /// angular frequency of the strongest sideband in the carrier's frame (modulated; NaN
+    /// otherwise)
+    pub modulation_frequency: f64,
+}
+
+/// Sidebands weaker than this fraction of the carrier do not count.
+const SIDEBAND_FLOOR: f64 = 0.05;
+
+/// Net phase turned by a mode's coefficient (unwrapped).
+fn winding(c: &[C]) -> f64 {
+    c.windows(2)
+        .filter(|w| w[0].norm() > 0.0 && w[1].norm() > 0.0)
+        .map(|w| (w[1] / w[0]).arg())
+        .sum()
+}
+
+/// The sidebands m ± 1 of a travelling carrier: the largest mean amplitude relative to the
+/// carrier's, and the co-moving frequency of the strongest one that counts (NaN: none).
+fn sidebands(t: &[f64], u: &[Vec<f64>], m: usize, carrier: &[C]) -> (f64, f64) {
+    let dt = t[t.len() - 1] - t[0];
+    let mean = |c: &[C]| c.iter().map(|z| z.norm()).sum::<f64>() / c.len().max(1) as f64;
+    let a_m = mean(carrier);
+    let omega_m = winding(carrier) / dt;
+    let (mut ratio, mut omega_mod) = (0.0f64, f64::NAN);
+    let n = u.first().map_or(0, Vec::len);
+    for j in [m.saturating_sub(1), m + 1] {
+        if j == 0 || j >= n / 2 {
+            continue;
+        }
+        let c: Vec<C> = u.iter().map(|s| coefficient(s, j)).collect();
+        let r = mean(&c) / a_m;
+        if r > ratio {
+            ratio = r;
+            if r > SIDEBAND_FLOOR {
+                omega_mod = winding(&c) / dt - omega_m * j as f64 / m as f64;
+            }
+        }
+    }
+    (ratio, omega_mod.abs())
 }
 
 fn coefficient(u: &[f64], m: usize) -> C {
@@ -138,6 +188,8 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f
         omega: f64::NAN,
         speed: f64::NAN,
         period: f64::NAN,
+        sideband_ratio: f64::NAN,
+        modulation_frequency: f64::NAN,
     };
     if bt0.is_some_and(|b| b <= 0.0) {
         out.class = Class::Contractile;
@@ -149,6 +201,10 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f
             return out;
         }
         Status::Completed => {}
+        Status::Unresolved => {
+            out.class = Class::Unresolved;
+            return out;
+        }
         _ => return out,
     }
     let nt = t.len();
@@ -207,6 +263,16 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f
         Class::Travelling | Class::Coexistence => out.speed = speed,
         Class::Swap => out.period = period,
         _ => {}
+    }
+    if out.class == Class::Travelling {
+        // rigid, or modulated: do the sidebands turn with the carrier?
+        let (ratio, omega_mod) = sidebands(&t[half..], &u[half..], m, &c);
+        out.sideband_ratio = ratio;
+        let window = t[nt - 1] - t[half];
+        if omega_mod * window > std::f64::consts::PI {
+            out.class = Class::Modulated;
+            out.modulation_frequency = omega_mod;
+        }
     }
     out
 }
@@ -279,12 +345,70 @@ mod tests {
             Class::Blowup
         );
         assert_eq!(
+            classify(&t, &seg, l, Status::Unresolved, Some(1.0)).class,
+            Class::Unresolved
+        );
+        assert_eq!(
             classify(&t, &seg, l, Status::Diverged, Some(1.0)).class,
             Class::Failed
         );
         assert_eq!(
             classify(&t, &seg, l, Status::Completed, Some(-1.0)).class,
             Class::Contractile
+        );
+    }
+
+    #[test]
+    fn a_rigid_wave_with_sidebands_is_travelling_and_a_modulated_one_is_not() {
+        // carrier mode 5 with sidebands 4 and 6 at a quarter of its amplitude (the B = 4,
+        // ζ_avg = 3.5 attractor's spectrum)
+        let (n, l) = (64, 35.0);
+        let t: Vec<f64> = (0..400).map(|i| i as f64 * 0.25).collect();
+        let q = 2.0 * std::f64::consts::PI / l;
+        let w5 = 0.9;
+        // rigid: every mode turns at ω_j = ω5 j/5 (the profile moves at one speed)
+        let rigid = field(
+            |x, t| {
+                let s = x - w5 / (5.0 * q) * t;
+                (5.0 * q * s).cos() + 0.25 * (4.0 * q * s).cos() + 0.25 * (6.0 * q * s).cos()
+            },
+            n,
+            l,
+            &t,
+        );
+        let c = classify(&t, &rigid, l, Status::Completed, Some(1.0));
+        assert_eq!(c.class, Class::Travelling, "{c:?}");
+        assert!((c.sideband_ratio - 0.25).abs() < 0.01, "{c:?}");
+        assert!((c.speed - w5 / (5.0 * q)).abs() < 1e-6, "{c:?}");
+        // modulated: frequencies in arithmetic progression ω5 ∓ Δ with Δ ≠ ω5/5, so in the
+        // carrier's frame the sidebands turn at |Δ − ω5/5| = 0.3
+        let d = w5 / 5.0 + 0.3;
+        let modulated = field(
+            |x, t| {
+                (5.0 * q * x - w5 * t).cos()
+                    + 0.25 * (4.0 * q * x - (w5 - d) * t).cos()
+                    + 0.25 * (6.0 * q * x - (w5 + d) * t).cos()
+            },
+            n,
+            l,
+            &t,
+        );
+        let c = classify(&t, &modulated, l, Status::Completed, Some(1.0));
+        assert_eq!(c.class, Class::Modulated, "{c:?}");
+        assert!((c.modulation_frequency - 0.3).abs() < 0.01, "{c:?}");
+        assert!((c.sideband_ratio - 0.25).abs() < 0.01, "{c:?}");
+        // carrier speed: the carrier's phase speed, to the window's resolution
+        assert!((c.speed - w5 / (5.0 * q)).abs() < 1e-6, "{c:?}");
+        // weak sidebands (2 % of the carrier) do not make a wave modulated
+        let weak = field(
+            |x, t| (5.0 * q * x - w5 * t).cos() + 0.02 * (6.0 * q * x - (w5 + d) * t).cos(),
+            n,
+            l,
+            &t,
+        );
+        assert_eq!(
+            classify(&t, &weak, l, Status::Completed, Some(1.0)).class,
+            Class::Travelling
         );
     }
 }

@@ -63,6 +63,9 @@ const NONLINEAR_COLUMNS: &[&str] = &[
     "speed",
     "period",
     "t_final",
+    "n_reached",
+    "sideband_ratio",
+    "modulation_frequency",
 ];
 
 fn columns(kind: Kind) -> &'static [&'static str] {
@@ -180,7 +183,8 @@ fn overrides(spec: &SweepSpec, id: usize) -> Result<Vec<String>, SweepError> {
     }
     if rep > 0 {
         let seed = match stresslet_scene::load(&spec.scene, &set)?.initial {
-            stresslet_scene::Initial::Noise { seed, .. } => seed,
+            stresslet_scene::Initial::Noise { seed, .. }
+            | stresslet_scene::Initial::GridNoise { seed, .. } => seed,
             _ => 0,
         };
         let s = seed
@@ -325,6 +329,13 @@ fn compute(
                 ("speed".into(), c.speed),
                 ("period".into(), c.period),
                 ("t_final".into(), t_final),
+                // the working grid at the end (an adaptive point refines up to domain.n_max)
+                (
+                    "n_reached".into(),
+                    driver.stepper().grid().domain().nx() as f64,
+                ),
+                ("sideband_ratio".into(), c.sideband_ratio),
+                ("modulation_frequency".into(), c.modulation_frequency),
             ];
             Ok((c.class, nums, status.to_string()))
         }
@@ -505,7 +516,10 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
     }
     if spec.repeats > 1 {
         let base = stresslet_scene::load(&spec.scene, &spec.set)?;
-        if !matches!(base.initial, stresslet_scene::Initial::Noise { .. }) {
+        if !matches!(
+            base.initial,
+            stresslet_scene::Initial::Noise { .. } | stresslet_scene::Initial::GridNoise { .. }
+        ) {
             return Err(SweepError::Invalid {
                 key: "repeats".into(),
                 message: format!(
@@ -692,20 +706,12 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
             None => ("", vec![0.0]),
         };
         let col = |key: &str| names.iter().position(|&n| n == key);
-        let (cx, cy) = (col(xkey), col(ykey));
-        let cells: Vec<(f64, f64, Class)> = rows
-            .values()
-            .filter(|f| {
-                f.get(names.iter().position(|&n| n == "repeat").unwrap_or(0))
-                    .is_some_and(|r| r == "0")
-            })
-            .map(|f| {
-                let x = cx.and_then(|c| f[c].parse().ok()).unwrap_or(0.0);
-                let y = cy.and_then(|c| f[c].parse().ok()).unwrap_or(0.0);
-                // a class this build does not know (a newer file) is drawn as failed
-                (x, y, f[class_col].parse().unwrap_or(Class::Failed))
-            })
-            .collect();
+        let axis_cols: Vec<Option<usize>> = spec.axes.iter().map(|a| col(&a.key)).collect();
+        let points = majority(&rows, &axis_cols, class_col);
+        if spec.repeats > 1 {
+            write_majority(dir, spec, &points)?;
+        }
+        let cells: Vec<stresslet_io::plot::PhaseCell> = points.into_iter().map(|p| p.1).collect();
         stresslet_io::plot::phase_diagram(
             &dir.join("phase_diagram.png"),
             xs,
@@ -725,6 +731,72 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
         .map_err(|e| SweepError::Run(e.to_string()))?;
     }
     Ok(())
+}
+
+/// Each point's class, the majority over its repeats, with the fraction of repeats that agree
+/// (a tie goes to the class first in [`Class::ALL`]); points are their values on every axis,
+/// drawn at those of the first two.
+fn majority(
+    rows: &BTreeMap<usize, Vec<String>>,
+    axis_cols: &[Option<usize>],
+    class_col: usize,
+) -> Vec<(Vec<f64>, stresslet_io::plot::PhaseCell)> {
+    let mut by_point: BTreeMap<Vec<u64>, (Vec<f64>, Vec<Class>)> = BTreeMap::new();
+    for f in rows.values() {
+        let values: Vec<f64> = axis_cols
+            .iter()
+            .map(|c| c.and_then(|c| f[c].parse().ok()).unwrap_or(0.0))
+            .collect();
+        // a class this build does not know (a newer file) is counted as failed
+        let class = f[class_col].parse().unwrap_or(Class::Failed);
+        by_point
+            .entry(values.iter().map(|v| v.to_bits()).collect())
+            .or_insert((values, vec![]))
+            .1
+            .push(class);
+    }
+    let rank = |c: Class| Class::ALL.iter().position(|k| *k == c).unwrap_or(0);
+    by_point
+        .into_values()
+        .map(|(values, classes)| {
+            let count = |c: Class| classes.iter().filter(|k| **k == c).count();
+            let class = Class::ALL
+                .into_iter()
+                .max_by(|a, b| count(*a).cmp(&count(*b)).then(rank(*b).cmp(&rank(*a))))
+                .unwrap_or(Class::Failed);
+            let cell = stresslet_io::plot::PhaseCell {
+                x: values.first().copied().unwrap_or(0.0),
+                y: values.get(1).copied().unwrap_or(0.0),
+                class,
+                agreement: count(class) as f64 / classes.len().max(1) as f64,
+            };
+            (values, cell)
+        })
+        .collect()
+}
+
+/// `majority.csv`: per point, its axis values, the majority class over the repeats and the
+/// fraction of repeats in it.
+fn write_majority(
+    dir: &Path,
+    spec: &SweepSpec,
+    cells: &[(Vec<f64>, stresslet_io::plot::PhaseCell)],
+) -> Result<(), SweepError> {
+    let mut header: Vec<String> = spec.axes.iter().map(|a| a.key.clone()).collect();
+    header.extend(["class".into(), "agreement".into(), "repeats".into()]);
+    let mut rows = vec![header];
+    for (values, c) in cells {
+        let mut r: Vec<String> = values.iter().map(f64::to_string).collect();
+        r.extend([
+            c.class.to_string(),
+            format!("{:.4}", c.agreement),
+            spec.repeats.to_string(),
+        ]);
+        rows.push(r);
+    }
+    let path = dir.join("majority.csv");
+    let text = csv_text(rows.iter().map(Vec::as_slice))?;
+    std::fs::write(&path, text).map_err(|e| io(&path, e))
 }
 
 /// Joins the `points.csv` of sharded runs into `out` (the union by point id).
@@ -791,6 +863,36 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, SweepError> {
     std::fs::rename(&tmp, out.join("points.csv")).map_err(|e| io(out, e))?;
     finish(&spec, out)?;
     Ok(all.len())
+}
+
+#[cfg(test)]
+mod majority_tests {
+    use super::*;
+
+    #[test]
+    fn the_majority_class_and_its_agreement_per_point() {
+        // columns: id, B, repeat, class; point B = 1 has three repeats, B = 2 a tie
+        let row = |id: usize, b: &str, r: &str, c: &str| {
+            (id, vec![id.to_string(), b.into(), r.into(), c.into()])
+        };
+        let rows: BTreeMap<usize, Vec<String>> = [
+            row(0, "1", "0", "swap"),
+            row(1, "2", "0", "travelling"),
+            row(2, "1", "1", "travelling"),
+            row(3, "2", "1", "swap"),
+            row(4, "1", "2", "swap"),
+        ]
+        .into_iter()
+        .collect();
+        let m = majority(&rows, &[Some(1)], 3);
+        assert_eq!(m.len(), 2);
+        assert_eq!(m[0].0, vec![1.0]);
+        assert_eq!(m[0].1.class, Class::Swap);
+        assert!((m[0].1.agreement - 2.0 / 3.0).abs() < 1e-15);
+        // a tie goes to the class listed first (travelling before swap)
+        assert_eq!(m[1].1.class, Class::Travelling);
+        assert_eq!(m[1].1.agreement, 0.5);
+    }
 }
 
 #[cfg(test)]

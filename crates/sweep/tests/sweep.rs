@@ -119,9 +119,14 @@ fn the_classifier_names_real_runs() {
     let (c, nums) = point_class(
         "scene = \"travelling\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 1500.0 }\n[[axis]]\nkey = \"params.B\"\nvalues = [4.0]\n",
     );
-    assert_eq!(c, "travelling", "{nums:?}");
-    let speed = nums.iter().find(|n| n.0 == "speed").expect("speed").1;
-    assert!((speed + 1.28).abs() < 0.05, "speed {speed}");
+    // the travelling scene's attractor is a modulated wave: carrier mode 5 moving at
+    // −1.28, sidebands 4 and 6 at about a fifth of its amplitude turning at another rate
+    assert_eq!(c, "modulated", "{nums:?}");
+    let num = |k: &str| nums.iter().find(|n| n.0 == k).expect(k).1;
+    assert!((num("speed") + 1.28).abs() < 0.05, "{nums:?}");
+    assert_eq!(num("mode"), 5.0);
+    assert!((0.15..0.3).contains(&num("sideband_ratio")), "{nums:?}");
+    assert!(num("modulation_frequency") > 0.05, "{nums:?}");
     let (c, _) = point_class(
         "scene = \"s1\"\nset = { \"time.t_end\" = 8.0 }\n[[axis]]\nkey = \"params.B\"\nvalues = [10.0]\n",
     );
