@@ -221,28 +221,14 @@ fn band_limited_noise_starts_every_grid_from_the_same_field() {
     assert!(rel_l2(&g1, &g2s) > 0.1);
 }
 
-/// chains_2d with six long-wave modes peaking at (32.2, 1.4): a punctum that collapses near
-/// t0 = 4.397 and needs 256² (the CLI test of the 2D blow-up uses the same field).
+/// The bundled punctum_2d (six long-wave modes peaking at (32.2, 1.4), collapsing near
+/// t0 = 4.397 and needing 256²) on an n² grid, fixed or adaptive up to 256².
 fn punctum_2d(n: usize, adaptive: bool) -> Vec<String> {
-    let (l, x0, y0) = (35.0f64, 0.92 * 35.0, 0.04 * 35.0);
-    let modes: Vec<String> = [(1, 0), (0, 1), (1, 1), (1, -1), (2, 0), (0, 2)]
-        .iter()
-        .map(|&(a, b): &(i32, i32)| {
-            let phase = -2.0 * std::f64::consts::PI * (f64::from(a) * x0 + f64::from(b) * y0) / l;
-            format!("{{field=\"phi\",n=[{a},{b}],amp=0.04,phase={phase:?}}}")
-        })
-        .collect();
-    let mut set = vec![
+    vec![
         format!("domain.nx={n}"),
         format!("domain.ny={n}"),
-        "blowup.max_tail=1e-4".into(),
-        "initial.kind=\"modes\"".into(),
-        format!("initial.modes=[{}]", modes.join(",")),
-    ];
-    if adaptive {
-        set.extend(["domain.adaptive=true".into(), "domain.n_max=256".into()]);
-    }
-    set
+        format!("domain.adaptive={adaptive}"),
+    ]
 }
 
 fn strs(v: &[String]) -> Vec<&str> {
@@ -255,8 +241,8 @@ fn a_2d_adaptive_run_equals_the_fixed_run_at_its_final_grid() {
     // the fixed 256² run to the time tolerance, at t = 3 (unrefined) to the 64² grid's error
     let (a_set, f_set) = (punctum_2d(64, true), punctum_2d(256, false));
     for (t, levels, bound) in [(3.0, 0, 1e-7), (4.2, 2, 1e-6)] {
-        let mut a = drive("chains_2d", &strs(&a_set), t);
-        let f = drive("chains_2d", &strs(&f_set), t);
+        let mut a = drive("punctum_2d", &strs(&a_set), t);
+        let f = drive("punctum_2d", &strs(&f_set), t);
         assert_eq!(a.stepper().refinements(), levels, "t = {t}");
         let out = a.output_fields().to_vec();
         assert_eq!(a.stepper().output_grid().len(), 64 * 64);
@@ -281,11 +267,11 @@ fn a_refined_2d_run_resumed_from_its_checkpoint_is_bit_identical() {
     // checkpoint at t = 3.5 (after the first refinement), restore into a fresh driver of the
     // same scene, continue both to t = 4.3 (after the second)
     let set = punctum_2d(64, true);
-    let mut a = drive("chains_2d", &strs(&set), 3.5);
+    let mut a = drive("punctum_2d", &strs(&set), 3.5);
     assert_eq!(a.stepper().refinements(), 1);
     let ck = a.checkpoint((0, 0));
     let mut b = Driver::new(
-        prepare(scene("chains_2d", &strs(&set)), false).expect("prepare"),
+        prepare(scene("punctum_2d", &strs(&set)), false).expect("prepare"),
         vec![],
     );
     b.resume(&ck).expect("resume");

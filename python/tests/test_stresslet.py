@@ -124,7 +124,8 @@ def test_sweep_on_a_dask_local_cluster_equals_the_serial_sweep_and_the_cli(cli, 
     distributed = pytest.importorskip("distributed")
     serial = stresslet.sweep(SWEEP)
     assert len(serial["id"]) == 6 and set(serial["class"]) <= {
-        "stable", "damped", "segregation", "travelling", "swap", "coexistence", "contractile", "blowup"}
+        "stable", "damped", "segregation", "travelling", "modulated", "swap", "coexistence", "contractile",
+        "blowup", "unresolved"}
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:

@@ -922,33 +922,15 @@ fn a_2d_run_writes_x_y_and_ny_by_nx_planes_with_pictures_and_a_checkpoint() {
 
 #[test]
 fn a_2d_blowup_reports_x0_and_y0_of_a_peak_near_the_box_edge() {
-    // six long-wave modes all peaking at (x0, y0) = (0.92, 0.04) × 35: the punctum that
-    // collapses straddles the periodic edge y = 0
-    let (l, x0, y0) = (35.0f64, 0.92 * 35.0, 0.04 * 35.0);
-    let modes: Vec<String> = [(1, 0), (0, 1), (1, 1), (1, -1), (2, 0), (0, 2)]
-        .iter()
-        .map(|&(a, b): &(i32, i32)| {
-            let phase = -2.0 * std::f64::consts::PI * (f64::from(a) * x0 + f64::from(b) * y0) / l;
-            format!("{{field=\"phi\",n=[{a},{b}],amp=0.04,phase={phase:?}}}")
-        })
-        .collect();
+    // punctum_2d: six long-wave modes all peaking at (x0, y0) = (0.92, 0.04) × 35, so the
+    // punctum that collapses straddles the periodic edge y = 0
+    let (x0, y0) = (0.92 * 35.0, 0.04 * 35.0);
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("b2d");
-    let modes = format!("initial.modes=[{}]", modes.join(","));
     let run = |extra: &[&str]| {
         let mut args = vec![
             "run",
-            "chains_2d",
-            "--set",
-            "domain.nx=64",
-            "--set",
-            "domain.ny=64",
-            "--set",
-            "blowup.max_tail=1e-4",
-            "--set",
-            "initial.kind=modes",
-            "--set",
-            &modes,
+            "punctum_2d",
             "--force",
             "--out",
             out.to_str().expect("utf8"),
@@ -956,12 +938,13 @@ fn a_2d_blowup_reports_x0_and_y0_of_a_peak_near_the_box_edge() {
         args.extend_from_slice(extra);
         stresslet(&args)
     };
-    // at 64² the punctum outgrows the grid before its fit can be confirmed: no blow-up claim
-    let o = run(&[]);
+    // on a fixed 64² grid the punctum outgrows the grid before its fit can be confirmed: no
+    // blow-up claim
+    let o = run(&["--set", "domain.adaptive=false"]);
     assert_eq!(o.status.code(), Some(5), "{}", stderr(&o));
     assert!(stderr(&o).contains("is not claimed"), "{}", stderr(&o));
-    // refining to 256² it is confirmed (the same t0 as a fixed 256² run: 4.3968)
-    let o = run(&["--set", "domain.adaptive=true", "--set", "domain.n_max=256"]);
+    // the scene refines to 256² and the blow-up is confirmed (the fixed 256² run's t0: 4.3968)
+    let o = run(&[]);
     assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
     let s = summary(&out);
     let b = &s["blowup"];

@@ -27,6 +27,10 @@ const SCENES: &[(&str, &str)] = &[
         "travelling",
         include_str!("../../../configs/scenes/travelling.toml"),
     ),
+    (
+        "punctum_2d",
+        include_str!("../../../configs/scenes/punctum_2d.toml"),
+    ),
 ];
 
 /// The text of a bundled scene.
