@@ -1235,6 +1235,86 @@ mod serde_scene_tests {
         }
         assert!(refused("spacee.method=1").ends_with("did you mean \"space\"?"));
     }
+
+    #[test]
+    fn adaptive_and_noise_keys_are_checked_with_the_key_and_the_constraint() {
+        let refused = |set: &[&str]| {
+            let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+            parse(SINGLE, "t", "t", &set)
+                .expect_err("refused")
+                .to_string()
+        };
+        for (set, starts) in [
+            (
+                vec!["domain.adaptive=true", "domain.n_max=24"],
+                "domain.n_max: 24: must be domain.n = 16 times a power of two",
+            ),
+            (
+                vec!["domain.adaptive=true", "space.method=\"fv\""],
+                "domain.adaptive: true: the finite-volume method does not refine",
+            ),
+            (
+                vec!["domain.adaptive=true", "domain.refine_tail=2.0"],
+                "domain.refine_tail: 2: must be in (0, 1)",
+            ),
+            (
+                vec![
+                    "initial.kind=\"noise\"",
+                    "initial.amp=0.1",
+                    "initial.fields=[\"rho\"]",
+                    "initial.n_modes=8",
+                ],
+                "initial.n_modes: 8: must be in 1..=7 (below half of domain.n = 16)",
+            ),
+            (
+                vec![
+                    "initial.kind=\"noise\"",
+                    "initial.amp=0.1",
+                    "initial.fields=[\"rho\"]",
+                    "initial.n_modes=0",
+                ],
+                "initial.n_modes: 0: must be in 1..=7",
+            ),
+        ] {
+            let e = refused(&set);
+            assert!(e.starts_with(starts), "{set:?}: {e}");
+        }
+        let ok = |set: &[&str]| {
+            let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+            parse(SINGLE, "t", "t", &set).expect("scene")
+        };
+        let s = ok(&["domain.adaptive=true"]);
+        assert_eq!(
+            s.refine,
+            Some(Refine {
+                n_max: 16 * REFINE_FACTOR,
+                tail: REFINE_TAIL
+            })
+        );
+        // keys of an adaptive run on a fixed one are noted, not silently used
+        let s = ok(&["domain.n_max=64"]);
+        assert!(
+            s.refine.is_none()
+                && s.notes
+                    .iter()
+                    .any(|n| n.contains("domain.n_max is ignored"))
+        );
+        // the default cutoff, capped (with a note) on a grid too coarse for it
+        let s = ok(&[
+            "initial.kind=\"noise\"",
+            "initial.amp=0.1",
+            "initial.fields=[\"rho\"]",
+        ]);
+        assert!(
+            matches!(s.initial, Initial::Noise { n_modes: 4, .. }),
+            "{:?}",
+            s.initial
+        );
+        assert!(s
+            .notes
+            .iter()
+            .any(|n| n.contains("initial.n_modes defaults to 16")));
+    }
 }
 
 #[cfg(test)]
