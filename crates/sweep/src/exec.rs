@@ -740,7 +740,7 @@ fn majority(
     rows: &BTreeMap<usize, Vec<String>>,
     axis_cols: &[Option<usize>],
     class_col: usize,
-) -> Vec<(Vec<f64>, stresslet_io::plot::PhaseCell)> {
+) -> Vec<(Vec<f64>, stresslet_io::plot::PhaseCell, usize)> {
     let mut by_point: BTreeMap<Vec<u64>, (Vec<f64>, Vec<Class>)> = BTreeMap::new();
     for f in rows.values() {
         let values: Vec<f64> = axis_cols
@@ -770,27 +770,28 @@ fn majority(
                 class,
                 agreement: count(class) as f64 / classes.len().max(1) as f64,
             };
-            (values, cell)
+            (values, cell, classes.len())
         })
         .collect()
 }
 
-/// `majority.csv`: per point, its axis values, the majority class over the repeats and the
-/// fraction of repeats in it.
+/// `majority.csv`: per point, its axis values, the majority class over the repeats found, the
+/// fraction of them in it, and how many were found (fewer than `repeats` in an unfinished
+/// sweep).
 fn write_majority(
     dir: &Path,
     spec: &SweepSpec,
-    cells: &[(Vec<f64>, stresslet_io::plot::PhaseCell)],
+    cells: &[(Vec<f64>, stresslet_io::plot::PhaseCell, usize)],
 ) -> Result<(), SweepError> {
     let mut header: Vec<String> = spec.axes.iter().map(|a| a.key.clone()).collect();
-    header.extend(["class".into(), "agreement".into(), "repeats".into()]);
+    header.extend(["class".into(), "agreement".into(), "runs".into()]);
     let mut rows = vec![header];
-    for (values, c) in cells {
+    for (values, c, runs) in cells {
         let mut r: Vec<String> = values.iter().map(f64::to_string).collect();
         r.extend([
             c.class.to_string(),
             format!("{:.4}", c.agreement),
-            spec.repeats.to_string(),
+            runs.to_string(),
         ]);
         rows.push(r);
     }
@@ -887,6 +888,7 @@ mod majority_tests {
         let m = majority(&rows, &[Some(1)], 3);
         assert_eq!(m.len(), 2);
         assert_eq!(m[0].0, vec![1.0]);
+        assert_eq!((m[0].2, m[1].2), (3, 2));
         assert_eq!(m[0].1.class, Class::Swap);
         assert!((m[0].1.agreement - 2.0 / 3.0).abs() < 1e-15);
         // a tie goes to the class listed first (travelling before swap)
