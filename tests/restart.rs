@@ -158,3 +158,24 @@ fn an_adaptive_run_resumed_after_its_refinements_is_bit_identical() {
         &[3.7, 3.9],
     );
 }
+
+#[test]
+fn a_stalled_run_resumed_inside_its_pace_blocks_stalls_at_the_same_step() {
+    // steps held at dt_max: the pace monitor stalls the run after its second block of steps;
+    // interrupts inside the first and the second block must restore the monitor's memory
+    let set = [
+        "domain.n=128",
+        "time.t_end=10.0",
+        "time.dt_max=1e-4",
+        "time.max_steps=25000",
+    ];
+    let dir = tempfile::tempdir().expect("tempdir");
+    let straight = run_with_stops(&dir.path().join("straight"), &set, &[]);
+    let resumed = run_with_stops(&dir.path().join("resumed"), &set, &[0.5, 1.5]);
+    assert_eq!(straight.1.status, Status::Stalled);
+    assert_eq!(
+        straight.1.steps,
+        2 * stresslet::run::PACE_BLOCK as usize + 1
+    );
+    assert_identical(&straight, &resumed);
+}

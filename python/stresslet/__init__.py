@@ -109,7 +109,8 @@ class Simulation:
     recording a snapshot every ``every`` (the scene's ``output.every`` by default) and calling
     ``callback(sim)`` after each. The same observers as the command line run: the blow-up
     detector stops a run at a finite-time singularity its fits confirm (``status ==
-    "blowup"``), a run that outgrows its grid stops as ``"unresolved"``, a run that goes
+    "blowup"``), a run that outgrows its grid stops as ``"unresolved"``, an adaptive-step run
+    that crawls (more than ``time.max_steps`` steps at its pace) stops as ``"stalled"``, a run that goes
     non-finite stops as ``"diverged"``, each keeping its last good state. With
     ``domain.adaptive = true`` the working grid refines itself: ``x``, ``fields`` and
     ``shape`` are the working grid's, snapshots stay on the scene's starting grid. Ctrl-C raises
@@ -220,7 +221,8 @@ class Simulation:
 
     @property
     def status(self) -> str:
-        """``running``, ``completed``, ``blowup``, ``unresolved``, ``diverged`` or ``ill_posed``."""
+        """``running``, ``completed``, ``blowup``, ``unresolved``, ``stalled``, ``diverged`` or
+        ``ill_posed``."""
         return self._native.status
 
     @property

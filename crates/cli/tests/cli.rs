@@ -48,6 +48,8 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         ("domain.n=\"big\"", "domain.n"),
         ("initial.kind=magic", "initial.kind"),
         ("output.every=0", "output.every"),
+        ("time.max_steps=0", "time.max_steps"),
+        ("time.max_steps=1e11", "time.max_steps"),
     ];
     let dir = tempfile::tempdir().expect("tempdir");
     for (i, (set, key)) in cases.iter().enumerate() {
@@ -181,6 +183,75 @@ fn run_writes_the_output_contract() {
         dir.path().join("cont").to_str().expect("utf8"),
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+/// The status, exit code and reason of a crawling run, and the numbers of its evidence.
+fn stalled(dir: &Path, name: &str, sets: &[&str]) -> (serde_json::Value, String) {
+    let out = dir.join(name);
+    let o = run_scene("s1", sets, &out);
+    assert_eq!(o.status.code(), Some(6), "{name}: {}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["status"], "stalled", "{name}");
+    let f = hdf5::File::open(out.join("run.h5")).expect("run.h5");
+    let status: hdf5::types::VarLenUnicode = f
+        .attr("status")
+        .expect("status")
+        .read_scalar()
+        .expect("read");
+    assert_eq!(status.as_str(), "stalled");
+    // final: a resume does not continue it
+    let o = stresslet(&["run", "--resume", out.to_str().expect("utf8")]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let reason = s["reason"].as_str().expect("reason").to_string();
+    (s["diverged_at"].clone(), reason)
+}
+
+#[test]
+fn a_crawling_run_stops_as_stalled_saying_what_holds_its_step() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // steps held at dt_max = 1e-4 (the tolerance wants more): two blocks of 10^4 steps
+    // project 10^5 steps to t = 10, past max_steps = 25 000
+    let (at, reason) = stalled(
+        dir.path(),
+        "tolerance",
+        &[
+            "domain.n=64",
+            "time.t_end=10",
+            "time.dt_max=1e-4",
+            "time.max_steps=25000",
+            "output.checkpoint_every=1",
+        ],
+    );
+    assert_eq!(at["steps"], 2 * 10_000 + 1, "{at}");
+    let projected = at["projected_steps"].as_f64().expect("projected");
+    // (steps that land on output times are shorter)
+    assert!((projected / 1e5 - 1.0).abs() < 1e-2, "{at}");
+    assert!(
+        reason.contains("time.max_steps") && reason.contains("does not hold it"),
+        "{reason}"
+    );
+    // exponential unbinding with a strain of -2 where k3 - k4 = -9: one species unbinds at
+    // e^18 ≈ 7e7 there, the explicit step follows it, and the pace monitor names the rate
+    let (at, reason) = stalled(
+        dir.path(),
+        "turnover",
+        &[
+            "domain.n=64",
+            "time.t_end=1",
+            "params.unbinding=\"exponential\"",
+            "params.k4=10",
+            "initial.kind=\"modes\"",
+            "initial.modes=[{field = \"eps\", n = 1, amp = 2.0}]",
+            "time.max_steps=1e6",
+            "blowup.enabled=false",
+        ],
+    );
+    let (rate, dt) = (
+        at["turnover_rate_max"].as_f64().expect("rate"),
+        at["dt"].as_f64().expect("dt"),
+    );
+    assert!(rate > 1e7 && rate * dt > 0.3, "{at}");
+    assert!(reason.contains("explicitly treated turnover"), "{reason}");
 }
 
 #[test]

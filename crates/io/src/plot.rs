@@ -497,6 +497,7 @@ fn class_colour(c: Class) -> RGBColor {
         Class::Failed => RGBColor(30, 30, 30),
         Class::Unresolved => RGBColor(120, 120, 120),
         Class::Modulated => RGBColor(250, 200, 120),
+        Class::Stalled => RGBColor(150, 140, 70),
     }
 }
 

@@ -35,11 +35,13 @@ pub enum Class {
     /// A travelling carrier whose sidebands turn at another rate: a quasi-periodic, modulated
     /// wave (not a rigid one).
     Modulated,
+    /// The run crawled to a halt before its end (status `stalled`): no class.
+    Stalled,
 }
 
 impl Class {
     /// Every class, in the order above.
-    pub const ALL: [Class; 12] = [
+    pub const ALL: [Class; 13] = [
         Class::Stable,
         Class::Damped,
         Class::Segregation,
@@ -52,6 +54,7 @@ impl Class {
         Class::Failed,
         Class::Unresolved,
         Class::Modulated,
+        Class::Stalled,
     ];
 
     /// The name in files.
@@ -69,6 +72,7 @@ impl Class {
             Class::Failed => "failed",
             Class::Unresolved => "unresolved",
             Class::Modulated => "modulated",
+            Class::Stalled => "stalled",
         }
     }
 }

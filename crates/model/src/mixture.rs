@@ -391,6 +391,21 @@ impl Model for Mixture {
         Some(self.bt(self.z0()))
     }
 
+    fn turnover_rate_max(&self, f: &[&[f64]]) -> Option<(f64, usize)> {
+        if !self.p.turnover {
+            return None;
+        }
+        // the species rates k_avg ± k_rel are the eigenvalues of the local turnover matrix
+        f[0].iter()
+            .map(|&e| {
+                let (ka, kr) = self.rates(e);
+                (ka + kr).abs().max((ka - kr).abs())
+            })
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(j, k)| (k, j))
+    }
+
     fn rate_check(&self, f: &[&[f64]]) -> Option<RateViolation> {
         if !self.p.turnover || self.p.unbinding == Unbinding::Exponential {
             return None;

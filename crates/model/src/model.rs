@@ -127,4 +127,10 @@ pub trait Model: Send + Sync {
     }
     /// The most negative physical rate on the grid, if any rate is negative.
     fn rate_check(&self, fields: &[&[f64]]) -> Option<RateViolation>;
+    /// The largest local turnover (unbinding) rate on the grid and the index where it is, for
+    /// models with turnover: the fastest local relaxation, which the explicit part of an IMEX
+    /// step must follow (a step longer than about 3/rate is unstable there).
+    fn turnover_rate_max(&self, _fields: &[&[f64]]) -> Option<(f64, usize)> {
+        None
+    }
 }

@@ -254,6 +254,15 @@ impl Model for Single {
             "segregation band: 0 < Bt0 < chi0 z'(rho0)(C/A + alpha)/ku",
         )]
     }
+    fn turnover_rate_max(&self, f: &[&[f64]]) -> Option<(f64, usize)> {
+        let (ku, a) = (self.p.ku, self.p.alpha);
+        f[0].iter()
+            .map(|&e| (ku * (1.0 + a * e)).abs())
+            .enumerate()
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(j, k)| (k, j))
+    }
+
     fn rate_check(&self, f: &[&[f64]]) -> Option<RateViolation> {
         let a = self.p.alpha;
         let (j, e) = f[0]

@@ -25,11 +25,16 @@ pub enum Status {
     /// The solution outgrew the grid (the finest one an adaptive run may use): no answer at
     /// this resolution, and no blow-up claimed. The summary names the n it reached.
     Unresolved,
+    /// The run crawled: at the pace of its last steps it would need more than `time.max_steps`
+    /// steps to reach its end (a stiff state the explicit part of the scheme cannot step over,
+    /// not a singularity). The last state is kept; the summary names the pace and what holds
+    /// the step.
+    Stalled,
 }
 
 impl Status {
     /// Every status, in the order above.
-    pub const ALL: [Status; 8] = [
+    pub const ALL: [Status; 9] = [
         Status::Running,
         Status::Completed,
         Status::Blowup,
@@ -38,6 +43,7 @@ impl Status {
         Status::Interrupted,
         Status::Failed,
         Status::Unresolved,
+        Status::Stalled,
     ];
 
     /// The name in files (`run.h5`'s `status`, `summary.json`, `points.csv`).
@@ -51,18 +57,20 @@ impl Status {
             Status::Interrupted => "interrupted",
             Status::Failed => "failed",
             Status::Unresolved => "unresolved",
+            Status::Stalled => "stalled",
         }
     }
 
     /// The CLI's exit code for a run that ended so: 0 completed, 4 blow-up, 3 diverged or
-    /// ill posed, 5 unresolved, 130 interrupted, 1 failed (or still running, which a finished
-    /// command never reports).
+    /// ill posed, 5 unresolved, 6 stalled, 130 interrupted, 1 failed (or still running, which a
+    /// finished command never reports).
     pub fn exit_code(self) -> u8 {
         match self {
             Status::Completed => 0,
             Status::Blowup => 4,
             Status::Diverged | Status::IllPosed => 3,
             Status::Unresolved => 5,
+            Status::Stalled => 6,
             Status::Interrupted => 130,
             Status::Failed | Status::Running => 1,
         }
@@ -73,7 +81,11 @@ impl Status {
     pub fn is_final(self) -> bool {
         matches!(
             self,
-            Status::Blowup | Status::Diverged | Status::IllPosed | Status::Unresolved
+            Status::Blowup
+                | Status::Diverged
+                | Status::IllPosed
+                | Status::Unresolved
+                | Status::Stalled
         )
     }
 }
@@ -119,5 +131,7 @@ mod tests {
         assert!("exploded".parse::<Status>().is_err());
         assert_eq!(Status::Blowup.exit_code(), 4);
         assert_eq!(Status::Interrupted.exit_code(), 130);
+        assert_eq!(Status::Stalled.exit_code(), 6);
+        assert!(Status::Stalled.is_final());
     }
 }

@@ -3,12 +3,13 @@
 //! file, or memory) and can save and restore its complete state ([`Driver::checkpoint`],
 //! [`Driver::resume`]).
 
+use crate::pace::{Pace, Stall};
 use crate::{Diagnostics, LocalWellPosedness, Prepared, RunError, VERSION};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use stresslet_io::{Checkpoint, RunWriter, Summary};
 use stresslet_model::{Control, Observer, Status, StepError, StepView, Stepper, StepperState};
-use stresslet_scene::Scene;
+use stresslet_scene::{Method, Scene};
 
 /// Where the driver puts snapshots and diagnostic rows.
 pub trait Sink {
@@ -136,6 +137,8 @@ pub struct Driver<'a> {
     run_id: String,
     /// the last step's output is owed (a write failed): `Some(true)` when it was a regular one
     pending: Option<bool>,
+    /// the pace monitor of an adaptive-step run (`None`: fixed steps)
+    pace: Option<Pace>,
 }
 
 /// A fresh identity for a run: 64 random bits (the standard library's per-process random hash
@@ -176,6 +179,7 @@ impl<'a> Driver<'a> {
             ));
         }
         let adaptive = scene.refine.is_some();
+        let adaptive_steps = scene.time.tol.is_some() || matches!(scene.method, Method::Fv { .. });
         let mut fields = vec![];
         let mut stepper = stepper;
         stepper.fields_into(&mut fields);
@@ -198,6 +202,7 @@ impl<'a> Driver<'a> {
             clock: Instant::now(),
             run_id: new_run_id(),
             pending: None,
+            pace: adaptive_steps.then(Pace::default),
         }
     }
 
@@ -347,6 +352,21 @@ impl<'a> Driver<'a> {
                         stop = Some((status, reason));
                     }
                 }
+                let mut evidence = None;
+                if stop.is_none() {
+                    let steps = st.stats().accepted as u64;
+                    let max_steps = self.scene.max_steps;
+                    if let Some(stall) = self
+                        .pace
+                        .as_mut()
+                        .and_then(|p| p.observe(rep.t, steps, self.t_end, max_steps))
+                    {
+                        let (reason, at) =
+                            stall_reason(&stall, rep.dt, &**st, fields, self.t_end, max_steps);
+                        stop = Some((Status::Stalled, reason));
+                        evidence = Some(at);
+                    }
+                }
                 let output = rep.t >= target || write_anyway || stop.is_some();
                 let t_now = st.t();
                 // how the run ends is decided before anything is written, so a failed write
@@ -355,7 +375,7 @@ impl<'a> Driver<'a> {
                     self.end = Some(End {
                         status,
                         reason: Some(reason),
-                        diverged_at: None,
+                        diverged_at: evidence,
                     });
                 } else if t_now >= self.t_end {
                     self.end = Some(End {
@@ -512,7 +532,16 @@ impl<'a> Driver<'a> {
             run_id: self.run_id.clone(),
             stepper_kind: s.kind,
             stepper: s.data,
-            driver: stresslet_model::encode_state(&state),
+            // the pace monitor's memory follows the driver's state (older checkpoints end
+            // before it, and their runs start measuring the pace afresh)
+            driver: [
+                stresslet_model::encode_state(&state),
+                self.pace
+                    .as_ref()
+                    .map(stresslet_model::encode_state)
+                    .unwrap_or_default(),
+            ]
+            .concat(),
             observers: self.observers.iter().map(|o| o.save()).collect(),
         }
     }
@@ -526,6 +555,7 @@ impl<'a> Driver<'a> {
         let bad = |m: String| RunError::Resume(m);
         let d: DriverState = stresslet_model::decode_state(&ck.driver)
             .map_err(|e| bad(format!("checkpoint driver state: {e}")))?;
+        let tail = ck.driver.get(stresslet_model::encode_state(&d).len()..);
         let count = |v: u64, name: &str| {
             usize::try_from(v)
                 .map_err(|_| bad(format!("driver value `{name}` = {v} is not a count")))
@@ -579,6 +609,10 @@ impl<'a> Driver<'a> {
         };
         self.run_id = ck.run_id.clone();
         self.pending = d.pending_output;
+        if let (Some(pace), Some(tail)) = (self.pace.as_mut(), tail.filter(|t| !t.is_empty())) {
+            *pace = stresslet_model::decode_state(tail)
+                .map_err(|e| bad(format!("checkpoint pace monitor: {e}")))?;
+        }
         Ok((
             count(d.snapshots, "snapshots")?,
             count(d.diagnostic_rows, "diagnostic_rows")?,
@@ -631,4 +665,60 @@ impl<'a> Driver<'a> {
             reports: self.observers.iter().filter_map(|o| o.report()).collect(),
         }
     }
+}
+
+/// The sentence and the evidence (JSON) of a stalled run: its pace, and what holds the step
+/// where the model can say (the largest local turnover rate against the step).
+fn stall_reason(
+    stall: &Stall,
+    dt: f64,
+    st: &dyn Stepper,
+    fields: &[Vec<f64>],
+    t_end: f64,
+    max_steps: f64,
+) -> (String, serde_json::Value) {
+    let f: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
+    let rate = st.model().turnover_rate_max(&f);
+    let mut at = serde_json::json!({
+        "t": stall.t,
+        "dt": dt,
+        "steps": stall.steps,
+        "projected_steps": stall.projected,
+        "max_steps": max_steps,
+    });
+    let pace = match stall.span {
+        None => format!(
+            "the run took time.max_steps = {max_steps:e} steps and reached t = {:.6e} of t_end = {t_end:e}",
+            stall.t
+        ),
+        Some(span) => {
+            at["span"] = span.into();
+            format!(
+                "the run crawls: its last {} steps advanced t by {span:.3e} (dt = {dt:.3e} at t = {:.6e}), so reaching t_end = {t_end:e} would take {:.2e} steps in all, more than time.max_steps = {max_steps:e}",
+                crate::PACE_BLOCK,
+                stall.t,
+                stall.projected
+            )
+        }
+    };
+    let cause = match rate {
+        Some((k, j)) if k.is_finite() => {
+            let x = st.x().get(j).copied().unwrap_or(f64::NAN);
+            at["turnover_rate_max"] = k.into();
+            at["x"] = x.into();
+            if k * dt > 0.3 {
+                format!(
+                    "; the largest local turnover rate is {k:.3e} at x = {x:.6e} and rate × dt = {:.2}: the step is held by the explicitly treated turnover (a stiff state, not a singularity). Raise time.max_steps to go on at this pace",
+                    k * dt
+                )
+            } else {
+                format!(
+                    "; the largest local turnover rate ({k:.3e} at x = {x:.6e}, rate × dt = {:.2e}) does not hold it: the error tolerance does. Raise time.max_steps or time.tol",
+                    k * dt
+                )
+            }
+        }
+        _ => ". Raise time.max_steps to go on at this pace".into(),
+    };
+    (format!("{pace}{cause}"), at)
 }

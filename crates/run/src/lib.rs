@@ -14,6 +14,7 @@
 //! | `driver` | the one run loop ([`Driver`]) and where it writes ([`Sink`], [`MemorySink`]) |
 //! | `execute` | the CLI's loop around it: run file, checkpoints, a failed write, summary, resume |
 //! | `outdir` | the output directory: its lock, the old run's products, the disk's room |
+//! | `pace` | an adaptive run that crawls stops as `stalled`, with what holds its step |
 //! | `diagnostics`, `wellposed`, `blowup`, `convergence` | per-step rows, the η = 0 monitor, the re-analysis of a blow-up, the refinement ladder |
 
 mod blowup;
@@ -24,6 +25,7 @@ mod execute;
 mod factory;
 mod memory;
 mod outdir;
+mod pace;
 mod prepare;
 mod wellposed;
 
@@ -37,6 +39,7 @@ pub use execute::{
 };
 pub use factory::build_stepper;
 pub use memory::{available_memory, check_linear, memory_estimate};
+pub use pace::PACE_BLOCK;
 pub use prepare::prepare;
 pub use stresslet_model::{Control, Observer, Status, StepView};
 pub use wellposed::LocalWellPosedness;

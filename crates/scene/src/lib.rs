@@ -181,7 +181,14 @@ pub struct Scene {
     pub two_d: Option<TwoD>,
     /// `domain.adaptive`: the refinement of an adaptive run (`None`: the grid is fixed)
     pub refine: Option<Refine>,
+    /// `time.max_steps`: the most steps an adaptive run may take. It stops as `stalled` when
+    /// its steps reach this, or when at the steady pace of its last steps it would (see
+    /// [`MAX_STEPS_DEFAULT`]). Fixed-step runs are bounded by [`MAX_STEPS`] when they load.
+    pub max_steps: f64,
 }
+
+/// The default `time.max_steps`: 10^8 steps, hours of work at n = 1024 on one core.
+pub const MAX_STEPS_DEFAULT: f64 = 1e8;
 
 /// Most regular snapshots a scene may ask for (`time.t_end / output.every`).
 pub const MAX_SNAPSHOTS: f64 = 1e7;
@@ -648,6 +655,18 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             ),
         ));
     }
+    let max_steps = finite("time.max_steps", time.max_steps)?.unwrap_or(MAX_STEPS_DEFAULT);
+    if !(1.0..=MAX_STEPS).contains(&max_steps) {
+        return Err(SceneError::invalid(
+            "time.max_steps",
+            format!("{max_steps:e}: must be in [1, {MAX_STEPS:e}]"),
+        ));
+    }
+    if tol.is_none() && time.max_steps.is_some() && matches!(method, Method::Spectral) {
+        notes.push(format!(
+            "time.max_steps = {max_steps:e} is ignored: fixed steps (time.dt without time.tol) set their own count"
+        ));
+    }
     let field_names = model.field_names();
     let init = raw.initial.unwrap_or_default();
     let (initial, modes_2d) = Initial::from_raw(init, field_names, &domain, &mut notes)?;
@@ -690,6 +709,7 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         notes,
         two_d,
         refine,
+        max_steps,
     })
 }
 

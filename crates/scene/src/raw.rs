@@ -73,6 +73,7 @@ raw_tables! {
         tol: f64,
         dt_min: f64,
         dt_max: f64,
+        max_steps: f64,
     }
     /// `[output]`.
     RawOutput {

@@ -205,6 +205,10 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f
             out.class = Class::Unresolved;
             return out;
         }
+        Status::Stalled => {
+            out.class = Class::Stalled;
+            return out;
+        }
         _ => return out,
     }
     let nt = t.len();
