@@ -7,9 +7,13 @@
 //!    ill posed or could not run.
 //! 3. Decay: the pattern's RMS amplitude `A(t)` falls by at least half over the last half of
 //!    the run and still falls over the last quarter; or it keeps falling through the last half
-//!    and ends below a tenth of its maximum; or it ends below 1e-6 of its maximum. Then `damped` if the dominant Fourier mode oscillates while it
-//!    decays (its phase turns by more than π/2, or its projection changes sign at least twice),
-//!    otherwise `stable`.
+//!    and ends below a tenth of its maximum; or it ends below 1e-6 of its maximum. Then `damped`
+//!    if one of the four strongest Fourier modes (those above 1e-3 of the strongest) oscillates
+//!    while it decays (its phase turns by more than π, or its projection changes sign at least
+//!    three times), otherwise `stable`. The decay is judged from where the amplitude has halved
+//!    to where it falls below 1e-8 of its maximum, each mode only while it is above 1e-8 of the
+//!    strongest mode's maximum: beyond, round-off turns the phases at random. So a decay whose slowest mode is real but whose faster modes
+//!    oscillate is `damped`, as the linear theory's phase calls it.
 //! 4. Sustained pattern, judged on the last half of the run, from the dominant mode's
 //!    coefficient `c(t)`:
 //!    - `travelling`: `|c|` steady (max/min < 1.3) and its phase turns by more than 2π —
@@ -110,6 +114,31 @@ fn rms_dev(u: &[f64]) -> f64 {
     let n = u.len().max(1) as f64;
     let m = u.iter().sum::<f64>() / n;
     (u.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+/// A decay is judged down to this fraction of its largest amplitude (round-off is ~1e-16).
+const DECAY_FLOOR: f64 = 1e-8;
+
+/// A mode weaker than this fraction of the strongest one is not tested.
+const DECAY_RELEVANT: f64 = 1e-3;
+
+/// How many of the strongest modes a decay is tested on.
+const DECAY_MODES: usize = 4;
+
+/// The `count` modes of largest summed amplitude over `snaps`, strongest first.
+fn strongest_modes(snaps: &[&Vec<f64>], count: usize) -> Vec<usize> {
+    let n = snaps.first().map_or(0, |u| u.len());
+    let kmax = (n / 2).clamp(2, 64);
+    let mut sums: Vec<(usize, f64)> = (1..kmax)
+        .map(|m| {
+            (
+                m,
+                snaps.iter().map(|u| coefficient(u, m).norm()).sum::<f64>(),
+            )
+        })
+        .collect();
+    sums.sort_by(|a, b| b.1.total_cmp(&a.1));
+    sums.into_iter().take(count).map(|(m, _)| m).collect()
 }
 
 fn dominant_mode(snaps: &[&Vec<f64>]) -> usize {
@@ -229,27 +258,56 @@ pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f
         || (falling && a_end < 0.1 * a_max)
         || a_end < 1e-6 * a_max
     {
-        // decaying: does it oscillate on the way down?
+        // decaying: does it oscillate on the way down? Judged from where the amplitude has
+        // halved to where it reaches DECAY_FLOOR of its maximum (beyond, round-off turns the
+        // phases at random), on each of the strongest modes while it is above its own floor
         let from = amp
             .iter()
             .position(|&a| a < 0.5 * a_max)
             .unwrap_or(0)
             .min(nt - 2);
-        let mm = dominant_mode(&u[from..].iter().collect::<Vec<_>>());
-        let cd: Vec<C> = u[from..].iter().map(|s| coefficient(s, mm)).collect();
-        let (phase, _, changes) = track(&cd);
-        let dt = t[nt - 1] - t[from];
-        out.mode = mm;
-        out.omega = phase / dt;
-        if phase.abs() > 0.5 * std::f64::consts::PI || changes >= 2 {
-            out.class = Class::Damped;
-            out.period = if changes >= 2 {
-                2.0 * dt / changes as f64
-            } else {
-                2.0 * std::f64::consts::PI / out.omega.abs()
-            };
-        } else {
-            out.class = Class::Stable;
+        let to = (from
+            + amp[from..]
+                .iter()
+                .position(|&a| a < DECAY_FLOOR * a_max)
+                .unwrap_or(nt - from))
+        .max(from + 2)
+        .min(nt);
+        let window: Vec<&Vec<f64>> = u[from..to].iter().collect();
+        let strongest = strongest_modes(&window, DECAY_MODES);
+        out.mode = strongest.first().copied().unwrap_or(1);
+        out.class = Class::Stable;
+        let mut strongest_top = 0.0;
+        for &mm in &strongest {
+            let cd: Vec<C> = window.iter().map(|s| coefficient(s, mm)).collect();
+            let top = cd.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            if strongest_top == 0.0 {
+                strongest_top = top;
+            } else if top < DECAY_RELEVANT * strongest_top {
+                // a mode this weak is round-off or nearly: its phases say nothing
+                continue;
+            }
+            let last = cd
+                .iter()
+                .rposition(|z| z.norm() >= DECAY_FLOOR * strongest_top)
+                .map_or(0, |i| i + 1)
+                .max(2.min(cd.len()));
+            let (phase, _, changes) = track(&cd[..last]);
+            let dt = t[from + last - 1] - t[from];
+            if phase.abs() > std::f64::consts::PI || changes >= 3 {
+                out.class = Class::Damped;
+                out.mode = mm;
+                out.omega = phase / dt;
+                out.period = if changes >= 3 {
+                    2.0 * dt / changes as f64
+                } else {
+                    2.0 * std::f64::consts::PI / out.omega.abs()
+                };
+                break;
+            }
+            if mm == out.mode {
+                out.omega = phase / dt;
+            }
         }
         return out;
     }
@@ -360,6 +418,43 @@ mod tests {
             classify(&t, &seg, l, Status::Completed, Some(-1.0)).class,
             Class::Contractile
         );
+    }
+
+    /// Round-off (1e-17) on every mode, as a decay to t = 1000 ends.
+    fn with_roundoff(u: &mut [Vec<f64>]) {
+        let mut z: u64 = 0x9e37_79b9_7f4a_7c15;
+        for v in u.iter_mut().flatten() {
+            z = z.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            *v += 1e-17 * ((z >> 11) as f64 / (1u64 << 53) as f64 - 0.5);
+        }
+    }
+
+    #[test]
+    fn a_decay_is_judged_above_round_off_on_its_strongest_modes() {
+        // decays into round-off by t ≈ 70 and sits there to t = 1000: the round-off's random
+        // phases must not make a real decay `damped`
+        let (n, l) = (64, 35.0);
+        let t: Vec<f64> = (0..2000).map(|i| i as f64 * 0.5).collect();
+        let q = 2.0 * std::f64::consts::PI / l;
+        let mut real = field(|x, t| 0.1 * (-0.5 * t).exp() * (q * x).cos(), n, l, &t);
+        with_roundoff(&mut real);
+        let c = classify(&t, &real, l, Status::Completed, Some(1.0));
+        assert_eq!((c.class, c.mode), (Class::Stable, 1), "{c:?}");
+        // the linear theory's damped case at B = 5, ζ_avg = 2.5: the slowest mode (n = 1,
+        // λ = −0.25) is real, mode 2 (λ = −0.50 ± 0.70i) oscillates on the way down
+        let mut mixed = field(
+            |x, t| {
+                0.05 * (-0.25 * t).exp() * (q * x).cos()
+                    + 0.05 * (-0.5 * t).exp() * (2.0 * q * x - 0.7 * t).cos()
+            },
+            n,
+            l,
+            &t,
+        );
+        with_roundoff(&mut mixed);
+        let c = classify(&t, &mixed, l, Status::Completed, Some(1.0));
+        assert_eq!((c.class, c.mode), (Class::Damped, 2), "{c:?}");
+        assert!((c.omega.abs() - 0.7).abs() < 0.01, "{c:?}");
     }
 
     #[test]
