@@ -6,10 +6,11 @@
 
 #![allow(clippy::print_stdout)] // the CLI prints its results
 
+mod progress;
+
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::IsTerminal;
+use progress::Progress;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -116,7 +117,7 @@ enum Cmd {
         /// Run only part I of N disjoint parts (for job arrays), e.g. --shard 3/8.
         #[arg(long, value_name = "I/N")]
         shard: Option<String>,
-        /// Worker threads [default: one per core].
+        /// Worker threads (0: one per core).
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
@@ -128,6 +129,10 @@ enum Cmd {
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
+        /// Merge even if the parts do not hold every point (otherwise refused, naming the
+        /// missing shards).
+        #[arg(long)]
+        partial: bool,
     },
     /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
     /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
@@ -260,9 +265,13 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             shard,
             threads,
         } => sweep_cmd(&sweep, out, resume, shard.as_deref(), threads),
-        Cmd::SweepMerge { parts, out } => {
+        Cmd::SweepMerge {
+            parts,
+            out,
+            partial,
+        } => {
             let parts: Vec<&Path> = parts.iter().map(PathBuf::as_path).collect();
-            let n = stresslet_sweep::merge(&parts, &out).map_err(classified)?;
+            let n = stresslet_sweep::merge(&parts, &out, partial).map_err(classified)?;
             println!("{}: {n} points merged", out.display());
             Ok(ExitCode::SUCCESS)
         }
@@ -317,14 +326,11 @@ fn run(
     opts.interrupt = Some(interrupt_flag());
     let t_end = prepared.scene.t_end;
     let fields: Vec<&'static str> = prepared.scene.model.field_names().to_vec();
-    let bar = progress_bar(1000, "t = {msg}");
-    let mut progress = |t: f64, t_end: f64| {
-        bar.set_position((1000.0 * t / t_end) as u64);
-        bar.set_message(format!("{t:.4}/{t_end}"));
-    };
+    let mut bar = Progress::new(1000, "t = {msg}", "steps");
+    let mut progress = |t: f64, t_end: f64| bar.time(t, t_end);
     opts.progress = Some(&mut progress);
     let summary = prepared.execute(opts).map_err(run_failed)?;
-    bar.finish_and_clear();
+    bar.finish();
     report_run(&out, &summary, t_end, &fields, plot, frames)
 }
 
@@ -368,14 +374,11 @@ fn run_resume(
     utf8_path(dir, "--resume")?;
     let mut opts = stresslet_run::RunOptions::new(dir);
     opts.interrupt = Some(interrupt_flag());
-    let bar = progress_bar(1000, "t = {msg}");
-    let mut progress = |t: f64, t_end: f64| {
-        bar.set_position((1000.0 * t / t_end) as u64);
-        bar.set_message(format!("{t:.4}/{t_end}"));
-    };
+    let mut bar = Progress::new(1000, "t = {msg}", "steps");
+    let mut progress = |t: f64, t_end: f64| bar.time(t, t_end);
     opts.progress = Some(&mut progress);
     let summary = stresslet_run::resume_to(opts, t_end).map_err(run_failed)?;
-    bar.finish_and_clear();
+    bar.finish();
     let scene = stresslet_run::stored_scene(dir).map_err(input)?;
     let fields: Vec<&'static str> = scene.model.field_names().to_vec();
     report_run(
@@ -435,22 +438,6 @@ fn report_run(
     Ok(ExitCode::from(summary.status.exit_code()))
 }
 
-/// A progress bar with ETA on a terminal, hidden in pipes; `what` is the text after the bar.
-fn progress_bar(len: u64, what: &str) -> ProgressBar {
-    let bar = ProgressBar::new(len);
-    if std::io::stderr().is_terminal() {
-        bar.set_style(
-            ProgressStyle::with_template(&format!(
-                "{{spinner}} [{{elapsed_precise}}] {{bar:40}} {what} (ETA {{eta}})"
-            ))
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-    } else {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
-    bar
-}
-
 fn sweep_cmd(
     path: &Path,
     out: Option<PathBuf>,
@@ -487,11 +474,15 @@ fn sweep_cmd(
         )));
     }
     let flag = interrupt_flag();
-    let bar = progress_bar(spec.len() as u64, "{pos}/{len} {msg}");
+    let bar = std::sync::Mutex::new(Progress::new(
+        spec.len() as u64,
+        "{pos}/{len} {msg}",
+        "points",
+    ));
     let progress = |done: usize, total: usize, failed: usize| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-        bar.set_message(format!("{failed} failed"));
+        if let Ok(mut b) = bar.lock() {
+            b.count(done, total, Some(failed));
+        }
     };
     let opts = stresslet_sweep::SweepOptions {
         threads,
@@ -501,7 +492,9 @@ fn sweep_cmd(
         interrupt: Some(flag.clone()),
     };
     let n = stresslet_sweep::run_sweep(&spec, &out, &opts).map_err(classified)?;
-    bar.finish_and_clear();
+    if let Ok(b) = bar.lock() {
+        b.finish();
+    }
     println!(
         "{}: {n} points computed ({} in the sweep); wrote points.csv, sweep.h5, phase_diagram.png",
         out.display(),
@@ -546,14 +539,11 @@ fn convergence_cmd(
     std::fs::create_dir_all(&out).map_err(|e| input(format!("--out {}: {e}", out.display())))?;
     let _lock = stresslet_io::DirLock::acquire(&out)
         .map_err(|e| input(format!("--out {}: {e}", out.display())))?;
-    let bar = progress_bar(1, "{pos}/{len}");
-    let mut progress = |i: usize, n: usize| {
-        bar.set_length(n as u64);
-        bar.set_position(i as u64);
-    };
+    let mut bar = Progress::new(1, "{pos}/{len}", "runs");
+    let mut progress = |i: usize, n: usize| bar.count(i, n, None);
     let c =
         stresslet_run::convergence(&scene, t_end, &methods, &mut progress).map_err(classified)?;
-    bar.finish_and_clear();
+    bar.finish();
     c.write(&out).context("writing the convergence table")?;
     print!("{}", c.markdown());
     println!("wrote {}/convergence.{{csv,md,json,png}}", out.display());
@@ -631,7 +621,7 @@ fn kymographs(dir: &Path, frames: bool) -> anyhow::Result<()> {
         if frames {
             let fdir = dir.join("frames");
             std::fs::create_dir_all(&fdir)?;
-            let bar = progress_bar(data.t.len() as u64, "frames {pos}/{len}");
+            let mut bar = Progress::new(data.t.len() as u64, "frames {pos}/{len}", "frames");
             for (k, t) in data.t.iter().enumerate() {
                 for (name, snaps) in data.fields.iter().filter(|(n, _)| n == "phi" || n == "eps") {
                     stresslet_io::plot::snapshot_2d(
@@ -643,9 +633,9 @@ fn kymographs(dir: &Path, frames: bool) -> anyhow::Result<()> {
                         &format!("{name}(x, y) at t = {t:.4}"),
                     )?;
                 }
-                bar.inc(1);
+                bar.inc(data.t.len());
             }
-            bar.finish_and_clear();
+            bar.finish();
         }
         return Ok(());
     }

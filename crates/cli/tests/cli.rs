@@ -1035,3 +1035,43 @@ fn a_2d_blowup_reports_x0_and_y0_of_a_peak_near_the_box_edge() {
     let (lo, hi) = (w[0].min(w[1]), w[0].max(w[1]));
     assert!(hi < 1.5 * lo && lo > 0.5, "{w:?}");
 }
+
+#[test]
+fn off_a_terminal_long_work_prints_plain_progress_lines() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("p");
+    let o = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args(["run", "s1_modes", "--set", "domain.n=512", "--out"])
+        .arg(&out)
+        .env("STRESSLET_PROGRESS_SECONDS", "0.01")
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    let lines: Vec<String> = stderr(&o)
+        .lines()
+        .filter(|l| l.starts_with("progress: t = "))
+        .map(str::to_string)
+        .collect();
+    assert!(lines.len() >= 2, "{}", stderr(&o));
+    for l in &lines {
+        assert!(
+            l.contains(" of 6e0 (") && l.contains(", dt = ") && l.contains("steps/s, ETA "),
+            "{l}"
+        );
+    }
+    // the interval can be turned off
+    let o = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args([
+            "run",
+            "s1_modes",
+            "--set",
+            "domain.n=512",
+            "--force",
+            "--out",
+        ])
+        .arg(&out)
+        .env("STRESSLET_PROGRESS_SECONDS", "0")
+        .output()
+        .expect("run");
+    assert!(!stderr(&o).contains("progress:"), "{}", stderr(&o));
+}

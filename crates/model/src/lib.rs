@@ -35,7 +35,7 @@ pub use mixture::{Mixture, MixtureParams, Unbinding};
 pub use model::{views, views_mut, Mat3, Model, RateViolation, MAX_FIELDS};
 pub use observer::{Control, Observer, StepView};
 pub use single::{ActiveStress, Fluid, FluidParams, Single, SingleParams};
-pub use status::Status;
+pub use status::{short_time, Status};
 pub use stepper::{
     decode_state, encode_state, StateError, StepError, StepReport, StepStats, Stepper, StepperState,
 };

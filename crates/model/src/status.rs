@@ -90,6 +90,15 @@ impl Status {
     }
 }
 
+/// A time for a message: at most 10 significant digits, so that `3.3000000000000003` reads
+/// `3.3` (the files keep every bit).
+pub fn short_time(t: f64) -> String {
+    match format!("{t:.9e}").parse::<f64>() {
+        Ok(r) if t.is_finite() => format!("{r}"),
+        _ => format!("{t}"),
+    }
+}
+
 impl fmt::Display for Status {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())
@@ -129,6 +138,10 @@ mod tests {
             assert_eq!(serde_json::from_str::<Status>(&j).expect("back"), s);
         }
         assert!("exploded".parse::<Status>().is_err());
+        assert_eq!(short_time(3.3000000000000003), "3.3");
+        assert_eq!(short_time(1.0 / 3.0), "0.3333333333");
+        assert_eq!(short_time(1e-12), "0.000000000001");
+        assert_eq!(short_time(f64::INFINITY), "inf");
         assert_eq!(Status::Blowup.exit_code(), 4);
         assert_eq!(Status::Interrupted.exit_code(), 130);
         assert_eq!(Status::Stalled.exit_code(), 6);

@@ -128,7 +128,7 @@ impl Diagnostics {
         self.warned_rate = true;
         Some(serde_json::json!({
             "kind": "negative_unbinding_rate",
-            "message": format!("{} turned negative ({:.4}) first at t = {t}, x = {}; the linear unbinding law is unphysical there (consider unbinding = \"exponential\")", v.rate, v.value, x[v.index]),
+            "message": format!("{} turned negative ({:.4}) first at t = {}, x = {}; the linear unbinding law is unphysical there (consider unbinding = \"exponential\")", v.rate, v.value, stresslet_model::short_time(t), stresslet_model::short_time(x[v.index])),
             "rate": v.rate,
             "t": t,
             "x": x[v.index],

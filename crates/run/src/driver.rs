@@ -631,7 +631,16 @@ impl<'a> Driver<'a> {
         let stats = st.stats();
         let integrals = st.integrals();
         let (status, reason, diverged_at) = match (status, &self.end) {
-            (Some(s), _) => (s, Some(format!("{s} at t = {}", st.t())), None),
+            (Some(s), _) => {
+                let t = stresslet_model::short_time(st.t());
+                let why = match s {
+                    Status::Interrupted => format!(
+                        "a signal (SIGINT or SIGTERM) stopped the run at t = {t}; `stresslet run --resume DIR` continues it"
+                    ),
+                    _ => format!("{s} at t = {t}"),
+                };
+                (s, Some(why), None)
+            }
             (None, Some(e)) => (e.status, e.reason.clone(), e.diverged_at.clone()),
             (None, None) => (Status::Running, None, None),
         };

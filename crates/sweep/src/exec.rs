@@ -388,6 +388,9 @@ fn io(path: &Path, e: std::io::Error) -> SweepError {
 /// The file in a sweep's directory holding its [`SweepSpec::identity`].
 pub const IDENTITY: &str = "sweep.identity";
 
+/// The file naming the shard a directory holds (`I/N`; absent for a whole sweep).
+pub const SHARD: &str = "sweep.shard";
+
 /// The identity stored in a sweep directory: `sweep.identity`, or for a directory written
 /// before identities were stored, the identity of its `sweep.toml`.
 fn stored_identity(dir: &Path) -> Result<Option<String>, SweepError> {
@@ -552,6 +555,14 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
     };
     std::fs::write(dir.join("sweep.toml"), &spec.text).map_err(|e| io(dir, e))?;
     std::fs::write(dir.join(IDENTITY), format!("{identity}\n")).map_err(|e| io(dir, e))?;
+    match opts.shard {
+        Some((i, n)) => std::fs::write(dir.join(SHARD), format!("{i}/{n}\n")),
+        None => match std::fs::remove_file(dir.join(SHARD)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+            _ => Ok(()),
+        },
+    }
+    .map_err(|e| io(dir, e))?;
     if !csv.exists() || done.is_empty() {
         // (a resumed file keeps its lines; a fresh or empty one gets the header)
         let keep = read_text(&csv).unwrap_or_default();
@@ -800,11 +811,31 @@ fn write_majority(
     std::fs::write(&path, text).map_err(|e| io(&path, e))
 }
 
-/// Joins the `points.csv` of sharded runs into `out` (the union by point id).
+/// The shard a sweep directory holds (`None`: the whole sweep), from its [`SHARD`] file.
+fn stored_shard(dir: &Path) -> Result<Option<(usize, usize)>, SweepError> {
+    let Ok(text) = read_text(dir.join(SHARD)) else {
+        return Ok(None);
+    };
+    text.trim()
+        .split_once('/')
+        .and_then(|(i, n)| Some((i.parse().ok()?, n.parse().ok()?)))
+        .filter(|&(i, n): &(usize, usize)| i >= 1 && i <= n)
+        .map(Some)
+        .ok_or_else(|| SweepError::Invalid {
+            key: dir.join(SHARD).display().to_string(),
+            message: format!("`{}` is not a shard I/N", text.trim()),
+        })
+}
+
+/// Joins the `points.csv` of sharded runs into `out` (the union by point id). A point found
+/// in two parts, or a shard given twice, is refused; so is a set of parts that does not hold
+/// every point of the sweep (the message names the missing shards, or the first missing
+/// points), unless `partial`.
 ///
 /// # Errors
-/// [`SweepError`] if the parts come from different sweeps or files cannot be read/written.
-pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, SweepError> {
+/// [`SweepError`] if the parts come from different sweeps, overlap, are incomplete (without
+/// `partial`), or files cannot be read/written.
+pub fn merge(parts: &[&Path], out: &Path, partial: bool) -> Result<usize, SweepError> {
     let first = parts.first().ok_or_else(|| SweepError::Invalid {
         key: "DIR".into(),
         message: "give at least one sweep directory".into(),
@@ -813,6 +844,8 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, SweepError> {
     let spec = SweepSpec::parse(&text)?;
     let identity = stored_identity(first)?.unwrap_or_default();
     let mut all: BTreeMap<usize, Vec<String>> = BTreeMap::new();
+    let mut owner: BTreeMap<usize, String> = BTreeMap::new();
+    let mut shards: Vec<(String, Option<(usize, usize)>)> = vec![];
     let mut header = String::new();
     for p in parts {
         let id = stored_identity(p)?;
@@ -833,7 +866,64 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, SweepError> {
             });
         }
         header = h;
-        all.extend(rows);
+        let shard = stored_shard(p)?;
+        if let Some((other, _)) = shards
+            .iter()
+            .find(|(_, sh)| shard.is_some() && *sh == shard)
+        {
+            let (i, n) = shard.unwrap_or((1, 1));
+            return Err(SweepError::Invalid {
+                key: p.display().to_string(),
+                message: format!("shard {i}/{n} is given twice (also {}): a part once", other),
+            });
+        }
+        shards.push((p.display().to_string(), shard));
+        for (id, row) in rows {
+            if let Some(from) = owner.insert(id, p.display().to_string()) {
+                return Err(SweepError::Invalid {
+                    key: p.display().to_string(),
+                    message: format!("point {id} is also in {from}: the parts overlap"),
+                });
+            }
+            all.insert(id, row);
+        }
+    }
+    let missing: Vec<usize> = (0..spec.len()).filter(|id| !all.contains_key(id)).collect();
+    if !missing.is_empty() && !partial {
+        // name the missing shards when the parts are shards of one N
+        let ns: std::collections::BTreeSet<usize> = shards
+            .iter()
+            .filter_map(|(_, s)| s.map(|(_, n)| n))
+            .collect();
+        let which = match (ns.len(), ns.first()) {
+            (1, Some(&n)) => {
+                let absent: Vec<String> = (1..=n)
+                    .filter(|i| !shards.iter().any(|(_, s)| *s == Some((*i, n))))
+                    .map(|i| format!("{i}/{n}"))
+                    .collect();
+                if absent.is_empty() {
+                    "every shard is here, but some are unfinished (`sweep --resume --shard I/N` completes one)".to_string()
+                } else {
+                    format!("missing shards {}", absent.join(", "))
+                }
+            }
+            _ => {
+                let first: Vec<String> = missing.iter().take(10).map(ToString::to_string).collect();
+                format!(
+                    "missing points {}{}",
+                    first.join(", "),
+                    if missing.len() > 10 { ", …" } else { "" }
+                )
+            }
+        };
+        return Err(SweepError::Invalid {
+            key: "parts".into(),
+            message: format!(
+                "they hold {} of the sweep's {} points: {which}; pass --partial to merge them anyway",
+                all.len(),
+                spec.len()
+            ),
+        });
     }
     // the output may be one of the parts, or new, but never another sweep
     if let Some(id) = stored_identity(out)?.filter(|id| *id != identity) {
@@ -858,6 +948,10 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, SweepError> {
     let _lock = lock(out)?;
     std::fs::write(out.join("sweep.toml"), &text).map_err(|e| io(out, e))?;
     std::fs::write(out.join(IDENTITY), format!("{identity}\n")).map_err(|e| io(out, e))?;
+    match std::fs::remove_file(out.join(SHARD)) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io(out, e)),
+        _ => {}
+    }
     let csv = format!("{header}\n{}", csv_text(all.values().map(Vec::as_slice))?);
     let tmp = out.join("points.csv.tmp");
     std::fs::write(&tmp, csv).map_err(|e| io(&tmp, e))?;

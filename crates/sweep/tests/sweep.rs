@@ -209,7 +209,25 @@ fn shards_merged_equal_the_unsharded_sweep() {
     }
     let out = tempfile::tempdir().expect("tempdir");
     let paths: Vec<&Path> = parts.iter().map(|p| p.path()).collect();
-    assert_eq!(merge(&paths, out.path()).expect("merge"), 8);
+    // two of three shards: refused, naming the missing one, unless partial
+    let refused = merge(&paths[..2], out.path(), false).expect_err("incomplete");
+    assert!(
+        refused.to_string().contains("missing shards 3/3"),
+        "{refused}"
+    );
+    assert!(!out.path().join("points.csv").exists());
+    let some = tempfile::tempdir().expect("tempdir");
+    assert_eq!(merge(&paths[..2], some.path(), true).expect("partial"), 6);
+    // a shard twice: refused
+    let twice = merge(&[paths[0], paths[1], paths[1]], out.path(), false).expect_err("twice");
+    assert!(twice.to_string().contains("given twice"), "{twice}");
+    // a whole sweep beside a shard of it: the points overlap
+    let overlap = merge(&[full.path(), paths[0]], out.path(), false).expect_err("overlap");
+    assert!(
+        overlap.to_string().contains("the parts overlap"),
+        "{overlap}"
+    );
+    assert_eq!(merge(&paths, out.path(), false).expect("merge"), 8);
     assert_eq!(rows(out.path()), rows(full.path()));
 }
 
