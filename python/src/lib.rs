@@ -240,15 +240,18 @@ impl PySim {
         let py = slf.py();
         {
             let mut me = slf.borrow_mut();
-            let (te, ev) = me.driver.schedule();
-            let (te, ev) = (t_end.unwrap_or(te), every.unwrap_or(ev));
+            // what a call leaves out is the scene's, not what an earlier call asked for
+            let (te, ev) = (
+                t_end.unwrap_or(me.driver.scene.t_end),
+                every.unwrap_or(me.driver.scene.every),
+            );
             if !(te.is_finite() && te > 0.0) {
                 return Err(value_error(format!("t_end = {te}: must be finite and > 0")));
             }
             if !(ev.is_finite() && ev > 0.0) {
                 return Err(value_error(format!("every = {ev}: must be finite and > 0")));
             }
-            if t_end.is_some() || every.is_some() {
+            if (te, ev) != me.driver.schedule() {
                 me.driver.set_schedule(te, ev);
             }
         }
@@ -290,6 +293,12 @@ impl PySim {
     #[getter]
     fn t(&self) -> f64 {
         self.driver.stepper().t()
+    }
+
+    /// The scene's end time (`time.t_end`).
+    #[getter]
+    fn scene_t_end(&self) -> f64 {
+        self.driver.scene.t_end
     }
 
     /// Size of the next step.

@@ -17,16 +17,21 @@ Errors in scenes and arguments raise ``ValueError``/``TypeError`` with the CLI's
 from __future__ import annotations
 
 import json
+import warnings
 from typing import Any, Callable, Dict, Optional
 
 import numpy as np
 
 from . import _stresslet as _native
 from . import linear
+from ._progress import Progress, Reporter
 from ._sweep import sweep
 
 __all__ = ["Scene", "Simulation", "linear", "sweep", "__version__"]
 __version__ = _native.version()
+
+# statuses after which a run does not go on
+_FINAL = ("blowup", "diverged", "ill_posed", "unresolved", "stalled")
 
 
 def _toml_value(value: Any) -> str:
@@ -137,20 +142,65 @@ class Simulation:
         t_end: Optional[float] = None,
         every: Optional[float] = None,
         callback: Optional[Callable[["Simulation"], Any]] = None,
+        progress: Progress = None,
     ) -> "Simulation":
-        """Runs to ``t_end`` (default: the scene's), snapshots every ``every``; returns self."""
+        """Runs to ``t_end``, snapshots every ``every``; returns self.
+
+        What a call leaves out is the scene's (``time.t_end``, ``output.every``), not what an
+        earlier call asked for. ``progress``: ``None`` shows a tqdm bar (a widget in a notebook)
+        when tqdm is installed and stderr is a terminal or a notebook runs; ``True`` always,
+        ``False`` never; a callable is called with ``(t, t_end)`` after each snapshot. A run
+        that has ended (blow-up, divergence, ...) does nothing and warns why.
+        """
         for name, v in (("t_end", t_end), ("every", every)):
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating))):
                 raise TypeError(f"{name} must be a number, not {type(v).__name__}")
         if callback is not None and not callable(callback):
             raise TypeError("callback must be callable")
-        wrapped = None if callback is None else (lambda _native_sim: callback(self))
-        self._native.run(
-            None if t_end is None else float(t_end),
-            None if every is None else float(every),
-            wrapped,
-        )
+        status = self.status
+        if status in _FINAL:
+            reason = self._native.summary().get("reason") or ""
+            warnings.warn(
+                f"run() does nothing: the run ended with status {status!r} at t = {self.t:.6g}"
+                + (f" ({reason})" if reason else "")
+                + "; its result is final: start a new Simulation to go further",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            return self
+        target = self.scene_t_end if t_end is None else float(t_end)
+        if target <= self.t:
+            warnings.warn(
+                f"run() does nothing: t = {self.t:.6g} is already at or past t_end = {target:.6g}"
+                + ("" if t_end is not None else " (the scene's time.t_end; pass t_end to go further)"),
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            return self
+        report = Reporter(progress, target, desc=f"{self.scene.info().get('name', 'run')}", unit="t")
+        if callback is None and report.active:
+            wrapped = lambda _native_sim: report(self.t)  # noqa: E731
+        elif callback is None:
+            wrapped = None
+        else:
+            def wrapped(_native_sim: Any) -> None:
+                report(self.t)
+                callback(self)
+        try:
+            self._native.run(
+                None if t_end is None else float(t_end),
+                None if every is None else float(every),
+                wrapped,
+            )
+            report(self.t)
+        finally:
+            report.close()
         return self
+
+    @property
+    def scene_t_end(self) -> float:
+        """The scene's ``time.t_end`` (what ``run()`` runs to by default)."""
+        return float(self._native.scene_t_end)
 
     @property
     def t(self) -> float:

@@ -1,4 +1,4 @@
-from typing import Any, Callable, Dict, Optional
+from typing import Any, Callable, Dict, Optional, Union
 
 import numpy as np
 
@@ -27,7 +27,10 @@ class Simulation:
         t_end: Optional[float] = ...,
         every: Optional[float] = ...,
         callback: Optional[Callable[[Simulation], Any]] = ...,
+        progress: Union[None, bool, Callable[[float, float], Any]] = ...,
     ) -> Simulation: ...
+    @property
+    def scene_t_end(self) -> float: ...
     @property
     def t(self) -> float: ...
     @property

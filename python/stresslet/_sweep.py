@@ -9,6 +9,7 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from . import _stresslet as _native
+from ._progress import Progress, Reporter
 
 __all__ = ["sweep", "SweepResult"]
 
@@ -16,9 +17,9 @@ _TEXT = ("class", "status")
 _INT = ("id", "repeat")
 
 
-def _point(text: str, point_id: int) -> Dict[str, Any]:
-    """One point (runs in a worker: a process pool, Dask, Ray...)."""
-    return _native.sweep_points(text, [int(point_id)])[0]
+def _points(text: str, point_ids: List[int]) -> List[Dict[str, Any]]:
+    """A batch of points (runs in a worker: a process pool, Dask, Ray...)."""
+    return _native.sweep_points(text, [int(i) for i in point_ids])
 
 
 def _text(spec: Any) -> str:
@@ -52,26 +53,58 @@ class SweepResult(dict):
         return pd.DataFrame({k: v for k, v in self.items()})
 
 
-def sweep(spec: Any, executor: Optional[Any] = None) -> SweepResult:
+def sweep(
+    spec: Any,
+    executor: Optional[Any] = None,
+    batch: Optional[int] = None,
+    progress: Progress = None,
+) -> SweepResult:
     """Runs every point of a sweep (a sweep file path, its TOML text, or a dict shaped like
     it: ``{"scene": "s3", "kind": "nonlinear", "axis": [{"key": "params.B", "values": [...]}]}``).
 
     Without ``executor`` the points run here, in parallel threads, without the GIL. With one
     (any ``concurrent.futures.Executor``: ``dask.distributed.Client(...).get_executor()``,
-    Ray's, a ``ProcessPoolExecutor``), each point is submitted to it: that is how a sweep
-    leaves one machine. The workers need ``stresslet`` installed. Results equal the command
-    line's ``points.csv`` row for row.
+    Ray's, a ``ProcessPoolExecutor``), the points are submitted to it in batches of ``batch``
+    (default: 32 batches; each batch runs its points in parallel on its worker):
+    that is how a sweep leaves one machine. The workers need ``stresslet`` installed. Results
+    equal the command line's ``points.csv`` row for row.
+
+    ``progress``: ``None`` shows a tqdm bar (a widget in a notebook) when tqdm is installed and
+    stderr is a terminal or a notebook runs; ``True`` always, ``False`` never; a callable is
+    called with ``(points done, points)`` after each batch.
     """
     text = _text(spec)
     n, axes, kind, columns = _native.sweep_info(text)
-    ids = list(range(n))
-    if executor is None:
-        rows = _native.sweep_points(text, ids)
-    else:
-        if not hasattr(executor, "submit"):
-            raise TypeError("executor must be a concurrent.futures.Executor (it has no submit)")
-        futures = [executor.submit(_point, text, i) for i in ids]
-        rows = [f.result() for f in futures]
+    if batch is not None and (isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1):
+        raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
+    if executor is not None and not hasattr(executor, "submit"):
+        raise TypeError("executor must be a concurrent.futures.Executor (it has no submit)")
+    report = Reporter(progress, n, desc="sweep", unit="points")
+    if batch is None:
+        if executor is not None:
+            # 32 batches: the executor's per-task overhead does not dominate
+            batch = -(-n // 32)
+        elif report.active:
+            # about 50 batches move the bar; each keeps every core busy
+            batch = max(-(-n // 50), 2 * (os.cpu_count() or 1))
+        else:
+            # one call: no batch waits for its slowest point
+            batch = n
+    batch = max(int(batch), 1)
+    batches = [list(range(i, min(i + batch, n))) for i in range(0, n, batch)]
+    rows: List[Dict[str, Any]] = []
+    try:
+        if executor is None:
+            for b in batches:
+                rows.extend(_native.sweep_points(text, b))
+                report(len(rows))
+        else:
+            futures = [executor.submit(_points, text, b) for b in batches]
+            for f in futures:
+                rows.extend(f.result())
+                report(len(rows))
+    finally:
+        report.close()
     out = SweepResult()
     out.axes = list(axes)
     out.kind = kind

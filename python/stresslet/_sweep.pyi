@@ -1,4 +1,4 @@
-from typing import Any, List, Optional
+from typing import Any, Callable, List, Optional, Union
 
 import numpy as np
 
@@ -8,4 +8,9 @@ class SweepResult(dict[str, np.ndarray]):
     @property
     def frame(self) -> Any: ...
 
-def sweep(spec: Any, executor: Optional[Any] = ...) -> SweepResult: ...
+def sweep(
+    spec: Any,
+    executor: Optional[Any] = ...,
+    batch: Optional[int] = ...,
+    progress: Union[None, bool, Callable[[float, float], Any]] = ...,
+) -> SweepResult: ...

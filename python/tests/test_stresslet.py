@@ -268,3 +268,60 @@ def test_an_adaptive_run_refines_its_working_grid_and_keeps_snapshots_on_the_sce
     assert a["diagnostics/n"][-1] == 1024
     for name in a:
         assert np.array_equal(a[name], b[name], equal_nan=True), name
+
+
+def test_run_reports_progress_and_forgets_the_previous_calls_schedule():
+    sim = Simulation(Scene.from_toml("s1", **S1_SMALL))
+    seen = []
+    sim.run(t_end=0.5, every=0.1, progress=lambda t, t_end: seen.append((t, t_end)))
+    assert seen and seen[-1] == (sim.t, 0.5) and all(b == 0.5 for _, b in seen)
+    assert [round(t, 12) for t, _ in seen[:-1]] == [round(0.1 * k, 12) for k in range(1, 6)]
+    # a later call without `every` snapshots at the scene's output.every again
+    every = float(sim.scene.info()["every"])
+    n0 = len(sim.times)
+    sim.run(t_end=0.5 + 4 * every)
+    assert np.allclose(np.diff(sim.times[n0 - 1:]), every), sim.times[n0 - 1:]
+
+
+def test_run_after_the_end_warns_why_it_does_nothing():
+    sim = Simulation(Scene.from_toml("s1_modes", **{"domain.n": 256}))
+    sim.run()
+    assert sim.status == "blowup"
+    t = sim.t
+    with pytest.warns(RuntimeWarning, match="status 'blowup'"):
+        sim.run(t_end=10.0)
+    assert sim.t == t
+
+
+def test_a_sweep_reports_progress_per_batch_and_batches_for_an_executor():
+    from concurrent.futures import ThreadPoolExecutor
+
+    spec = {"scene": "s1", "kind": "linear",
+            "axis": [{"key": "params.zeta_rel", "values": [-2.0, 0.0, 2.0]}, {"key": "params.k4", "values": [0.5, 1.0, 2.0]}]}
+    whole = stresslet.sweep(spec)
+    seen = []
+    parts = stresslet.sweep(spec, batch=4, progress=lambda d, n: seen.append((d, n)))
+    _same(whole, parts)
+    assert seen == [(4.0, 9.0), (8.0, 9.0), (9.0, 9.0)]
+
+    class Counting(ThreadPoolExecutor):
+        submitted = 0
+
+        def submit(self, *a, **k):
+            Counting.submitted += 1
+            return super().submit(*a, **k)
+
+    with Counting(2) as ex:
+        _same(whole, stresslet.sweep(spec, executor=ex, batch=3))
+    assert Counting.submitted == 3
+    with pytest.raises(ValueError, match="batch"):
+        stresslet.sweep(spec, batch=0)
+
+
+def test_progress_true_draws_a_tqdm_bar(capsys):
+    pytest.importorskip("tqdm")
+    Simulation(Scene.from_toml("s1", **S1_SMALL)).run(progress=True)
+    stresslet.sweep({"scene": "s1", "kind": "linear", "axis": [{"key": "params.k4", "values": [0.5, 1.0]}]},
+                    progress=True)
+    err = capsys.readouterr().err
+    assert "s1" in err and "sweep" in err and "points" in err, err
