@@ -591,6 +591,49 @@ fn sweep_points(py: Python<'_>, text: &str, ids: Vec<usize>) -> PyResult<Vec<PyO
 }
 
 /// The engine version.
+/// A run file's contents: `(x, y or None, t, [(name, nt × n snapshots)], [(column, values)],
+/// scene TOML, status)`; 2D snapshots are flattened row-major (ny × nx) per snapshot.
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn read_run<'py>(
+    py: Python<'py>,
+    path: &str,
+) -> PyResult<(
+    Bound<'py, PyArray1<f64>>,
+    Option<Bound<'py, PyArray1<f64>>>,
+    Bound<'py, PyArray1<f64>>,
+    Vec<(String, Bound<'py, PyArray2<f64>>)>,
+    Vec<(String, Bound<'py, PyArray1<f64>>)>,
+    String,
+    String,
+)> {
+    let p = std::path::Path::new(path);
+    let data = py
+        .allow_threads(|| stresslet_io::read_run(p))
+        .map_err(value_error)?;
+    let plane = data.is_plane();
+    let mut fields = vec![];
+    for (name, snaps) in data.fields {
+        let width = snaps.first().map_or(0, Vec::len);
+        let flat: Vec<f64> = snaps.into_iter().flatten().collect();
+        let nt = flat.len().checked_div(width).unwrap_or(0);
+        let arr = numpy::ndarray::Array2::from_shape_vec((nt, width), flat).map_err(value_error)?;
+        fields.push((name, arr.into_pyarray(py)));
+    }
+    Ok((
+        data.x.into_pyarray(py),
+        plane.then(|| data.y.into_pyarray(py)),
+        data.t.into_pyarray(py),
+        fields,
+        data.diagnostics
+            .into_iter()
+            .map(|(n, v)| (n, v.into_pyarray(py)))
+            .collect(),
+        data.scene,
+        data.status,
+    ))
+}
+
 #[pyfunction]
 fn version() -> &'static str {
     stresslet_run::VERSION
@@ -607,5 +650,6 @@ fn _stresslet(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_info, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_points, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    m.add_function(wrap_pyfunction!(read_run, m)?)?;
     Ok(())
 }

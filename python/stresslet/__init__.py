@@ -25,9 +25,10 @@ import numpy as np
 from . import _stresslet as _native
 from . import linear
 from ._progress import Progress, Reporter
+from ._run import Run, open
 from ._sweep import sweep
 
-__all__ = ["Scene", "Simulation", "linear", "sweep", "__version__"]
+__all__ = ["Scene", "Simulation", "Run", "open", "linear", "sweep", "__version__"]
 __version__ = _native.version()
 
 # statuses after which a run does not go on
@@ -99,12 +100,17 @@ class Scene:
         return self._native.toml
 
     def info(self) -> Dict[str, Any]:
-        """name, model, fields, n, L, t_end, every, method, scheme, description."""
+        """name, model, fields, n and L (a plane: dim, nx, ny, Lx, Ly), domain, t_end, every,
+        method, scheme, description."""
         return dict(self._native.info())
 
     def __repr__(self) -> str:
         i = self.info()
-        return f"Scene({i['name']!r}, model={i['model']!r}, n={i['n']}, L={i['L']}, t_end={i['t_end']})"
+        if i.get("dim") == 2:
+            grid = f"Lx={i['Lx']}, Ly={i['Ly']}, nx={i['nx']}, ny={i['ny']}"
+        else:
+            grid = f"n={i['n']}, L={i['L']}"
+        return f"Scene({i['name']!r}, model={i['model']!r}, {grid}, t_end={i['t_end']})"
 
 
 class Simulation:
@@ -127,7 +133,15 @@ class Simulation:
         if not isinstance(scene, Scene):
             raise TypeError(f"scene must be a stresslet.Scene, not {type(scene).__name__}")
         self.scene = scene
-        self._native = _native.Simulation(scene._native, bool(allow_ill_posed))
+        try:
+            self._native = _native.Simulation(scene._native, bool(allow_ill_posed))
+        except ValueError as e:
+            text = str(e)
+            if "--allow-ill-posed" in text:
+                # the message names the command line's flag: name this call's argument
+                text = text.replace("(or pass --allow-ill-posed)", "(or pass allow_ill_posed=True)")
+                raise ValueError(text) from None
+            raise
 
     def step(self, n: int = 1) -> int:
         """Takes ``n`` accepted steps (fewer if the run ends); returns how many were taken."""

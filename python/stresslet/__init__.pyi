@@ -3,6 +3,7 @@ from typing import Any, Callable, Dict, Optional, Union
 import numpy as np
 
 from . import linear as linear
+from ._run import Run as Run, open as open
 from ._sweep import SweepResult as SweepResult, sweep as sweep
 
 __version__: str

@@ -325,3 +325,43 @@ def test_progress_true_draws_a_tqdm_bar(capsys):
                     progress=True)
     err = capsys.readouterr().err
     assert "s1" in err and "sweep" in err and "points" in err, err
+
+
+def test_open_reads_a_cli_run_with_its_coordinates(cli, tmp_path):
+    out = tmp_path / "s1"
+    r = subprocess.run([cli, "run", "s1", "--set", "domain.n=128", "--set", "time.t_end=1.0", "--out", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    run = stresslet.open(out)
+    f = _h5(out / "run.h5")[0]
+    assert np.array_equal(run.times, f["t"][:]) and np.array_equal(run.x, f["x"][:]) and run.y is None
+    assert np.array_equal(run.snapshots("phi"), f["fields/phi"][:])
+    assert np.array_equal(run.diagnostics["dt"], f["diagnostics/dt"][:])
+    assert run.status == "completed" and run.summary["status"] == "completed"
+    assert len(Simulation(run.scene).x) == 128
+    assert "completed" in repr(run)
+    with pytest.raises(KeyError, match="phi"):
+        run.snapshots("psi")
+    with pytest.raises(FileNotFoundError):
+        stresslet.open(tmp_path / "nothing")
+    xr = pytest.importorskip("xarray")
+    ds = run.to_xarray()
+    assert isinstance(ds, xr.Dataset) and ds["phi"].dims == ("t", "x")
+    assert np.array_equal(ds["t"].values, run.times) and np.array_equal(ds["x"].values, run.x)
+    # a plane: (t, y, x)
+    sim = Simulation(Scene.from_toml("chains_2d", **{"domain.nx": 32, "domain.ny": 16, "time.t_end": 0.5}))
+    sim.run()
+    sim.save(str(tmp_path / "plane.h5"))
+    plane = stresslet.open(tmp_path / "plane.h5")
+    assert plane.snapshots("phi").shape == (len(plane.times), 16, 32)
+    assert np.array_equal(plane.snapshots("phi"), sim.snapshots("phi"))
+    assert plane.to_xarray()["phi"].dims == ("t", "y", "x")
+
+
+def test_scene_repr_on_a_plane_and_the_ill_posed_error_name_python_terms():
+    r = repr(Scene.from_toml("chains_2d", **{"domain.nx": 64}))
+    assert "Lx=35.0" in r and "Ly=35.0" in r and "nx=64" in r and "ny=128" in r, r
+    assert "n=512" in repr(Scene.from_toml("s1"))
+    with pytest.raises(ValueError) as e:
+        Simulation(Scene.from_toml("s3", **{"params.eta": 0}))
+    assert "allow_ill_posed=True" in str(e.value) and "--allow-ill-posed" not in str(e.value)

@@ -1,0 +1,117 @@
+"""Runs on disk: ``stresslet.open(DIR or run.h5)`` reads what ``stresslet run`` (or
+``Simulation.save``) wrote, without h5py."""
+
+from __future__ import annotations
+
+import builtins
+import json
+import os
+from typing import Any, Dict, Optional
+
+import numpy as np
+
+from . import _stresslet as _native
+
+__all__ = ["open", "Run"]
+
+
+class Run:
+    """A run read from its ``run.h5`` (and ``summary.json`` beside it, when there is one).
+
+    ``times`` are the snapshot times, ``x`` (and ``y`` on a plane) the axes, ``snapshots(name)``
+    a field's snapshots shaped ``(nt, nx)`` or ``(nt, ny, nx)``, ``diagnostics`` the per-step
+    columns, ``status`` and ``summary`` how it ended, ``scene`` the scene it ran (a
+    :class:`stresslet.Scene`). ``to_xarray()`` gives an ``xarray.Dataset`` with real coordinates.
+    Arrays are copies.
+    """
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        x, y, t, fields, diagnostics, scene_toml, status = _native.read_run(path)
+        self._x, self._y, self._t = x, y, t
+        shape = None if y is None else (len(y), len(x))
+        self._fields = {
+            name: (a if shape is None else a.reshape((a.shape[0],) + shape)) for name, a in fields
+        }
+        self._diagnostics = dict(diagnostics)
+        self._scene_toml = scene_toml
+        self.status: str = status
+        summary_path = os.path.join(os.path.dirname(os.path.abspath(path)), "summary.json")
+        self.summary: Optional[Dict[str, Any]] = None
+        if os.path.isfile(summary_path):
+            with builtins.open(summary_path, encoding="utf-8") as f:
+                self.summary = json.load(f)
+
+    @property
+    def x(self) -> np.ndarray:
+        """The x axis (a copy)."""
+        return self._x.copy()
+
+    @property
+    def y(self) -> Optional[np.ndarray]:
+        """The y axis of a run on a plane (a copy); ``None`` on a line."""
+        return None if self._y is None else self._y.copy()
+
+    @property
+    def times(self) -> np.ndarray:
+        """Snapshot times (a copy)."""
+        return self._t.copy()
+
+    @property
+    def names(self) -> list:
+        """Field names."""
+        return list(self._fields)
+
+    def snapshots(self, name: str) -> np.ndarray:
+        """A field's snapshots, ``(nt, nx)`` or ``(nt, ny, nx)`` (a copy)."""
+        if name not in self._fields:
+            raise KeyError(f"{name!r}: the run has fields {', '.join(self._fields)}")
+        return self._fields[name].copy()
+
+    @property
+    def fields(self) -> Dict[str, np.ndarray]:
+        """The last snapshot of every field (copies)."""
+        return {n: a[-1].copy() for n, a in self._fields.items() if len(a)}
+
+    @property
+    def diagnostics(self) -> Dict[str, np.ndarray]:
+        """Per-step diagnostics (t, dt, <field>_max/min, mass_<field>, ...), copies."""
+        return {k: v.copy() for k, v in self._diagnostics.items()}
+
+    @property
+    def scene(self):
+        """The scene the run was started with (its stored TOML)."""
+        from . import Scene
+
+        return Scene(_native.Scene.from_text(self._scene_toml, "run"))
+
+    def to_xarray(self):
+        """An ``xarray.Dataset``: each field on ``(t, x)`` or ``(t, y, x)`` with the snapshot
+        times and axes as coordinates; the per-step diagnostics on their own ``step``
+        dimension; the status and scene TOML as attributes. Needs xarray."""
+        try:
+            import xarray as xr
+        except ImportError:
+            raise ImportError("to_xarray() needs xarray (pip install xarray)") from None
+        dims = ("t", "x") if self._y is None else ("t", "y", "x")
+        coords = {"t": self._t, "x": self._x}
+        if self._y is not None:
+            coords["y"] = self._y
+        data = {name: (dims, a) for name, a in self._fields.items()}
+        for k, v in self._diagnostics.items():
+            data[f"diagnostics_{k}"] = (("step",), v)
+        return xr.Dataset(data, coords=coords, attrs={"status": self.status, "scene": self._scene_toml})
+
+    def __repr__(self) -> str:
+        grid = f"nx = {len(self._x)}" if self._y is None else f"nx = {len(self._x)}, ny = {len(self._y)}"
+        return f"<stresslet.Run {self.path!r}: {self.status}, {len(self._t)} snapshots, {grid}>"
+
+
+def open(path: Any) -> Run:
+    """Opens a run: its directory (``out/s1``) or its ``run.h5``."""
+    p = os.fspath(path)
+    if os.path.isdir(p):
+        p = os.path.join(p, "run.h5")
+    if not os.path.isfile(p):
+        raise FileNotFoundError(f"{os.fspath(path)}: no run.h5 there")
+    return Run(p)
