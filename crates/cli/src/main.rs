@@ -136,6 +136,25 @@ enum Cmd {
     },
     /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
     /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
+    /// Plot an existing run (DIR or DIR/run.h5): a kymograph (1D), a snapshot (a profile in
+    /// 1D, a map in 2D), the diagnostics against t, or a movie (an animated GIF of the
+    /// snapshots on one colour range). Writes into the run's directory unless --out.
+    Plot {
+        /// The run directory or its run.h5.
+        run: PathBuf,
+        /// What to draw [default: kymograph on a line, snapshot on a plane].
+        #[arg(long, value_enum)]
+        kind: Option<PlotKind>,
+        /// The field [default: every field; a movie: the last density].
+        #[arg(long)]
+        field: Option<String>,
+        /// Snapshot time (the nearest snapshot) [default: the last].
+        #[arg(long)]
+        t: Option<f64>,
+        /// Output file (one field) or directory [default: the run's directory].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     Blowup {
         /// The run file (DIR/run.h5).
         run: PathBuf,
@@ -152,6 +171,19 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+}
+
+/// What `stresslet plot` draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum PlotKind {
+    /// x against t, coloured by the field (1D runs)
+    Kymograph,
+    /// one snapshot: a profile (1D) or a map at equal aspect (2D)
+    Snapshot,
+    /// the per-step diagnostics against t
+    Diagnostics,
+    /// an animated GIF of the snapshots, on one colour range
+    Movie,
 }
 
 /// An error that is the user's input: exit code 2.
@@ -289,6 +321,13 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             window,
             out,
         } => blowup_cmd(&run, field, range, window, out),
+        Cmd::Plot {
+            run,
+            kind,
+            field,
+            t,
+            out,
+        } => plot_cmd(&run, kind, field.as_deref(), t, out.as_deref()),
         Cmd::Scenes => {
             let mut out = String::new();
             let names = stresslet_scene::bundled_names();
@@ -601,55 +640,247 @@ fn blowup_cmd(
     Ok(ExitCode::SUCCESS)
 }
 
-/// 1D runs: a kymograph per field. 2D runs: the last snapshot of each field, and with
-/// `frames` every snapshot of φ and ε into DIR/frames/.
+/// `stresslet plot`: re-plots an existing run.
+fn plot_cmd(
+    run: &Path,
+    kind: Option<PlotKind>,
+    field: Option<&str>,
+    t: Option<f64>,
+    out: Option<&Path>,
+) -> anyhow::Result<ExitCode> {
+    let written = plot_run(run, kind, field, t, out)?;
+    let list: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    println!("wrote {}", list.join(", "));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Draws what `stresslet plot` asks for; returns the files written.
+fn plot_run(
+    run: &Path,
+    kind: Option<PlotKind>,
+    field: Option<&str>,
+    t: Option<f64>,
+    out: Option<&Path>,
+) -> anyhow::Result<Vec<PathBuf>> {
+    use stresslet_io::plot;
+    let file = if run.is_dir() {
+        run.join("run.h5")
+    } else {
+        run.to_path_buf()
+    };
+    if !file.is_file() {
+        return Err(input(format!("{}: no run.h5 there", run.display())));
+    }
+    let dir = file
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let data = stresslet_io::read_run(&file).map_err(input)?;
+    let plane = data.is_plane();
+    let kind = kind.unwrap_or(if plane {
+        PlotKind::Snapshot
+    } else {
+        PlotKind::Kymograph
+    });
+    if kind == PlotKind::Kymograph && plane {
+        return Err(input(
+            "--kind kymograph: the run lies on a plane; use --kind snapshot or movie",
+        ));
+    }
+    let names: Vec<&str> = data.fields.iter().map(|(n, _)| n.as_str()).collect();
+    let chosen: Vec<&str> = match field {
+        Some(f) if names.contains(&f) => vec![f],
+        Some(f) => {
+            return Err(input(format!(
+                "--field {f}: the run has fields {}{}",
+                names.join(", "),
+                stresslet_scene::did_you_mean(f, &names)
+            )))
+        }
+        // the last density: phi of a mixture, rho of a single species
+        None if kind == PlotKind::Movie => ["phi", "rho"]
+            .into_iter()
+            .find(|n| names.contains(n))
+            .or(names.last().copied())
+            .into_iter()
+            .collect(),
+        None => names.clone(),
+    };
+    if data.t.is_empty() && kind != PlotKind::Diagnostics {
+        return Err(input(format!(
+            "{}: the run has no snapshots",
+            file.display()
+        )));
+    }
+    let k = match t {
+        None => data.t.len().saturating_sub(1),
+        Some(tt) if tt.is_finite() => (0..data.t.len())
+            .min_by(|&a, &b| (data.t[a] - tt).abs().total_cmp(&(data.t[b] - tt).abs()))
+            .unwrap_or(0),
+        Some(tt) => return Err(input(format!("--t {tt}: must be finite"))),
+    };
+    let ext = if kind == PlotKind::Movie {
+        "gif"
+    } else {
+        "png"
+    };
+    let target = |stem: String| -> anyhow::Result<PathBuf> {
+        Ok(match out {
+            Some(o) if o.is_dir() => o.join(format!("{stem}.{ext}")),
+            Some(o) if chosen.len() == 1 || kind == PlotKind::Diagnostics => {
+                png_path(o, "--out")?;
+                o.to_path_buf()
+            }
+            Some(o) => {
+                return Err(input(format!(
+                    "--out {}: several fields are drawn, so --out must be a directory (or pass --field)",
+                    o.display()
+                )))
+            }
+            None => dir.join(format!("{stem}.{ext}")),
+        })
+    };
+    let mut written = vec![];
+    match kind {
+        PlotKind::Diagnostics => {
+            let wanted: Vec<String> = chosen
+                .iter()
+                .map(|f| format!("{f}_max"))
+                .chain(["eps_min".to_string(), "dt".to_string()])
+                .collect();
+            let cols: Vec<(&str, &[f64])> = wanted
+                .iter()
+                .filter_map(|w| {
+                    data.diagnostics
+                        .iter()
+                        .find(|(n, _)| n == w)
+                        .map(|(n, v)| (n.as_str(), v.as_slice()))
+                })
+                .collect();
+            let tcol = data
+                .diagnostics
+                .iter()
+                .find(|(n, _)| n == "t")
+                .map(|(_, v)| v.as_slice())
+                .ok_or_else(|| input(format!("{}: no diagnostics/t", file.display())))?;
+            let p = target("diagnostics".into())?;
+            plot::diagnostics(&p, tcol, &cols, &format!("{}: diagnostics", dir.display()))?;
+            written.push(p);
+        }
+        _ => {
+            for name in &chosen {
+                let snaps = data.field(name).unwrap_or(&[]);
+                let tk = plot::tick(data.t[k]);
+                // without --t the last snapshot, named by its field (run --plot's <field>.png)
+                let stem = if t.is_some() {
+                    format!("{name}_t{tk}")
+                } else {
+                    (*name).to_string()
+                };
+                let p = match kind {
+                    PlotKind::Kymograph => {
+                        let p = target(format!("kymograph_{name}"))?;
+                        let sym = plot::axis_label(name);
+                        plot::kymograph(
+                            &p,
+                            &data.x,
+                            &data.t,
+                            snaps,
+                            &sym,
+                            &format!("{sym}(x, t)"),
+                        )?;
+                        p
+                    }
+                    PlotKind::Snapshot if plane => {
+                        let p = target(stem)?;
+                        let sym = plot::axis_label(name);
+                        plot::snapshot_2d(
+                            &p,
+                            &data.x,
+                            &data.y,
+                            &snaps[k],
+                            &sym,
+                            &format!("{sym}(x, y) at t = {tk}"),
+                            None,
+                        )?;
+                        p
+                    }
+                    PlotKind::Snapshot => {
+                        let p = target(stem)?;
+                        let sym = plot::axis_label(name);
+                        plot::profile(
+                            &p,
+                            &data.x,
+                            &snaps[k],
+                            &sym,
+                            &format!("{sym}(x) at t = {tk}"),
+                            None,
+                        )?;
+                        p
+                    }
+                    _ => {
+                        let p = target(format!("movie_{name}"))?;
+                        let y: &[f64] = if plane { &data.y } else { &[] };
+                        plot::movie(
+                            &p,
+                            &data.x,
+                            y,
+                            &data.t,
+                            snaps,
+                            &plot::axis_label(name),
+                            300,
+                            80,
+                        )?;
+                        p
+                    }
+                };
+                written.push(p);
+            }
+        }
+    }
+    Ok(written)
+}
+
+/// `run --plot`: what `stresslet plot DIR` draws (a kymograph per field on a line, the last
+/// snapshot of each field on a plane), and with `frames` every snapshot of φ and ε into
+/// DIR/frames/, each field's frames on one colour scale.
 fn kymographs(dir: &Path, frames: bool) -> anyhow::Result<()> {
-    let data = stresslet_io::read_run(&dir.join("run.h5"))?;
-    if data.is_plane() {
-        for (name, snaps) in &data.fields {
-            if let (Some(last), Some(t)) = (snaps.last(), data.t.last()) {
-                stresslet_io::plot::snapshot_2d(
-                    &dir.join(format!("{name}.png")),
-                    &data.x,
-                    &data.y,
-                    last,
-                    name,
-                    &format!("{name}(x, y) at t = {t:.4}"),
-                )?;
-            }
-        }
-        if frames {
-            let fdir = dir.join("frames");
-            std::fs::create_dir_all(&fdir)?;
-            let mut bar = Progress::new(data.t.len() as u64, "frames {pos}/{len}", "frames");
-            for (k, t) in data.t.iter().enumerate() {
-                for (name, snaps) in data.fields.iter().filter(|(n, _)| n == "phi" || n == "eps") {
-                    stresslet_io::plot::snapshot_2d(
-                        &fdir.join(format!("{name}_{k:04}.png")),
-                        &data.x,
-                        &data.y,
-                        &snaps[k],
-                        name,
-                        &format!("{name}(x, y) at t = {t:.4}"),
-                    )?;
-                }
-                bar.inc(data.t.len());
-            }
-            bar.finish();
-        }
+    plot_run(dir, None, None, None, None)?;
+    if !frames {
         return Ok(());
     }
-    for (name, rows) in &data.fields {
-        let png = dir.join(format!("kymograph_{name}.png"));
-        stresslet_io::plot::kymograph(
-            &png,
-            &data.x,
-            &data.t,
-            rows,
-            name,
-            &format!("{name}(x, t)"),
-        )?;
+    let data = stresslet_io::read_run(&dir.join("run.h5"))?;
+    if !data.is_plane() {
+        return Ok(());
     }
+    let fdir = dir.join("frames");
+    std::fs::create_dir_all(&fdir)?;
+    let mut bar = Progress::new(data.t.len() as u64, "frames {pos}/{len}", "frames");
+    // one colour scale per field for the whole series, so a movie of them is honest
+    let framed: Vec<(String, &Vec<Vec<f64>>, stresslet_io::plot::ColourScale)> = data
+        .fields
+        .iter()
+        .filter(|(n, _)| n == "phi" || n == "eps")
+        .map(|(n, snaps)| {
+            let scale = stresslet_io::plot::ColourScale::of(snaps.iter().map(Vec::as_slice));
+            (n.clone(), snaps, scale)
+        })
+        .collect();
+    for (k, t) in data.t.iter().enumerate() {
+        for (name, snaps, scale) in &framed {
+            let sym = stresslet_io::plot::axis_label(name);
+            stresslet_io::plot::snapshot_2d(
+                &fdir.join(format!("{name}_{k:04}.png")),
+                &data.x,
+                &data.y,
+                &snaps[k],
+                &sym,
+                &format!("{sym}(x, y) at t = {}", stresslet_io::plot::tick(*t)),
+                Some(*scale),
+            )?;
+        }
+        bar.inc(data.t.len());
+    }
+    bar.finish();
     Ok(())
 }
 
@@ -703,13 +934,47 @@ fn linear_cmd(
         }
     };
     if let Some(path) = plot {
-        let re: Vec<f64> = lam.iter().map(|z| z.re).collect();
-        let im: Vec<f64> = lam.iter().map(|z| z.im).collect();
+        // without --q-max the picture shows the band: the continuum curve up to 4 times the
+        // largest of the fastest q, the last unstable box mode and q*_c, the box modes on it
+        let (pq, plam) = if q_max.is_some() {
+            (q.clone(), lam.clone())
+        } else {
+            let unstable = report
+                .q
+                .iter()
+                .zip(&report.lambda)
+                .filter(|(_, l)| l.re > 0.0)
+                .map(|(q, _)| *q)
+                .fold(0.0, f64::max);
+            let q_hi = (4.0
+                * report
+                    .q_fastest
+                    .max(unstable)
+                    .max(model.oscillation_band().unwrap_or(0.0)))
+            .min(report.q.iter().copied().fold(0.0, f64::max))
+            .max(report.q.first().copied().unwrap_or(1.0));
+            let grid: Vec<f64> = (1..=nq.max(2))
+                .map(|i| q_hi * i as f64 / nq.max(2) as f64)
+                .collect();
+            let l = linear::dispersion(&*model, &grid);
+            (grid, l)
+        };
+        let re: Vec<f64> = plam.iter().map(|z| z.re).collect();
+        let im: Vec<f64> = plam.iter().map(|z| z.im).collect();
+        let q_top = pq.last().copied().unwrap_or(0.0);
+        let box_modes: Vec<(f64, f64)> = report
+            .q
+            .iter()
+            .zip(&report.lambda)
+            .filter(|(q, _)| **q <= q_top)
+            .map(|(q, l)| (*q, l.re))
+            .collect();
         stresslet_io::plot::dispersion(
             path,
-            &q,
+            &pq,
             &re,
             &im,
+            &box_modes,
             &format!(
                 "{}: {} (Bt0 = {:.3})",
                 scene.name,

@@ -1075,3 +1075,60 @@ fn off_a_terminal_long_work_prints_plain_progress_lines() {
         .expect("run");
     assert!(!stderr(&o).contains("progress:"), "{}", stderr(&o));
 }
+
+#[test]
+fn plot_redraws_an_existing_run_in_every_kind() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("s1");
+    let o = run_scene("s1", &["domain.n=128", "time.t_end=1"], &out);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let d = out.to_str().expect("utf8");
+    for (args, file) in [
+        (vec!["plot", d], "kymograph_phi.png"),
+        (
+            vec!["plot", d, "--kind", "snapshot", "--t", "0.5"],
+            "phi_t0.5.png",
+        ),
+        (vec!["plot", d, "--kind", "diagnostics"], "diagnostics.png"),
+        (vec!["plot", d, "--kind", "movie"], "movie_phi.gif"),
+    ] {
+        let o = stresslet(&args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        let size = std::fs::metadata(out.join(file)).map_or(0, |m| m.len());
+        assert!(size > 10_000, "{args:?}: {file} has {size} bytes");
+    }
+    // one field into a named file; a misspelt field is named with its nearest
+    let png = dir.path().join("eps.png");
+    let o = stresslet(&[
+        "plot",
+        d,
+        "--field",
+        "eps",
+        "--out",
+        png.to_str().expect("utf8"),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(png.exists());
+    let o = stresslet(&["plot", d, "--field", "ph"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("did you mean \"phi\""),
+        "{}",
+        stderr(&o)
+    );
+    // a plane has no kymograph
+    let plane = dir.path().join("plane");
+    let o = run_scene(
+        "chains_2d",
+        &["domain.nx=32", "domain.ny=32", "time.t_end=0.2"],
+        &plane,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let p = plane.to_str().expect("utf8");
+    let o = stresslet(&["plot", p, "--kind", "kymograph"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("plane"), "{}", stderr(&o));
+    let o = stresslet(&["plot", p]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(plane.join("phi.png").exists());
+}

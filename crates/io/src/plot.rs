@@ -23,7 +23,8 @@ fn perr(path: &Path, e: impl std::fmt::Display) -> IoError {
     }
 }
 
-/// Re λ_max(q) and Im λ_max(q) against q.
+/// Re λ_max(q) and Im λ_max(q) against q, and the box's modes `(q, Re λ)` as dots on the
+/// curve (none: a continuum only).
 ///
 /// # Errors
 /// [`IoError::Plot`] if drawing or encoding fails.
@@ -32,6 +33,7 @@ pub fn dispersion(
     q: &[f64],
     re: &[f64],
     im: &[f64],
+    box_modes: &[(f64, f64)],
     title: &str,
 ) -> Result<(), IoError> {
     ensure_font();
@@ -63,6 +65,8 @@ pub fn dispersion(
         .configure_mesh()
         .x_desc("q")
         .y_desc("λ_max(q)")
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(|e| perr(path, e))?;
@@ -88,6 +92,17 @@ pub fn dispersion(
         .map_err(|e| perr(path, e))?
         .label("Im λ_max")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(2)));
+    if !box_modes.is_empty() {
+        chart
+            .draw_series(
+                box_modes
+                    .iter()
+                    .map(|&(q, r)| Circle::new((q, r), 4, BLUE.filled())),
+            )
+            .map_err(|e| perr(path, e))?
+            .label("box modes q = 2πn/L")
+            .legend(|(x, y)| Circle::new((x + 10, y), 4, BLUE.filled()));
+    }
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
@@ -118,9 +133,172 @@ fn diverging(v: f64) -> RGBColor {
     }
 }
 
-/// Kymograph of a field: x horizontally, t vertically (upwards), colour centred on the mean
-/// and scaled to the 99.5th percentile of the deviation (a singular spike saturates instead of
-/// washing out the pattern), with a colour bar.
+/// The colour scale of a map: the values its bar spans (`lo..hi`, centred on the data's mean),
+/// and the data's own extremes. When the bar is narrower than the data (a singular spike
+/// would otherwise wash out the pattern) the bar carries an extend arrow at each clipped end
+/// and the title the true extremes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColourScale {
+    /// the bottom of the bar
+    pub lo: f64,
+    /// the top of the bar
+    pub hi: f64,
+    /// the data's mean (the bar's centre, white)
+    pub mean: f64,
+    /// the smallest finite value
+    pub data_min: f64,
+    /// the largest finite value
+    pub data_max: f64,
+}
+
+/// The fraction of |u − mean| the bar covers before it clips.
+const CLIP_QUANTILE: f64 = 0.995;
+
+/// A clip that would keep at least this fraction of the full range is not made.
+const CLIP_KEEP: f64 = 0.8;
+
+impl ColourScale {
+    /// The scale of every value in `rows` (a whole series of frames shares one): centred on
+    /// the mean, half-width the 99.5th percentile of |u − mean|, so that a spike in a few
+    /// cells saturates (and is marked) instead of washing out the pattern.
+    pub fn of<'a>(rows: impl Iterator<Item = &'a [f64]> + Clone) -> ColourScale {
+        let (mut lo, mut hi, mut sum, mut cnt) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
+        for v in rows.clone().flatten().copied().filter(|v| v.is_finite()) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+            sum += v;
+            cnt += 1;
+        }
+        if cnt == 0 {
+            return ColourScale {
+                lo: -1.0,
+                hi: 1.0,
+                mean: 0.0,
+                data_min: f64::NAN,
+                data_max: f64::NAN,
+            };
+        }
+        let mean = sum / cnt as f64;
+        let mut dev: Vec<f64> = rows
+            .flatten()
+            .filter(|v| v.is_finite())
+            .map(|v| (v - mean).abs())
+            .collect();
+        let k = ((dev.len() - 1) as f64 * CLIP_QUANTILE) as usize;
+        let full = (hi - mean).max(mean - lo);
+        let q = *dev.select_nth_unstable_by(k, f64::total_cmp).1;
+        // clip only for a spike: a bar that would keep most of the range keeps all of it
+        let half = if q >= CLIP_KEEP * full { full } else { q }.max(1e-12 * mean.abs().max(1.0));
+        ColourScale {
+            lo: (mean - half).max(lo),
+            hi: (mean + half).min(hi),
+            mean,
+            data_min: lo,
+            data_max: hi,
+        }
+        .widened()
+    }
+
+    /// A bar of at least round-off width (a constant field).
+    fn widened(mut self) -> ColourScale {
+        let w = 1e-12 * self.mean.abs().max(1.0);
+        if self.hi - self.lo < w {
+            self.lo = self.mean - w;
+            self.hi = self.mean + w;
+        }
+        self
+    }
+
+    /// Whether values above the bar exist.
+    pub fn clipped_high(&self) -> bool {
+        self.data_max > self.hi
+    }
+
+    /// Whether values below the bar exist.
+    pub fn clipped_low(&self) -> bool {
+        self.data_min < self.lo
+    }
+
+    /// Where `v` lies on the diverging map, in [−1, 1] (white at the mean).
+    fn unit(&self, v: f64) -> f64 {
+        if v >= self.mean {
+            (v - self.mean) / (self.hi - self.mean).max(1e-300)
+        } else {
+            -(self.mean - v) / (self.mean - self.lo).max(1e-300)
+        }
+    }
+
+    /// The title's note on clipping (empty when the bar spans the data).
+    fn note(&self, name: &str) -> String {
+        match (self.clipped_low(), self.clipped_high()) {
+            (false, false) => String::new(),
+            (lo, hi) => {
+                let mut parts = vec![];
+                if hi {
+                    parts.push(format!("max {}", tick(self.data_max)));
+                }
+                if lo {
+                    parts.push(format!("min {}", tick(self.data_min)));
+                }
+                format!(" [{name} {}: beyond the bar]", parts.join(", "))
+            }
+        }
+    }
+}
+
+/// A tick label: four significant digits, no `-0`.
+pub fn tick(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let mag = v.abs().log10().floor() as i32;
+    let dec = (3 - mag).clamp(0, 12) as usize;
+    let s = format!("{v:.dec$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
+/// The symbol of a scene key for an axis label (`params.zeta_rel` → `ζ_rel`).
+pub fn axis_label(key: &str) -> String {
+    let leaf = key.rsplit('.').next().unwrap_or(key);
+    let greek = [
+        ("zeta_avg", "ζ_avg"),
+        ("zeta_rel", "ζ_rel"),
+        ("zeta", "ζ"),
+        ("eta_s", "η_s"),
+        ("eta", "η"),
+        ("chi0", "χ0"),
+        ("chi1", "χ′"),
+        ("chi2", "χ″"),
+        ("chi3", "χ‴"),
+        ("mu", "μ"),
+        ("alpha", "α"),
+        ("kb_rel", "k_b,rel"),
+        ("phi", "φ"),
+        ("rho", "ρ"),
+        ("eps", "ε"),
+    ];
+    greek
+        .iter()
+        .find(|(k, _)| *k == leaf)
+        .map_or_else(|| leaf.to_string(), |(_, g)| (*g).to_string())
+}
+
+/// Kymograph of a field: x horizontally, t vertically (upwards), a diverging colour map about
+/// the mean on `scale` (see [`ColourScale::of`]), with a colour bar. More snapshots than pixel
+/// rows (or points than pixel columns) are averaged into one row (column) each, so a long run
+/// does not alias. Returns the scale it drew.
 ///
 /// # Errors
 /// [`IoError::Plot`] if drawing or encoding fails.
@@ -131,11 +309,15 @@ pub fn kymograph(
     field: &[Vec<f64>],
     name: &str,
     title: &str,
-) -> Result<(), IoError> {
-    heatmap(path, x, t, field, name, title, "t")
+) -> Result<ColourScale, IoError> {
+    let scale = ColourScale::of(field.iter().map(Vec::as_slice));
+    heatmap(path, x, t, field, name, title, "t", scale, None)?;
+    Ok(scale)
 }
 
-/// A 2D snapshot (row-major ny × nx values `field`) as a colour map with a colour bar.
+/// A 2D snapshot (row-major ny × nx values `field`) as a colour map with a colour bar, at
+/// equal aspect (the box is drawn Lx by Ly), on `scale` (a frame series passes one scale for
+/// all its frames; `None`: this snapshot's own).
 ///
 /// # Errors
 /// [`IoError::Plot`] if drawing or encoding fails.
@@ -146,12 +328,82 @@ pub fn snapshot_2d(
     field: &[f64],
     name: &str,
     title: &str,
-) -> Result<(), IoError> {
+    scale: Option<ColourScale>,
+) -> Result<ColourScale, IoError> {
     let rows: Vec<Vec<f64>> = field.chunks(x.len().max(1)).map(<[f64]>::to_vec).collect();
-    heatmap(path, x, y, &rows, name, title, "y")
+    let scale = scale.unwrap_or_else(|| ColourScale::of(rows.iter().map(Vec::as_slice)));
+    let (lx, ly) = (span(x), span(y));
+    heatmap(path, x, y, &rows, name, title, "y", scale, Some(lx / ly))?;
+    Ok(scale)
 }
 
-/// Rows `field[i]` (one per value of `t`) over `x`, diverging colours about the mean.
+/// The extent of a uniform axis: its last point plus one spacing.
+fn span(a: &[f64]) -> f64 {
+    let first = a.first().copied().unwrap_or(0.0);
+    match a {
+        [] => 1.0,
+        [_] => 1.0,
+        _ => a[a.len() - 1] + (a[1] - a[0]) - first.min(0.0),
+    }
+}
+
+/// Groups of consecutive indices: each spans at least `min_span` of `coord` (so at most about
+/// `pixels` groups over the range), or single indices when they already fit.
+fn groups(coord: &[f64], pixels: usize) -> Vec<std::ops::Range<usize>> {
+    let n = coord.len();
+    if n <= pixels || n < 2 {
+        return (0..n).map(|i| i..i + 1).collect();
+    }
+    let min_span = (coord[n - 1] - coord[0]) / pixels as f64;
+    let mut out = vec![];
+    let mut start = 0;
+    for i in 1..=n {
+        if i == n || coord[i] - coord[start] >= min_span {
+            out.push(start..i);
+            start = i;
+        }
+    }
+    out
+}
+
+/// The pixel layout of a map: the data box (at most 720 × 540, to scale when `aspect`, the
+/// width over the height of the data, is given) and the whole picture.
+#[derive(Debug, Clone, Copy)]
+struct MapLayout {
+    bw: u32,
+    bh: u32,
+    w: u32,
+    h: u32,
+}
+
+const MAP_LEFT: u32 = 80;
+const MAP_BOTTOM: u32 = 55;
+const MAP_TOP: u32 = 50;
+const MAP_RIGHT: u32 = 20;
+const MAP_BAR: u32 = 130;
+
+fn map_layout(aspect: Option<f64>) -> MapLayout {
+    let (bw, bh) = match aspect {
+        Some(a) if a.is_finite() && a > 0.0 => {
+            if a >= 720.0 / 540.0 {
+                (720u32, (720.0 / a).round().max(120.0) as u32)
+            } else {
+                ((540.0 * a).round().max(120.0) as u32, 540u32)
+            }
+        }
+        _ => (720, 540),
+    };
+    MapLayout {
+        bw,
+        bh,
+        w: MAP_LEFT + bw + MAP_RIGHT + MAP_BAR,
+        h: MAP_TOP + bh + MAP_BOTTOM,
+    }
+}
+
+/// Rows `field[i]` (one per value of `t`) over `x` as a diverging map on `scale`, to a PNG;
+/// `aspect` (width over height of the data box) draws it to scale.
+#[allow(clippy::too_many_arguments)]
 fn heatmap(
     path: &Path,
     x: &[f64],
@@ -160,95 +412,368 @@ fn heatmap(
     name: &str,
     title: &str,
     t_desc: &str,
+    scale: ColourScale,
+    aspect: Option<f64>,
 ) -> Result<(), IoError> {
     ensure_font();
-    let root = BitMapBackend::new(path, (900, 640)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| perr(path, e))?;
-    let (main, bar) = root.split_horizontally(790);
-    let xmax = x.last().copied().unwrap_or(1.0) + x.get(1).copied().unwrap_or(0.0);
+    let layout = map_layout(aspect);
+    let root = BitMapBackend::new(path, (layout.w, layout.h)).into_drawing_area();
+    draw_map(&root, layout, x, t, field, name, title, t_desc, scale).map_err(|e| perr(path, e))?;
+    root.present().map_err(|e| perr(path, e))
+}
+
+/// Draws a map (see [`heatmap`]) onto `root`.
+#[allow(clippy::too_many_arguments)]
+fn draw_map<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    layout: MapLayout,
+    x: &[f64],
+    t: &[f64],
+    field: &[Vec<f64>],
+    name: &str,
+    title: &str,
+    t_desc: &str,
+    scale: ColourScale,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let MapLayout { bw, bh, .. } = layout;
+    let (left, bottom, top, right) = (MAP_LEFT, MAP_BOTTOM, MAP_TOP, MAP_RIGHT);
+    root.fill(&WHITE).map_err(err)?;
+    let (main, bar) = root.split_horizontally(left + bw + right);
+    let x0 = x.first().copied().unwrap_or(0.0).min(0.0);
+    let xmax = span(x);
     let tmin = t.first().copied().unwrap_or(0.0);
-    let tmax = t.last().copied().unwrap_or(1.0).max(tmin + 1e-12);
-    let vals = field.iter().flatten().copied().filter(|v| v.is_finite());
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut sum, mut cnt) = (0.0, 0usize);
-    for v in vals {
-        lo = lo.min(v);
-        hi = hi.max(v);
-        sum += v;
-        cnt += 1;
-    }
-    let mean = if cnt > 0 { sum / cnt as f64 } else { 0.0 };
-    // colour range: the 99.5th percentile of |u − mean|, so one singular spike does not wash
-    // out the pattern (values beyond saturate)
-    let mut dev: Vec<f64> = field
-        .iter()
-        .flatten()
-        .filter(|v| v.is_finite())
-        .map(|v| (v - mean).abs())
-        .collect();
-    let half = if dev.is_empty() {
-        (hi - mean).abs().max((mean - lo).abs())
+    let tmax = if t_desc == "y" {
+        span(t)
     } else {
-        let k = ((dev.len() - 1) as f64 * 0.995) as usize;
-        *dev.select_nth_unstable_by(k, f64::total_cmp).1
-    }
-    .max(1e-12);
+        t.last().copied().unwrap_or(1.0).max(tmin + 1e-12)
+    };
+    let caption = format!("{title}{}", scale.note(name));
+    let caption_size = if caption.chars().count() > 70 { 15 } else { 20 };
     let mut chart = ChartBuilder::on(&main)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..xmax, tmin..tmax)
-        .map_err(|e| perr(path, e))?;
+        .caption(caption, ("sans-serif", caption_size))
+        .margin_right(right)
+        .margin_top(8)
+        .x_label_area_size(bottom)
+        .y_label_area_size(left)
+        .build_cartesian_2d(x0..xmax, tmin..tmax)
+        .map_err(err)?;
     chart
         .configure_mesh()
         .disable_mesh()
         .x_desc("x")
         .y_desc(t_desc)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
         .draw()
-        .map_err(|e| perr(path, e))?;
-    let dx = xmax / x.len().max(1) as f64;
+        .map_err(err)?;
+    let dx = (xmax - x0) / x.len().max(1) as f64;
     let nt = t.len();
-    let rects = (0..nt).flat_map(|i| {
-        let t0 = if i == 0 {
+    let edge = |i: usize| -> (f64, f64) {
+        if t_desc == "y" {
+            let dy = (tmax - tmin) / nt.max(1) as f64;
+            return (t[i], t[i] + dy);
+        }
+        let lo = if i == 0 {
             tmin
         } else {
             0.5 * (t[i - 1] + t[i])
         };
-        let t1 = if i + 1 == nt {
+        let hi = if i + 1 == nt {
             tmax
         } else {
             0.5 * (t[i] + t[i + 1])
         };
-        let row = &field[i];
-        (0..x.len()).map(move |j| {
-            let c = diverging((row[j] - mean) / half);
-            Rectangle::new([(x[j], t0), (x[j] + dx, t1)], c.filled())
-        })
-    });
-    chart.draw_series(rects).map_err(|e| perr(path, e))?;
-    // colour bar
+        (lo, hi)
+    };
+    let rows = groups(t, bh as usize);
+    let cols = groups(x, bw as usize);
+    let mut rects = Vec::with_capacity(rows.len() * cols.len());
+    for r in &rows {
+        let (t0, t1) = (edge(r.start).0, edge(r.end - 1).1);
+        for c in &cols {
+            let mut sum = 0.0;
+            let mut cnt = 0usize;
+            for i in r.clone() {
+                for v in &field[i][c.clone()] {
+                    if v.is_finite() {
+                        sum += v;
+                        cnt += 1;
+                    }
+                }
+            }
+            let colour = if cnt == 0 {
+                RGBColor(0, 0, 0)
+            } else {
+                diverging(scale.unit(sum / cnt as f64))
+            };
+            let (xa, xb) = (x[c.start], x[c.end - 1] + dx);
+            rects.push(Rectangle::new([(xa, t0), (xb, t1)], colour.filled()));
+        }
+    }
+    chart.draw_series(rects).map_err(err)?;
+    // colour bar, with an extend arrow at each clipped end
+    let ext = 0.06 * (scale.hi - scale.lo);
     let mut cb = ChartBuilder::on(&bar)
-        .margin_top(45)
-        .margin_bottom(57)
-        .y_label_area_size(60)
+        .margin_top(top + 8)
+        .margin_bottom(bottom)
+        .margin_right(30)
+        .y_label_area_size(70)
         .caption(name, ("sans-serif", 18))
-        .build_cartesian_2d(0.0..1.0, (mean - half)..(mean + half))
-        .map_err(|e| perr(path, e))?;
+        .build_cartesian_2d(0.0..1.0, (scale.lo - ext)..(scale.hi + ext))
+        .map_err(err)?;
     cb.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
+        .y_label_formatter(&|v| tick(*v))
         .label_style(("sans-serif", 13))
         .draw()
-        .map_err(|e| perr(path, e))?;
-    let steps = 100;
+        .map_err(err)?;
+    let steps = 120;
     cb.draw_series((0..steps).map(|i| {
-        let a = mean - half + 2.0 * half * i as f64 / steps as f64;
-        let b = mean - half + 2.0 * half * (i + 1) as f64 / steps as f64;
-        Rectangle::new([(0.0, a), (1.0, b)], diverging((a - mean) / half).filled())
+        let f = |k: usize| scale.lo + (scale.hi - scale.lo) * k as f64 / steps as f64;
+        let (a, b) = (f(i), f(i + 1));
+        Rectangle::new(
+            [(0.0, a), (1.0, b)],
+            diverging(scale.unit(0.5 * (a + b))).filled(),
+        )
     }))
-    .map_err(|e| perr(path, e))?;
+    .map_err(err)?;
+    let mut arrows = vec![];
+    if scale.clipped_high() {
+        arrows.push(Polygon::new(
+            vec![(0.0, scale.hi), (1.0, scale.hi), (0.5, scale.hi + ext)],
+            diverging(1.0).filled(),
+        ));
+    }
+    if scale.clipped_low() {
+        arrows.push(Polygon::new(
+            vec![(0.0, scale.lo), (1.0, scale.lo), (0.5, scale.lo - ext)],
+            diverging(-1.0).filled(),
+        ));
+    }
+    cb.draw_series(arrows).map_err(err)?;
+    Ok(())
+}
+
+/// The frames of a run as an animated GIF: 2D snapshots (row-major ny × nx, `y` given) as maps
+/// on one colour scale, or 1D profiles (`y` empty) on one vertical range; at most `max_frames`
+/// frames (evenly picked), `delay_ms` apart. Returns the colour scale (2D) or the range (1D).
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+#[allow(clippy::too_many_arguments)]
+pub fn movie(
+    path: &Path,
+    x: &[f64],
+    y: &[f64],
+    t: &[f64],
+    frames: &[Vec<f64>],
+    name: &str,
+    max_frames: usize,
+    delay_ms: u32,
+) -> Result<ColourScale, IoError> {
+    ensure_font();
+    let scale = ColourScale::of(frames.iter().map(Vec::as_slice));
+    let n = frames.len().min(t.len());
+    let pick: Vec<usize> = if n <= max_frames.max(1) {
+        (0..n).collect()
+    } else {
+        (0..max_frames)
+            .map(|k| k * (n - 1) / (max_frames - 1).max(1))
+            .collect()
+    };
+    if y.is_empty() {
+        let root = BitMapBackend::gif(path, (900, 560), delay_ms)
+            .map_err(|e| perr(path, e))?
+            .into_drawing_area();
+        for &k in &pick {
+            draw_profile(
+                &root,
+                x,
+                &frames[k],
+                name,
+                &format!("{name}(x) at t = {}", tick(t[k])),
+                Some((scale.data_min, scale.data_max)),
+            )
+            .map_err(|e| perr(path, e))?;
+            root.present().map_err(|e| perr(path, e))?;
+        }
+        return Ok(scale);
+    }
+    let layout = map_layout(Some(span(x) / span(y)));
+    let root = BitMapBackend::gif(path, (layout.w, layout.h), delay_ms)
+        .map_err(|e| perr(path, e))?
+        .into_drawing_area();
+    for &k in &pick {
+        let rows: Vec<Vec<f64>> = frames[k]
+            .chunks(x.len().max(1))
+            .map(<[f64]>::to_vec)
+            .collect();
+        draw_map(
+            &root,
+            layout,
+            x,
+            y,
+            &rows,
+            name,
+            &format!("{name}(x, y) at t = {}", tick(t[k])),
+            "y",
+            scale,
+        )
+        .map_err(|e| perr(path, e))?;
+        root.present().map_err(|e| perr(path, e))?;
+    }
+    Ok(scale)
+}
+
+/// A field's profile u(x) as a line, to a PNG; `range` fixes the vertical axis (a series of
+/// profiles shares one).
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+pub fn profile(
+    path: &Path,
+    x: &[f64],
+    u: &[f64],
+    name: &str,
+    title: &str,
+    range: Option<(f64, f64)>,
+) -> Result<(), IoError> {
+    ensure_font();
+    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
+    draw_profile(&root, x, u, name, title, range).map_err(|e| perr(path, e))?;
+    root.present().map_err(|e| perr(path, e))
+}
+
+fn draw_profile<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    x: &[f64],
+    u: &[f64],
+    name: &str,
+    title: &str,
+    range: Option<(f64, f64)>,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let (lo, hi) = range.unwrap_or_else(|| {
+        u.iter()
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            })
+    });
+    let (lo, hi) = if lo.is_finite() && hi > lo {
+        (lo, hi)
+    } else {
+        (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+    };
+    let pad = 0.05 * (hi - lo);
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(
+            x.first().copied().unwrap_or(0.0).min(0.0)..span(x),
+            (lo - pad)..(hi + pad),
+        )
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("x")
+        .y_desc(name)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            x.iter()
+                .copied()
+                .zip(u.iter().copied())
+                .filter(|(_, v)| v.is_finite()),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(err)?;
+    Ok(())
+}
+
+/// Per-step diagnostics against t, one panel per column (`dt` on a log axis).
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+pub fn diagnostics(
+    path: &Path,
+    t: &[f64],
+    columns: &[(&str, &[f64])],
+    title: &str,
+) -> Result<(), IoError> {
+    ensure_font();
+    let n = columns.len().max(1) as u32;
+    let root = BitMapBackend::new(path, (900, 60 + 220 * n)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(path, e))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| perr(path, e))?;
+    let panels = root.split_evenly((columns.len().max(1), 1));
+    let tmax = t.last().copied().unwrap_or(1.0);
+    let tmin = t.first().copied().unwrap_or(0.0).min(tmax - 1e-12);
+    for (area, (name, v)) in panels.iter().zip(columns) {
+        // dt on a log axis: its positive values (the first row records no step)
+        let log = *name == "dt";
+        let finite: Vec<(f64, f64)> = t
+            .iter()
+            .copied()
+            .zip(v.iter().copied())
+            .filter(|(_, y)| y.is_finite() && (!log || *y > 0.0))
+            .collect();
+        let (lo, hi) = finite
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(_, y)| {
+                (a.min(y), b.max(y))
+            });
+        let mut b = ChartBuilder::on(area);
+        b.margin(10).x_label_area_size(40).y_label_area_size(80);
+        if log && lo > 0.0 {
+            let mut c = b
+                .build_cartesian_2d(tmin..tmax, (lo * 0.8..hi * 1.25).log_scale())
+                .map_err(|e| perr(path, e))?;
+            c.configure_mesh()
+                .x_desc("t")
+                .y_desc(*name)
+                .x_label_formatter(&|v| tick(*v))
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| perr(path, e))?;
+            c.draw_series(LineSeries::new(finite, BLUE.stroke_width(1)))
+                .map_err(|e| perr(path, e))?;
+        } else {
+            let (lo, hi) = if lo.is_finite() && hi > lo {
+                (lo, hi)
+            } else {
+                (lo - 1.0, hi + 1.0)
+            };
+            let pad = 0.05 * (hi - lo);
+            let mut c = b
+                .build_cartesian_2d(tmin..tmax, (lo - pad)..(hi + pad))
+                .map_err(|e| perr(path, e))?;
+            c.configure_mesh()
+                .x_desc("t")
+                .y_desc(*name)
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| perr(path, e))?;
+            c.draw_series(LineSeries::new(finite, BLUE.stroke_width(1)))
+                .map_err(|e| perr(path, e))?;
+        }
+    }
     root.present().map_err(|e| perr(path, e))
 }
 
@@ -564,6 +1089,8 @@ pub fn phase_diagram(
     ch.configure_mesh()
         .disable_mesh()
         .x_desc(labels.0)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .y_desc(labels.1)
         .label_style(("sans-serif", 15))
         .draw()
@@ -634,4 +1161,102 @@ pub fn phase_diagram(
             .map_err(|e| perr(path, e))?;
     }
     root.present().map_err(|e| perr(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cosine(n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|j| (2.0 * std::f64::consts::PI * j as f64 / n as f64).cos())
+            .collect()
+    }
+
+    #[test]
+    fn the_colour_bar_covers_the_data_or_marks_the_clip() {
+        let smooth = cosine(256);
+        let s = ColourScale::of(std::iter::once(smooth.as_slice()));
+        assert!(!s.clipped_high() && !s.clipped_low(), "{s:?}");
+        assert_eq!((s.lo, s.hi), (s.data_min, s.data_max));
+        assert_eq!(s.note("φ"), "");
+        // one cell 20 times higher: the bar keeps the pattern, marks the clip, names the max
+        let mut spiky = smooth.clone();
+        spiky[10] = 20.0;
+        let s = ColourScale::of(std::iter::once(spiky.as_slice()));
+        assert!(
+            s.clipped_high() && s.hi < 2.0 && s.data_max == 20.0,
+            "{s:?}"
+        );
+        assert!(s.note("φ").contains("max 20"), "{}", s.note("φ"));
+        // a series shares the scale of all its frames, which covers each frame's data
+        let frames = [
+            smooth.clone(),
+            smooth.iter().map(|v| 3.0 * v).collect::<Vec<_>>(),
+        ];
+        let all = ColourScale::of(frames.iter().map(Vec::as_slice));
+        assert_eq!((all.data_min, all.data_max), (-3.0, 3.0));
+        let dir = tempfile::tempdir().expect("tempdir");
+        let x: Vec<f64> = (0..16).map(f64::from).collect();
+        let y: Vec<f64> = (0..16).map(f64::from).collect();
+        let frames2: Vec<Vec<f64>> = frames.iter().map(|f| f[..256].to_vec()).collect();
+        for (k, f) in frames2.iter().enumerate() {
+            let used = snapshot_2d(
+                &dir.path().join(format!("f{k}.png")),
+                &x,
+                &y,
+                f,
+                "φ",
+                "t",
+                Some(all),
+            )
+            .expect("png");
+            assert_eq!(used, all);
+        }
+        let m = movie(
+            &dir.path().join("m.gif"),
+            &x,
+            &y,
+            &[0.0, 1.0],
+            &frames2,
+            "φ",
+            10,
+            50,
+        )
+        .expect("gif");
+        assert_eq!(m, all);
+        assert!(
+            std::fs::metadata(dir.path().join("m.gif"))
+                .expect("gif")
+                .len()
+                > 1000
+        );
+    }
+
+    #[test]
+    fn ticks_and_labels_read_as_a_physicist_writes_them() {
+        assert_eq!(tick(-0.0), "0");
+        assert_eq!(tick(-1e-17 * 0.0), "0");
+        assert_eq!(tick(2.0), "2");
+        assert_eq!(tick(0.25), "0.25");
+        assert_eq!(tick(-0.15), "-0.15");
+        assert_eq!(tick(1e-5), "0.00001");
+        assert_eq!(tick(1234.6), "1235");
+        assert_eq!(axis_label("params.zeta_rel"), "ζ_rel");
+        assert_eq!(axis_label("params.eta"), "η");
+        assert_eq!(axis_label("params.B"), "B");
+        assert_eq!(axis_label("phi"), "φ");
+    }
+
+    #[test]
+    fn more_rows_than_pixels_are_averaged_in_groups_that_cover_every_row() {
+        let t: Vec<f64> = (0..10_000).map(|i| i as f64 * 0.1).collect();
+        let g = groups(&t, 540);
+        assert!(g.len() <= 541 && g.len() >= 500, "{}", g.len());
+        assert_eq!(g.first().map(|r| r.start), Some(0));
+        assert_eq!(g.last().map(|r| r.end), Some(10_000));
+        assert!(g.windows(2).all(|w| w[0].end == w[1].start));
+        // a short series is drawn row by row
+        assert_eq!(groups(&t[..100], 540).len(), 100);
+    }
 }

@@ -728,7 +728,10 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
             xs,
             &ys,
             &cells,
-            (xkey, ykey),
+            (
+                &stresslet_io::plot::axis_label(xkey),
+                &stresslet_io::plot::axis_label(ykey),
+            ),
             &format!(
                 "{}: {} sweep of {}",
                 spec.scene,
