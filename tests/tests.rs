@@ -6,6 +6,7 @@ mod adaptive;
 mod blowup;
 mod conservation;
 mod convergence;
+mod docs;
 mod extremes;
 mod fv;
 mod golden;
