@@ -16,6 +16,10 @@ const SCENES: &[(&str, &str)] = &[
     ("s9", include_str!("../../../configs/scenes/s9.toml")),
     ("swap", include_str!("../../../configs/scenes/swap.toml")),
     (
+        "swap_exponential",
+        include_str!("../../../configs/scenes/swap_exponential.toml"),
+    ),
+    (
         "chains_2d",
         include_str!("../../../configs/scenes/chains_2d.toml"),
     ),

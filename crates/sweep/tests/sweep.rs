@@ -136,6 +136,18 @@ fn the_classifier_names_real_runs() {
         "scene = \"s3\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 5.0 }\n[[axis]]\nkey = \"params.B\"\nvalues = [1.0]\n",
     );
     assert_eq!(c, "contractile");
+    // the exponential law swaps where the linear one blows up (B = 4, zeta_avg = 3.55)
+    let (c, nums) = point_class(
+        "scene = \"swap_exponential\"\n[[axis]]\nkey = \"params.zeta_avg\"\nvalues = [3.55]\n",
+    );
+    assert_eq!(c, "swap", "{nums:?}");
+    let num = |k: &str| nums.iter().find(|n| n.0 == k).expect(k).1;
+    assert_eq!(num("mode"), 6.0);
+    assert!((num("period") - 4.2).abs() < 0.1, "{nums:?}");
+    let (c, _) = point_class(
+        "scene = \"swap_exponential\"\nset = { \"params.unbinding\" = \"linear\" }\n[[axis]]\nkey = \"params.zeta_avg\"\nvalues = [3.55]\n",
+    );
+    assert_eq!(c, "blowup");
 }
 
 const SMALL: &str = "scene = \"s3\"\nkind = \"nonlinear\"\nset = { \"domain.n\" = 64, \"time.t_end\" = 20.0 }\n[[axis]]\nkey = \"params.zeta_avg\"\nvalues = [1.0, 2.0, 3.0, 3.6]\n[[axis]]\nkey = \"params.eta\"\nvalues = [1.0, 0.0]\n";
