@@ -289,6 +289,21 @@ impl Grid {
         }
     }
 
+    /// Point `j` for a message, `x = 1.5` on a line or `(x, y) = (1.5, 2)` on a plane, and its
+    /// coordinates by name for a JSON record.
+    pub fn place(&self, j: usize) -> (String, Vec<(&'static str, f64)>) {
+        let p = self.point(j);
+        let short = |v: f64| crate::short_time(v);
+        match p.as_slice() {
+            [x, y] => (
+                format!("(x, y) = ({}, {})", short(*x), short(*y)),
+                vec![("x", *x), ("y", *y)],
+            ),
+            [x, ..] => (format!("x = {}", short(*x)), vec![("x", *x)]),
+            [] => ("x = ?".into(), vec![]),
+        }
+    }
+
     /// Coordinates of point `j` (row-major), x first.
     pub fn point(&self, j: usize) -> Vec<f64> {
         let mut out = Vec::with_capacity(self.axes.len());
@@ -318,6 +333,9 @@ mod tests {
         assert_eq!(d.measure(), 8.0);
         assert_eq!(g.x(), &[0.0, 1.0, 2.0, 3.0, 0.0, 1.0, 2.0, 3.0]);
         assert_eq!(g.point(6), vec![2.0, 1.0]);
+        // messages name both coordinates on a plane
+        assert_eq!(g.place(6).0, "(x, y) = (2, 1)");
+        assert_eq!(g.place(6).1, vec![("x", 2.0), ("y", 1.0)]);
         assert_eq!(g.plane().map(|p| p.1.to_vec()), Some(vec![0.0, 1.0]));
         let json = serde_json::to_string(&d).expect("serialises");
         assert_eq!(json, r#"{"shape":"plane","lx":4.0,"ly":2.0,"nx":4,"ny":2}"#);

@@ -117,7 +117,7 @@ impl Diagnostics {
         &mut self,
         t: f64,
         fields: &[Vec<f64>],
-        x: &[f64],
+        grid: &stresslet_model::Grid,
         model: &dyn Model,
     ) -> Option<serde_json::Value> {
         if self.warned_rate {
@@ -126,14 +126,18 @@ impl Diagnostics {
         let f: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
         let v = model.rate_check(&f)?;
         self.warned_rate = true;
-        Some(serde_json::json!({
+        let (place, coords) = grid.place(v.index);
+        let mut w = serde_json::json!({
             "kind": "negative_unbinding_rate",
-            "message": format!("{} turned negative ({:.4}) first at t = {}, x = {}; the linear unbinding law is unphysical there (consider unbinding = \"exponential\")", v.rate, v.value, stresslet_model::short_time(t), stresslet_model::short_time(x[v.index])),
+            "message": format!("{} turned negative ({:.4}) first at t = {}, {place}; the linear unbinding law is unphysical there (consider unbinding = \"exponential\")", v.rate, v.value, stresslet_model::short_time(t)),
             "rate": v.rate,
             "t": t,
-            "x": x[v.index],
             "value": v.value,
-        }))
+        });
+        for (k, c) in coords {
+            w[k] = c.into();
+        }
+        Some(w)
     }
 }
 

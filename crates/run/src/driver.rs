@@ -334,7 +334,7 @@ impl<'a> Driver<'a> {
                     .record(rep.t, rep.dt, fields, st.x(), st.model(), &st.integrals());
                 if let Some(w) = self
                     .diag
-                    .rate_warning_once(rep.t, fields, st.x(), st.model())
+                    .rate_warning_once(rep.t, fields, st.grid(), st.model())
                 {
                     self.warnings.push(w);
                 }
@@ -712,17 +712,19 @@ fn stall_reason(
     };
     let cause = match rate {
         Some((k, j)) if k.is_finite() => {
-            let x = st.x().get(j).copied().unwrap_or(f64::NAN);
+            let (place, coords) = st.grid().place(j);
             at["turnover_rate_max"] = k.into();
-            at["x"] = x.into();
+            for (name, c) in coords {
+                at[name] = c.into();
+            }
             if k * dt > 0.3 {
                 format!(
-                    "; the largest local turnover rate is {k:.3e} at x = {x:.6e} and rate × dt = {:.2}: the step is held by the explicitly treated turnover (a stiff state, not a singularity). Raise time.max_steps to go on at this pace",
+                    "; the largest local turnover rate is {k:.3e} at {place} and rate × dt = {:.2}: the step is held by the explicitly treated turnover (a stiff state, not a singularity). Raise time.max_steps to go on at this pace",
                     k * dt
                 )
             } else {
                 format!(
-                    "; the largest local turnover rate ({k:.3e} at x = {x:.6e}, rate × dt = {:.2e}) does not hold it: the error tolerance does. Raise time.max_steps or time.tol",
+                    "; the largest local turnover rate ({k:.3e} at {place}, rate × dt = {:.2e}) does not hold it: the error tolerance does. Raise time.max_steps or time.tol",
                     k * dt
                 )
             }
