@@ -20,6 +20,14 @@ LETTER = {
 }
 
 
+SYMBOL = {"zeta_avg": "ζ_avg", "zeta_rel": "ζ_rel", "eta": "η", "k4": "k₄", "k3": "k₃"}
+
+
+def symbol(key):
+    leaf = key.rsplit(".", 1)[-1]
+    return SYMBOL.get(leaf, leaf)
+
+
 def main(directory):
     d = Path(directory)
     with open(d / "majority.csv", newline="") as f:
@@ -34,7 +42,7 @@ def main(directory):
     for r in rows:
         mark = "" if float(r["agreement"]) == 1.0 else "*"
         cell[(float(r[ya]), float(r[xa]))] = LETTER.get(r["class"], "?") + mark
-    print(f"| {ya} \\ {xa} | " + " | ".join(f"{x:g}" for x in xs) + " |")
+    print(f"| {symbol(ya)} \\ {symbol(xa)} | " + " | ".join(f"{x:g}" for x in xs) + " |")
     print("|---" * (len(xs) + 1) + "|")
     for y in ys:
         print(f"| {y:g} | " + " | ".join(cell.get((y, x), "") for x in xs) + " |")

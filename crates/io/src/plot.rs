@@ -1055,7 +1055,7 @@ pub fn phase_diagram(
     title: &str,
 ) -> Result<(), IoError> {
     ensure_font();
-    let root = BitMapBackend::new(path, (980, 720)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1060, 720)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
     let (main, legend) = root.split_horizontally(800);
     let edges = |v: &[f64]| -> Vec<f64> {
