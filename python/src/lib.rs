@@ -590,7 +590,83 @@ fn sweep_points(py: Python<'_>, text: &str, ids: Vec<usize>) -> PyResult<Vec<PyO
     Ok(out)
 }
 
-/// The engine version.
+/// Runs a sweep into a directory as `stresslet sweep` does (points.csv appended as each point
+/// finishes, sweep.h5, phase_diagram.png; `resume` skips the points already there). The sweep
+/// runs on its own threads; every 100 ms this checks for Ctrl-C (the points in flight finish,
+/// then `KeyboardInterrupt`: the directory resumes) and calls `progress(done, total)` when
+/// given. Returns the points computed by this call.
+#[pyfunction]
+#[pyo3(signature = (text, dir, resume, threads, progress = None))]
+fn sweep_dir(
+    py: Python<'_>,
+    text: &str,
+    dir: &str,
+    resume: bool,
+    threads: usize,
+    progress: Option<PyObject>,
+) -> PyResult<usize> {
+    use std::sync::atomic::AtomicUsize;
+    use std::sync::Arc;
+    let spec = stresslet_sweep::SweepSpec::parse(text).map_err(value_error)?;
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let done = Arc::new(AtomicUsize::new(0));
+    let total = Arc::new(AtomicUsize::new(spec.len()));
+    let worker = {
+        let (interrupt, done, total) = (interrupt.clone(), done.clone(), total.clone());
+        let dir = std::path::PathBuf::from(dir);
+        std::thread::spawn(move || {
+            let report = move |d: usize, t: usize, _failed: usize| {
+                done.store(d, Ordering::Relaxed);
+                total.store(t, Ordering::Relaxed);
+            };
+            let opts = stresslet_sweep::SweepOptions {
+                threads,
+                resume,
+                shard: None,
+                progress: Some(&report),
+                interrupt: Some(interrupt),
+            };
+            stresslet_sweep::run_sweep(&spec, &dir, &opts)
+                .map_err(|e| (e.is_input_error(), e.to_string()))
+        })
+    };
+    let mut shown = usize::MAX;
+    loop {
+        let finished = py.allow_threads(|| {
+            let until = Instant::now() + Duration::from_millis(100);
+            while Instant::now() < until && !worker.is_finished() {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            worker.is_finished()
+        });
+        let d = done.load(Ordering::Relaxed);
+        if let Some(cb) = &progress {
+            if d != shown {
+                shown = d;
+                cb.call1(py, (d, total.load(Ordering::Relaxed)))?;
+            }
+        }
+        if let Err(e) = py.check_signals() {
+            interrupt.store(true, Ordering::Relaxed);
+            let _ = py.allow_threads(|| worker.join());
+            return Err(e);
+        }
+        if finished {
+            break;
+        }
+    }
+    let result = worker
+        .join()
+        .map_err(|_| PyRuntimeError::new_err("the sweep panicked"))?;
+    result.map_err(|(input, message)| {
+        if input {
+            PyValueError::new_err(message)
+        } else {
+            PyRuntimeError::new_err(message)
+        }
+    })
+}
+
 /// A run file's contents: `(x, y or None, t, [(name, nt × n snapshots)], [(column, values)],
 /// scene TOML, status)`; 2D snapshots are flattened row-major (ny × nx) per snapshot.
 #[pyfunction]
@@ -634,6 +710,7 @@ fn read_run<'py>(
     ))
 }
 
+/// The engine version.
 #[pyfunction]
 fn version() -> &'static str {
     stresslet_run::VERSION
@@ -651,5 +728,6 @@ fn _stresslet(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_points, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(read_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_dir, m)?)?;
     Ok(())
 }

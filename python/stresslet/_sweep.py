@@ -58,6 +58,9 @@ def sweep(
     executor: Optional[Any] = None,
     batch: Optional[int] = None,
     progress: Progress = None,
+    out: Optional[Any] = None,
+    resume: bool = False,
+    threads: int = 0,
 ) -> SweepResult:
     """Runs every point of a sweep (a sweep file path, its TOML text, or a dict shaped like
     it: ``{"scene": "s3", "kind": "nonlinear", "axis": [{"key": "params.B", "values": [...]}]}``).
@@ -72,9 +75,29 @@ def sweep(
     ``progress``: ``None`` shows a tqdm bar (a widget in a notebook) when tqdm is installed and
     stderr is a terminal or a notebook runs; ``True`` always, ``False`` never; a callable is
     called with ``(points done, points)`` after each batch.
+
+    ``out=DIR`` runs the sweep into a directory exactly as ``stresslet sweep --out DIR`` does
+    (``points.csv`` appended as each point finishes, ``sweep.h5``, ``phase_diagram.png``, the
+    same refusals of another sweep's directory), on ``threads`` threads (0: one per core), and
+    returns its rows. Ctrl-C finishes the points in flight and raises ``KeyboardInterrupt``;
+    ``resume=True`` continues an interrupted directory, skipping the points it holds.
     """
     text = _text(spec)
     n, axes, kind, columns = _native.sweep_info(text)
+    if out is not None:
+        if executor is not None:
+            raise ValueError("out= runs the sweep here: give it or an executor, not both")
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
+            raise ValueError(f"threads = {threads!r}: must be an integer >= 0")
+        report = Reporter(progress, n, desc="sweep", unit="points")
+        try:
+            _native.sweep_dir(text, os.fspath(out), bool(resume), int(threads),
+                              (lambda d, t: report(d)) if report.active else None)
+        finally:
+            report.close()
+        return _read_points(os.path.join(os.fspath(out), "points.csv"), axes, kind, columns)
+    if resume:
+        raise ValueError("resume=True continues a sweep directory: pass out=DIR")
     if batch is not None and (isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1):
         raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
     if executor is not None and not hasattr(executor, "submit"):
@@ -105,6 +128,32 @@ def sweep(
                 report(len(rows))
     finally:
         report.close()
+    return _result(rows, axes, kind, columns)
+
+
+def _read_points(path: str, axes, kind, columns) -> SweepResult:
+    """A sweep directory's points.csv as a SweepResult, in point order."""
+    import csv
+
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.DictReader(f)
+        rows = []
+        for r in reader:
+            row: Dict[str, Any] = {}
+            for col in columns:
+                v = r.get(col, "")
+                if col in _TEXT:
+                    row[col] = v
+                elif col in _INT:
+                    row[col] = int(v)
+                else:
+                    row[col] = None if v in ("", "NaN") else float(v)
+            rows.append(row)
+    rows.sort(key=lambda r: r["id"])
+    return _result(rows, axes, kind, columns)
+
+
+def _result(rows, axes, kind, columns) -> SweepResult:
     out = SweepResult()
     out.axes = list(axes)
     out.kind = kind

@@ -13,4 +13,7 @@ def sweep(
     executor: Optional[Any] = ...,
     batch: Optional[int] = ...,
     progress: Union[None, bool, Callable[[float, float], Any]] = ...,
+    out: Optional[Any] = ...,
+    resume: bool = ...,
+    threads: int = ...,
 ) -> SweepResult: ...

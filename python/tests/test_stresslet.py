@@ -365,3 +365,22 @@ def test_scene_repr_on_a_plane_and_the_ill_posed_error_name_python_terms():
     with pytest.raises(ValueError) as e:
         Simulation(Scene.from_toml("s3", **{"params.eta": 0}))
     assert "allow_ill_posed=True" in str(e.value) and "--allow-ill-posed" not in str(e.value)
+
+
+def test_a_sweep_into_a_directory_equals_the_cli_and_resumes(tmp_path):
+    whole = stresslet.sweep(SWEEP)
+    d = tmp_path / "sw"
+    seen = []
+    on_disk = stresslet.sweep(SWEEP, out=d, progress=lambda done, n: seen.append(done))
+    _same(whole, on_disk)
+    assert (d / "sweep.h5").exists() and (d / "phase_diagram.png").exists()
+    assert seen and seen[-1] == 6
+    # as if interrupted after three points: the resume computes the rest, same rows
+    lines = (d / "points.csv").read_text().splitlines()
+    (d / "points.csv").write_text("\n".join(lines[:4]) + "\n")
+    _same(whole, stresslet.sweep(SWEEP, out=d, resume=True))
+    # a directory holds one sweep: another one is refused, naming it
+    with pytest.raises(ValueError, match="sweep"):
+        stresslet.sweep({**SWEEP, "set": {"domain.n": 64, "time.t_end": 50.0}}, out=d, resume=True)
+    with pytest.raises(ValueError, match="out=DIR"):
+        stresslet.sweep(SWEEP, resume=True)
