@@ -356,6 +356,8 @@ def test_open_reads_a_cli_run_with_its_coordinates(cli, tmp_path):
     assert plane.snapshots("phi").shape == (len(plane.times), 16, 32)
     assert np.array_equal(plane.snapshots("phi"), sim.snapshots("phi"))
     assert plane.to_xarray()["phi"].dims == ("t", "y", "x")
+    # the last state on a plane is (ny, nx), as the snapshots are
+    assert _h5(tmp_path / "plane.h5")[0]["final/phi"].shape == (16, 32)
 
 
 def test_scene_repr_on_a_plane_and_the_ill_posed_error_name_python_terms():

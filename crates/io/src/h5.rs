@@ -391,17 +391,28 @@ impl RunWriter {
             Ok(g) => g,
             Err(_) => self.f()?.create_group("final").map_err(&e)?,
         };
+        // on a plane the last state is ny × nx, as the snapshots are
+        let shape: Vec<usize> = self.plane.map_or(vec![self.nx], |(py, px)| vec![py, px]);
         for (name, f) in self.names.iter().zip(fields) {
             if g.dataset(name).is_err() {
                 g.new_dataset::<f64>()
-                    .shape(self.nx)
+                    .shape(shape.as_slice())
                     .create(name.as_str())
                     .map_err(&e)?;
             }
-            g.dataset(name)
-                .map_err(&e)?
-                .write(&ArrayView1::from(f.as_slice()))
-                .map_err(&e)?;
+            let ds = g.dataset(name).map_err(&e)?;
+            match self.plane {
+                Some((py, px)) => {
+                    let view = ArrayView2::from_shape((py, px), f.as_slice()).map_err(|err| {
+                        IoError::Format {
+                            path: self.path.display().to_string(),
+                            message: format!("final/{name}: {err}"),
+                        }
+                    })?;
+                    ds.write(&view).map_err(&e)?;
+                }
+                None => ds.write(&ArrayView1::from(f.as_slice())).map_err(&e)?,
+            }
         }
         if g.attr("t").is_err() {
             g.new_attr::<f64>().shape(()).create("t").map_err(&e)?;
