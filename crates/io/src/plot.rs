@@ -1055,7 +1055,18 @@ pub fn phase_diagram(
     title: &str,
 ) -> Result<(), IoError> {
     ensure_font();
-    let root = BitMapBackend::new(path, (1060, 720)).into_drawing_area();
+    // one axis (no y key): a strip, with no y axis to read
+    let one_axis = labels.1.is_empty();
+    let classes = Class::ALL
+        .iter()
+        .filter(|c| cells.iter().any(|cell| cell.class == **c))
+        .count() as u32;
+    let height = if one_axis {
+        (140 + 34 * classes).max(320)
+    } else {
+        720
+    };
+    let root = BitMapBackend::new(path, (1060, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
     let (main, legend) = root.split_horizontally(800);
     let edges = |v: &[f64]| -> Vec<f64> {
@@ -1086,15 +1097,17 @@ pub fn phase_diagram(
         .y_label_area_size(70)
         .build_cartesian_2d(ex[0]..ex[ex.len() - 1], ey[0]..ey[ey.len() - 1])
         .map_err(|e| perr(path, e))?;
-    ch.configure_mesh()
-        .disable_mesh()
+    let mut mesh = ch.configure_mesh();
+    mesh.disable_mesh()
         .x_desc(labels.0)
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
         .y_desc(labels.1)
-        .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| perr(path, e))?;
+        .label_style(("sans-serif", 15));
+    if one_axis {
+        mesh.disable_y_axis();
+    }
+    mesh.draw().map_err(|e| perr(path, e))?;
     // sorted and deduplicated: a binary search (a linear scan made long axes quadratic)
     let find = |s: &[f64], v: f64| s.binary_search_by(|a| a.total_cmp(&v)).ok();
     ch.draw_series(cells.iter().filter_map(|c| {

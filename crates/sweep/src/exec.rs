@@ -733,13 +733,26 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
                 &stresslet_io::plot::axis_label(ykey),
             ),
             &format!(
-                "{}: {} sweep of {}",
+                "{}{}: {} sweep of {}{}",
                 spec.scene,
+                // the model law the sweep sets, which the scene's name does not say
+                spec.set
+                    .iter()
+                    .find_map(|kv| kv.strip_prefix("params.unbinding="))
+                    .map_or_else(String::new, |v| format!(
+                        ", {} unbinding",
+                        v.trim_matches('"')
+                    )),
                 match spec.kind {
                     Kind::Linear => "linear",
                     Kind::Nonlinear => "nonlinear",
                 },
-                rows.len()
+                rows.len(),
+                if spec.repeats > 1 {
+                    format!(" runs ({} seeds a point)", spec.repeats)
+                } else {
+                    String::new()
+                }
             ),
         )
         .map_err(|e| SweepError::Run(e.to_string()))?;
