@@ -13,10 +13,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-# the columns that follow the axes in points.csv
-FIXED = {"id", "repeat", "class", "amplitude", "growth", "mode", "omega", "speed", "period",
-         "t_final", "n_reached", "sideband_ratio", "modulation_frequency", "status",
-         "wall_seconds"}
+from phase_grid import FIXED  # the columns of points.csv that are not axes
 
 
 def rows(directory):

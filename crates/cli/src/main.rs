@@ -770,6 +770,7 @@ fn plot_run(
             for name in &chosen {
                 let snaps = data.field(name).unwrap_or(&[]);
                 let tk = plot::tick(data.t[k]);
+                let sym = plot::axis_label(name);
                 // without --t the last snapshot, named by its field (run --plot's <field>.png)
                 let stem = if t.is_some() {
                     format!("{name}_t{tk}")
@@ -779,7 +780,6 @@ fn plot_run(
                 let p = match kind {
                     PlotKind::Kymograph => {
                         let p = target(format!("kymograph_{name}"))?;
-                        let sym = plot::axis_label(name);
                         plot::kymograph(
                             &p,
                             &data.x,
@@ -792,7 +792,6 @@ fn plot_run(
                     }
                     PlotKind::Snapshot if plane => {
                         let p = target(stem)?;
-                        let sym = plot::axis_label(name);
                         plot::snapshot_2d(
                             &p,
                             &data.x,
@@ -806,7 +805,6 @@ fn plot_run(
                     }
                     PlotKind::Snapshot => {
                         let p = target(stem)?;
-                        let sym = plot::axis_label(name);
                         plot::profile(
                             &p,
                             &data.x,

@@ -18,7 +18,8 @@ pub struct Progress {
     what: &'static str,
     start: Instant,
     last_line: Instant,
-    /// the first time seen (a resumed run starts late) and the calls so far
+    /// the first time (a run) or count (a sweep) seen: a resumed run starts late, a resumed
+    /// sweep with points already done; the ETA counts from there
     t_first: Option<f64>,
     t_prev: f64,
     calls: u64,

@@ -337,13 +337,12 @@ pub fn snapshot_2d(
     Ok(scale)
 }
 
-/// The extent of a uniform axis: its last point plus one spacing.
+/// The extent of a uniform axis that starts at 0 (nodes) or half a cell in (cell centres).
 fn span(a: &[f64]) -> f64 {
-    let first = a.first().copied().unwrap_or(0.0);
+    // n cells of the spacing: nodes from 0 and cell centres from dx/2 both span n dx
     match a {
-        [] => 1.0,
-        [_] => 1.0,
-        _ => a[a.len() - 1] + (a[1] - a[0]) - first.min(0.0),
+        [] | [_] => 1.0,
+        _ => a.len() as f64 * (a[1] - a[0]),
     }
 }
 
@@ -509,7 +508,8 @@ fn draw_map<DB: DrawingBackend>(
             } else {
                 diverging(scale.unit(sum / cnt as f64))
             };
-            let (xa, xb) = (x[c.start], x[c.end - 1] + dx);
+            // cell j covers [j dx, (j + 1) dx], whether x holds nodes or cell centres
+            let (xa, xb) = (x0 + c.start as f64 * dx, x0 + c.end as f64 * dx);
             rects.push(Rectangle::new([(xa, t0), (xb, t1)], colour.filled()));
         }
     }
