@@ -211,6 +211,7 @@ fn step_2d(c: &mut Criterion) {
                 dt_min: 1e-12,
                 dt_max: 0.1,
                 parallel: stresslet::imex::Parallelism::Threads,
+                turnover: stresslet::imex::Turnover::Explicit,
             },
             mask: None,
             kappa: None,

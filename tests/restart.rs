@@ -109,6 +109,22 @@ fn spectral_ark4_adaptive_restart_is_bit_identical_through_the_blowup() {
 }
 
 #[test]
+fn a_split_turnover_run_with_walls_resumes_bit_identically() {
+    // the split keeps its step start and whole-step result inside a step only: a resume from
+    // a checkpoint between steps must give the same run
+    check(
+        &[
+            "domain.n=128",
+            "domain.boundary=\"walls\"",
+            "time.turnover=\"split\"",
+            "params.unbinding=\"exponential\"",
+            "time.t_end=3.0",
+        ],
+        &[0.7, 2.1],
+    );
+}
+
+#[test]
 fn spectral_sbdf2_restart_restores_the_previous_step() {
     // SBDF2 needs y_{n-1} and N(y_{n-1}): a restart without them would restart with SBDF1
     check(

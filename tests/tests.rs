@@ -17,4 +17,5 @@ mod properties;
 mod restart;
 mod scenes;
 mod soak;
+mod turnover;
 mod two_d;

@@ -25,6 +25,7 @@ fn fixed(dt: f64) -> TimeConfig {
         dt_min: 1e-12,
         dt_max: 1.0,
         parallel: stresslet::imex::Parallelism::Threads,
+        turnover: stresslet::imex::Turnover::Explicit,
     }
 }
 

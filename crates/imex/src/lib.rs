@@ -27,5 +27,5 @@ pub use mirror::{initial_field, InitialError, Mirror};
 pub use operator::{Block, Component, Operator, Parallelism, MAX_BLOCK};
 pub use stepper::{
     levels, memory_bytes, refined_state, split_refined, Discretization, ImexStepper, Scheme,
-    TimeConfig, STATE_COPIES,
+    TimeConfig, Turnover, STATE_COPIES,
 };

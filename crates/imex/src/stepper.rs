@@ -36,6 +36,31 @@ impl Scheme {
     }
 }
 
+/// How a stepper integrates the local turnover (the densities' binding and unbinding).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Turnover {
+    /// In the scheme's explicit part, its linearisation in the implicit operator (order 4 with
+    /// ARK4, and the step follows the fastest local rate: about 4.3/rate at most).
+    Explicit,
+    /// Strang splitting, extrapolated: half a step of the exact local turnover flow, an ARK4
+    /// step of the rest (transport, stress, diffusion), half a step of turnover; done with h
+    /// and twice with h/2 and extrapolated to fourth order, the difference controlling the
+    /// step. About three times the work of an explicit step, but the step no longer follows
+    /// the local turnover rates (which reach 10⁶ in compressed puncta under exponential
+    /// unbinding).
+    Split,
+}
+
+impl Turnover {
+    /// The scene-file spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Turnover::Explicit => "explicit",
+            Turnover::Split => "split",
+        }
+    }
+}
+
 /// Time-integration settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimeConfig {
@@ -52,6 +77,8 @@ pub struct TimeConfig {
     /// Whether the per-coefficient loops run on rayon's threads (in fixed chunks, so the
     /// result does not depend on the thread count) or on one.
     pub parallel: Parallelism,
+    /// How the local turnover is integrated (ARK4 only splits).
+    pub turnover: Turnover,
 }
 
 impl TimeConfig {
@@ -65,6 +92,7 @@ impl TimeConfig {
             dt_min: 1e-12,
             dt_max: 1.0,
             parallel: Parallelism::Serial,
+            turnover: Turnover::Explicit,
         }
     }
 }
@@ -119,6 +147,13 @@ pub trait Discretization: Send {
     fn tail_fraction(&self, _y: &[C], _f: usize) -> Option<f64> {
         None
     }
+    /// Advances `y` by `h` under the model's local turnover alone ([`Model::turnover_flow`]
+    /// on the discretisation's grid), for [`Turnover::Split`]. A discretisation built for the
+    /// split leaves the turnover out of [`Discretization::rhs`] and of its blocks. Returns
+    /// false when it cannot (the default).
+    fn turnover_flow(&mut self, _y: &mut [C], _h: f64) -> bool {
+        false
+    }
 }
 
 /// What an [`ImexStepper`] saves: time, step, controller memory, counters, the state
@@ -136,9 +171,9 @@ struct ImexState {
 }
 
 /// Copies of the state an [`ImexStepper`] holds: the state, the explicit and implicit terms
-/// of each ARK stage, a stage, the new state, its error, and SBDF2's previous state and
-/// explicit terms.
-pub const STATE_COPIES: usize = 1 + 2 * S + 3 + 3;
+/// of each ARK stage, a stage, the new state, its error, SBDF2's previous state and
+/// explicit terms, and a split step's start and whole-step result.
+pub const STATE_COPIES: usize = 1 + 2 * S + 3 + 3 + 2;
 
 /// Bytes an [`ImexStepper`] allocates for a state of `len` coefficients (its operator's
 /// matrices and inverses come on top, per block).
@@ -177,6 +212,9 @@ pub struct ImexStepper<D: Discretization> {
     grid_buf: Vec<f64>,
     /// right-hand-side evaluations of earlier sessions of a resumed run
     evals_base: usize,
+    /// a split attempt's start, and its result with one whole step
+    y_split: Vec<C>,
+    y_big: Vec<C>,
 }
 
 impl<D: Discretization> ImexStepper<D> {
@@ -214,6 +252,8 @@ impl<D: Discretization> ImexStepper<D> {
             h_prev: None,
             grid_buf: vec![],
             evals_base: 0,
+            y_split: vec![],
+            y_big: vec![],
             disc,
         };
         st.disc.project(&mut st.y);
@@ -541,26 +581,101 @@ impl<D: Discretization> ImexStepper<D> {
         }
     }
 
+    fn split(&self) -> bool {
+        self.cfg.turnover == Turnover::Split
+    }
+
+    /// Under [`Turnover::Split`]: `v` advanced by `h` under the turnover alone.
+    fn turnover_flow(disc: &mut D, v: &mut [C], h: f64) {
+        assert!(
+            disc.turnover_flow(v, h),
+            "time.turnover = \"split\" on a discretisation without a turnover flow (the scene refuses it)"
+        );
+    }
+
+    /// One split attempt of size `h` into `ynew`/`yerr` ([`Turnover::Split`]): Strang
+    /// splitting `T(h/2) A(h) T(h/2)` of the exact turnover flow `T` around an ARK4 step `A`
+    /// of the rest, once with `h` and twice with `h/2`, extrapolated (Strang is symmetric, so
+    /// its error has even powers of h only: `(4 S_{h/2}² − S_h)/3` is fourth order). The error
+    /// is the difference of the two, over 3 (the error of the half steps, third order per
+    /// step), or an ARK step's own when larger. The state stays where the step started.
+    fn attempt_split(&mut self, h: f64) -> f64 {
+        self.y_split.clone_from(&self.y);
+        // S_h
+        Self::turnover_flow(&mut self.disc, &mut self.y, 0.5 * h);
+        self.n1_valid = false;
+        let mut err = self.attempt_ark(h);
+        let mut finite = self.ynew_finite();
+        if finite {
+            Self::turnover_flow(&mut self.disc, &mut self.ynew, 0.5 * h);
+            self.y_big.clone_from(&self.ynew);
+            // S_{h/2} S_{h/2}: the middle turnover quarters join into one half step
+            self.y.copy_from_slice(&self.y_split);
+            Self::turnover_flow(&mut self.disc, &mut self.y, 0.25 * h);
+            self.n1_valid = false;
+            err = err.max(self.attempt_ark(0.5 * h));
+            finite = self.ynew_finite();
+            if finite {
+                std::mem::swap(&mut self.y, &mut self.ynew);
+                Self::turnover_flow(&mut self.disc, &mut self.y, 0.5 * h);
+                self.n1_valid = false;
+                err = err.max(self.attempt_ark(0.5 * h));
+                finite = self.ynew_finite();
+            }
+        }
+        self.y.copy_from_slice(&self.y_split);
+        self.n1_valid = false;
+        if !finite {
+            return f64::NAN;
+        }
+        Self::turnover_flow(&mut self.disc, &mut self.ynew, 0.25 * h);
+        for ((yn, ye), yb) in self.ynew.iter_mut().zip(&mut self.yerr).zip(&self.y_big) {
+            let d = (*yn - yb) / 3.0;
+            *ye = d;
+            *yn += d;
+        }
+        match self.cfg.tol {
+            Some(tol) => err.max(self.error_norm(tol)),
+            None => 0.0,
+        }
+    }
+
+    /// An attempt of size `h` with ARK4, split or not.
+    fn attempt(&mut self, h: f64) -> f64 {
+        if self.split() {
+            self.attempt_split(h)
+        } else {
+            self.attempt_ark(h)
+        }
+    }
+
     fn step_adaptive(&mut self, t_stop: f64) -> Result<StepReport, StepError> {
         let t0 = self.t;
         let mut rejected = 0;
+        let mut first = true;
         loop {
             let remaining = t_stop - t0;
-            // evaluate N(y) first so that the discretisation's step bound is current
-            self.ensure_first_stage();
+            // evaluate N(y) first so that the discretisation's step bound is current (a split
+            // attempt evaluates it at other states; its retries keep the bound of the start)
+            if first || !self.split() {
+                self.ensure_first_stage();
+            }
+            first = false;
             let mut h = self.h.min(self.cfg.dt_max).min(self.bound);
             let clipped = h >= remaining * (1.0 - 1e-12);
             if clipped {
                 h = remaining;
             }
-            let err = self.attempt_ark(h);
+            let err = self.attempt(h);
             let finite = err.is_finite() && self.ynew_finite();
             let admissible = finite && self.disc.admissible(&self.y, &self.ynew);
+            // the error estimate scales as h^k: k = 4 for ARK4's embedded pair, 3 for split
+            let k = if self.split() { 3.0 } else { 4.0 };
             if admissible && err <= 1.0 {
                 let factor = if err == 0.0 {
                     5.0
                 } else {
-                    (0.9 * err.powf(-0.7 / 4.0) * self.err_prev.powf(0.4 / 4.0)).clamp(0.2, 5.0)
+                    (0.9 * err.powf(-0.7 / k) * self.err_prev.powf(0.4 / k)).clamp(0.2, 5.0)
                 };
                 self.err_prev = err.max(1e-4);
                 let proposal = h * factor;
@@ -579,7 +694,7 @@ impl<D: Discretization> ImexStepper<D> {
             }
             rejected += 1;
             let factor = if admissible {
-                (0.9 * err.powf(-0.25)).clamp(0.2, 0.9)
+                (0.9 * err.powf(-1.0 / k)).clamp(0.2, 0.9)
             } else if finite {
                 0.5
             } else {
@@ -610,7 +725,7 @@ impl<D: Discretization> ImexStepper<D> {
         let mut rejected = 0;
         loop {
             if ark {
-                self.attempt_ark(h);
+                self.attempt(h);
             } else {
                 self.attempt_sbdf(h);
             }

@@ -32,7 +32,7 @@ pub use class::Class;
 pub use domain::{Boundary, Domain, Grid};
 pub use linear::{LinearReport, Phase, WellPosedness};
 pub use mixture::{Mixture, MixtureParams, Unbinding};
-pub use model::{views, views_mut, Mat3, Model, RateViolation, MAX_FIELDS};
+pub use model::{relax, views, views_mut, Mat3, Model, RateViolation, MAX_FIELDS};
 pub use observer::{Control, Observer, StepView};
 pub use single::{ActiveStress, Fluid, FluidParams, Single, SingleParams};
 pub use status::{short_time, Status};

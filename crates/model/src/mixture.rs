@@ -1,6 +1,6 @@
 //! Model M1: binary stresslet mixture on an active elastomer (docs/model.md, "M1").
 
-use crate::model::{Mat3, Model, RateViolation};
+use crate::model::{relax, Mat3, Model, RateViolation};
 use crate::ModelError;
 
 /// Form of the strain-dependent unbinding rates.
@@ -212,6 +212,34 @@ impl Mixture {
         (self.p.k1 / self.p.D).powf(0.25)
     }
 
+    /// The exact flow of the turnover over `h` ([`Model::turnover_flow`]), with an extra
+    /// binding `(1 − (C/A)ε) (e_ρ, e_φ)` at point j, `extra(j) = (e_ρ, e_φ)` (a wall's, M4).
+    pub(crate) fn flow_with(
+        &self,
+        f: &mut [&mut [f64]],
+        h: f64,
+        extra: impl Fn(usize) -> (f64, f64),
+    ) {
+        if !self.p.turnover {
+            return;
+        }
+        let (c, kb) = (self.c, self.p.kb_rel);
+        let (eps, dens) = f.split_at_mut(1);
+        let (rho, phi) = dens.split_at_mut(1);
+        let (eps, rho, phi) = (&*eps[0], &mut *rho[0], &mut *phi[0]);
+        // the species u1 = rho + phi and u2 = rho - phi relax independently, at the rates
+        // k_avg + k_rel and k_avg - k_rel, towards their binding over that rate
+        for j in 0..eps.len() {
+            let bind = 1.0 - c * eps[j];
+            let (er, ef) = extra(j);
+            let (ka, kr) = self.rates(eps[j]);
+            let u1 = relax(rho[j] + phi[j], (1.0 + kb + er + ef) * bind, ka + kr, h);
+            let u2 = relax(rho[j] - phi[j], (1.0 - kb + er - ef) * bind, ka - kr, h);
+            rho[j] = 0.5 * (u1 + u2);
+            phi[j] = 0.5 * (u1 - u2);
+        }
+    }
+
     /// Average and relative unbinding rates at strain `eps`.
     #[inline]
     fn rates(&self, eps: f64) -> (f64, f64) {
@@ -406,6 +434,22 @@ impl Model for Mixture {
             .map(|(j, k)| (k, j))
     }
 
+    fn turnover_matrix(&self) -> Mat3 {
+        let p = &self.p;
+        let (r0, f0) = (self.rho0, self.phi0);
+        let mut m = [[0.0; 3]; 3];
+        if p.turnover {
+            m[1] = [-(self.c + p.k3 * r0 + p.k4 * f0), -p.k1, -p.k2];
+            m[2] = [-(p.kb_rel * self.c + p.k3 * f0 + p.k4 * r0), -p.k2, -p.k1];
+        }
+        m
+    }
+
+    fn turnover_flow(&self, _x: &[f64], f: &mut [&mut [f64]], h: f64) -> bool {
+        self.flow_with(f, h, |_| (0.0, 0.0));
+        true
+    }
+
     fn rate_check(&self, f: &[&[f64]]) -> Option<RateViolation> {
         if !self.p.turnover || self.p.unbinding == Unbinding::Exponential {
             return None;
@@ -457,6 +501,114 @@ mod tests {
         let mut b = vec![0.0; 4];
         m.sources(&[0.0; 4], &fr, &mut [&mut a, &mut b]);
         assert!(a[0].abs() < 1e-14 && b[0].abs() < 1e-14, "{a:?} {b:?}");
+    }
+
+    /// Sources at one point (ε, ρ, φ).
+    fn src(m: &Mixture, u: [f64; 3]) -> [f64; 2] {
+        let (mut a, mut b) = ([0.0], [0.0]);
+        m.sources(&[0.0], &[&[u[0]], &[u[1]], &[u[2]]], &mut [&mut a, &mut b]);
+        [a[0], b[0]]
+    }
+
+    fn stiff_exponential() -> Mixture {
+        Mixture::new(MixtureParams {
+            unbinding: Unbinding::Exponential,
+            k2: 0.3,
+            kb_rel: 0.2,
+            k3: -1.5,
+            k4: 0.7,
+            ..Default::default()
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn turnover_matrix_is_the_jacobian_of_the_sources_at_the_steady_state() {
+        for m in [
+            Mixture::new(MixtureParams {
+                k2: 0.3,
+                kb_rel: 0.2,
+                k3: 0.4,
+                k4: -0.2,
+                ..Default::default()
+            })
+            .unwrap(),
+            stiff_exponential(),
+        ] {
+            let s = m.steady_state();
+            let t = m.turnover_matrix();
+            let d = 1e-6;
+            for i in 0..3 {
+                let (mut up, mut dn) = ([s[0], s[1], s[2]], [s[0], s[1], s[2]]);
+                up[i] += d;
+                dn[i] -= d;
+                let (a, b) = (src(&m, up), src(&m, dn));
+                for r in 0..2 {
+                    let fd = (a[r] - b[r]) / (2.0 * d);
+                    assert!(
+                        (fd - t[r + 1][i]).abs() < 1e-8,
+                        "row {r} col {i}: {fd} vs {}",
+                        t[r + 1][i]
+                    );
+                }
+            }
+            // and linear_matrix is the transport part plus this (a q-independent shift)
+            let (l1, l2) = (m.linear_matrix(0.7), m.linear_matrix(1.9));
+            let (q1, q2) = (0.7f64.powi(2), 1.9f64.powi(2));
+            for r in 1..3 {
+                for c in 0..3 {
+                    // the only other q-dependence of rows 1, 2 is the stress and diffusion
+                    let g = |q2: f64| q2 / (1.0 + m.p.eta * q2);
+                    let (a, b) = (l1[r][c] - t[r][c], l2[r][c] - t[r][c]);
+                    let (ra, rb) = (a / g(q1), b / g(q2));
+                    if c + 1 != r + 1 || m.p.D == 0.0 {
+                        assert!((ra - rb).abs() < 1e-12, "row {r} col {c}: {ra} {rb}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn turnover_flow_is_the_exact_solution_of_the_source_ode() {
+        let m = stiff_exponential();
+        // a compressed point (a species' rate near 1e4, h k up to 2e4), a stretched one, and
+        // the steady state's strain
+        for eps in [-3.0, -1.0, 0.0, 0.8] {
+            let u0 = [eps, 0.9, -0.3];
+            for h in [1e-3, 0.1, 2.0] {
+                // reference: RK4 with steps far below the fastest relaxation time
+                let (ka, kr) = m.rates(eps);
+                let kmax = (ka + kr).abs().max((ka - kr).abs());
+                let n = ((h * kmax * 50.0).ceil() as usize).max(2000);
+                let dt = h / n as f64;
+                let mut u = [u0[1], u0[2]];
+                for _ in 0..n {
+                    let f = |u: [f64; 2]| src(&m, [eps, u[0], u[1]]);
+                    let k1 = f(u);
+                    let k2 = f([u[0] + 0.5 * dt * k1[0], u[1] + 0.5 * dt * k1[1]]);
+                    let k3 = f([u[0] + 0.5 * dt * k2[0], u[1] + 0.5 * dt * k2[1]]);
+                    let k4 = f([u[0] + dt * k3[0], u[1] + dt * k3[1]]);
+                    for i in 0..2 {
+                        u[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                    }
+                }
+                let (mut e, mut r, mut p) = ([eps], [u0[1]], [u0[2]]);
+                assert!(m.turnover_flow(&[0.0], &mut [&mut e, &mut r, &mut p], h));
+                assert_eq!(e[0], eps, "the strain does not move under turnover");
+                for (got, want) in [(r[0], u[0]), (p[0], u[1])] {
+                    assert!(
+                        (got - want).abs() < 1e-10 * (1.0 + want.abs()),
+                        "eps {eps} h {h}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+        // the steady state is a fixed point of the flow
+        let s = m.steady_state();
+        let (mut e, mut r, mut p) = ([s[0]], [s[1]], [s[2]]);
+        m.turnover_flow(&[0.0], &mut [&mut e, &mut r, &mut p], 5.0);
+        assert!((r[0] - s[1]).abs() < 1e-14 && (p[0] - s[2]).abs() < 1e-14);
     }
 
     #[test]

@@ -133,4 +133,30 @@ pub trait Model: Send + Sync {
     fn turnover_rate_max(&self, _fields: &[&[f64]]) -> Option<(f64, usize)> {
         None
     }
+    /// The part of [`Model::linear_matrix`] that comes from the local turnover (independent
+    /// of q): what a stepper that splits the turnover off (`time.turnover = "split"`) takes
+    /// out of its implicit operator. Zero for models without sources.
+    fn turnover_matrix(&self) -> Mat3 {
+        [[0.0; 3]; 3]
+    }
+    /// Advances the densities by `h` under the local turnover alone, the strain held (it does
+    /// not change under turnover): the exact flow of `∂t u = sources(u)`, point by point.
+    /// `x` are the grid coordinates. Returns false, leaving the fields as they are, for a
+    /// model whose turnover has no such flow.
+    fn turnover_flow(&self, _x: &[f64], _fields: &mut [&mut [f64]], _h: f64) -> bool {
+        false
+    }
+}
+
+/// `u(h)` of the scalar relaxation `u' = s − k u` from `u(0) = u0`, exactly and without
+/// cancellation for any sign and size of `k h`: `u0 e^{−kh} + s h φ1(−kh)`, with
+/// `φ1(z) = (e^z − 1)/z`.
+pub fn relax(u0: f64, s: f64, k: f64, h: f64) -> f64 {
+    let z = -k * h;
+    let phi1 = if z.abs() < 1e-300 {
+        1.0
+    } else {
+        z.exp_m1() / z
+    };
+    u0 * z.exp() + s * h * phi1
 }

@@ -1,7 +1,7 @@
 //! Models M2 (one stresslet species on an elastomer, movie S6) and M3 (one species in a
 //! fluid, movie S7): docs/model.md "M2", "M3"; SI Secs. 4, 5.
 
-use crate::model::{Mat3, Model, RateViolation};
+use crate::model::{relax, Mat3, Model, RateViolation};
 use crate::ModelError;
 
 /// The single-species active stress `z(ρ) = z1 ρ + z2 ρ² + z3 ρ³`.
@@ -207,6 +207,22 @@ impl Model for Single {
             out[0][j] = (1.0 - c * eps[j]) - ku * (1.0 + a * eps[j]) * rho[j];
         }
     }
+    fn turnover_matrix(&self) -> Mat3 {
+        let p = &self.p;
+        let mut m = [[0.0; 3]; 3];
+        m[1][0] = -(self.c + p.ku * p.alpha * self.rho0);
+        m[1][1] = -p.ku;
+        m
+    }
+    fn turnover_flow(&self, _x: &[f64], f: &mut [&mut [f64]], h: f64) -> bool {
+        let (c, ku, a) = (self.c, self.p.ku, self.p.alpha);
+        let (eps, rho) = f.split_at_mut(1);
+        let (eps, rho) = (&*eps[0], &mut *rho[0]);
+        for j in 0..eps.len() {
+            rho[j] = relax(rho[j], 1.0 - c * eps[j], ku * (1.0 + a * eps[j]), h);
+        }
+        true
+    }
     fn linear_matrix(&self, q: f64) -> Mat3 {
         let p = &self.p;
         let q2 = q * q;
@@ -375,6 +391,18 @@ impl Model for Fluid {
         for (o, &r) in out[0].iter_mut().zip(f[0]) {
             *o = kb - ku * r;
         }
+    }
+    fn turnover_matrix(&self) -> Mat3 {
+        let mut m = [[0.0; 3]; 3];
+        m[0][0] = -self.p.ku;
+        m
+    }
+    fn turnover_flow(&self, _x: &[f64], f: &mut [&mut [f64]], h: f64) -> bool {
+        let (kb, ku) = (self.p.kb, self.p.ku);
+        for r in f[0].iter_mut() {
+            *r = relax(*r, kb, ku, h);
+        }
+        true
     }
     fn linear_matrix(&self, q: f64) -> Mat3 {
         let p = &self.p;

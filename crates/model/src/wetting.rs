@@ -154,6 +154,19 @@ impl Model for Wetting {
     fn rate_check(&self, f: &[&[f64]]) -> Option<RateViolation> {
         self.m.rate_check(f)
     }
+    fn turnover_rate_max(&self, f: &[&[f64]]) -> Option<(f64, usize)> {
+        self.m.turnover_rate_max(f)
+    }
+    fn turnover_matrix(&self) -> Mat3 {
+        self.m.turnover_matrix()
+    }
+    fn turnover_flow(&self, x: &[f64], f: &mut [&mut [f64]], h: f64) -> bool {
+        self.m.flow_with(f, h, |j| {
+            let e = self.enhancement(x[j]);
+            (e, self.sign * e)
+        });
+        true
+    }
 }
 
 #[cfg(test)]

@@ -9,7 +9,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use stresslet_io::{Checkpoint, RunWriter, Summary};
 use stresslet_model::{Control, Observer, Status, StepError, StepView, Stepper, StepperState};
-use stresslet_scene::{Method, Scene};
+use stresslet_scene::{Method, Scene, Turnover};
+
+/// Local turnover rate × dt beyond which a split run is in a stiff state: the explicit ARK4
+/// bound is about 4.3, and the splitting's error there is no longer what its step control
+/// measures.
+pub const STIFF_SPLIT: f64 = 10.0;
 
 /// Where the driver puts snapshots and diagnostic rows.
 pub trait Sink {
@@ -338,6 +343,13 @@ impl<'a> Driver<'a> {
                 {
                     self.warnings.push(w);
                 }
+                if self.scene.time.turnover == Turnover::Split {
+                    if let Some(w) =
+                        stiff_split_warning(&self.warnings, fields, rep.t, rep.dt, &**st)
+                    {
+                        self.warnings.push(w);
+                    }
+                }
                 let mut stop = None;
                 let view = StepView {
                     t: rep.t,
@@ -356,13 +368,15 @@ impl<'a> Driver<'a> {
                 if stop.is_none() {
                     let steps = st.stats().accepted as u64;
                     let max_steps = self.scene.max_steps;
+                    let split = self.scene.time.turnover == Turnover::Split;
                     if let Some(stall) = self
                         .pace
                         .as_mut()
                         .and_then(|p| p.observe(rep.t, steps, self.t_end, max_steps))
                     {
-                        let (reason, at) =
-                            stall_reason(&stall, rep.dt, &**st, fields, self.t_end, max_steps);
+                        let (reason, at) = stall_reason(
+                            &stall, rep.dt, &**st, fields, self.t_end, max_steps, split,
+                        );
                         stop = Some((Status::Stalled, reason));
                         evidence = Some(at);
                     }
@@ -685,6 +699,7 @@ fn stall_reason(
     fields: &[Vec<f64>],
     t_end: f64,
     max_steps: f64,
+    split: bool,
 ) -> (String, serde_json::Value) {
     let f: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
     let rate = st.model().turnover_rate_max(&f);
@@ -717,19 +732,57 @@ fn stall_reason(
             for (name, c) in coords {
                 at[name] = c.into();
             }
-            if k * dt > 0.3 {
+            if k * dt > 0.3 && !split {
                 format!(
-                    "; the largest local turnover rate is {k:.3e} at {place} and rate × dt = {:.2}: the step is held by the explicitly treated turnover (a stiff state, not a singularity). Raise time.max_steps to go on at this pace",
+                    "; the largest local turnover rate is {k:.3e} at {place} and rate × dt = {:.2}: the step is held by the explicitly treated turnover (a stiff state, not a singularity). Set time.turnover = \"split\" to step past it (docs/accuracy.md), or raise time.max_steps to go on at this pace",
                     k * dt
                 )
             } else {
                 format!(
-                    "; the largest local turnover rate ({k:.3e} at {place}, rate × dt = {:.2e}) does not hold it: the error tolerance does. Raise time.max_steps or time.tol",
-                    k * dt
+                    "; the largest local turnover rate ({k:.3e} at {place}, rate × dt = {:.2e}) does not hold it{}: the error tolerance does. Raise time.max_steps or time.tol",
+                    k * dt,
+                    if split { " (time.turnover = \"split\")" } else { "" }
                 )
             }
         }
         _ => ". Raise time.max_steps to go on at this pace".into(),
     };
     (format!("{pace}{cause}"), at)
+}
+
+/// Under `time.turnover = "split"`, the first step that crosses a stiff state (a local
+/// turnover rate × dt above [`STIFF_SPLIT`]) gets a warning: there the step control does
+/// not see the splitting's error (measured in docs/accuracy.md).
+fn stiff_split_warning(
+    warnings: &[serde_json::Value],
+    fields: &[Vec<f64>],
+    t: f64,
+    dt: f64,
+    st: &dyn Stepper,
+) -> Option<serde_json::Value> {
+    const KIND: &str = "stiff_split_turnover";
+    if warnings.iter().any(|w| w["kind"] == KIND) {
+        return None;
+    }
+    let f: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
+    let (k, j) = st.model().turnover_rate_max(&f)?;
+    if k * dt <= STIFF_SPLIT {
+        return None;
+    }
+    let (place, coords) = st.grid().place(j);
+    let mut w = serde_json::json!({
+        "kind": KIND,
+        "message": format!(
+            "time.turnover = \"split\" crossed a stiff state first at t = {}: the local turnover rate is {k:.3e} at {place} and rate × dt = {:.1}; there the step control does not see the splitting's error (on a stiff test it undercounted it a hundredfold, docs/accuracy.md), so confirm the answer with a smaller time.tol",
+            stresslet_model::short_time(t),
+            k * dt
+        ),
+        "t": t,
+        "rate": k,
+        "rate_dt": k * dt,
+    });
+    for (key, c) in coords {
+        w[key] = c.into();
+    }
+    Some(w)
 }

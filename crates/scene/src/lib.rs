@@ -24,7 +24,7 @@ use raw::{
 use std::path::Path;
 use std::sync::Arc;
 use stresslet_blowup::BlowupConfig;
-pub use stresslet_imex::{Parallelism, Scheme, TimeConfig};
+pub use stresslet_imex::{Parallelism, Scheme, TimeConfig, Turnover};
 use stresslet_model::{
     ActiveStress, Fluid, FluidParams, Mixture, MixtureParams, Model, Single, SingleParams,
     Unbinding, Wetting, WettingParams,
@@ -119,6 +119,15 @@ pub const MODELS: &[(&str, &[&str])] = &[
 ];
 
 impl ModelSpec {
+    /// Whether the model binds and unbinds (has local turnover sources).
+    pub fn has_turnover(&self) -> bool {
+        match self {
+            ModelSpec::Mixture(p) => p.turnover,
+            ModelSpec::Wetting(p) => p.mixture.turnover,
+            ModelSpec::Single(_) | ModelSpec::Fluid(_) => true,
+        }
+    }
+
     /// The scene's `model` name.
     pub fn name(&self) -> &'static str {
         match self {
@@ -589,6 +598,36 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             )
         }
     };
+    let turnover = one_of(
+        "time.turnover",
+        time.turnover.as_deref().unwrap_or("explicit"),
+        " turnover treatment",
+        &[("explicit", Turnover::Explicit), ("split", Turnover::Split)],
+    )?;
+    if turnover == Turnover::Split {
+        let refuse = |why: &str| {
+            Err(SceneError::invalid(
+                "time.turnover",
+                format!("\"split\": {why}"),
+            ))
+        };
+        if scheme != Scheme::Ark4 {
+            return refuse("only ark4 splits the turnover off (time.scheme = \"sbdf2\")");
+        }
+        if !matches!(method, Method::Spectral) {
+            return refuse("built for the spectral stepper (space.method = \"fv\")");
+        }
+        if plane {
+            return refuse(
+                "built for a line (dim = 1); a plane integrates its turnover explicitly",
+            );
+        }
+        if !model.has_turnover() {
+            notes.push(
+                "time.turnover = \"split\" changes nothing: the model has no turnover".into(),
+            );
+        }
+    }
     let dt_min_given = finite("time.dt_min", time.dt_min)?;
     let dt_min = dt_min_given.unwrap_or(1e-10);
     if dt_min <= 0.0 {
@@ -700,6 +739,7 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             } else {
                 Parallelism::Serial
             },
+            turnover,
         },
         initial,
         every,
@@ -1254,6 +1294,60 @@ mod serde_scene_tests {
             assert!(e.starts_with(starts), "{e}");
         }
         assert!(refused("spacee.method=1").ends_with("did you mean \"space\"?"));
+    }
+
+    #[test]
+    fn split_turnover_is_refused_where_it_is_not_built_and_names_the_key() {
+        let set = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let s = load("s1", &set(&["time.turnover=\"split\""])).expect("a line splits");
+        assert_eq!(s.time.turnover, Turnover::Split);
+        assert_eq!(
+            load("s1", &[]).expect("s1").time.turnover,
+            Turnover::Explicit
+        );
+        for (name, v, why) in [
+            (
+                "s1",
+                vec!["time.turnover=\"implicit\""],
+                "unknown turnover treatment",
+            ),
+            (
+                "s1",
+                vec![
+                    "time.turnover=\"split\"",
+                    "time.scheme=\"sbdf2\"",
+                    "time.dt=0.01",
+                ],
+                "only ark4",
+            ),
+            (
+                "s1",
+                vec!["time.turnover=\"split\"", "space.method=\"fv\""],
+                "spectral stepper",
+            ),
+            (
+                "punctum_2d",
+                vec!["time.turnover=\"split\""],
+                "built for a line",
+            ),
+        ] {
+            let e = load(name, &set(&v)).expect_err(&v.join(" ")).to_string();
+            assert!(
+                e.starts_with("time.turnover") && e.contains(why),
+                "{v:?}: {e}"
+            );
+        }
+        // a model without turnover is told so
+        let s = load(
+            "s1",
+            &set(&["time.turnover=\"split\"", "params.turnover=false"]),
+        )
+        .expect("scene");
+        assert!(
+            s.notes.iter().any(|n| n.contains("no turnover")),
+            "{:?}",
+            s.notes
+        );
     }
 
     #[test]

@@ -74,6 +74,7 @@ raw_tables! {
         dt_min: f64,
         dt_max: f64,
         max_steps: f64,
+        turnover: String,
     }
     /// `[output]`.
     RawOutput {

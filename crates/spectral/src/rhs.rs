@@ -32,16 +32,38 @@ pub struct Rhs {
     vhat: Vec<C>,
     /// evaluations so far
     pub(crate) evals: usize,
+    /// the turnover is split off (`time.turnover = "split"`): not in `lin` nor in the sources
+    split: bool,
 }
 
 impl Rhs {
-    pub fn new(model: Arc<dyn Model>, grid: Grid) -> Self {
+    /// The right-hand side of `model` on `grid`; with `split` the local turnover is left out
+    /// (of the sources and of the linear operator), for a stepper that applies
+    /// [`Rhs::turnover_flow`] between its steps.
+    pub fn new(model: Arc<dyn Model>, grid: Grid, split: bool) -> Self {
         let nf = model.n_fields();
         let nk = grid.nk();
         let m = grid.m;
         let mk = m / 2 + 1;
         let eta = model.eta();
-        let lin = grid.k.iter().map(|&k| model.linear_matrix(k)).collect();
+        let turnover = if split {
+            model.turnover_matrix()
+        } else {
+            [[0.0; 3]; 3]
+        };
+        let lin = grid
+            .k
+            .iter()
+            .map(|&k| {
+                let mut l = model.linear_matrix(k);
+                for (row, t) in l.iter_mut().zip(&turnover) {
+                    for (a, b) in row.iter_mut().zip(t) {
+                        *a -= b;
+                    }
+                }
+                l
+            })
+            .collect();
         let vel = grid.k.iter().map(|&k| k / (1.0 + eta * k * k)).collect();
         let nd = nf - usize::from(model.has_strain());
         Rhs {
@@ -59,9 +81,45 @@ impl Rhs {
             cm2: vec![ZERO; mk],
             vhat: vec![ZERO; nk],
             evals: 0,
+            split,
             model,
             grid,
         }
+    }
+
+    /// Advances the densities of `y` by `h` under the local turnover alone: the exact
+    /// pointwise flow on the padded grid, projected back onto the active modes. False when the
+    /// model has no such flow.
+    pub fn turnover_flow(&mut self, y: &mut [C], h: f64) -> bool {
+        let (nk, nact, nf) = (self.nk, self.nact, self.nf);
+        let grid = &self.grid;
+        let scale = 1.0 / grid.m as f64;
+        for f in 0..nf {
+            Self::to_fine(
+                grid,
+                nact,
+                &y[f * nk..(f + 1) * nk],
+                &mut self.cm,
+                &mut self.phys[f],
+            );
+        }
+        {
+            let mut fields = views_mut(&mut self.phys);
+            if !self.model.turnover_flow(&grid.x_fine, &mut fields[..nf], h) {
+                return false;
+            }
+        }
+        let d0 = usize::from(self.model.has_strain());
+        for f in d0..nf {
+            Self::from_fine(grid, &mut self.phys[f], &mut self.cm);
+            let o = &mut y[f * nk..(f + 1) * nk];
+            for m in 0..nact {
+                o[m] = self.cm[m] * scale;
+            }
+            o[0].im = 0.0;
+            o[nact..].fill(ZERO);
+        }
+        true
     }
 
     /// Pads coefficients `c` (length nk) to the fine grid and transforms to grid values.
@@ -119,7 +177,7 @@ impl Rhs {
         }
         Self::to_fine(grid, nact, &self.vhat, &mut self.cm, &mut self.v);
         let dcoef = self.model.diffusion();
-        let sources = self.model.has_sources();
+        let sources = self.model.has_sources() && !self.split;
         if sources {
             let fields = views(&self.phys);
             let nd = self.src.len();

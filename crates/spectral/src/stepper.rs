@@ -7,7 +7,7 @@ use std::sync::Arc;
 pub use stresslet_imex::Scheme;
 use stresslet_imex::{
     initial_field, levels, refined_state, split_refined, Block, Component, Discretization,
-    ImexStepper, Mirror, TimeConfig,
+    ImexStepper, Mirror, TimeConfig, Turnover,
 };
 use stresslet_model::{
     Domain, Model, StateError, StepError, StepReport, StepStats, Stepper, StepperState,
@@ -136,6 +136,9 @@ impl Discretization for Pseudospectral {
         let (tail, total, _) = self.tail_parts(y, f);
         Some(if total == 0.0 { 0.0 } else { tail / total })
     }
+    fn turnover_flow(&mut self, y: &mut [C], h: f64) -> bool {
+        self.rhs.turnover_flow(y, h)
+    }
 }
 
 impl Pseudospectral {
@@ -187,8 +190,9 @@ fn discretization(model: Arc<dyn Model>, cfg: &SpectralConfig, n: usize) -> Pseu
         .iter()
         .map(|name| Component { name, len: nk })
         .collect();
+    let split = cfg.time.turnover == Turnover::Split;
     Pseudospectral {
-        rhs: Rhs::new(model, grid),
+        rhs: Rhs::new(model, grid, split),
         components,
         out_grid: stresslet_model::Grid::new(domain, vec![x_out]),
         mirror,
