@@ -787,9 +787,11 @@ pub struct Curve<'a> {
     pub t: f64,
 }
 
-/// The blow-up picture: left, the self-similar collapse (`curves`, ξ within ±`xi_max`);
-/// right, the peak value against `t0 − t` on log–log axes with the fitted power law
-/// `fit = (A, p, τ_lo, τ_hi)` drawn over the fitted range of `t0 − t`.
+/// The blow-up picture: left, the self-similar collapse (`curves`, ξ within ±`xi_max`,
+/// coloured from blue, the earliest, to red, with the times in a key); right, the peak value
+/// against `t0 − t` on log–log axes with the fitted power law `fit = (A, p, τ_lo, τ_hi)` drawn
+/// over the fitted range of `t0 − t`. `labels` are the collapse's x and y labels and the
+/// peak's y label.
 ///
 /// # Errors
 /// [`IoError::Plot`] if drawing or encoding fails.
@@ -800,7 +802,7 @@ pub fn blowup(
     tau: &[f64],
     value: &[f64],
     fit: (f64, f64, f64, f64),
-    labels: (&str, &str),
+    labels: (&str, &str, &str),
     title: &str,
 ) -> Result<(), IoError> {
     ensure_font();
@@ -841,19 +843,40 @@ pub fn blowup(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |a, c| {
             (a.0.min(c.t), a.1.max(c.t))
         });
-    for c in curves {
+    let colour = |t: f64| {
         let s = if t_hi > t_lo {
-            (c.t - t_lo) / (t_hi - t_lo)
+            (t - t_lo) / (t_hi - t_lo)
         } else {
             1.0
         };
-        let col = RGBColor((30.0 + 200.0 * s) as u8, 60, (220.0 - 180.0 * s) as u8);
+        RGBColor((30.0 + 200.0 * s) as u8, 60, (220.0 - 180.0 * s) as u8)
+    };
+    for (i, c) in curves.iter().enumerate() {
+        let col = colour(c.t);
         let pts =
             c.x.iter()
                 .zip(c.y)
                 .filter(|(x, y)| x.abs() <= xi_max && y.is_finite())
                 .map(|(&x, &y)| (x, y));
-        ch.draw_series(LineSeries::new(pts, col.stroke_width(2)))
+        let series = ch
+            .draw_series(LineSeries::new(pts, col.stroke_width(2)))
+            .map_err(|e| perr(path, e))?;
+        // the key names the first and the last time only
+        if i == 0 || i + 1 == curves.len() {
+            series
+                .label(format!("t = {}", tick(c.t)))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(3))
+                });
+        }
+    }
+    if !curves.is_empty() {
+        ch.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .draw()
             .map_err(|e| perr(path, e))?;
     }
     // power law
@@ -890,7 +913,7 @@ pub fn blowup(
         .map_err(|e| perr(path, e))?;
     cr.configure_mesh()
         .x_desc("t0 − t")
-        .y_desc("peak value")
+        .y_desc(labels.2)
         .x_labels(6)
         .y_labels(6)
         .x_label_formatter(&|v| format!("{v:.1e}"))

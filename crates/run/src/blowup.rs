@@ -227,6 +227,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
         })
         .collect();
     let png = dir.join("blowup.png");
+    let symbol = plot::axis_label(&field);
     let in_window: Vec<usize> = (0..samples.len())
         .filter(|&i| samples[i].t >= e.t_first)
         .collect();
@@ -239,10 +240,11 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
         (e.a, e.p, e.t0 - e.t_last, e.t0 - e.t_first),
         (
             &format!("ξ = (x − x0)/(t0 − t)^{r:.3}"),
-            &format!("({field} − mean) · (t0 − t)^{:.3}", e.p),
+            &format!("({symbol} − mean) · (t0 − t)^{:.3}", e.p),
+            &format!("peak of {symbol} − mean"),
         ),
         &format!(
-            "{field}: t0 = {:.4} ± {:.1e}, x0 = {:.3}, p = {:.3} ± {:.3}, r = {:.3} ± {:.3}",
+            "{symbol}: t0 = {:.4} ± {:.1e}, x0 = {:.3}, p = {:.3} ± {:.3}, r = {:.3} ± {:.3}",
             e.t0, e.t0_err, e.x0, e.p, e.p_err, e.r, e.r_err
         ),
     )?;
