@@ -358,6 +358,19 @@ def test_open_reads_a_cli_run_with_its_coordinates(cli, tmp_path):
     assert plane.to_xarray()["phi"].dims == ("t", "y", "x")
     # the last state on a plane is (ny, nx), as the snapshots are
     assert _h5(tmp_path / "plane.h5")[0]["final/phi"].shape == (16, 32)
+    # netCDF readers see the axes too: t, x (and y) are HDF5 dimension scales of the fields
+    with h5py.File(out / "run.h5", "r") as f:
+        assert f["x"].is_scale and f["t"].is_scale
+        assert [list(d.keys()) for d in f["fields/phi"].dims] == [["t"], ["x"]]
+        assert [list(d.keys()) for d in f["final/phi"].dims] == [["x"]]
+    pytest.importorskip("h5netcdf")
+    nc = xr.open_dataset(out / "run.h5", engine="h5netcdf")
+    assert nc["phi"].dims == ("t", "x")
+    assert np.array_equal(nc["t"].values, run.times) and np.array_equal(nc["x"].values, run.x)
+    assert np.array_equal(nc["phi"].values, run.snapshots("phi"))
+    assert xr.open_dataset(out / "run.h5", engine="h5netcdf", group="final")["phi"].dims == ("x",)
+    pl = xr.open_dataset(tmp_path / "plane.h5", engine="h5netcdf")
+    assert pl["phi"].dims == ("t", "y", "x") and pl["y"].size == 16 and pl["x"].size == 32
 
 
 def test_scene_repr_on_a_plane_and_the_ill_posed_error_name_python_terms():

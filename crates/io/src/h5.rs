@@ -1,5 +1,6 @@
 //! The HDF5 run file.
 
+use crate::scales;
 use crate::IoError;
 use hdf5::types::VarLenUnicode;
 use ndarray::{s, ArrayView1, ArrayView2};
@@ -43,6 +44,15 @@ pub(crate) fn open_checked(
         message,
     };
     Ok((file, fmt))
+}
+
+/// The dimension scales of a run file's snapshots, in dataset order: t, (y,) x.
+fn axes(plane: bool) -> Vec<&'static str> {
+    if plane {
+        vec!["/t", "/y", "/x"]
+    } else {
+        vec!["/t", "/x"]
+    }
 }
 
 pub(crate) fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
@@ -170,6 +180,19 @@ impl RunWriter {
                     .create(*name)
                     .map_err(&e)?,
             };
+        }
+        // t, x (and y) as dimension scales of the fields, so netCDF readers see coordinates
+        let dims = axes(plane.is_some());
+        let attached: Vec<(String, Vec<&str>)> = field_names
+            .iter()
+            .map(|name| (format!("/fields/{name}"), dims.clone()))
+            .collect();
+        scales::attach(&file, &dims, &attached).map_err(&e)?;
+        // and each series linked at the top, beside its coordinates, where
+        // `xarray.open_dataset(run.h5, engine="h5netcdf")` finds both (the same dataset)
+        for name in field_names {
+            file.link_hard(&format!("fields/{name}"), name)
+                .map_err(&e)?;
         }
         // 4096 rows per chunk: fewer chunk-index nodes than 1024 (see `append_diagnostics`)
         // without making small files big
@@ -414,6 +437,19 @@ impl RunWriter {
                 None => ds.write(&ArrayView1::from(f.as_slice())).map_err(&e)?,
             }
         }
+        // the last state's dimensions are the snapshots' without t
+        let dims = axes(self.plane.is_some());
+        let attached: Vec<(String, Vec<&str>)> = self
+            .names
+            .iter()
+            .flat_map(|name| {
+                [
+                    (format!("/fields/{name}"), dims.clone()),
+                    (format!("/final/{name}"), dims[1..].to_vec()),
+                ]
+            })
+            .collect();
+        scales::attach(self.f()?, &dims, &attached).map_err(&e)?;
         if g.attr("t").is_err() {
             g.new_attr::<f64>().shape(()).create("t").map_err(&e)?;
         }

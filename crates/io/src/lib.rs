@@ -22,6 +22,7 @@ mod checkpoint;
 pub mod files;
 mod h5;
 pub mod plot;
+mod scales;
 mod summary;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, CHECKPOINT_FORMAT};
