@@ -205,7 +205,8 @@ impl PySim {
     #[pyo3(signature = (scene, allow_ill_posed = false))]
     fn new(scene: &PyScene, allow_ill_posed: bool) -> PyResult<Self> {
         let s = scene.parse()?;
-        let prepared = stresslet_run::prepare(s, allow_ill_posed).map_err(run_error)?;
+        let prepared = stresslet_run::prepare(s, allow_ill_posed)
+            .map_err(|e| run_error(e.ill_posed_switch("allow_ill_posed=True")))?;
         let mut driver = Driver::new(prepared, vec![]);
         let mut sink = MemorySink::default();
         driver.start(&mut sink).map_err(run_error)?;

@@ -133,15 +133,7 @@ class Simulation:
         if not isinstance(scene, Scene):
             raise TypeError(f"scene must be a stresslet.Scene, not {type(scene).__name__}")
         self.scene = scene
-        try:
-            self._native = _native.Simulation(scene._native, bool(allow_ill_posed))
-        except ValueError as e:
-            text = str(e)
-            if "--allow-ill-posed" in text:
-                # the message names the command line's flag: name this call's argument
-                text = text.replace("(or pass --allow-ill-posed)", "(or pass allow_ill_posed=True)")
-                raise ValueError(text) from None
-            raise
+        self._native = _native.Simulation(scene._native, bool(allow_ill_posed))
 
     def step(self, n: int = 1) -> int:
         """Takes ``n`` accepted steps (fewer if the run ends); returns how many were taken."""

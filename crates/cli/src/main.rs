@@ -358,7 +358,8 @@ fn run(
     let scene = stresslet_scene::load(scene, set).map_err(input)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
     utf8_path(&out, "--out")?;
-    let prepared = stresslet_run::prepare(scene, allow).map_err(input)?;
+    let prepared = stresslet_run::prepare(scene, allow)
+        .map_err(|e| input(e.ill_posed_switch("--allow-ill-posed")))?;
     let mut opts = stresslet_run::RunOptions::new(&out);
     opts.force = force;
     prepared.check_output(&opts).map_err(input)?;

@@ -60,9 +60,10 @@ pub enum RunError {
     /// The scene is invalid.
     #[error(transparent)]
     Scene(#[from] SceneError),
-    /// The problem is ill posed and the user did not allow it.
-    #[error("{0}\nrefusing to run: set `allow_ill_posed = true` in the scene (or pass --allow-ill-posed) to study the grid-dependent answer")]
-    IllPosed(String),
+    /// The problem is ill posed and the user did not allow it. The message names the scene
+    /// key; an interface adds its own switch with [`RunError::ill_posed_switch`].
+    #[error("{0}\nrefusing to run: set `allow_ill_posed = true` in the scene{1} to study the grid-dependent answer")]
+    IllPosed(String, String),
     /// The initial condition could not be built.
     #[error("{key}: {message}")]
     Initial {
@@ -88,6 +89,17 @@ pub enum RunError {
 }
 
 impl RunError {
+    /// An ill-posed refusal that also names how the caller's interface allows the run
+    /// (`"--allow-ill-posed"`, `"allow_ill_posed=True"`); other errors as they are.
+    pub fn ill_posed_switch(self, switch: &str) -> RunError {
+        match self {
+            RunError::IllPosed(reason, _) => {
+                RunError::IllPosed(reason, format!(" (or pass {switch})"))
+            }
+            other => other,
+        }
+    }
+
     /// Whether the error is the user's input (exit code 2) rather than a failure while running.
     pub fn is_input_error(&self) -> bool {
         !matches!(self, RunError::Io(_))

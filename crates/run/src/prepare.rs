@@ -23,7 +23,7 @@ pub fn prepare(scene: Scene, allow_ill_posed: bool) -> Result<Prepared, RunError
     let wp = linear::well_posedness(&*model);
     if !wp.well_posed {
         if !(allow_ill_posed || scene.allow_ill_posed) {
-            return Err(RunError::IllPosed(wp.reason));
+            return Err(RunError::IllPosed(wp.reason, String::new()));
         }
         warnings.push(serde_json::json!({"kind": "ill_posed", "message": wp.reason}));
     }
