@@ -103,14 +103,24 @@ pub fn dispersion(
             .label("box modes q = 2πn/L")
             .legend(|(x, y)| Circle::new((x + 10, y), 4, BLUE.filled()));
     }
+    draw_key(&mut chart, SeriesLabelPosition::MiddleRight, path)?;
+    root.present().map_err(|e| perr(path, e))
+}
+
+/// The series key of a chart at `pos`, in the one style every picture uses.
+fn draw_key<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    pos: SeriesLabelPosition,
+    path: &Path,
+) -> Result<(), IoError> {
     chart
         .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
+        .position(pos)
+        .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 15))
         .draw()
-        .map_err(|e| perr(path, e))?;
-    root.present().map_err(|e| perr(path, e))
+        .map_err(|e| perr(path, e))
 }
 
 /// Diverging blue–white–red colour for v in [−1, 1].
@@ -871,13 +881,7 @@ pub fn blowup(
         }
     }
     if !curves.is_empty() {
-        ch.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(|e| perr(path, e))?;
+        draw_key(&mut ch, SeriesLabelPosition::UpperRight, path)?;
     }
     // power law
     let ok: Vec<(f64, f64)> = tau
@@ -936,13 +940,7 @@ pub fn blowup(
         .map_err(|e| perr(path, e))?
         .label(format!("fit A (t0 − t)^(−p), p = {p:.3}"))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(2)));
-    cr.configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
-        .map_err(|e| perr(path, e))?;
+    draw_key(&mut cr, SeriesLabelPosition::LowerLeft, path)?;
     root.present().map_err(|e| perr(path, e))
 }
 
@@ -1020,13 +1018,7 @@ pub fn scatter_loglog(
             .label(name.clone())
             .legend(move |(x, y)| Circle::new((x, y), 4, col.filled()));
     }
-    ch.configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
-        .map_err(|e| perr(path, e))?;
+    draw_key(&mut ch, SeriesLabelPosition::UpperRight, path)?;
     root.present().map_err(|e| perr(path, e))
 }
 

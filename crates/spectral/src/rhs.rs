@@ -92,17 +92,9 @@ impl Rhs {
     /// model has no such flow.
     pub fn turnover_flow(&mut self, y: &mut [C], h: f64) -> bool {
         let (nk, nact, nf) = (self.nk, self.nact, self.nf);
+        self.fields_to_fine(y);
         let grid = &self.grid;
         let scale = 1.0 / grid.m as f64;
-        for f in 0..nf {
-            Self::to_fine(
-                grid,
-                nact,
-                &y[f * nk..(f + 1) * nk],
-                &mut self.cm,
-                &mut self.phys[f],
-            );
-        }
         {
             let mut fields = views_mut(&mut self.phys);
             if !self.model.turnover_flow(&grid.x_fine, &mut fields[..nf], h) {
@@ -134,6 +126,14 @@ impl Rhs {
             .expect("fine inverse: sizes are set by Grid");
     }
 
+    /// Every field of `y` on the padded grid, into `phys`.
+    fn fields_to_fine(&mut self, y: &[C]) {
+        let (nk, nact) = (self.nk, self.nact);
+        for (f, u) in self.phys.iter_mut().enumerate() {
+            Self::to_fine(&self.grid, nact, &y[f * nk..(f + 1) * nk], &mut self.cm, u);
+        }
+    }
+
     /// Transforms fine-grid values to coefficients (scaled, truncated to the active modes).
     fn from_fine(grid: &Grid, u: &mut [f64], cm: &mut [C]) {
         grid.r2c_m
@@ -145,17 +145,9 @@ impl Rhs {
     pub fn rhs(&mut self, y: &[C], out: &mut [C]) {
         self.evals += 1;
         let (nk, nact, nf) = (self.nk, self.nact, self.nf);
+        self.fields_to_fine(y);
         let grid = &self.grid;
         let scale = 1.0 / grid.m as f64;
-        for f in 0..nf {
-            Self::to_fine(
-                grid,
-                nact,
-                &y[f * nk..(f + 1) * nk],
-                &mut self.cm,
-                &mut self.phys[f],
-            );
-        }
         let strain = self.model.has_strain();
         let d0 = usize::from(strain);
         {
