@@ -113,6 +113,8 @@ impl RunWriter {
         let f = self.f()?;
         if f.dataset("run_id").is_err() {
             crate::checkpoint::write_bytes(f, "run_id", run_id).map_err(&e)?;
+            // its own coordinate, so netCDF readers see no dimension without a name
+            scales::attach(f, &["/run_id"], &[]).map_err(&e)?;
         }
         f.flush().map_err(&e)
     }
