@@ -9,20 +9,34 @@
 //! `model_terms`: the model kernels and one step with optional terms on and off (a zero χ‴,
 //! zero strain slopes k3 = k4 = 0, turnover off): terms whose coefficients are zero cost
 //! nothing in the right-hand side.
+//!
+//! `split_step`: one step with the turnover explicit and split off (`time.turnover = "split"`).
 
 use criterion::{criterion_main, BatchSize, BenchmarkId, Criterion};
 use std::sync::Arc;
+use stresslet::imex::Turnover;
 use stresslet::model::{Mixture, MixtureParams, Model, Stepper};
 use stresslet::scene::Initial;
 use stresslet::spectral::{Scheme, SpectralConfig, SpectralStepper};
 
 fn stepper(n: usize, scheme: Scheme, dt: f64, tol: Option<f64>) -> SpectralStepper {
+    stepper_with(n, scheme, dt, tol, Turnover::Explicit)
+}
+
+fn stepper_with(
+    n: usize,
+    scheme: Scheme,
+    dt: f64,
+    tol: Option<f64>,
+    turnover: Turnover,
+) -> SpectralStepper {
     let l = 35.0;
     let model: Arc<dyn Model> = Arc::new(Mixture::new(MixtureParams::default()).expect("S1"));
     let f = Initial::s1_deterministic_modes()
         .fields_on_grid(&*model, n, l)
         .expect("modes");
-    let cfg = SpectralConfig::new(n, l, scheme, dt, tol);
+    let mut cfg = SpectralConfig::new(n, l, scheme, dt, tol);
+    cfg.time.turnover = turnover;
     SpectralStepper::new(model, cfg, &f).expect("stepper")
 }
 
@@ -170,6 +184,23 @@ fn model_terms(c: &mut Criterion) {
     g.finish();
 }
 
+/// One fixed ARK4 step at n = 1024 with the turnover explicit and split off
+/// (`time.turnover = "split"`: three ARK4 steps and four turnover flows): the work ratio a
+/// split run pays per step for steps the turnover rates no longer bound.
+fn split_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("turnover_step_n1024");
+    for (name, turnover) in [("explicit", Turnover::Explicit), ("split", Turnover::Split)] {
+        g.bench_function(name, |b| {
+            b.iter_batched(
+                || stepper_with(1024, Scheme::Ark4, 1e-4, None, turnover),
+                |mut st| st.step(f64::INFINITY).expect("step").t,
+                BatchSize::PerIteration,
+            )
+        });
+    }
+    g.finish();
+}
+
 /// One adaptive ARK4 step of the 2D stepper (chains_2d's S1 values, μ = η_s = 1) at 128², 256²
 /// and 512², on one and on two threads (rayon over FFT rows and columns).
 fn step_2d(c: &mut Criterion) {
@@ -250,6 +281,7 @@ mod group {
         super::one_step,
         super::unit_time,
         super::model_terms,
+        super::split_step,
         super::step_2d
     );
 }
