@@ -134,8 +134,6 @@ enum Cmd {
         #[arg(long)]
         partial: bool,
     },
-    /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
-    /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
     /// Plot an existing run (DIR or DIR/run.h5): a kymograph (1D), a snapshot (a profile in
     /// 1D, a map in 2D), the diagnostics against t, or a movie (an animated GIF of the
     /// snapshots on one colour range). Writes into the run's directory unless --out.
@@ -155,6 +153,8 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
+    /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
     Blowup {
         /// The run file (DIR/run.h5).
         run: PathBuf,

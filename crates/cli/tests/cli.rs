@@ -1132,3 +1132,29 @@ fn plot_redraws_an_existing_run_in_every_kind() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(plane.join("phi.png").exists());
 }
+
+#[test]
+fn every_subcommand_has_its_own_line_of_help() {
+    let o = stresslet(&["--help"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let commands: Vec<&str> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .collect();
+    assert!(commands.len() >= 8, "{text}");
+    for line in commands {
+        let mut words = line.split_whitespace();
+        let name = words.next().expect("a command name");
+        assert!(
+            words.next().is_some(),
+            "`{name}` has no description:\n{text}"
+        );
+        // each line describes its own command (the blow-up analysis once sat under plot)
+        if name == "plot" {
+            assert!(!line.contains("blow-up"), "{line}");
+        }
+    }
+}
