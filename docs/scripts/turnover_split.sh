@@ -1,5 +1,6 @@
 #!/bin/bash
-# Regenerates the numbers of docs/accuracy.md, "Turnover: explicit or split": the stalled
+# Regenerates the numbers of docs/accuracy.md, "Turnover: explicit or split", and the
+# bursting run of docs/phases.md with its picture: the stalled
 # Fig. 1c point (B = 4, zeta_avg = 3.65, seed 3, exponential unbinding) with both treatments,
 # and the error table on the same scene to t = 20 against an explicit tol = 1e-9 reference.
 # The order and stiff-state figures are printed by `cargo test --release --test integration
@@ -38,3 +39,13 @@ for tv in explicit split; do
   run --set time.t_end=1000 --set time.turnover=\"$tv\" --out "$OUT/full_$tv"
   summary "$OUT/full_$tv"
 done
+# the one stalled Fig. 1c run the split carries to t = 1000 (B = 5, zeta_avg = 4.0, seed 3),
+# at tol = 1e-6 and 1e-7, and its kymograph (docs/phases.md; about 6 and 12 minutes)
+BURST=(--set params.B=5 --set params.zeta_avg=4.0 --set params.unbinding='"exponential"'
+  --set initial.kind='"noise"' --set initial.seed=3 --set domain.n=128 --set domain.adaptive=true
+  --set domain.n_max=1024 --set output.every=0.5 --set time.t_end=1000 --set time.turnover='"split"')
+for tol in 1e-6 1e-7; do
+  "$S" run s3 "${BURST[@]}" --set time.tol=$tol --out "$OUT/bursts_$tol" --force > /dev/null 2>&1 || true
+  summary "$OUT/bursts_$tol"
+done
+"$S" plot "$OUT/bursts_1e-6" --field phi --out docs/img/bursts_exponential_phi.png
