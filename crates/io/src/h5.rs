@@ -38,12 +38,72 @@ pub(crate) fn open_checked(
     path: &Path,
 ) -> Result<(hdf5::File, impl Fn(String) -> IoError + '_), IoError> {
     crate::files::regular_file(path)?;
+    check_local_heaps(path)?;
     let file = hdf5::File::open(path).map_err(h5err(path))?;
     let fmt = move |message: String| IoError::Format {
         path: path.display().to_string(),
         message,
     };
     Ok((file, fmt))
+}
+
+/// Refuses a file with a corrupt local heap before libhdf5 reads it: libhdf5 (1.14.6) follows a
+/// local heap's free list without a bound, so a free list that loops (a fuzzed checkpoint of
+/// 20 kB) made it allocate until the machine ran out of memory. Every `HEAP` block the file
+/// holds (version 0, 8-byte lengths and addresses: what this engine writes) must have a free
+/// list that stays inside its data segment and ends within as many links as the segment has
+/// room for.
+fn check_local_heaps(path: &Path) -> Result<(), IoError> {
+    let bytes = std::fs::read(path).map_err(|source| IoError::Os {
+        path: path.display().to_string(),
+        source,
+    })?;
+    let corrupt = |at: usize, why: &str| IoError::Format {
+        path: path.display().to_string(),
+        message: format!("corrupt HDF5 local heap at byte {at}: {why}"),
+    };
+    let u64_at = |i: usize| -> Option<u64> {
+        bytes
+            .get(i..i + 8)
+            .map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
+    };
+    // the free list's end marker (H5HL_FREE_NULL)
+    const FREE_NULL: u64 = 1;
+    let mut i = 0;
+    while let Some(off) = bytes[i..].windows(4).position(|w| w == b"HEAP") {
+        let at = i + off;
+        i = at + 4;
+        // signature, version 0, 3 reserved bytes, data size, free-list head, data address
+        if bytes.get(at + 4) != Some(&0) {
+            continue;
+        }
+        let (Some(size), Some(mut free), Some(data)) =
+            (u64_at(at + 8), u64_at(at + 16), u64_at(at + 24))
+        else {
+            continue;
+        };
+        // only a plausible heap header counts (the signature's bytes can occur in raw data)
+        let len = bytes.len() as u64;
+        if size == 0 || data.saturating_add(size) > len || (free != FREE_NULL && free >= size) {
+            continue;
+        }
+        let links = size / 16 + 1;
+        let mut seen = 0u64;
+        while free != FREE_NULL {
+            seen += 1;
+            if seen > links || free.saturating_add(16) > size {
+                return Err(corrupt(at, "its free list loops or leaves the heap"));
+            }
+            let Some(next) = usize::try_from(data.saturating_add(free))
+                .ok()
+                .and_then(u64_at)
+            else {
+                return Err(corrupt(at, "its free list points past the end of the file"));
+            };
+            free = next;
+        }
+    }
+    Ok(())
 }
 
 /// The dimension scales of a run file's snapshots, in dataset order: t, (y,) x.
@@ -485,6 +545,7 @@ pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot
         message,
     };
     crate::files::regular_file(path)?;
+    check_local_heaps(path)?;
     let file = hdf5::File::open(path).map_err(&e)?;
     let len = file_len(path);
     let checked = |name: &str, missing: String| -> Result<hdf5::Dataset, IoError> {
@@ -760,4 +821,56 @@ pub fn write_tables(
         let _ = std::fs::remove_file(&tmp);
     }
     written
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small valid HDF5 file with a group (a symbol table with a local heap).
+    fn small_file(path: &Path) {
+        let f = hdf5::File::create(path).expect("create");
+        let g = f.create_group("fields").expect("group");
+        g.new_dataset::<f64>()
+            .shape(4)
+            .create("phi")
+            .expect("dataset")
+            .write(&ArrayView1::from(&[1.0, 2.0, 3.0, 4.0][..]))
+            .expect("write");
+    }
+
+    #[test]
+    fn a_local_heap_whose_free_list_loops_is_refused_before_libhdf5_reads_it() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let good = dir.path().join("good.h5");
+        small_file(&good);
+        check_local_heaps(&good).expect("a file libhdf5 wrote passes");
+        let mut bytes = std::fs::read(&good).expect("read");
+        // point a heap's free list at a free block whose "next" is itself
+        let mut looped = 0;
+        let mut i = 0;
+        while let Some(off) = bytes[i..].windows(4).position(|w| w == b"HEAP") {
+            let at = i + off;
+            i = at + 4;
+            let rd = |b: &[u8], k: usize| u64::from_le_bytes(b[k..k + 8].try_into().expect("8"));
+            let (size, data) = (rd(&bytes, at + 8), rd(&bytes, at + 24));
+            if size < 32 {
+                continue;
+            }
+            let block = 16u64;
+            bytes[at + 16..at + 24].copy_from_slice(&block.to_le_bytes());
+            let p = usize::try_from(data + block).expect("address");
+            bytes[p..p + 8].copy_from_slice(&block.to_le_bytes());
+            bytes[p + 8..p + 16].copy_from_slice(&16u64.to_le_bytes());
+            looped += 1;
+        }
+        assert!(looped > 0, "no local heap found");
+        let bad = dir.path().join("bad.h5");
+        std::fs::write(&bad, &bytes).expect("write");
+        let e = check_local_heaps(&bad).expect_err("a looping free list");
+        assert!(e.to_string().contains("free list loops"), "{e}");
+        // and the readers refuse it with that message instead of reading
+        let e = read_snapshot(&bad, -1, &["phi"]).expect_err("refused");
+        assert!(e.to_string().contains("corrupt HDF5 local heap"), "{e}");
+    }
 }
