@@ -24,7 +24,7 @@ mod operator;
 mod stepper;
 
 pub use mirror::{initial_field, InitialError, Mirror};
-pub use operator::{Block, Component, Operator, Parallelism, MAX_BLOCK};
+pub use operator::{Block, Component, Operator, Parallelism, StageTerm, MAX_BLOCK};
 pub use stepper::{
     levels, memory_bytes, refined_state, split_refined, Discretization, ImexStepper, Scheme,
     TimeConfig, Turnover, STATE_COPIES,

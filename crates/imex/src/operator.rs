@@ -67,6 +67,30 @@ impl Block {
 /// Most components one block may couple.
 pub const MAX_BLOCK: usize = 8;
 
+/// One term `n ae + l ai` of an ARK stage's combination ([`Operator::stage`]).
+#[derive(Clone, Copy)]
+pub struct StageTerm<'a> {
+    /// explicit term of an earlier stage
+    pub n: &'a [C],
+    /// implicit term of an earlier stage
+    pub l: &'a [C],
+    /// its explicit coefficient (times h)
+    pub ae: f64,
+    /// its implicit coefficient (times h)
+    pub ai: f64,
+}
+
+/// What a per-mode pass of the operator does.
+#[derive(Clone, Copy)]
+enum Kind {
+    /// `out = L y`
+    Apply,
+    /// `out −= L y`
+    Subtract,
+    /// `out ← inverse · out`
+    Solve,
+}
+
 /// Disjoint mutable views of the components `comps` (ascending) of `v`, each `modes` long.
 fn views<'a>(
     v: &'a mut [C],
@@ -83,6 +107,33 @@ fn views<'a>(
         consumed = offsets[c] + modes;
         *slot = mine;
         rest = tail;
+    }
+    out
+}
+
+/// [`views`] as an array of exactly `N` slices (`N` = the number of components).
+fn views_n<'a, const N: usize>(
+    v: &'a mut [C],
+    offsets: &[usize],
+    comps: &[usize],
+    modes: usize,
+) -> [&'a mut [C]; N] {
+    let mut it = views(v, offsets, comps, modes).into_iter();
+    std::array::from_fn(|_| it.next().unwrap_or_default())
+}
+
+/// The same chunks of [`CHUNK`] modes of every view, zipped: the tasks of a parallel pass.
+fn chunked_views<const N: usize>(parts: [&mut [C]; N]) -> Vec<[&mut [C]; N]> {
+    let mut ps = parts.into_iter();
+    let mut its: [std::slice::ChunksMut<'_, C>; N] =
+        std::array::from_fn(|_| ps.next().unwrap_or_default().chunks_mut(CHUNK));
+    let mut out = vec![];
+    loop {
+        let next: [Option<&mut [C]>; N] = std::array::from_fn(|g| its[g].next());
+        if next.iter().any(Option::is_none) {
+            break;
+        }
+        out.push(next.map(Option::unwrap_or_default));
     }
     out
 }
@@ -231,80 +282,165 @@ impl Operator {
         self.parallel == Parallelism::Threads && modes >= CHUNK
     }
 
-    /// Runs `f(m, mode values)` over every mode of block `bi` of `v` (in place).
-    fn per_mode<F>(&self, bi: usize, v: &mut [C], f: F)
-    where
-        F: Fn(usize, &mut [C]) + Sync,
-    {
+    /// Runs `kind` over every mode of block `bi`: `out` in place, reading `y` (apply,
+    /// subtract) or `out` itself (solve). Dispatches to a kernel compiled for the block's size
+    /// (1, 2 and 3 are the sizes the steppers use; others take the general one).
+    fn block_op(&self, bi: usize, kind: Kind, y: &[C], out: &mut [C]) {
+        match self.blocks[bi].size() {
+            1 => self.block_op_n::<1>(bi, kind, y, out),
+            2 => self.block_op_n::<2>(bi, kind, y, out),
+            3 => self.block_op_n::<3>(bi, kind, y, out),
+            4 => self.block_op_n::<4>(bi, kind, y, out),
+            5 => self.block_op_n::<5>(bi, kind, y, out),
+            6 => self.block_op_n::<6>(bi, kind, y, out),
+            7 => self.block_op_n::<7>(bi, kind, y, out),
+            _ => self.block_op_n::<8>(bi, kind, y, out),
+        }
+    }
+
+    /// [`Operator::block_op`] for blocks of `N` components: per mode, the `N` values are
+    /// gathered, multiplied by the mode's matrix (`L`, or the inverse for a solve) with the
+    /// sums in the order of [`mat_vec`] / [`mat_vec_from_zero`], and written back. The modes
+    /// run in fixed chunks on rayon's pool when threaded, so results do not depend on it.
+    fn block_op_n<const N: usize>(&self, bi: usize, kind: Kind, y: &[C], out: &mut [C]) {
         let b = &self.blocks[bi];
-        let n = b.size();
-        let mut vs = views(v, &self.offsets, &b.components, b.modes);
-        let run = |base: usize, parts: &mut [&mut [C]]| {
-            let mut x = [ZERO; MAX_BLOCK];
+        debug_assert_eq!(b.size(), N);
+        let mats: &[f64] = match kind {
+            Kind::Solve => &self.inverses[bi],
+            _ => &b.matrices,
+        };
+        let src: [&[C]; N] = match kind {
+            Kind::Solve => [&[]; N],
+            _ => {
+                let s = sources(y, &self.offsets, &b.components, b.modes);
+                std::array::from_fn(|g| s[g])
+            }
+        };
+        let mut parts = views_n::<N>(out, &self.offsets, &b.components, b.modes);
+        let run = |base: usize, parts: &mut [&mut [C]; N]| {
             let len = parts[0].len();
             for k in 0..len {
-                for (g, p) in parts.iter().enumerate() {
-                    x[g] = p[k];
+                let m = base + k;
+                let a = &mats[m * N * N..(m + 1) * N * N];
+                let x: [C; N] = match kind {
+                    Kind::Solve => std::array::from_fn(|g| parts[g][k]),
+                    _ => std::array::from_fn(|g| src[g][m]),
+                };
+                let mut r = [ZERO; N];
+                match kind {
+                    Kind::Apply => mat_vec(a, &x, &mut r),
+                    _ => mat_vec_from_zero(a, &x, &mut r),
                 }
-                f(base + k, &mut x[..n]);
-                for (g, p) in parts.iter_mut().enumerate() {
-                    p[k] = x[g];
+                for (p, r) in parts.iter_mut().zip(r) {
+                    match kind {
+                        Kind::Subtract => p[k] -= r,
+                        _ => p[k] = r,
+                    }
                 }
             }
         };
         if self.threaded(b.modes) {
             // the same chunks of every component, zipped
-            let mut chunks: Vec<Vec<&mut [C]>> = vec![];
-            for s in vs[..n].iter_mut() {
-                for (i, c) in s.chunks_mut(CHUNK).enumerate() {
-                    if chunks.len() <= i {
-                        chunks.push(vec![]);
-                    }
-                    chunks[i].push(c);
-                }
-            }
-            chunks
+            chunked_views(parts)
                 .into_par_iter()
                 .enumerate()
                 .for_each(|(i, mut parts)| run(i * CHUNK, &mut parts));
         } else {
-            run(0, &mut vs[..n]);
+            run(0, &mut parts);
         }
     }
 
-    /// For every block and mode: `f(L_m, y's values at m, out's values at m)`.
-    fn with_y<F>(&self, y: &[C], out: &mut [C], f: F)
-    where
-        F: Fn(&[f64], &[C], &mut [C]) + Sync,
-    {
-        for (bi, b) in self.blocks.iter().enumerate() {
-            let n = b.size();
-            let src = sources(y, &self.offsets, &b.components, b.modes);
-            self.per_mode(bi, out, |m, vals| {
-                let mut x = [ZERO; MAX_BLOCK];
-                for (g, s) in src[..n].iter().enumerate() {
-                    x[g] = s[m];
+    /// One implicit stage of an additive Runge–Kutta step, fused into a single pass over the
+    /// state: for every coefficient, `v = y + Σ_j (n_j ae_j + l_j ai_j)` (the terms added in
+    /// order), then per mode `ys = (a I − h L)⁻¹ v` and `ly = L ys`. The same operations, in
+    /// the same order, as forming `v`, [`Operator::solve`] and [`Operator::apply`] one after
+    /// another, so the same bits; one read of each input and one write of each output instead
+    /// of four passes.
+    pub fn stage(&self, y: &[C], terms: &[StageTerm<'_>], ys: &mut [C], ly: &mut [C]) {
+        let a = self.key.0;
+        let combine = |q: usize| {
+            let mut v = y[q];
+            for t in terms {
+                v += t.n[q] * t.ae + t.l[q] * t.ai;
+            }
+            v
+        };
+        for &(start, end) in &self.uncovered {
+            for q in start..end {
+                let mut v = combine(q);
+                if a != 1.0 {
+                    v /= a;
                 }
-                f(b.matrix(m), &x[..n], vals);
-            });
+                ys[q] = v;
+                ly[q] = ZERO;
+            }
+        }
+        for bi in 0..self.blocks.len() {
+            match self.blocks[bi].size() {
+                1 => self.stage_n::<1>(bi, &combine, ys, ly),
+                2 => self.stage_n::<2>(bi, &combine, ys, ly),
+                3 => self.stage_n::<3>(bi, &combine, ys, ly),
+                4 => self.stage_n::<4>(bi, &combine, ys, ly),
+                5 => self.stage_n::<5>(bi, &combine, ys, ly),
+                6 => self.stage_n::<6>(bi, &combine, ys, ly),
+                7 => self.stage_n::<7>(bi, &combine, ys, ly),
+                _ => self.stage_n::<8>(bi, &combine, ys, ly),
+            }
+        }
+    }
+
+    /// [`Operator::stage`] over block `bi` of `N` components.
+    fn stage_n<const N: usize>(
+        &self,
+        bi: usize,
+        combine: &(dyn Fn(usize) -> C + Sync),
+        ys: &mut [C],
+        ly: &mut [C],
+    ) {
+        let b = &self.blocks[bi];
+        let (inv, mats) = (&self.inverses[bi], &b.matrices);
+        let off: [usize; N] = std::array::from_fn(|g| self.offsets[b.components[g]]);
+        let ysp = views_n::<N>(ys, &self.offsets, &b.components, b.modes);
+        let lyp = views_n::<N>(ly, &self.offsets, &b.components, b.modes);
+        let run = |base: usize, ysp: &mut [&mut [C]; N], lyp: &mut [&mut [C]; N]| {
+            for k in 0..ysp[0].len() {
+                let m = base + k;
+                let x: [C; N] = std::array::from_fn(|g| combine(off[g] + m));
+                let mut xs = [ZERO; N];
+                mat_vec_from_zero(&inv[m * N * N..(m + 1) * N * N], &x, &mut xs);
+                let mut lx = [ZERO; N];
+                mat_vec(&mats[m * N * N..(m + 1) * N * N], &xs, &mut lx);
+                for g in 0..N {
+                    ysp[g][k] = xs[g];
+                    lyp[g][k] = lx[g];
+                }
+            }
+        };
+        if self.threaded(b.modes) {
+            chunked_views(ysp)
+                .into_par_iter()
+                .zip(chunked_views(lyp))
+                .enumerate()
+                .for_each(|(i, (mut a, mut b))| run(i * CHUNK, &mut a, &mut b));
+        } else {
+            let (mut a, mut b) = (ysp, lyp);
+            run(0, &mut a, &mut b);
         }
     }
 
     /// `out = L y` (zero where no block acts).
     pub fn apply(&self, y: &[C], out: &mut [C]) {
         out.fill(ZERO);
-        self.with_y(y, out, mat_vec);
+        for bi in 0..self.blocks.len() {
+            self.block_op(bi, Kind::Apply, y, out);
+        }
     }
 
     /// `out −= L y`: the explicit remainder N = F − L y from a full right-hand side F in `out`.
     pub fn subtract(&self, y: &[C], out: &mut [C]) {
-        self.with_y(y, out, |a, x, vals| {
-            let mut ly = [ZERO; MAX_BLOCK];
-            mat_vec_from_zero(a, x, &mut ly[..x.len()]);
-            for (o, l) in vals.iter_mut().zip(&ly) {
-                *o -= *l;
-            }
-        });
+        for bi in 0..self.blocks.len() {
+            self.block_op(bi, Kind::Subtract, y, out);
+        }
     }
 
     /// Makes the inverses of `(a I − h L)` current (kept until `(a, h)` changes).
@@ -312,11 +448,21 @@ impl Operator {
         if self.key == (a, h) {
             return;
         }
+        let parallel = self.parallel == Parallelism::Threads;
         for (b, inv) in self.blocks.iter().zip(self.inverses.iter_mut()) {
             let n = b.size();
-            for m in 0..b.modes {
-                let out = &mut inv[m * n * n..(m + 1) * n * n];
-                invert_shifted(b.matrix(m), n, a, h, out);
+            // each mode's inverse alone: chunks on rayon's pool give the same bits
+            let run = |c: usize, inv: &mut [f64]| {
+                for (k, out) in inv.chunks_exact_mut(n * n).enumerate() {
+                    invert_shifted(b.matrix(c * CHUNK + k), n, a, h, out);
+                }
+            };
+            if parallel && b.modes >= CHUNK {
+                inv.par_chunks_mut(CHUNK * n * n)
+                    .enumerate()
+                    .for_each(|(c, inv)| run(c, inv));
+            } else {
+                run(0, inv);
             }
         }
         self.key = (a, h);
@@ -333,16 +479,9 @@ impl Operator {
                 }
             }
         }
-        for (bi, b) in self.blocks.iter().enumerate() {
-            let n = b.size();
-            let inv = &self.inverses[bi];
-            self.per_mode(bi, v, |m, vals| {
-                let iv = &inv[m * n * n..(m + 1) * n * n];
-                let mut x = [ZERO; MAX_BLOCK];
-                x[..n].copy_from_slice(vals);
-                // the sums of the 1D steppers' solve, in their order (from zero)
-                mat_vec_from_zero(iv, &x[..n], vals);
-            });
+        for bi in 0..self.blocks.len() {
+            // the sums of the 1D steppers' solve, in their order (from zero)
+            self.block_op(bi, Kind::Solve, &[], v);
         }
     }
 }

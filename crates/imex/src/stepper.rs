@@ -1,7 +1,7 @@
 //! The generic IMEX stepper: state, schemes, step-size control.
 
 use crate::ark::{AE, AI, B, BHAT, GAMMA, S};
-use crate::operator::{Block, Component, Operator, Parallelism, CHUNK};
+use crate::operator::{Block, Component, Operator, Parallelism, StageTerm, CHUNK};
 use num_complex::Complex64 as C;
 use rayon::prelude::*;
 use stresslet_model::{
@@ -154,6 +154,11 @@ pub trait Discretization: Send {
     fn turnover_flow(&mut self, _y: &mut [C], _h: f64) -> bool {
         false
     }
+    /// Real transforms (forward or inverse, of the grid the products are formed on) done so
+    /// far: what a right-hand side costs in the unit that bounds it (benches divide by it).
+    fn transforms(&self) -> usize {
+        0
+    }
 }
 
 /// What an [`ImexStepper`] saves: time, step, controller memory, counters, the state
@@ -270,6 +275,19 @@ impl<D: Discretization> ImexStepper<D> {
         &self.y
     }
 
+    /// One evaluation of the right-hand side F(y) at the current state into `out` (resized to
+    /// the state's length); the state and the scheme's memory are untouched. For benches and
+    /// checks that time or inspect one evaluation.
+    pub fn evaluate_rhs(&mut self, out: &mut Vec<C>) {
+        out.resize(self.y.len(), ZERO);
+        self.disc.rhs(&self.y, out);
+    }
+
+    /// The discretisation.
+    pub fn discretization(&self) -> &D {
+        &self.disc
+    }
+
     /// Coefficients of component `c`.
     pub fn component(&self, c: usize) -> &[C] {
         self.slab(&self.y, c)
@@ -347,6 +365,15 @@ impl<D: Discretization> ImexStepper<D> {
         op.subtract(y, out);
     }
 
+    /// [`Self::explicit`] when `ly = L y` is already known (an ARK stage has just formed it):
+    /// the same values without a second pass of the operator.
+    fn explicit_with(disc: &mut D, y: &[C], ly: &[C], out: &mut [C]) {
+        disc.rhs(y, out);
+        for (o, l) in out.iter_mut().zip(ly) {
+            *o -= *l;
+        }
+    }
+
     /// N(y) and L y of the current state (the first ARK stage), unless already current.
     fn ensure_first_stage(&mut self) {
         if self.n1_valid {
@@ -369,34 +396,20 @@ impl<D: Discretization> ImexStepper<D> {
         let size = self.y.len();
         for i in 1..S {
             let mut ys = std::mem::take(&mut self.ystage);
-            ys.copy_from_slice(&self.y);
-            if self.threaded() {
-                let (nst, lst) = (&self.nst, &self.lst);
-                ys.par_chunks_mut(CHUNK).enumerate().for_each(|(c, ch)| {
-                    let off = c * CHUNK;
-                    for j in 0..i {
-                        let (ae, ai) = (h * AE[i][j], h * AI[i][j]);
-                        let (nj, lj) = (&nst[j][off..], &lst[j][off..]);
-                        for (k, y) in ch.iter_mut().enumerate() {
-                            *y += nj[k] * ae + lj[k] * ai;
-                        }
-                    }
-                });
-            } else {
-                for j in 0..i {
-                    let (ae, ai) = (h * AE[i][j], h * AI[i][j]);
-                    let (nj, lj) = (&self.nst[j], &self.lst[j]);
-                    for q in 0..size {
-                        ys[q] += nj[q] * ae + lj[q] * ai;
-                    }
-                }
-            }
-            self.solve_in_place(&mut ys);
             let mut li = std::mem::take(&mut self.lst[i]);
-            self.implicit(&ys, &mut li);
-            self.lst[i] = li;
+            {
+                let terms: [StageTerm<'_>; S] = std::array::from_fn(|j| StageTerm {
+                    n: &self.nst[j],
+                    l: &self.lst[if j < i { j } else { 0 }],
+                    ae: h * AE[i][j],
+                    ai: h * AI[i][j],
+                });
+                // ys = (I − hγL)⁻¹ (y + Σ_j h (AE n_j + AI l_j)), li = L ys, in one pass
+                self.op.stage(&self.y, &terms[..i], &mut ys, &mut li);
+            }
             let mut ni = std::mem::take(&mut self.nst[i]);
-            Self::explicit(&mut self.disc, &self.op, &ys, &mut ni);
+            Self::explicit_with(&mut self.disc, &ys, &li, &mut ni);
+            self.lst[i] = li;
             self.nst[i] = ni;
             self.ystage = ys;
         }
