@@ -85,11 +85,19 @@ impl Grid {
 
     /// Grid values from coefficients.
     pub fn inverse(&self, c: &[C], out: &mut [f64]) {
-        let mut buf = c.to_vec();
-        buf[0].im = 0.0;
-        buf[self.n / 2] = C::new(0.0, 0.0);
+        self.inverse_with(c, out, &mut vec![], &mut vec![]);
+    }
+
+    /// [`Grid::inverse`] with caller-held buffers for the coefficients' copy and the
+    /// transform's scratch (resized on first use), so that a repeated call allocates nothing.
+    pub fn inverse_with(&self, c: &[C], out: &mut [f64], copy: &mut Vec<C>, scratch: &mut Vec<C>) {
+        copy.clear();
+        copy.extend_from_slice(c);
+        copy[0].im = 0.0;
+        copy[self.n / 2] = C::new(0.0, 0.0);
+        scratch.resize(self.c2r_n.get_scratch_len(), C::new(0.0, 0.0));
         self.c2r_n
-            .process(&mut buf, out)
+            .process_with_scratch(copy, out, scratch)
             .expect("inverse: buffer sizes are set by Grid");
     }
 }

@@ -34,6 +34,14 @@ pub struct Rhs {
     pub(crate) evals: usize,
     /// the turnover is split off (`time.turnover = "split"`): not in `lin` nor in the sources
     split: bool,
+    /// the padded transforms' scratch, and how many they have done
+    fft: FineScratch,
+}
+
+/// Scratch of the padded grid's transforms (so that none allocates), and their count.
+struct FineScratch {
+    buf: Vec<C>,
+    count: usize,
 }
 
 impl Rhs {
@@ -82,6 +90,15 @@ impl Rhs {
             vhat: vec![ZERO; nk],
             evals: 0,
             split,
+            fft: FineScratch {
+                buf: vec![
+                    ZERO;
+                    grid.r2c_m
+                        .get_scratch_len()
+                        .max(grid.c2r_m.get_scratch_len())
+                ],
+                count: 0,
+            },
             model,
             grid,
         }
@@ -103,7 +120,7 @@ impl Rhs {
         }
         let d0 = usize::from(self.model.has_strain());
         for f in d0..nf {
-            Self::from_fine(grid, &mut self.phys[f], &mut self.cm);
+            Self::from_fine(grid, &mut self.fft, &mut self.phys[f], &mut self.cm);
             let o = &mut y[f * nk..(f + 1) * nk];
             for m in 0..nact {
                 o[m] = self.cm[m] * scale;
@@ -115,14 +132,22 @@ impl Rhs {
     }
 
     /// Pads coefficients `c` (length nk) to the fine grid and transforms to grid values.
-    fn to_fine(grid: &Grid, nact: usize, c: &[C], cm: &mut [C], out: &mut [f64]) {
+    fn to_fine(
+        grid: &Grid,
+        fft: &mut FineScratch,
+        nact: usize,
+        c: &[C],
+        cm: &mut [C],
+        out: &mut [f64],
+    ) {
         cm[..nact].copy_from_slice(&c[..nact]);
         cm[0].im = 0.0;
         for z in cm[nact..].iter_mut() {
             *z = ZERO;
         }
+        fft.count += 1;
         grid.c2r_m
-            .process(cm, out)
+            .process_with_scratch(cm, out, &mut fft.buf)
             .expect("fine inverse: sizes are set by Grid");
     }
 
@@ -130,15 +155,28 @@ impl Rhs {
     fn fields_to_fine(&mut self, y: &[C]) {
         let (nk, nact) = (self.nk, self.nact);
         for (f, u) in self.phys.iter_mut().enumerate() {
-            Self::to_fine(&self.grid, nact, &y[f * nk..(f + 1) * nk], &mut self.cm, u);
+            Self::to_fine(
+                &self.grid,
+                &mut self.fft,
+                nact,
+                &y[f * nk..(f + 1) * nk],
+                &mut self.cm,
+                u,
+            );
         }
     }
 
     /// Transforms fine-grid values to coefficients (scaled, truncated to the active modes).
-    fn from_fine(grid: &Grid, u: &mut [f64], cm: &mut [C]) {
+    fn from_fine(grid: &Grid, fft: &mut FineScratch, u: &mut [f64], cm: &mut [C]) {
+        fft.count += 1;
         grid.r2c_m
-            .process(u, cm)
+            .process_with_scratch(u, cm, &mut fft.buf)
             .expect("fine forward: sizes are set by Grid");
+    }
+
+    /// Padded-grid transforms done so far.
+    pub(crate) fn transforms(&self) -> usize {
+        self.fft.count
     }
 
     /// Writes the right-hand side F(Y) into `out` (both field-major, `nf × nk`).
@@ -154,7 +192,7 @@ impl Rhs {
             let fields = views(&self.phys);
             self.model.stress(&fields[..nf], &mut self.sig);
         }
-        Self::from_fine(grid, &mut self.sig, &mut self.cm);
+        Self::from_fine(grid, &mut self.fft, &mut self.sig, &mut self.cm);
         for m in 0..nact {
             self.vhat[m] = self.cm[m] * C::new(0.0, self.vel[m] * scale);
         }
@@ -167,7 +205,7 @@ impl Rhs {
             }
             out[nact..nk].fill(ZERO);
         }
-        Self::to_fine(grid, nact, &self.vhat, &mut self.cm, &mut self.v);
+        Self::to_fine(grid, &mut self.fft, nact, &self.vhat, &mut self.cm, &mut self.v);
         let dcoef = self.model.diffusion();
         let sources = self.model.has_sources() && !self.split;
         if sources {
@@ -181,7 +219,7 @@ impl Rhs {
             for ((w, a), b) in self.work.iter_mut().zip(&self.phys[f]).zip(&self.v) {
                 *w = a * b;
             }
-            Self::from_fine(grid, &mut self.work, &mut self.cm);
+            Self::from_fine(grid, &mut self.fft, &mut self.work, &mut self.cm);
             let o = &mut out[f * nk..(f + 1) * nk];
             let yf = &y[f * nk..(f + 1) * nk];
             for m in 0..nact {
@@ -190,7 +228,7 @@ impl Rhs {
             }
             o[nact..].fill(ZERO);
             if sources {
-                Self::from_fine(grid, &mut self.src[f - d0], &mut self.cm2);
+                Self::from_fine(grid, &mut self.fft, &mut self.src[f - d0], &mut self.cm2);
                 for m in 0..nact {
                     o[m] += self.cm2[m] * scale;
                 }

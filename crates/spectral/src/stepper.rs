@@ -92,6 +92,8 @@ pub struct Pseudospectral {
     /// e^{−i k_m x_0}: with walls, a mirror-even field has real `c_m e^{−i k_m x_0}`
     mirror: Option<Mirror>,
     full: Vec<f64>,
+    /// the output transform's buffers (its input's copy, its scratch)
+    inverse_buf: (Vec<C>, Vec<C>),
 }
 
 impl Discretization for Pseudospectral {
@@ -123,7 +125,10 @@ impl Discretization for Pseudospectral {
     }
     fn to_grid(&mut self, c: &[C], out: &mut Vec<f64>) {
         self.full.resize(self.rhs.grid.n, 0.0);
-        self.rhs.grid.inverse(c, &mut self.full);
+        let (copy, scratch) = &mut self.inverse_buf;
+        self.rhs
+            .grid
+            .inverse_with(c, &mut self.full, copy, scratch);
         out.clear();
         out.extend_from_slice(&self.full[..self.out_grid.len()]);
     }
@@ -138,6 +143,9 @@ impl Discretization for Pseudospectral {
     }
     fn turnover_flow(&mut self, y: &mut [C], h: f64) -> bool {
         self.rhs.turnover_flow(y, h)
+    }
+    fn transforms(&self) -> usize {
+        self.rhs.transforms()
     }
 }
 
@@ -197,6 +205,7 @@ fn discretization(model: Arc<dyn Model>, cfg: &SpectralConfig, n: usize) -> Pseu
         out_grid: stresslet_model::Grid::new(domain, vec![x_out]),
         mirror,
         full: vec![],
+        inverse_buf: (vec![], vec![]),
     }
 }
 
@@ -243,6 +252,19 @@ impl SpectralStepper {
             level: 0,
             sample: vec![],
         })
+    }
+
+    /// One evaluation of the right-hand side at the current state into `out`, and the padded
+    /// transforms it took (for the FFT-bound bench).
+    pub fn evaluate_rhs(&mut self, out: &mut Vec<C>) -> usize {
+        let before = self.inner.discretization().transforms();
+        self.inner.evaluate_rhs(out);
+        self.inner.discretization().transforms() - before
+    }
+
+    /// Padded-grid transforms the working discretisation has done so far.
+    pub fn transforms(&self) -> usize {
+        self.inner.discretization().transforms()
     }
 
     /// Points of the working grid (the starting `n` times 2^refinements).
