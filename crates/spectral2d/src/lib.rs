@@ -201,6 +201,8 @@ pub struct Pseudospectral2d {
     k: Vec<(f64, f64, f64)>,
     /// per spectrum entry: kept by the 2/3 rule
     keep: Vec<bool>,
+    /// spectrum columns that hold a kept mode (the leading ones)
+    kept_cols: usize,
     /// Parseval weight per coefficient of a field
     weights: Vec<f64>,
     /// longitudinal block M(|k|) of the reduced mixture, per mode
@@ -230,9 +232,8 @@ impl Pseudospectral2d {
 
     /// Grid values of a spectrum (copied, so `spec` is left intact).
     fn grid_of(&self, spec: &[C], out: &mut [f64], tmp: &mut Vec<C>) {
-        tmp.clear();
-        tmp.extend_from_slice(spec);
-        self.fft.inverse(tmp, out);
+        tmp.resize(self.nm, ZERO);
+        self.fft.inverse_from(spec, tmp, out);
     }
 
     /// Coefficients of component `c` of `y`.
@@ -299,16 +300,21 @@ impl Discretization for Pseudospectral2d {
 
     fn rhs(&mut self, y: &[C], out: &mut [C]) {
         self.evals += 1;
-        let (nm, n) = (self.nm, self.n());
+        let (nm, n, mx) = (self.nm, self.n(), self.fft.mx);
         let par = self.parallel;
+        // the state is truncated (`project`): its spectra vanish beyond the kept columns, and
+        // the products' spectra are read only there, so those transforms are pruned
+        let cols = self.kept_cols;
         // scratch, reused: grids g[0..3] fields, 3 σ, 4–5 v (or u for the tethers), 6–7
         // sources, 8–9 fluxes; spectra s[0] σ̂, 1–2 û, 3–4 f̂, 5–6 v̂, 7–9 flux and source
         let mut g = std::mem::take(&mut self.g);
         let mut s = std::mem::take(&mut self.s);
         let mut tmp = std::mem::take(&mut self.tmp);
+        tmp.resize(nm, ZERO);
         // grid values of ε, ρ, φ (ε has zero mean)
         for (f, c) in [EPS, RHO, PHI].into_iter().enumerate() {
-            self.grid_of(self.part(y, c), &mut g[f], &mut tmp);
+            self.fft
+                .inverse_from_pruned(self.part(y, c), &mut tmp, &mut g[f], cols);
         }
         // stress and its spectrum
         {
@@ -323,70 +329,121 @@ impl Discretization for Pseudospectral2d {
         }
         let (sig_grid, s_sig) = (&g[3], &mut s[0]);
         self.fft.forward(sig_grid, s_sig);
-        // displacement (for μ∇²u and the tethers)
-        {
-            let (a, b) = s.split_at_mut(2);
-            self.displacement(y, &mut a[1], &mut b[0]);
-        }
-        // tether forces f = −κ u, in Fourier into s[3], s[4]
+        // tether forces f = −κ u, in Fourier into s[3], s[4] (from the displacement û in
+        // s[1], s[2]); without tethers û is formed mode by mode below
+        let tethers = self.kappa.is_some();
         if let Some(kappa) = &self.kappa {
-            self.grid_of(&s[1], &mut g[4], &mut tmp);
-            self.grid_of(&s[2], &mut g[5], &mut tmp);
+            {
+                let (a, b) = s.split_at_mut(2);
+                self.displacement(y, &mut a[1], &mut b[0]);
+            }
+            self.fft.inverse_from_pruned(&s[1], &mut tmp, &mut g[4], cols);
+            self.fft.inverse_from_pruned(&s[2], &mut tmp, &mut g[5], cols);
             for j in 0..n {
                 g[4][j] *= -kappa[j];
                 g[5][j] *= -kappa[j];
             }
             self.fft.forward(&g[4], &mut s[3]);
             self.fft.forward(&g[5], &mut s[4]);
-        } else {
-            s[3].iter_mut().for_each(|z| *z = ZERO);
-            s[4].iter_mut().for_each(|z| *z = ZERO);
         }
-        // velocity spectrum (s[5], s[6]) and ε̇, θ̇, ū̇
+        // velocity spectrum (s[5], s[6]) and ε̇, θ̇ per mode; ū̇ (mode 0) after
         let (eta_l, eta_s, mu) = (self.eta + self.eta_s, self.eta_s, self.mu);
-        out.iter_mut().for_each(|z| *z = ZERO);
-        for m in 0..nm {
-            let (kx, ky, k2) = self.k[m];
-            let gx = I * kx * s[0][m] - s[1][m] * (mu * k2) + s[3][m];
-            let gy = I * ky * s[0][m] - s[2][m] * (mu * k2) + s[4][m];
-            let (vx, vy) = if m == 0 {
-                (gx, gy)
-            } else {
-                let l = (gx * kx + gy * ky) / k2;
-                let (lx, ly) = (l * kx, l * ky);
-                let (dl, dt) = (1.0 / (1.0 + eta_l * k2), 1.0 / (1.0 + eta_s * k2));
-                (lx * dl + (gx - lx) * dt, ly * dl + (gy - ly) * dt)
+        let (ux0, uy0) = (self.part(y, UX)[0].re, self.part(y, UY)[0].re);
+        let (mean_vx, mean_vy);
+        {
+            let (eps, theta) = (self.part(y, EPS), self.part(y, THETA));
+            let (k, keep) = (&self.k, &self.keep);
+            let (read, write) = s.split_at_mut(5);
+            let (sig, u_x, u_y, f_x, f_y) = (&read[0], &read[1], &read[2], &read[3], &read[4]);
+            let velocity = |m: usize| -> (C, C) {
+                let (kx, ky, k2) = k[m];
+                // û as `displacement` forms it
+                let (ux, uy) = if tethers {
+                    (u_x[m], u_y[m])
+                } else if m == 0 {
+                    (C::new(ux0, 0.0), C::new(uy0, 0.0))
+                } else {
+                    (
+                        (-I * kx * eps[m] + I * ky * theta[m]) / k2,
+                        (-I * ky * eps[m] - I * kx * theta[m]) / k2,
+                    )
+                };
+                let mut gx = I * kx * sig[m] - ux * (mu * k2);
+                let mut gy = I * ky * sig[m] - uy * (mu * k2);
+                if tethers {
+                    gx += f_x[m];
+                    gy += f_y[m];
+                }
+                if m == 0 {
+                    (gx, gy)
+                } else {
+                    let l = (gx * kx + gy * ky) / k2;
+                    let (lx, ly) = (l * kx, l * ky);
+                    let (dl, dt) = (1.0 / (1.0 + eta_l * k2), 1.0 / (1.0 + eta_s * k2));
+                    (lx * dl + (gx - lx) * dt, ly * dl + (gy - ly) * dt)
+                }
             };
-            s[5][m] = vx;
-            s[6][m] = vy;
-            if m == 0 {
-                out[4 * nm] = C::new(vx.re, 0.0);
-                out[4 * nm + 1] = C::new(vy.re, 0.0);
-            } else if self.keep[m] {
-                out[m] = I * (vx * kx + vy * ky);
-                out[nm + m] = I * (vy * kx - vx * ky);
+            let (v_x, v_y) = {
+                let (a, b) = write.split_at_mut(1);
+                (&mut a[0], &mut b[0])
+            };
+            let (o_eps, rest) = out.split_at_mut(nm);
+            let o_theta = &mut rest[..nm];
+            let chunk = mx * CHUNK_ROWS;
+            let run = |i: usize, vx: &mut [C], vy: &mut [C], oe: &mut [C], ot: &mut [C]| {
+                for q in 0..vx.len() {
+                    let m = i * chunk + q;
+                    let (a, b) = velocity(m);
+                    vx[q] = a;
+                    vy[q] = b;
+                    if m > 0 && keep[m] {
+                        let (kx, ky, _) = k[m];
+                        oe[q] = I * (a * kx + b * ky);
+                        ot[q] = I * (b * kx - a * ky);
+                    } else {
+                        oe[q] = ZERO;
+                        ot[q] = ZERO;
+                    }
+                }
+            };
+            if par {
+                v_x.par_chunks_mut(chunk)
+                    .zip(v_y.par_chunks_mut(chunk))
+                    .zip(o_eps.par_chunks_mut(chunk))
+                    .zip(o_theta.par_chunks_mut(chunk))
+                    .enumerate()
+                    .for_each(|(i, (((a, b), c), d))| run(i, a, b, c, d));
+            } else {
+                v_x.chunks_mut(chunk)
+                    .zip(v_y.chunks_mut(chunk))
+                    .zip(o_eps.chunks_mut(chunk))
+                    .zip(o_theta.chunks_mut(chunk))
+                    .enumerate()
+                    .for_each(|(i, (((a, b), c), d))| run(i, a, b, c, d));
             }
+            (mean_vx, mean_vy) = (v_x[0], v_y[0]);
         }
+        out[4 * nm] = C::new(mean_vx.re, 0.0);
+        out[4 * nm + 1] = C::new(mean_vy.re, 0.0);
         // velocity on the grid, fluxes, sources
         self.grid_of(&s[5], &mut g[4], &mut tmp);
         self.grid_of(&s[6], &mut g[5], &mut tmp);
-        {
+        let sources = self.model.has_sources() || self.mask.is_some();
+        if sources {
             let (mut a, mut b) = (std::mem::take(&mut g[6]), std::mem::take(&mut g[7]));
             let chunk = self.fft.nx * CHUNK_ROWS;
-            let (model, xf) = (&*self.model, self.grid.x());
+            let (model, xf, mask) = (&*self.model, self.grid.x(), self.mask.as_deref());
             let (g0, g1, g2) = (&g[0], &g[1], &g[2]);
             chunked2(par, &mut a, &mut b, chunk, |i, oa, ob| {
                 let r = i * chunk..i * chunk + oa.len();
                 let fl: [&[f64]; 3] = [&g0[r.clone()], &g1[r.clone()], &g2[r.clone()]];
                 let mut outs: [&mut [f64]; 2] = [oa, ob];
-                model.sources(&xf[r], &fl, &mut outs);
+                model.sources(&xf[r.clone()], &fl, &mut outs);
+                if let Some(mask) = mask {
+                    // binding only inside the cell: the model's law, weighted by the mask
+                    model.mask_binding(&fl, &mask[r], &mut outs);
+                }
             });
-            if let Some(mask) = &self.mask {
-                // binding only inside the cell: the model's law, weighted by the mask
-                let fl: [&[f64]; 3] = [g0, g1, g2];
-                let mut outs: [&mut [f64]; 2] = [&mut a, &mut b];
-                model.mask_binding(&fl, mask, &mut outs);
-            }
             g[6] = a;
             g[7] = b;
         }
@@ -409,21 +466,38 @@ impl Discretization for Pseudospectral2d {
                 std::mem::take(&mut s[8]),
                 std::mem::take(&mut s[9]),
             );
-            self.fft.forward(&fx, &mut sx);
-            self.fft.forward(&fy, &mut sy);
-            if self.model.has_sources() || self.mask.is_some() {
-                self.fft.forward(&g[6 + d], &mut src);
-            } else {
-                src.iter_mut().for_each(|z| *z = ZERO);
+            self.fft.forward_pruned(&fx, &mut sx, cols);
+            self.fft.forward_pruned(&fy, &mut sy, cols);
+            if sources {
+                self.fft.forward_pruned(&g[6 + d], &mut src, cols);
             }
             let base = [RHO, PHI][d] * nm;
-            for m in 0..nm {
-                if !self.keep[m] {
-                    continue;
+            let (k, keep, diff) = (&self.k, &self.keep, self.diff);
+            let (yd, od) = (&y[base..base + nm], &mut out[base..base + nm]);
+            let (sx_r, sy_r, src_r) = (&sx, &sy, &src);
+            let chunk = mx * CHUNK_ROWS;
+            let run = |i: usize, o: &mut [C]| {
+                for (q, o) in o.iter_mut().enumerate() {
+                    let m = i * chunk + q;
+                    *o = if keep[m] {
+                        let (kx, ky, k2) = k[m];
+                        let v = -I * (sx_r[m] * kx + sy_r[m] * ky) - yd[m] * (diff * k2);
+                        if sources {
+                            v + src_r[m]
+                        } else {
+                            v + ZERO
+                        }
+                    } else {
+                        ZERO
+                    };
                 }
-                let (kx, ky, k2) = self.k[m];
-                out[base + m] =
-                    -I * (sx[m] * kx + sy[m] * ky) - y[base + m] * (self.diff * k2) + src[m];
+            };
+            if par {
+                od.par_chunks_mut(chunk)
+                    .enumerate()
+                    .for_each(|(i, o)| run(i, o));
+            } else {
+                od.chunks_mut(chunk).enumerate().for_each(|(i, o)| run(i, o));
             }
             g[8] = fx;
             g[9] = fy;
@@ -440,6 +514,10 @@ impl Discretization for Pseudospectral2d {
         self.evals
     }
 
+    fn transforms(&self) -> usize {
+        self.fft.transforms()
+    }
+
     fn weight(&self, c: usize, m: usize) -> f64 {
         match c {
             UX | UY => 1.0,
@@ -453,8 +531,9 @@ impl Discretization for Pseudospectral2d {
 
     fn to_grid(&mut self, c: &[C], out: &mut Vec<f64>) {
         out.resize(self.n(), 0.0);
-        let mut tmp = c[..self.nm].to_vec();
-        self.fft.inverse(&mut tmp, out);
+        let mut tmp = std::mem::take(&mut self.tmp);
+        self.grid_of(&c[..self.nm], out, &mut tmp);
+        self.tmp = tmp;
     }
 
     fn project(&self, y: &mut [C]) {
@@ -562,7 +641,7 @@ impl Spectral2dStepper {
                 }
             }
         }
-        let fft = Fft2::new(nx, ny);
+        let fft = Fft2::new(nx, ny, cfg.time.parallel == Parallelism::Threads);
         let (mx, nm) = (fft.mx, fft.len());
         let (dkx, dky) = (
             2.0 * std::f64::consts::PI / cfg.lx,
@@ -591,6 +670,10 @@ impl Spectral2dStepper {
             }
         }
         let weights = w1;
+        let kept_cols = (0..mx)
+            .filter(|&c| (0..ny).any(|r| keep[r * mx + c]))
+            .max()
+            .map_or(0, |c| c + 1);
         let p = model.params().clone();
         let longitudinal = Mixture::new(MixtureParams {
             B: p.B + cfg.mu,
@@ -639,6 +722,7 @@ impl Spectral2dStepper {
             fft,
             nm,
             k,
+            kept_cols,
             keep,
             weights,
             lin,
@@ -816,6 +900,19 @@ impl Spectral2dStepper {
         let mut y = self.inner.state().to_vec();
         y[THETA * nm..(THETA + 1) * nm].copy_from_slice(&spec);
         self.inner.set_state(y);
+    }
+
+    /// One evaluation of the right-hand side at the current state into `out`, and the 2D
+    /// transforms it took (for the FFT-bound bench).
+    pub fn evaluate_rhs(&mut self, out: &mut Vec<C>) -> usize {
+        let before = self.inner.discretization().transforms();
+        self.inner.evaluate_rhs(out);
+        self.inner.discretization().transforms() - before
+    }
+
+    /// 2D transforms the working discretisation has done so far.
+    pub fn transforms(&self) -> usize {
+        self.inner.discretization().transforms()
     }
 
     /// Index of wave numbers (n_x, n_y) in [`Spectral2dStepper::spectrum`] (n_x ≥ 0).
