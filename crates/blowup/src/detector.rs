@@ -111,6 +111,9 @@ pub struct Detector {
     n_max: Option<usize>,
     #[serde(skip)]
     evidence: Evidence,
+    /// fits made so far (what the detector costs; not checkpointed)
+    #[serde(skip)]
+    refits: usize,
 }
 
 impl Detector {
@@ -137,6 +140,7 @@ impl Detector {
             last: None,
             n_max: None,
             evidence: Evidence::default(),
+            refits: 0,
         }
     }
 
@@ -225,7 +229,41 @@ impl Detector {
         self.detected_at
     }
 
+    /// Fits of the approach made so far by this detector (since it was built or restored).
+    pub fn refits(&self) -> usize {
+        self.refits
+    }
+
+    /// Whether a fit could call the samples diverging, from what needs no fit: a divergence
+    /// needs the peak to have risen without falling back by more than 10 % since the start of
+    /// the last factor-`window` rise, and every window a fit may take starts there or earlier
+    /// (a superset, on which the rise is harder to keep). `false` is certain; `true` asks for
+    /// the fit.
+    fn could_diverge(&self) -> bool {
+        let v: Vec<f64> = self.samples.iter().map(Sample::height).collect();
+        let lo = crate::estimate::window_start(&v, self.cfg.window);
+        let Some(t_lo) = self.samples.get(lo).map(|s| s.t) else {
+            return false;
+        };
+        let mut run_max = 0.0f64;
+        self.samples.iter().filter(|s| s.t >= t_lo).all(|s| {
+            run_max = run_max.max(s.height());
+            s.height() >= 0.9 * run_max
+        })
+    }
+
     fn refit(&mut self) {
+        // a peak that fell back within its last rise (an oscillation, noise) cannot be called
+        // diverging by any fit: skip the fit, keeping everything else a fit would do
+        if !self.could_diverge() {
+            if let Some(last) = self.samples.last().copied() {
+                self.fitted_at = last.height();
+                self.steps_since_fit = 0;
+                self.drop_suspicion_if_over(last.t, last.height());
+            }
+            return;
+        }
+        self.refits += 1;
         let est = estimate_plane(
             &self.samples,
             self.cfg.window,
@@ -278,11 +316,18 @@ impl Detector {
                 self.suspected_value = last.height();
                 self.detected_at.get_or_insert(t);
             }
-        } else if self.suspected
-            && (last.height() < 0.5 * self.suspected_value
+        } else {
+            self.drop_suspicion_if_over(t, last.height());
+        }
+    }
+
+    /// While a blow-up is suspected: drop the suspicion when the peak has relaxed to half its
+    /// height at detection, or outlived the estimated t0 (not a singularity after all).
+    fn drop_suspicion_if_over(&mut self, t: f64, height: f64) {
+        if self.suspected
+            && (height < 0.5 * self.suspected_value
                 || self.est.is_some_and(|e| t > e.t0 + 3.0 * e.t0_err))
         {
-            // the peak relaxed, or outlived its estimated t0: not a singularity after all
             self.suspected = false;
             self.evidence.refined.clear();
             self.evidence.history.clear();
@@ -429,10 +474,16 @@ impl Observer for Detector {
             }
         }
         self.steps_since_fit += 1;
+        // Refit only on growth: a divergence must stand 1.5 times above every earlier height,
+        // so a peak that stays below 1.03 times the height of the last fit (an oscillation, a
+        // plateau, a decay) cannot be one, and refitting it would only cost time. Whether a
+        // suspected blow-up is over needs no fit: it is checked every step.
         let h = (pk.value - pk.mean).abs();
-        let changed = !(h < REFIT_GROWTH * self.fitted_at && h * REFIT_GROWTH > self.fitted_at);
-        if self.samples.len() >= 8 && (changed || self.steps_since_fit >= 200) {
+        let grown = !(h < REFIT_GROWTH * self.fitted_at);
+        if self.samples.len() >= 8 && grown {
             self.refit();
+        } else {
+            self.drop_suspicion_if_over(view.t, h);
         }
         if !self.suspected {
             // Without a singularity in sight, losing resolution is still a reason to stop
@@ -627,5 +678,105 @@ mod verdict_tests {
         let early = fit(3.0, 4.0, 1e-4, 1.0, 0.01);
         assert!(early.confirmed_by(&fit(3.9, 4.09, 1e-4, 1.0, 0.01)));
         assert!(!early.confirmed_by(&fit(3.9, 4.11, 1e-4, 1.0, 0.01)));
+    }
+}
+
+#[cfg(test)]
+mod cost_tests {
+    use super::*;
+    use std::sync::Arc;
+    use stresslet_model::{
+        Domain, Grid, Mixture, MixtureParams, Model, StateError, StepError, StepReport, StepStats,
+        Stepper, StepperState,
+    };
+
+    /// A stepper that is only looked at: a periodic line of 128 points and S1's model.
+    struct Still {
+        grid: Grid,
+        model: Arc<dyn Model>,
+    }
+
+    impl Stepper for Still {
+        fn t(&self) -> f64 {
+            0.0
+        }
+        fn dt(&self) -> f64 {
+            1e-3
+        }
+        fn grid(&self) -> &Grid {
+            &self.grid
+        }
+        fn model(&self) -> &dyn Model {
+            &*self.model
+        }
+        fn step(&mut self, _t: f64) -> Result<StepReport, StepError> {
+            unreachable!("only looked at")
+        }
+        fn fields_into(&mut self, _out: &mut Vec<Vec<f64>>) {}
+        fn stats(&self) -> StepStats {
+            StepStats::default()
+        }
+        fn integrals(&self) -> Vec<f64> {
+            vec![]
+        }
+        fn save_state(&self) -> StepperState {
+            unreachable!("only looked at")
+        }
+        fn load_state(&mut self, _s: &StepperState) -> Result<(), StateError> {
+            unreachable!("only looked at")
+        }
+    }
+
+    /// Feeds the detector φ = 1 + h(t) cos(2πx/L) + a small second harmonic (so that the
+    /// peak has a width) at `steps` times; returns (refits, whether a blow-up is suspected).
+    fn feed(steps: usize, dt: f64, h: impl Fn(f64) -> f64) -> (usize, bool) {
+        let (n, l) = (128, 35.0);
+        let x: Vec<f64> = (0..n).map(|j| j as f64 * l / n as f64).collect();
+        let st = Still {
+            grid: Grid::new(Domain::line(l, n, false), vec![x.clone()]),
+            model: Arc::new(Mixture::new(MixtureParams::default()).expect("S1")),
+        };
+        let mut d = Detector::new(BlowupConfig::default(), Some(l));
+        let names = ["eps", "rho", "phi"];
+        for k in 1..=steps {
+            let t = k as f64 * dt;
+            let a = h(t);
+            let phi: Vec<f64> = x
+                .iter()
+                .map(|&x| {
+                    let q = 2.0 * std::f64::consts::PI * x / l;
+                    1.0 + a * (q.cos() + 0.2 * (2.0 * q).cos())
+                })
+                .collect();
+            let fields = vec![vec![0.0; n], vec![1.0; n], phi];
+            let view = StepView {
+                t,
+                dt,
+                x: &x,
+                fields: &fields,
+                names: &names,
+                stepper: &st,
+            };
+            if let Control::Stop { .. } = d.on_step(&view) {
+                break;
+            }
+        }
+        (d.refits(), d.estimate().is_some())
+    }
+
+    /// A peak that oscillates by ±30 % for 20 000 steps costs only the fits of its first rise
+    /// to the top of the oscillation (0.30 → 0.39: nine steps of 3 %), and none in the 3 000
+    /// periods after (the rule before refitted on every 3 % change, either way). A peak that
+    /// grows as (t0 − t)^−1 from 0.1 to 10⁴ is fitted once per 3 % of growth (ln 10⁵ / ln 1.03
+    /// ≈ 390) and is suspected.
+    #[test]
+    fn refits_follow_growth_not_oscillation() {
+        let (osc, suspected) = feed(20_000, 0.01, |t| 0.3 * (1.0 + 0.3 * (2.0 * t).sin()));
+        assert!(osc <= 10, "{osc} refits of an oscillating peak");
+        assert!(!suspected);
+        let t0 = 10.0;
+        let (grow, suspected) = feed(20_000, (t0 - 1e-4) / 20_000.0, |t| 1.0 / (t0 - t));
+        assert!(suspected, "a (t0 − t)^−1 peak must be suspected");
+        assert!((50..=400).contains(&grow), "{grow} refits of a growing peak");
     }
 }

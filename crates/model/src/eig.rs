@@ -15,6 +15,32 @@ pub fn char_poly3(m: &Mat3) -> [f64; 3] {
     [-tr, minors, -det3(m)]
 }
 
+/// Whether every eigenvalue of the top-left `n × n` block (n ≤ 3) has a real part below zero
+/// by a clear margin, from the Routh–Hurwitz conditions on its characteristic polynomial (no
+/// roots are computed). `false` means "not surely": near the boundary (a margin of 1e-9
+/// relative to the terms compared) or beyond it, ask [`eigenvalues`].
+pub fn surely_stable(m: &Mat3, n: usize) -> bool {
+    const MARGIN: f64 = 1e-9;
+    match n {
+        1 => m[0][0] < 0.0,
+        2 => {
+            let tr = m[0][0] + m[1][1];
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            let scale = (m[0][0] * m[1][1]).abs() + (m[0][1] * m[1][0]).abs();
+            tr < 0.0 && det > MARGIN * scale
+        }
+        3 => {
+            // λ³ + a λ² + b λ + c: stable iff a > 0, c > 0 and a b > c
+            let [a, b, c] = char_poly3(m);
+            let norm = m.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max);
+            a > MARGIN * norm
+                && c > MARGIN * norm * norm * norm
+                && a * b - c > MARGIN * ((a * b).abs() + c.abs())
+        }
+        _ => false,
+    }
+}
+
 /// Determinant of a 3×3 matrix.
 pub fn det3(m: &Mat3) -> f64 {
     m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
@@ -196,6 +222,54 @@ pub fn eigenvector3(m: &Mat3, lambda: Complex64) -> [Complex64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Routh–Hurwitz agrees with the roots: on 20 000 random matrices of sizes 1–3 (entries
+    /// spread over four decades), a matrix it calls surely stable has every Re λ < 0, and one
+    /// whose eigenvalues all lie clearly left of the axis (Re λ < −1e-6 of its largest entry)
+    /// it calls surely stable.
+    #[test]
+    fn surely_stable_agrees_with_the_eigenvalues() {
+        let mut seed = 12345u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let (mut stable, mut unstable) = (0, 0);
+        for k in 0..20_000 {
+            let n = 1 + k % 3;
+            let scale = 10f64.powf(4.0 * r());
+            let mut m = [[0.0; 3]; 3];
+            for row in m.iter_mut().take(n) {
+                for v in row.iter_mut().take(n) {
+                    *v = scale * r();
+                }
+            }
+            // shift half of them to the left so that both outcomes are common
+            if k % 2 == 0 {
+                for (i, row) in m.iter_mut().enumerate().take(n) {
+                    row[i] -= 1.5 * scale;
+                }
+            }
+            let re = eigenvalues(&m, n)
+                .iter()
+                .map(|z| z.re)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let norm = m.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max);
+            let sure = surely_stable(&m, n);
+            if sure {
+                assert!(re < 0.0, "n = {n}: {m:?} called stable, max Re λ = {re}");
+                stable += 1;
+            } else {
+                unstable += 1;
+            }
+            if re < -1e-6 * norm {
+                assert!(sure, "n = {n}: {m:?} has max Re λ = {re} but was not called stable");
+            }
+        }
+        assert!(stable > 5000 && unstable > 5000, "{stable} / {unstable}");
+    }
 
     fn check(roots: [Complex64; 3]) {
         // build the polynomial from the roots and recover them
