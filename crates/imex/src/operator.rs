@@ -377,26 +377,23 @@ impl Operator {
         }
         for bi in 0..self.blocks.len() {
             match self.blocks[bi].size() {
-                1 => self.stage_n::<1>(bi, &combine, ys, ly),
-                2 => self.stage_n::<2>(bi, &combine, ys, ly),
-                3 => self.stage_n::<3>(bi, &combine, ys, ly),
-                4 => self.stage_n::<4>(bi, &combine, ys, ly),
-                5 => self.stage_n::<5>(bi, &combine, ys, ly),
-                6 => self.stage_n::<6>(bi, &combine, ys, ly),
-                7 => self.stage_n::<7>(bi, &combine, ys, ly),
-                _ => self.stage_n::<8>(bi, &combine, ys, ly),
+                1 => self.stage_n::<1, _>(bi, &combine, ys, ly),
+                2 => self.stage_n::<2, _>(bi, &combine, ys, ly),
+                3 => self.stage_n::<3, _>(bi, &combine, ys, ly),
+                4 => self.stage_n::<4, _>(bi, &combine, ys, ly),
+                5 => self.stage_n::<5, _>(bi, &combine, ys, ly),
+                6 => self.stage_n::<6, _>(bi, &combine, ys, ly),
+                7 => self.stage_n::<7, _>(bi, &combine, ys, ly),
+                _ => self.stage_n::<8, _>(bi, &combine, ys, ly),
             }
         }
     }
 
     /// [`Operator::stage`] over block `bi` of `N` components.
-    fn stage_n<const N: usize>(
-        &self,
-        bi: usize,
-        combine: &(dyn Fn(usize) -> C + Sync),
-        ys: &mut [C],
-        ly: &mut [C],
-    ) {
+    fn stage_n<const N: usize, F>(&self, bi: usize, combine: &F, ys: &mut [C], ly: &mut [C])
+    where
+        F: Fn(usize) -> C + Sync,
+    {
         let b = &self.blocks[bi];
         let (inv, mats) = (&self.inverses[bi], &b.matrices);
         let off: [usize; N] = std::array::from_fn(|g| self.offsets[b.components[g]]);
