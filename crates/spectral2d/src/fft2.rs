@@ -17,7 +17,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 const ZERO: C = C::new(0.0, 0.0);
 
 /// Columns per block of the column pass (8 coefficients: two cache lines of each row).
-pub const BLOCK: usize = 8;
+pub const BLOCK: usize = 4;
 
 /// Rows per parallel task of the row pass.
 const ROWS: usize = 4;
