@@ -378,6 +378,30 @@ impl Model for Mixture {
         vec![vec![1.0, 1.0], vec![1.0, -1.0]]
     }
 
+    fn surely_well_posed_at(&self, u: &[f64]) -> bool {
+        // A∞ = v sᵀ − D diag(0, 1, 1) with v = (−1, ρ, φ) (see `principal_symbol`): its
+        // eigenvalues are −D and the roots of λ² + T λ + s_ε D with
+        // T = D + s_ε − ρ s_ρ − φ s_φ, all left of the axis iff D > 0, T > 0 and s_ε > 0
+        if self.p.eta > 0.0 {
+            return false;
+        }
+        let (p, c) = (&self.p, self.c);
+        let (e, rho, phi) = (u[0], u[1], u[2]);
+        let (b1, b2, b3) = (
+            -2.0 * p.chi1 * c,
+            p.chi2 * c * c,
+            -(p.chi3 / 3.0) * c * c * c,
+        );
+        let z = p.zeta_avg * rho + p.zeta_rel * phi;
+        let s_e = self.bp + z * (b1 + e * (2.0 * b2 + 3.0 * b3 * e));
+        let g = 2.0 * p.chi0 + e * (b1 + e * (b2 + b3 * e));
+        let (s_r, s_p) = (p.zeta_avg * g, p.zeta_rel * g);
+        let t = p.D + s_e - rho * s_r - phi * s_p;
+        const MARGIN: f64 = 1e-9;
+        let scale = p.D + s_e.abs() + (rho * s_r).abs() + (phi * s_p).abs();
+        p.D > 0.0 && s_e > MARGIN * scale && t > MARGIN * scale
+    }
+
     fn principal_symbol(&self, u: &[f64]) -> Option<Mat3> {
         if self.p.eta > 0.0 {
             return None;
@@ -609,6 +633,49 @@ mod tests {
         let (mut e, mut r, mut p) = ([s[0]], [s[1]], [s[2]]);
         m.turnover_flow(&[0.0], &mut [&mut e, &mut r, &mut p], 5.0);
         assert!((r[0] - s[1]).abs() < 1e-14 && (p[0] - s[2]).abs() < 1e-14);
+    }
+
+    #[test]
+    fn surely_well_posed_agrees_with_the_eigenvalues_of_the_principal_symbol() {
+        // random local states around S1 and S2 at η = 0, both sides of the boundary: the
+        // closed form never calls a state with Re λ ≥ 0 well posed, and calls every state whose
+        // eigenvalues lie clearly left of the axis (by 1e-6 of the symbol's size) well posed
+        let mut seed = 99u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let (mut yes, mut no) = (0, 0);
+        for zeta_rel in [2.0, -4.7] {
+            let m = Mixture::new(MixtureParams {
+                eta: 0.0,
+                zeta_rel,
+                ..Default::default()
+            })
+            .expect("valid");
+            for _ in 0..5000 {
+                let u = [0.6 * r(), 1.0 + 3.0 * r(), 1.0 + 3.0 * r()];
+                let a = m.principal_symbol(&u).expect("eta = 0");
+                let re = crate::eig::eigenvalues(&a, 3)
+                    .iter()
+                    .map(|z| z.re)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let size = a.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max);
+                let sure = m.surely_well_posed_at(&u);
+                if sure {
+                    assert!(re < 0.0, "{u:?}: called well posed, max Re λ = {re}");
+                    yes += 1;
+                } else {
+                    no += 1;
+                }
+                if re < -1e-6 * size {
+                    assert!(sure, "{u:?}: max Re λ = {re} but not called well posed");
+                }
+            }
+        }
+        assert!(yes > 1000 && no > 1000, "{yes} / {no}");
     }
 
     #[test]

@@ -125,6 +125,14 @@ pub trait Model: Send + Sync {
     fn principal_symbol(&self, _state: &[f64]) -> Option<Mat3> {
         None
     }
+    /// Whether every eigenvalue of [`Model::principal_symbol`] at `state` surely has a negative
+    /// real part (the local problem is well posed there with a clear margin). `false` when
+    /// unsure, or without a principal symbol: then ask for the eigenvalues. The default asks
+    /// Routh–Hurwitz ([`crate::eig::surely_stable`]); a model may answer in closed form.
+    fn surely_well_posed_at(&self, state: &[f64]) -> bool {
+        self.principal_symbol(state)
+            .is_some_and(|a| crate::eig::surely_stable(&a, self.n_fields()))
+    }
     /// The most negative physical rate on the grid, if any rate is negative.
     fn rate_check(&self, fields: &[&[f64]]) -> Option<RateViolation>;
     /// The largest local turnover (unbinding) rate on the grid and the index where it is, for

@@ -148,6 +148,9 @@ impl Model for Wetting {
     fn principal_symbol(&self, u: &[f64]) -> Option<Mat3> {
         self.m.principal_symbol(u)
     }
+    fn surely_well_posed_at(&self, u: &[f64]) -> bool {
+        self.m.surely_well_posed_at(u)
+    }
     fn keeps_species_positive(&self, f: &[&[f64]]) -> bool {
         self.m.keeps_species_positive(f)
     }

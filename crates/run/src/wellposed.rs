@@ -42,14 +42,14 @@ impl Observer for LocalWellPosedness {
             for (f, uf) in u.iter_mut().enumerate() {
                 *uf = view.fields[f][j];
             }
+            // most points are clearly well posed, which the model says without roots (a point
+            // it passes has every Re λ < 0, so it cannot be the worst of an ill-posed state)
+            if model.surely_well_posed_at(&u) {
+                continue;
+            }
             let Some(a) = model.principal_symbol(&u) else {
                 return Control::Continue;
             };
-            // most points are clearly well posed: Routh–Hurwitz says so without roots (a point
-            // it passes has every Re λ < 0, so it cannot be the worst of an ill-posed state)
-            if eig::surely_stable(&a, nf) {
-                continue;
-            }
             let re = eig::eigenvalues(&a, nf)
                 .iter()
                 .map(|z| z.re)
