@@ -439,7 +439,7 @@ fn driver_run(scene: &str, set: &[String]) -> usize {
 fn observer_cases() -> Vec<(&'static str, &'static str, Vec<String>)> {
     let s = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     vec![
-        ("s1_growing_n128", "s1_modes", s(&["domain.n=128", "time.t_end=3.9"])),
+        ("s1_growing_n128", "s1_modes", s(&["domain.n=128", "time.t_end=3.7"])),
         ("swap_oscillating_n128", "swap", s(&["domain.n=128", "time.t_end=150"])),
         ("chains_2d_128", "chains_2d", s(&["domain.nx=128", "domain.ny=128", "time.t_end=1"])),
     ]

@@ -20,6 +20,7 @@ trap 'rm -rf "$work"' EXIT
 cases=(
   "s1_modes|--set domain.n=256 --set time.t_end=3"
   "s1_modes|--set domain.n=128 --set domain.adaptive=true --set domain.n_max=512 --set time.t_end=4.2"
+  "s1_modes|--set params.eta=0.0 --set domain.n=128 --set time.t_end=3"
   "s8|--set time.t_end=5"
   "s4|--set time.t_end=5"
   "swap|--set domain.n=128 --set time.t_end=40"
