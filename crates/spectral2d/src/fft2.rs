@@ -180,6 +180,40 @@ impl Fft2 {
         self.columns(None, spec, &self.fy, self.mx);
     }
 
+    /// `spec = FFT2(g) / (nx ny)` of a grid that is never stored: `fill(r, row)` writes row
+    /// `r` of g straight into the row transform's buffer (a pointwise kernel fused into the
+    /// transform, saving one write and one read of the grid), pruned to the first `cols`
+    /// columns as [`Fft2::forward_pruned`] when `cols < mx`. The same bits as forming the grid
+    /// and transforming it.
+    pub fn forward_fused<F>(&self, fill: F, spec: &mut [C], cols: usize)
+    where
+        F: Fn(usize, &mut [f64]) + Sync,
+    {
+        self.count.fetch_add(1, Ordering::Relaxed);
+        let mx = self.mx;
+        let scale = 1.0 / (self.nx * self.ny) as f64;
+        let task = |(i, out): (usize, &mut [C])| {
+            let mut guard = lock(&self.rows[i]);
+            let (row, scratch) = &mut *guard;
+            for (k, o) in out.chunks_mut(mx).enumerate() {
+                fill(i * ROWS + k, row);
+                let _ = self.r2c.process_with_scratch(row, o, scratch);
+                for z in o.iter_mut() {
+                    *z *= scale;
+                }
+            }
+        };
+        if self.parallel {
+            spec.par_chunks_mut(ROWS * mx).enumerate().for_each(task);
+        } else {
+            spec.chunks_mut(ROWS * mx).enumerate().for_each(task);
+        }
+        if cols < mx {
+            self.pruned.fetch_add(1, Ordering::Relaxed);
+        }
+        self.columns(None, spec, &self.fy, cols);
+    }
+
     /// The row pass of a forward transform.
     fn rows_forward(&self, grid: &[f64], spec: &mut [C]) {
         self.count.fetch_add(1, Ordering::Relaxed);
@@ -356,6 +390,23 @@ mod tests {
         assert_eq!(a, b);
         for (x, y) in a.iter().zip(&g) {
             assert!((x - y).abs() < 1e-13);
+        }
+    }
+
+    /// A fused forward (rows written by a kernel) is the forward of the grid the kernel
+    /// would have written, to the bit, full and pruned.
+    #[test]
+    fn fused_forward_equals_forward_of_the_grid() {
+        let (nx, ny) = (24, 10);
+        let g = field(nx, ny);
+        let f = Fft2::new(nx, ny, true);
+        let (mut a, mut b) = (vec![ZERO; f.len()], vec![ZERO; f.len()]);
+        f.forward(&g, &mut a);
+        f.forward_fused(|r, row| row.copy_from_slice(&g[r * nx..(r + 1) * nx]), &mut b, f.mx);
+        assert_eq!(a, b);
+        f.forward_fused(|r, row| row.copy_from_slice(&g[r * nx..(r + 1) * nx]), &mut b, 5);
+        for r in 0..ny {
+            assert_eq!(a[r * f.mx..r * f.mx + 5], b[r * f.mx..r * f.mx + 5]);
         }
     }
 

@@ -74,22 +74,8 @@ const PHI: usize = 3;
 const UX: usize = 4;
 const UY: usize = 5;
 
-/// `f(chunk index, chunk)` over `out` in chunks of `chunk`, on rayon's threads or on one (the
-/// chunks, and so the results, are the same either way).
-fn chunked<F>(parallel: bool, out: &mut [f64], chunk: usize, f: F)
-where
-    F: Fn(usize, &mut [f64]) + Sync + Send,
-{
-    if parallel {
-        out.par_chunks_mut(chunk)
-            .enumerate()
-            .for_each(|(i, o)| f(i, o));
-    } else {
-        out.chunks_mut(chunk).enumerate().for_each(|(i, o)| f(i, o));
-    }
-}
-
-/// [`chunked`] over two outputs.
+/// `f(chunk index, chunk of a, chunk of b)` over `a` and `b` in chunks of `chunk`, on rayon's
+/// threads or on one (the chunks, and so the results, are the same either way).
 fn chunked2<F>(parallel: bool, a: &mut [f64], b: &mut [f64], chunk: usize, f: F)
 where
     F: Fn(usize, &mut [f64], &mut [f64]) + Sync + Send,
@@ -316,19 +302,20 @@ impl Discretization for Pseudospectral2d {
             self.fft
                 .inverse_from_pruned(self.part(y, c), &mut tmp, &mut g[f], cols);
         }
-        // stress and its spectrum
+        // the stress, formed row by row inside its transform
         {
-            let (fields, rest) = g.split_at_mut(3);
-            let chunk = self.fft.nx * CHUNK_ROWS;
-            let model = &*self.model;
-            chunked(par, &mut rest[0], chunk, |i, out| {
-                let r = i * chunk..i * chunk + out.len();
-                let fl: [&[f64]; 3] = [&fields[0][r.clone()], &fields[1][r.clone()], &fields[2][r]];
-                model.stress(&fl, out);
-            });
+            let nx = self.fft.nx;
+            let (model, g0, g1, g2) = (&*self.model, &g[0], &g[1], &g[2]);
+            self.fft.forward_fused(
+                |r, row| {
+                    let q = r * nx..(r + 1) * nx;
+                    let fl: [&[f64]; 3] = [&g0[q.clone()], &g1[q.clone()], &g2[q]];
+                    model.stress(&fl, row);
+                },
+                &mut s[0],
+                mx,
+            );
         }
-        let (sig_grid, s_sig) = (&g[3], &mut s[0]);
-        self.fft.forward(sig_grid, s_sig);
         // tether forces f = −κ u, in Fourier into s[3], s[4] (from the displacement û in
         // s[1], s[2]); without tethers û is formed mode by mode below
         let tethers = self.kappa.is_some();
@@ -449,25 +436,24 @@ impl Discretization for Pseudospectral2d {
         }
         for d in 0..2 {
             let f = d + 1;
-            let (mut fx, mut fy) = (std::mem::take(&mut g[8]), std::mem::take(&mut g[9]));
-            {
-                let (gf, vx, vy) = (&g[f], &g[4], &g[5]);
-                let chunk = self.fft.nx * CHUNK_ROWS;
-                chunked2(par, &mut fx, &mut fy, chunk, |i, ox, oy| {
-                    let o = i * chunk;
-                    for k in 0..ox.len() {
-                        ox[k] = gf[o + k] * vx[o + k];
-                        oy[k] = gf[o + k] * vy[o + k];
-                    }
-                });
-            }
             let (mut sx, mut sy, mut src) = (
                 std::mem::take(&mut s[7]),
                 std::mem::take(&mut s[8]),
                 std::mem::take(&mut s[9]),
             );
-            self.fft.forward_pruned(&fx, &mut sx, cols);
-            self.fft.forward_pruned(&fy, &mut sy, cols);
+            // the fluxes ρ v, φ v, formed row by row inside their transforms
+            {
+                let (gf, vx, vy, nx) = (&g[f], &g[4], &g[5], self.fft.nx);
+                for (v, spec) in [(vx, &mut sx), (vy, &mut sy)] {
+                    let flux = |r: usize, row: &mut [f64]| {
+                        let o = r * nx;
+                        for (k, z) in row.iter_mut().enumerate() {
+                            *z = gf[o + k] * v[o + k];
+                        }
+                    };
+                    self.fft.forward_fused(flux, spec, cols);
+                }
+            }
             if sources {
                 self.fft.forward_pruned(&g[6 + d], &mut src, cols);
             }
@@ -499,8 +485,6 @@ impl Discretization for Pseudospectral2d {
             } else {
                 od.chunks_mut(chunk).enumerate().for_each(|(i, o)| run(i, o));
             }
-            g[8] = fx;
-            g[9] = fy;
             s[7] = sx;
             s[8] = sy;
             s[9] = src;
