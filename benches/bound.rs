@@ -44,7 +44,9 @@ const ZERO: C = C::new(0.0, 0.0);
 static ROWS: Mutex<Vec<(&'static str, String)>> = Mutex::new(Vec::new());
 
 fn row(table: &'static str, line: String) {
-    ROWS.lock().unwrap_or_else(|e| e.into_inner()).push((table, line));
+    ROWS.lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push((table, line));
 }
 
 /// Times `count` actions in alternation (`act(i)` runs action `i` once): `rounds` rounds,
@@ -118,8 +120,12 @@ fn stepper_1d_with(model: Arc<Mixture>, n: usize) -> SpectralStepper {
     let f = Initial::s1_deterministic_modes()
         .fields_on_grid(&*model, n, l)
         .expect("modes");
-    SpectralStepper::new(model, SpectralConfig::new(n, l, Scheme::Ark4, DT_1D, None), &f)
-        .expect("stepper")
+    SpectralStepper::new(
+        model,
+        SpectralConfig::new(n, l, Scheme::Ark4, DT_1D, None),
+        &f,
+    )
+    .expect("stepper")
 }
 
 /// chains_2d's S1 values (μ = η_s = 1) from a smooth two-mode strain perturbation.
@@ -245,7 +251,9 @@ fn fft_bound_1d(c: &mut Criterion) {
         let mut st = stepper_1d(n);
         let m = 2 * n; // dealias 2, as the stepper pads
         let mut pair = Pair1d::new(m);
-        g.bench_with_input(BenchmarkId::new("fft_pair", n), &n, |b, _| b.iter(|| pair.run()));
+        g.bench_with_input(BenchmarkId::new("fft_pair", n), &n, |b, _| {
+            b.iter(|| pair.run())
+        });
         let mut out = vec![];
         let per_rhs = st.evaluate_rhs(&mut out);
         g.bench_with_input(BenchmarkId::new("rhs", n), &n, |b, _| {
@@ -256,20 +264,15 @@ fn fft_bound_1d(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("step", n), &n, |b, _| {
             b.iter_custom(|iters| warm_steps(&mut st, &start, RESET_1D, iters))
         });
-        let times = interleaved(
-            if n <= 8192 { 21 } else { 9 },
-            20.0,
-            3,
-            &mut |i| match i {
-                0 => pair.run(),
-                1 => {
-                    st.evaluate_rhs(&mut out);
-                }
-                _ => {
-                    warm_steps(&mut st, &start, RESET_1D, 1);
-                }
-            },
-        );
+        let times = interleaved(if n <= 8192 { 21 } else { 9 }, 20.0, 3, &mut |i| match i {
+            0 => pair.run(),
+            1 => {
+                st.evaluate_rhs(&mut out);
+            }
+            _ => {
+                warm_steps(&mut st, &start, RESET_1D, 1);
+            }
+        });
         let (pair_t, rhs_t, step_t) = (
             median_of(&times, |r| r[0]),
             median_of(&times, |r| r[1]),
@@ -346,8 +349,7 @@ impl Setup2d {
 
     fn step(&mut self, iters: u64) -> Duration {
         let (st, start) = (&mut self.st, &self.start);
-        self.pool
-            .install(|| warm_steps(st, start, RESET_2D, iters))
+        self.pool.install(|| warm_steps(st, start, RESET_2D, iters))
     }
 }
 
@@ -439,9 +441,21 @@ fn driver_run(scene: &str, set: &[String]) -> usize {
 fn observer_cases() -> Vec<(&'static str, &'static str, Vec<String>)> {
     let s = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     vec![
-        ("s1_growing_n128", "s1_modes", s(&["domain.n=128", "time.t_end=3.7"])),
-        ("swap_oscillating_n128", "swap", s(&["domain.n=128", "time.t_end=150"])),
-        ("chains_2d_128", "chains_2d", s(&["domain.nx=128", "domain.ny=128", "time.t_end=1"])),
+        (
+            "s1_growing_n128",
+            "s1_modes",
+            s(&["domain.n=128", "time.t_end=3.7"]),
+        ),
+        (
+            "swap_oscillating_n128",
+            "swap",
+            s(&["domain.n=128", "time.t_end=150"]),
+        ),
+        (
+            "chains_2d_128",
+            "chains_2d",
+            s(&["domain.nx=128", "domain.ny=128", "time.t_end=1"]),
+        ),
     ]
 }
 
@@ -510,7 +524,7 @@ fn observers(c: &mut Criterion) {
                 dt: 1e-3,
                 x: &x,
                 fields: &fields,
-                names: &names,
+                names,
                 stepper: st,
             };
             mon.on_step(&view)
@@ -574,7 +588,11 @@ const TABLES: [(&str, &str); 4] = [
 fn tables() {
     let rows = ROWS.lock().unwrap_or_else(|e| e.into_inner());
     for (name, header) in TABLES {
-        let mine: Vec<&String> = rows.iter().filter(|(t, _)| *t == name).map(|(_, l)| l).collect();
+        let mine: Vec<&String> = rows
+            .iter()
+            .filter(|(t, _)| *t == name)
+            .map(|(_, l)| l)
+            .collect();
         if mine.is_empty() {
             continue;
         }

@@ -479,7 +479,10 @@ impl Observer for Detector {
         // plateau, a decay) cannot be one, and refitting it would only cost time. Whether a
         // suspected blow-up is over needs no fit: it is checked every step.
         let h = (pk.value - pk.mean).abs();
-        let grown = !(h < REFIT_GROWTH * self.fitted_at);
+        // (never fitted: fitted_at is NaN, the comparison fails, and the first fit is due)
+        let below =
+            h.partial_cmp(&(REFIT_GROWTH * self.fitted_at)) == Some(std::cmp::Ordering::Less);
+        let grown = !below;
         if self.samples.len() >= 8 && grown {
             self.refit();
         } else {
@@ -777,6 +780,9 @@ mod cost_tests {
         let t0 = 10.0;
         let (grow, suspected) = feed(20_000, (t0 - 1e-4) / 20_000.0, |t| 1.0 / (t0 - t));
         assert!(suspected, "a (t0 − t)^−1 peak must be suspected");
-        assert!((50..=400).contains(&grow), "{grow} refits of a growing peak");
+        assert!(
+            (50..=400).contains(&grow),
+            "{grow} refits of a growing peak"
+        );
     }
 }

@@ -265,7 +265,10 @@ mod tests {
                 unstable += 1;
             }
             if re < -1e-6 * norm {
-                assert!(sure, "n = {n}: {m:?} has max Re λ = {re} but was not called stable");
+                assert!(
+                    sure,
+                    "n = {n}: {m:?} has max Re λ = {re} but was not called stable"
+                );
             }
         }
         assert!(stable > 5000 && unstable > 5000, "{stable} / {unstable}");

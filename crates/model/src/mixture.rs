@@ -91,6 +91,22 @@ pub struct Mixture {
 pub const FIELDS: &[&str] = &["eps", "rho", "phi"];
 
 impl Mixture {
+    /// The row `s = (s_ε, s_ρ, s_φ)` of the η = 0 principal symbol at state `u`:
+    /// A∞ = v sᵀ − D diag(0, 1, 1) with v = (−1, ρ, φ).
+    fn symbol_row(&self, u: &[f64]) -> [f64; 3] {
+        let (p, c) = (&self.p, self.c);
+        let (e, rho, phi) = (u[0], u[1], u[2]);
+        let (b1, b2, b3) = (
+            -2.0 * p.chi1 * c,
+            p.chi2 * c * c,
+            -(p.chi3 / 3.0) * c * c * c,
+        );
+        let z = p.zeta_avg * rho + p.zeta_rel * phi;
+        let s_e = self.bp + z * (b1 + e * (2.0 * b2 + 3.0 * b3 * e));
+        let g = 2.0 * p.chi0 + e * (b1 + e * (b2 + b3 * e));
+        [s_e, p.zeta_avg * g, p.zeta_rel * g]
+    }
+
     /// Validates the parameters and derives `C/A`, `Bp`, the steady state.
     ///
     /// # Errors
@@ -385,17 +401,9 @@ impl Model for Mixture {
         if self.p.eta > 0.0 {
             return false;
         }
-        let (p, c) = (&self.p, self.c);
-        let (e, rho, phi) = (u[0], u[1], u[2]);
-        let (b1, b2, b3) = (
-            -2.0 * p.chi1 * c,
-            p.chi2 * c * c,
-            -(p.chi3 / 3.0) * c * c * c,
-        );
-        let z = p.zeta_avg * rho + p.zeta_rel * phi;
-        let s_e = self.bp + z * (b1 + e * (2.0 * b2 + 3.0 * b3 * e));
-        let g = 2.0 * p.chi0 + e * (b1 + e * (b2 + b3 * e));
-        let (s_r, s_p) = (p.zeta_avg * g, p.zeta_rel * g);
+        let p = &self.p;
+        let (rho, phi) = (u[1], u[2]);
+        let [s_e, s_r, s_p] = self.symbol_row(u);
         let t = p.D + s_e - rho * s_r - phi * s_p;
         const MARGIN: f64 = 1e-9;
         let scale = p.D + s_e.abs() + (rho * s_r).abs() + (phi * s_p).abs();
@@ -407,18 +415,9 @@ impl Model for Mixture {
             return None;
         }
         let p = &self.p;
-        let c = self.c;
-        let (e, rho, phi) = (u[0], u[1], u[2]);
-        let (b1, b2, b3) = (
-            -2.0 * p.chi1 * c,
-            p.chi2 * c * c,
-            -(p.chi3 / 3.0) * c * c * c,
-        );
-        let z = p.zeta_avg * rho + p.zeta_rel * phi;
+        let (rho, phi) = (u[1], u[2]);
         // ε_t = ∂xx σ, c_t = −c ∂xx σ + D c_xx + lower order
-        let s_e = self.bp + z * (b1 + e * (2.0 * b2 + 3.0 * b3 * e));
-        let g = 2.0 * p.chi0 + e * (b1 + e * (b2 + b3 * e));
-        let s = [s_e, p.zeta_avg * g, p.zeta_rel * g];
+        let s = self.symbol_row(u);
         let mut a = [[0.0; 3]; 3];
         for j in 0..3 {
             a[0][j] = -s[j];

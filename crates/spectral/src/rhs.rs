@@ -205,7 +205,14 @@ impl Rhs {
             }
             out[nact..nk].fill(ZERO);
         }
-        Self::to_fine(grid, &mut self.fft, nact, &self.vhat, &mut self.cm, &mut self.v);
+        Self::to_fine(
+            grid,
+            &mut self.fft,
+            nact,
+            &self.vhat,
+            &mut self.cm,
+            &mut self.v,
+        );
         let dcoef = self.model.diffusion();
         let sources = self.model.has_sources() && !self.split;
         if sources {

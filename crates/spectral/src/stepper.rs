@@ -126,9 +126,7 @@ impl Discretization for Pseudospectral {
     fn to_grid(&mut self, c: &[C], out: &mut Vec<f64>) {
         self.full.resize(self.rhs.grid.n, 0.0);
         let (copy, scratch) = &mut self.inverse_buf;
-        self.rhs
-            .grid
-            .inverse_with(c, &mut self.full, copy, scratch);
+        self.rhs.grid.inverse_with(c, &mut self.full, copy, scratch);
         out.clear();
         out.extend_from_slice(&self.full[..self.out_grid.len()]);
     }

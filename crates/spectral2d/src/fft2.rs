@@ -402,9 +402,17 @@ mod tests {
         let f = Fft2::new(nx, ny, true);
         let (mut a, mut b) = (vec![ZERO; f.len()], vec![ZERO; f.len()]);
         f.forward(&g, &mut a);
-        f.forward_fused(|r, row| row.copy_from_slice(&g[r * nx..(r + 1) * nx]), &mut b, f.mx);
+        f.forward_fused(
+            |r, row| row.copy_from_slice(&g[r * nx..(r + 1) * nx]),
+            &mut b,
+            f.mx,
+        );
         assert_eq!(a, b);
-        f.forward_fused(|r, row| row.copy_from_slice(&g[r * nx..(r + 1) * nx]), &mut b, 5);
+        f.forward_fused(
+            |r, row| row.copy_from_slice(&g[r * nx..(r + 1) * nx]),
+            &mut b,
+            5,
+        );
         for r in 0..ny {
             assert_eq!(a[r * f.mx..r * f.mx + 5], b[r * f.mx..r * f.mx + 5]);
         }
@@ -424,7 +432,10 @@ mod tests {
             f.forward(&g, &mut full);
             f.forward_pruned(&g, &mut pruned, cols);
             for r in 0..ny {
-                assert_eq!(full[r * f.mx..r * f.mx + cols], pruned[r * f.mx..r * f.mx + cols]);
+                assert_eq!(
+                    full[r * f.mx..r * f.mx + cols],
+                    pruned[r * f.mx..r * f.mx + cols]
+                );
             }
             // truncate, and invert both ways
             for row in full.chunks_mut(f.mx) {

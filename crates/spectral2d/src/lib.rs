@@ -324,8 +324,10 @@ impl Discretization for Pseudospectral2d {
                 let (a, b) = s.split_at_mut(2);
                 self.displacement(y, &mut a[1], &mut b[0]);
             }
-            self.fft.inverse_from_pruned(&s[1], &mut tmp, &mut g[4], cols);
-            self.fft.inverse_from_pruned(&s[2], &mut tmp, &mut g[5], cols);
+            self.fft
+                .inverse_from_pruned(&s[1], &mut tmp, &mut g[4], cols);
+            self.fft
+                .inverse_from_pruned(&s[2], &mut tmp, &mut g[5], cols);
             for j in 0..n {
                 g[4][j] *= -kappa[j];
                 g[5][j] *= -kappa[j];
@@ -483,7 +485,9 @@ impl Discretization for Pseudospectral2d {
                     .enumerate()
                     .for_each(|(i, o)| run(i, o));
             } else {
-                od.chunks_mut(chunk).enumerate().for_each(|(i, o)| run(i, o));
+                od.chunks_mut(chunk)
+                    .enumerate()
+                    .for_each(|(i, o)| run(i, o));
             }
             s[7] = sx;
             s[8] = sy;
