@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Parallel efficiency of a nonlinear sweep on two threads: the same 36-point sweep (the swap
-# scene at n = 128 to t = 200 over zeta_avg x three seeds: damped, swap and travelling points of
+# scene at n = 128 to t = 600 over zeta_avg x three seeds: damped, swap and travelling points of
 # unequal cost) with --threads 1 and --threads 2, each timed as a whole command (writing
 # points.csv, sweep.h5 and the picture included), alternated over three rounds. Efficiency =
 # T1 / (2 T2), median of the rounds. The two runs' points.csv are also compared (wall times
@@ -16,7 +16,7 @@ description = "sweep_efficiency: 36 nonlinear points of unequal cost"
 scene = "swap"
 kind = "nonlinear"
 repeats = 3
-set = { "domain.n" = 128, "time.t_end" = 200.0, "output.every" = 1.0 }
+set = { "domain.n" = 128, "time.t_end" = 600.0, "output.every" = 1.0 }
 [[axis]]
 key = "params.zeta_avg"
 linspace = [3.0, 4.1, 12]
