@@ -965,8 +965,10 @@ fn item21_22_23_bad_output_paths_exit_2_under_one_rule() {
         s(&d.path().join("j")),
     ]);
     assert_eq!(o.status.code(), Some(2));
+    // (the temporary directory's random name may itself contain "0x": look past the path)
+    let message = err(&o).replace(s(&junk), "JUNK");
     assert!(
-        !err(&o).contains("0x") && err(&o).lines().count() <= 2,
+        !message.contains("0x") && message.lines().count() <= 2,
         "{}",
         err(&o)
     );
