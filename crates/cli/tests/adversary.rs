@@ -25,6 +25,24 @@ fn err(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Takes up to `bytes` of the file system with `path`, in 64 KiB writes. The run under test
+/// keeps writing meanwhile, so the space measured a moment ago may be gone: a full disk ends
+/// the filling (the disk is then as full as it gets, which is the point).
+fn fill(path: &Path, bytes: u64) {
+    use std::io::Write;
+    let mut f = std::fs::File::create(path).expect("filler");
+    let chunk = vec![1u8; 64 << 10];
+    let mut left = bytes;
+    while left > 0 {
+        let n = left.min(chunk.len() as u64) as usize;
+        match f.write_all(&chunk[..n]) {
+            Ok(()) => left -= n as u64,
+            Err(e) if e.kind() == std::io::ErrorKind::StorageFull => break,
+            Err(e) => panic!("filler: {e}"),
+        }
+    }
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().expect("utf8 path")
 }
@@ -273,7 +291,7 @@ fn item02_a_full_disk_stops_the_run_at_once_marks_it_failed_and_it_resumes_exact
     }
     let filler = fs.path().join("filler");
     let free = stresslet_io::files::free_space(fs.path()).expect("statvfs");
-    std::fs::write(&filler, vec![1u8; (free - (512 << 10)) as usize]).expect("filler");
+    fill(&filler, free.saturating_sub(512 << 10));
     let o = child.wait_with_output().expect("wait");
     assert_eq!(o.status.code(), Some(1), "{}", err(&o));
     assert!(err(&o).contains("disk full"), "{}", err(&o));
