@@ -28,6 +28,9 @@
 //! over a batch of about 20 ms of work; 9 to 21 rounds) and reports medians, and the median of
 //! the per-round ratios, so that a drift moves numerator and denominator together.
 
+#[path = "common/mod.rs"]
+mod common;
+
 use criterion::{BenchmarkId, Criterion};
 use num_complex::Complex64 as C;
 use realfft::RealFftPlanner;
@@ -36,7 +39,7 @@ use std::time::{Duration, Instant};
 use stresslet::model::{Mixture, MixtureParams, Model, Observer, StepView, Stepper};
 use stresslet::scene::Initial;
 use stresslet::spectral::{Scheme, SpectralConfig, SpectralStepper};
-use stresslet::spectral2d::{Fft2, Spectral2dConfig, Spectral2dStepper};
+use stresslet::spectral2d::{Fft2, Spectral2dStepper};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -134,47 +137,7 @@ fn stepper_2d(n: usize, dt: f64) -> Spectral2dStepper {
 }
 
 fn stepper_2d_with(model: Arc<Mixture>, n: usize, dt: f64) -> Spectral2dStepper {
-    use stresslet::imex::{Parallelism, TimeConfig, Turnover};
-    let l = 35.0;
-    let ss = model.steady_state();
-    let ic: Vec<Vec<f64>> = (0..3)
-        .map(|f| {
-            (0..n * n)
-                .map(|i| {
-                    let (x, y) = ((i % n) as f64 * l / n as f64, (i / n) as f64 * l / n as f64);
-                    ss[f]
-                        + if f == 2 {
-                            0.05 * (0.5 * x).cos() * (0.7 * y).sin()
-                        } else {
-                            0.0
-                        }
-                })
-                .collect()
-        })
-        .collect();
-    let cfg = Spectral2dConfig {
-        nx: n,
-        ny: n,
-        lx: l,
-        ly: l,
-        mu: 1.0,
-        eta_s: 1.0,
-        dealias: true,
-        time: TimeConfig {
-            scheme: Scheme::Ark4,
-            dt,
-            tol: None,
-            dt_min: 1e-12,
-            dt_max: 0.1,
-            parallel: Parallelism::Threads,
-            turnover: Turnover::Explicit,
-        },
-        mask: None,
-        kappa: None,
-        refine: None,
-        coefficients: None,
-    };
-    Spectral2dStepper::new(model, cfg, &ic).expect("stepper")
+    common::s1_sheet(model, n, dt, None)
 }
 
 /// Times `iters` steps of a warm stepper, returning it to its start (untimed) past `reset`.

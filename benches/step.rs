@@ -12,6 +12,9 @@
 //!
 //! `split_step`: one step with the turnover explicit and split off (`time.turnover = "split"`).
 
+#[path = "common/mod.rs"]
+mod common;
+
 use criterion::{criterion_main, BatchSize, BenchmarkId, Criterion};
 use std::sync::Arc;
 use stresslet::imex::Turnover;
@@ -204,51 +207,10 @@ fn split_step(c: &mut Criterion) {
 /// One adaptive ARK4 step of the 2D stepper (chains_2d's S1 values, μ = η_s = 1) at 128², 256²
 /// and 512², on one and on two threads (rayon over FFT rows and columns).
 fn step_2d(c: &mut Criterion) {
-    use stresslet::imex::TimeConfig;
-    use stresslet::spectral2d::{Spectral2dConfig, Spectral2dStepper};
     let mut g = c.benchmark_group("step_2d");
     g.sample_size(10);
     let model = Arc::new(Mixture::new(MixtureParams::default()).expect("S1"));
     for n in [128usize, 256, 512] {
-        let l = 35.0;
-        let ss = model.steady_state();
-        let ic: Vec<Vec<f64>> = (0..3)
-            .map(|f| {
-                (0..n * n)
-                    .map(|i| {
-                        let (x, y) = ((i % n) as f64 * l / n as f64, (i / n) as f64 * l / n as f64);
-                        ss[f]
-                            + if f == 2 {
-                                0.05 * (0.5 * x).cos() * (0.7 * y).sin()
-                            } else {
-                                0.0
-                            }
-                    })
-                    .collect()
-            })
-            .collect();
-        let cfg = Spectral2dConfig {
-            nx: n,
-            ny: n,
-            lx: l,
-            ly: l,
-            mu: 1.0,
-            eta_s: 1.0,
-            dealias: true,
-            time: TimeConfig {
-                scheme: Scheme::Ark4,
-                dt: 0.01,
-                tol: Some(1e-5),
-                dt_min: 1e-12,
-                dt_max: 0.1,
-                parallel: stresslet::imex::Parallelism::Threads,
-                turnover: stresslet::imex::Turnover::Explicit,
-            },
-            mask: None,
-            kappa: None,
-            refine: None,
-            coefficients: None,
-        };
         for threads in [1usize, 2] {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -259,10 +221,7 @@ fn step_2d(c: &mut Criterion) {
                 &n,
                 |b, _| {
                     b.iter_batched(
-                        || {
-                            Spectral2dStepper::new(model.clone(), cfg.clone(), &ic)
-                                .expect("stepper")
-                        },
+                        || common::s1_sheet(model.clone(), n, 0.01, Some(1e-5)),
                         |mut st| pool.install(|| st.step(f64::INFINITY).expect("step")),
                         BatchSize::LargeInput,
                     )

@@ -103,6 +103,8 @@ pub struct Detector {
     resolved_steps: usize,
     /// largest height among samples dropped from the history (long runs keep a bounded one)
     dropped_max: f64,
+    /// steps since the last fit: no longer read (fits follow growth, not a step count), kept
+    /// so that checkpoints keep their layout
     steps_since_fit: usize,
     stop: Option<(String, AtStop)>,
     last: Option<AtStop>,

@@ -276,16 +276,18 @@ impl<D: Discretization> ImexStepper<D> {
     }
 
     /// One evaluation of the right-hand side F(y) at the current state into `out` (resized to
-    /// the state's length); the state and the scheme's memory are untouched. For benches and
-    /// checks that time or inspect one evaluation.
-    pub fn evaluate_rhs(&mut self, out: &mut Vec<C>) {
+    /// the state's length), and the transforms it took; the state and the scheme's memory are
+    /// untouched. For benches and checks that time or inspect one evaluation.
+    pub fn evaluate_rhs(&mut self, out: &mut Vec<C>) -> usize {
+        let before = self.disc.transforms();
         out.resize(self.y.len(), ZERO);
         self.disc.rhs(&self.y, out);
+        self.disc.transforms() - before
     }
 
-    /// The discretisation.
-    pub fn discretization(&self) -> &D {
-        &self.disc
+    /// Transforms the discretisation has done so far ([`Discretization::transforms`]).
+    pub fn transforms(&self) -> usize {
+        self.disc.transforms()
     }
 
     /// Coefficients of component `c`.

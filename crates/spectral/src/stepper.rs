@@ -255,14 +255,12 @@ impl SpectralStepper {
     /// One evaluation of the right-hand side at the current state into `out`, and the padded
     /// transforms it took (for the FFT-bound bench).
     pub fn evaluate_rhs(&mut self, out: &mut Vec<C>) -> usize {
-        let before = self.inner.discretization().transforms();
-        self.inner.evaluate_rhs(out);
-        self.inner.discretization().transforms() - before
+        self.inner.evaluate_rhs(out)
     }
 
     /// Padded-grid transforms the working discretisation has done so far.
     pub fn transforms(&self) -> usize {
-        self.inner.discretization().transforms()
+        self.inner.transforms()
     }
 
     /// Points of the working grid (the starting `n` times 2^refinements).

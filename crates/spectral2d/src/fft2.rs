@@ -176,8 +176,7 @@ impl Fft2 {
 
     /// `spec = FFT2(grid) / (nx ny)`.
     pub fn forward(&self, grid: &[f64], spec: &mut [C]) {
-        self.rows_forward(grid, spec);
-        self.columns(None, spec, &self.fy, self.mx);
+        self.forward_pruned(grid, spec, self.mx);
     }
 
     /// `spec = FFT2(g) / (nx ny)` of a grid that is never stored: `fill(r, row)` writes row
@@ -214,43 +213,17 @@ impl Fft2 {
         self.columns(None, spec, &self.fy, cols);
     }
 
-    /// The row pass of a forward transform.
-    fn rows_forward(&self, grid: &[f64], spec: &mut [C]) {
-        self.count.fetch_add(1, Ordering::Relaxed);
-        let (nx, mx) = (self.nx, self.mx);
-        let scale = 1.0 / (self.nx * self.ny) as f64;
-        let task = |(i, (out, g)): (usize, (&mut [C], &[f64]))| {
-            let mut guard = lock(&self.rows[i]);
-            let (row, scratch) = &mut *guard;
-            for (o, g) in out.chunks_mut(mx).zip(g.chunks(nx)) {
-                row.copy_from_slice(g);
-                let _ = self.r2c.process_with_scratch(row, o, scratch);
-                for z in o.iter_mut() {
-                    *z *= scale;
-                }
-            }
-        };
-        if self.parallel {
-            spec.par_chunks_mut(ROWS * mx)
-                .zip(grid.par_chunks(ROWS * nx))
-                .enumerate()
-                .for_each(task);
-        } else {
-            spec.chunks_mut(ROWS * mx)
-                .zip(grid.chunks(ROWS * nx))
-                .enumerate()
-                .for_each(task);
-        }
-    }
-
     /// [`Fft2::forward`] for a caller that reads only the first `cols` columns of the spectrum
     /// (the modes a truncation keeps): the column FFTs of the others are skipped, and their
     /// entries are left unspecified. The columns it computes are the same bits as a full
     /// transform's.
     pub fn forward_pruned(&self, grid: &[f64], spec: &mut [C], cols: usize) {
-        self.rows_forward(grid, spec);
-        self.pruned.fetch_add(1, Ordering::Relaxed);
-        self.columns(None, spec, &self.fy, cols);
+        let nx = self.nx;
+        self.forward_fused(
+            |r, row| row.copy_from_slice(&grid[r * nx..(r + 1) * nx]),
+            spec,
+            cols,
+        );
     }
 
     /// `grid = IFFT2(spec) × (nx ny)` (the inverse of [`Fft2::forward`]); `spec` is used as
@@ -400,19 +373,18 @@ mod tests {
         let (nx, ny) = (24, 10);
         let g = field(nx, ny);
         let f = Fft2::new(nx, ny, true);
+        // a product formed into the row buffer, against the stored product grid
+        let square: Vec<f64> = g.iter().map(|v| v * v).collect();
+        let fill = |r: usize, row: &mut [f64]| {
+            for (k, z) in row.iter_mut().enumerate() {
+                *z = g[r * nx + k] * g[r * nx + k];
+            }
+        };
         let (mut a, mut b) = (vec![ZERO; f.len()], vec![ZERO; f.len()]);
-        f.forward(&g, &mut a);
-        f.forward_fused(
-            |r, row| row.copy_from_slice(&g[r * nx..(r + 1) * nx]),
-            &mut b,
-            f.mx,
-        );
+        f.forward(&square, &mut a);
+        f.forward_fused(fill, &mut b, f.mx);
         assert_eq!(a, b);
-        f.forward_fused(
-            |r, row| row.copy_from_slice(&g[r * nx..(r + 1) * nx]),
-            &mut b,
-            5,
-        );
+        f.forward_fused(fill, &mut b, 5);
         for r in 0..ny {
             assert_eq!(a[r * f.mx..r * f.mx + 5], b[r * f.mx..r * f.mx + 5]);
         }

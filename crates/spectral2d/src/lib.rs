@@ -48,7 +48,7 @@ const I: C = C::new(0.0, 1.0);
 const CHUNK_ROWS: usize = 8;
 
 /// Grid-sized scratch arrays of the right-hand side.
-const GRID_SCRATCH: usize = 10;
+const GRID_SCRATCH: usize = 7;
 /// Spectrum-sized scratch arrays of the right-hand side.
 const SPECTRUM_SCRATCH: usize = 10;
 
@@ -291,8 +291,9 @@ impl Discretization for Pseudospectral2d {
         // the state is truncated (`project`): its spectra vanish beyond the kept columns, and
         // the products' spectra are read only there, so those transforms are pruned
         let cols = self.kept_cols;
-        // scratch, reused: grids g[0..3] fields, 3 σ, 4–5 v (or u for the tethers), 6–7
-        // sources, 8–9 fluxes; spectra s[0] σ̂, 1–2 û, 3–4 f̂, 5–6 v̂, 7–9 flux and source
+        // scratch, reused: grids g[0..3] fields, 3–4 v (or u for the tethers), 5–6 sources
+        // (σ and the fluxes are formed inside their transforms); spectra s[0] σ̂, 1–2 û,
+        // 3–4 f̂, 5–6 v̂, 7–9 flux and source
         let mut g = std::mem::take(&mut self.g);
         let mut s = std::mem::take(&mut self.s);
         let mut tmp = std::mem::take(&mut self.tmp);
@@ -325,15 +326,15 @@ impl Discretization for Pseudospectral2d {
                 self.displacement(y, &mut a[1], &mut b[0]);
             }
             self.fft
-                .inverse_from_pruned(&s[1], &mut tmp, &mut g[4], cols);
+                .inverse_from_pruned(&s[1], &mut tmp, &mut g[3], cols);
             self.fft
-                .inverse_from_pruned(&s[2], &mut tmp, &mut g[5], cols);
+                .inverse_from_pruned(&s[2], &mut tmp, &mut g[4], cols);
             for j in 0..n {
+                g[3][j] *= -kappa[j];
                 g[4][j] *= -kappa[j];
-                g[5][j] *= -kappa[j];
             }
-            self.fft.forward(&g[4], &mut s[3]);
-            self.fft.forward(&g[5], &mut s[4]);
+            self.fft.forward(&g[3], &mut s[3]);
+            self.fft.forward(&g[4], &mut s[4]);
         }
         // velocity spectrum (s[5], s[6]) and ε̇, θ̇ per mode; ū̇ (mode 0) after
         let (eta_l, eta_s, mu) = (self.eta + self.eta_s, self.eta_s, self.mu);
@@ -415,11 +416,11 @@ impl Discretization for Pseudospectral2d {
         out[4 * nm] = C::new(mean_vx.re, 0.0);
         out[4 * nm + 1] = C::new(mean_vy.re, 0.0);
         // velocity on the grid, fluxes, sources
-        self.grid_of(&s[5], &mut g[4], &mut tmp);
-        self.grid_of(&s[6], &mut g[5], &mut tmp);
+        self.grid_of(&s[5], &mut g[3], &mut tmp);
+        self.grid_of(&s[6], &mut g[4], &mut tmp);
         let sources = self.model.has_sources() || self.mask.is_some();
         if sources {
-            let (mut a, mut b) = (std::mem::take(&mut g[6]), std::mem::take(&mut g[7]));
+            let (mut a, mut b) = (std::mem::take(&mut g[5]), std::mem::take(&mut g[6]));
             let chunk = self.fft.nx * CHUNK_ROWS;
             let (model, xf, mask) = (&*self.model, self.grid.x(), self.mask.as_deref());
             let (g0, g1, g2) = (&g[0], &g[1], &g[2]);
@@ -433,8 +434,8 @@ impl Discretization for Pseudospectral2d {
                     model.mask_binding(&fl, &mask[r], &mut outs);
                 }
             });
-            g[6] = a;
-            g[7] = b;
+            g[5] = a;
+            g[6] = b;
         }
         for d in 0..2 {
             let f = d + 1;
@@ -445,7 +446,7 @@ impl Discretization for Pseudospectral2d {
             );
             // the fluxes ρ v, φ v, formed row by row inside their transforms
             {
-                let (gf, vx, vy, nx) = (&g[f], &g[4], &g[5], self.fft.nx);
+                let (gf, vx, vy, nx) = (&g[f], &g[3], &g[4], self.fft.nx);
                 for (v, spec) in [(vx, &mut sx), (vy, &mut sy)] {
                     let flux = |r: usize, row: &mut [f64]| {
                         let o = r * nx;
@@ -457,7 +458,7 @@ impl Discretization for Pseudospectral2d {
                 }
             }
             if sources {
-                self.fft.forward_pruned(&g[6 + d], &mut src, cols);
+                self.fft.forward_pruned(&g[5 + d], &mut src, cols);
             }
             let base = [RHO, PHI][d] * nm;
             let (k, keep, diff) = (&self.k, &self.keep, self.diff);
@@ -893,14 +894,12 @@ impl Spectral2dStepper {
     /// One evaluation of the right-hand side at the current state into `out`, and the 2D
     /// transforms it took (for the FFT-bound bench).
     pub fn evaluate_rhs(&mut self, out: &mut Vec<C>) -> usize {
-        let before = self.inner.discretization().transforms();
-        self.inner.evaluate_rhs(out);
-        self.inner.discretization().transforms() - before
+        self.inner.evaluate_rhs(out)
     }
 
     /// 2D transforms the working discretisation has done so far.
     pub fn transforms(&self) -> usize {
-        self.inner.discretization().transforms()
+        self.inner.transforms()
     }
 
     /// Index of wave numbers (n_x, n_y) in [`Spectral2dStepper::spectrum`] (n_x ≥ 0).
