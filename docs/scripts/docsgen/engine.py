@@ -1,0 +1,110 @@
+"""Runs the engine's CLI, once per (binary, arguments): outputs are cached under out/docs/."""
+
+import hashlib
+import json
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+class EngineError(RuntimeError):
+    pass
+
+
+class Engine:
+    def __init__(self, binary, cache, quiet=False):
+        self.binary = Path(binary).resolve()
+        if not self.binary.is_file():
+            raise EngineError(f"no engine binary at {self.binary} (cargo build --release -p stresslet-cli)")
+        self.cache = Path(cache)
+        self.quiet = quiet
+        h = hashlib.sha256()
+        with open(self.binary, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        self.build = h.hexdigest()[:16]
+        self.names = {}  # cached directory -> the name a user would give it
+        self.commands = []  # the commands of the recipe being evaluated, as a user types them
+        self.seconds = 0.0  # wall time of the commands run (not cached) so far
+
+    def _call(self, args, out, ok=(0,), out_file=None, out_flag=True):
+        """Runs `stresslet ARGS --out OUT` unless OUT holds a finished run of this binary.
+
+        With `out_file`, --out names that file inside the cached directory."""
+        key = hashlib.sha256(json.dumps([self.build, args]).encode()).hexdigest()[:12]
+        d = self.cache / f"{out}-{key}"
+        # as a user types it: each cached directory by its name, here `out`
+        shown = " ".join(shlex.quote(a) for a in args)
+        for cached, logical in self.names.items():
+            shown = shown.replace(cached, logical)
+        self.names[str(d)] = out
+        flag = f" --out {out}{'/' + out_file if out_file else ''}" if out_flag else ""
+        self.commands.append(f"stresslet {shown}{flag}")
+        done = d / ".done"
+        if done.is_file():
+            self.last = json.loads(done.read_text())
+            return d, self.last
+        d.mkdir(parents=True, exist_ok=True)
+        t = time.time()
+        if not self.quiet:
+            print(f"  running: {self.commands[-1]}", file=sys.stderr, flush=True)
+        target = d / out_file if out_file else d
+        flags = ["--out", str(target)] if out_flag else []
+        p = subprocess.run([str(self.binary), *args, *flags], capture_output=True, text=True)
+        wall = time.time() - t
+        self.seconds += wall
+        if p.returncode not in ok:
+            raise EngineError(
+                f"`{self.commands[-1]}` exited {p.returncode} (expected {ok}):\n{p.stderr[-2000:]}"
+            )
+        meta = {"rc": p.returncode, "wall": wall, "stdout": p.stdout, "stderr": p.stderr}
+        done.write_text(json.dumps(meta))
+        self.last = meta
+        return d, meta
+
+    def run(self, scene, *sets, name=None, force=True, ok=(0, 4, 5), flags=()):
+        """`stresslet run SCENE --set K=V ...`; returns (directory, summary.json).
+
+        Blow-up (4) and unresolved (5) stops are results, not failures; an ill-posed stop (3)
+        is one where `ok` says so."""
+        args = ["run", scene, *flags]
+        for s in sets:
+            args += ["--set", s]
+        if force:
+            args.append("--force")
+        d, _ = self._call(args, name or scene, ok=ok)
+        return d, json.loads((d / "summary.json").read_text())
+
+    def blowup(self, run_dir, *extra, name="blowup"):
+        """`stresslet blowup RUN/run.h5 ...`; returns (its directory, blowup.json)."""
+        d, _ = self._call(["blowup", str(Path(run_dir) / "run.h5"), *extra], name)
+        return d, json.loads((d / "blowup.json").read_text())
+
+    def plot(self, run_dir, *extra, name="plot"):
+        """`stresslet plot RUN ...` of one field; returns the PNG's path."""
+        d, _ = self._call(["plot", str(run_dir), *extra], name, out_file="plot.png")
+        return d / "plot.png"
+
+    def tool(self, args, name, ok=(0,), out_flag=True):
+        """Any other subcommand (`convergence`, `sweep`, `linear`: out_flag=False); returns
+        (dir, meta), meta holding its rc, wall time, stdout and stderr."""
+        return self._call(list(args), name, ok=ok, out_flag=out_flag)
+
+
+def cargo_output(eng, args):
+    """The standard output of `cargo ARGS` in the workspace (an example, a test)."""
+    cmd = ["cargo", *args]
+    eng.commands.append(" ".join(cmd))
+    root = Path(__file__).resolve().parents[3]
+    p = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise EngineError(f"`{' '.join(cmd)}` failed:\n{p.stdout[-1500:]}{p.stderr[-1500:]}")
+    return p.stdout
+
+
+def test_lines(eng, package, test, name, prefix):
+    """The lines a cargo test prints that start with `prefix` (run with --nocapture)."""
+    out = cargo_output(eng, ["test", "--release", "-q", "-p", package, "--test", test, "--", "--nocapture", name])
+    return [l[len(prefix):].strip() for l in out.splitlines() if l.startswith(prefix)]
