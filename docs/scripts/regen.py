@@ -119,7 +119,7 @@ def coverage(root):
     """Per page: the generated spans and the numbers printed outside them (prose and code)."""
     for page in markers.pages(root):
         text = page.read_text()
-        spans = markers.SPAN.findall(text)
+        spans = markers.spans(text)
         rest = markers.SPAN.sub("", text)
         rest = "\n".join(l for l in rest.splitlines() if not l.lstrip().startswith(("```", "stresslet ", "#")))
         print(f"{page.relative_to(root)}: {len(spans)} spans, {len(values.NUMBER.findall(rest))} numbers outside them")

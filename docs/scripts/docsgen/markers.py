@@ -20,6 +20,18 @@ def pages(root):
     return out
 
 
+def _in_code(text, pos):
+    """Whether `pos` lies in a fenced block or an inline code span (an example of the syntax)."""
+    fences = sum(1 for line in text[:pos].splitlines() if line.lstrip().startswith("```"))
+    line = text[text.rfind("\n", 0, pos) + 1 : pos]
+    return fences % 2 == 1 or line.count("`") % 2 == 1
+
+
+def spans(text):
+    """The matches of SPAN in `text` that are spans, not examples in code."""
+    return [m for m in SPAN.finditer(text) if not _in_code(text, m.start())]
+
+
 def _strip(text):
     """(leading break, body, trailing break) of a span's text."""
     lead = "\n" if text.startswith("\n") else ""
@@ -32,7 +44,7 @@ def scan(root):
     found = {}
     for page in pages(root):
         text = page.read_text()
-        for m in SPAN.finditer(text):
+        for m in spans(text):
             key = m.group(1)
             block = m.group(2).startswith("\n")
             line_start = text.rfind("\n", 0, m.start()) + 1
@@ -56,7 +68,7 @@ def rewrite(root, texts):
 
         def put(m):
             key = m.group(1)
-            if key not in texts:
+            if key not in texts or _in_code(old, m.start()):
                 return m.group(0)
             lead, _, trail = _strip(m.group(2))
             return f"<!-- gen:{key} -->{lead}{texts[key]}{trail}<!-- /gen -->"
