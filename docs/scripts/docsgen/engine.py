@@ -19,6 +19,7 @@ class Engine:
         if not self.binary.is_file():
             raise EngineError(f"no engine binary at {self.binary} (cargo build --release -p stresslet-cli)")
         self.cache = Path(cache)
+        self.root = Path(__file__).resolve().parents[3]
         self.quiet = quiet
         h = hashlib.sha256()
         with open(self.binary, "rb") as f:
@@ -87,21 +88,37 @@ class Engine:
         d, _ = self._call(["plot", str(run_dir), *extra], name, out_file="plot.png")
         return d / "plot.png"
 
+    def sweep(self, sweep_file, name=None):
+        """`stresslet sweep FILE --resume`: a killed regeneration continues the sweep where it
+        stopped. Returns (directory, {majority rows, points rows})."""
+        import csv
+
+        name = name or Path(sweep_file).stem
+        d, _ = self._call(["sweep", sweep_file, "--resume"], name)
+        with open(d / "points.csv", newline="") as f:
+            points = list(csv.DictReader(f))
+        majority = []
+        if (d / "majority.csv").exists():
+            with open(d / "majority.csv", newline="") as f:
+                majority = list(csv.DictReader(f))
+        return d, {"points": points, "majority": majority}
+
     def tool(self, args, name, ok=(0,), out_flag=True):
         """Any other subcommand (`convergence`, `sweep`, `linear`: out_flag=False); returns
         (dir, meta), meta holding its rc, wall time, stdout and stderr."""
         return self._call(list(args), name, ok=ok, out_flag=out_flag)
 
 
-def cargo_output(eng, args):
-    """The standard output of `cargo ARGS` in the workspace (an example, a test)."""
+def cargo_output(eng, args, stderr=False):
+    """The standard output (and with `stderr`, the standard error after it) of `cargo ARGS`
+    in the workspace (an example, a test)."""
     cmd = ["cargo", *args]
     eng.commands.append(" ".join(cmd))
     root = Path(__file__).resolve().parents[3]
     p = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
     if p.returncode != 0:
         raise EngineError(f"`{' '.join(cmd)}` failed:\n{p.stdout[-1500:]}{p.stderr[-1500:]}")
-    return p.stdout
+    return p.stdout + (p.stderr if stderr else "")
 
 
 def test_lines(eng, package, test, name, prefix):

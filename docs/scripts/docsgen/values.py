@@ -4,8 +4,11 @@ import math
 import re
 
 # A number as it is printed in the pages: 4.2545, -0.03, 1.2e-5, 1024, −1.76 (a typographic
-# minus), 128 in 128². Not part of a word (n5, x0, B8).
-NUMBER = re.compile(r"(?<![A-Za-z_\d.])[-−]?\d+(?:\.\d+)?(?:[eE][-+−]?\d+)?(?![A-Za-z_\d])")
+# minus), 128 in 128², 1.665 in 1.665i. Not part of a word (n5, x0, B8).
+NUMBER = re.compile(
+    r"(?<![A-Za-z_\d.])[-−]?\d+(?:\.\d+)?(?:[eE][-+−]?\d+)?"
+    r"(?:(?=i(?![A-Za-z_\d]))|(?![A-Za-z_\d]|\.\d))"  # 1.665i is 1.665 (an imaginary part)
+)
 
 _OPEN, _MID, _CLOSE = "\x00", "\x01", "\x02"
 
