@@ -82,7 +82,12 @@ fn split_turnover_converges_on_a_stiff_state_as_the_tolerance_falls() {
         (rel_l2(&u[0], &reference[0]), steps)
     };
     let (coarse, fine) = (err(1e-7), err(1e-10));
-    eprintln!("stiff state, split: tol 1e-7 -> {coarse:?}, tol 1e-10 -> {fine:?} (error, steps)");
+    // the explicit treatment at the coarse tolerance, for docs/accuracy.md's table
+    let (u, steps) = stiff_run(Turnover::Explicit, 1e-7, t_end);
+    let explicit = (rel_l2(&u[0], &reference[0]), steps);
+    eprintln!(
+        "stiff state, split: tol 1e-7 -> {coarse:?}, tol 1e-10 -> {fine:?}; explicit: tol 1e-7 -> {explicit:?} (error, steps)"
+    );
     assert!(fine.0 < 1e-5, "split at tol 1e-10: {:e}", fine.0);
     assert!(
         fine.0 * 10.0 < coarse.0,

@@ -5,6 +5,7 @@
     python3 docs/scripts/regen.py check --fast     # the CI subset: fail on a moved number
     python3 docs/scripts/regen.py check            # everything
     python3 docs/scripts/regen.py selftest         # the check must catch a changed number
+    python3 docs/scripts/regen.py check --fast --selftest   # both, from one evaluation (CI)
     python3 docs/scripts/regen.py list             # recipes, and the numbers not generated
     python3 docs/scripts/regen.py show --only X    # print the texts of recipes X
 
@@ -130,6 +131,7 @@ def main():
     ap.add_argument("command", choices=["write", "check", "selftest", "list", "show"])
     ap.add_argument("--fast", action="store_true", help="only the CI subset of recipes")
     ap.add_argument("--only", help="only recipes whose name starts with this")
+    ap.add_argument("--selftest", action="store_true", help="check: then run the selftest on the same values")
     ap.add_argument("--bin", default=str(ROOT / "target/release/stresslet"))
     ap.add_argument("--cache", default=str(ROOT / "out/docs"))
     args = ap.parse_args()
@@ -161,11 +163,19 @@ def main():
         for line in bad:
             print(line)
         print(f"check: {len(texts) - len(bad)} of {len(texts)} keys as documented", file=sys.stderr)
-        return 1 if bad else 0
-    # selftest: a copy of the pages with one documented number changed must fail the check,
-    # naming that key, and the unchanged copy must pass
-    numeric = [k for k, (v, _) in sorted(texts.items())
-               if not isinstance(v, values.Timing) and any(r is not None for r in values.decode(v)[1])]
+        if bad or not args.selftest:
+            return 1 if bad else 0
+    return selftest(texts)
+
+
+def selftest(texts):
+    """A copy of the pages with one documented number changed must fail the check, naming
+    that key, and the unchanged copy must pass."""
+    import math
+
+    # (key, index of a number the engine computed: not a literal, not a timing)
+    numeric = [(k, i) for k, (v, _) in sorted(texts.items()) if not isinstance(v, values.Timing)
+               for i, r in enumerate(values.decode(v)[1][:1]) if r is not None and not math.isnan(r)]
     if not numeric:
         raise SystemExit("selftest: no generated number to change")
     with tempfile.TemporaryDirectory() as tmp:
@@ -176,10 +186,10 @@ def main():
         if check(copy, texts, False):
             print("selftest: the unchanged pages fail the check (run `regen.py check`)")
             return 1
-        key = numeric[len(numeric) // 2]
+        key, index = numeric[len(numeric) // 2]
         documented = markers.scan(copy)
         page, doc = documented[key]
-        m = next(values.NUMBER.finditer(doc))
+        m = list(values.NUMBER.finditer(doc))[index]
         tok = m.group(0)
         moved = values.parse(tok) + 3 * values.unit(tok)
         decimals = len(tok.split(".")[1].lower().split("e")[0]) if "." in tok else 0

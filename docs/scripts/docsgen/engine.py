@@ -65,10 +65,10 @@ class Engine:
         self.last = meta
         return d, meta
 
-    def run(self, scene, *sets, name=None, force=True, ok=(0, 4, 5), flags=()):
+    def run(self, scene, *sets, name=None, force=True, ok=(0, 4, 5, 6), flags=()):
         """`stresslet run SCENE --set K=V ...`; returns (directory, summary.json).
 
-        Blow-up (4) and unresolved (5) stops are results, not failures; an ill-posed stop (3)
+        Blow-up (4), unresolved (5) and stalled (6) stops are results, not failures; an ill-posed stop (3)
         is one where `ok` says so."""
         args = ["run", scene, *flags]
         for s in sets:

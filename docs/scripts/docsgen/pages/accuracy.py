@@ -1,7 +1,9 @@
 """docs/accuracy.md: the error-against-cost ladders of `stresslet convergence`."""
 
 import json
+import re
 
+from ..engine import cargo_output
 from ..recipes import recipe
 from ..values import num, sci, wall
 
@@ -96,4 +98,87 @@ def travelling(eng, out):
     out.keys["accuracy.travelling.sbdf2"] = (
         f"error ÷{num(a['error'] / b['error'], '.0f')} for dt ÷10). At dt = 1e-3 it costs "
         f"{wall(b['wall_seconds'] / ark['wall_seconds'], '.2g')}× ARK4 tol 1e-7 at n = 512"
+    )
+
+
+# the stalled Fig. 1c point: B = 4, ζ_avg = 3.65, exponential unbinding, seed 3
+POINT = ("params.B=4", "params.zeta_avg=3.65", 'params.unbinding="exponential"', 'initial.kind="noise"',
+         "initial.seed=3", "domain.n=128", "domain.adaptive=true", "domain.n_max=1024", "output.every=0.5")
+
+
+def floats(text):
+    return [float(v) for v in re.findall(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?", text)]
+
+
+@recipe(fast=True)
+def turnover_tests(eng, out):
+    """The order of the split and the stiff state, as the turnover tests print them."""
+    text = cargo_output(eng, ["test", "--release", "-q", "--test", "integration", "--", "--nocapture", "turnover"],
+                        stderr=True)
+    m = re.search(r"split: dt \[([^\]]*)\] -> errors \[([^\]]*)\], orders \[([^\]]*)\]", text)
+    dts, errs, orders = (floats(g) for g in m.groups())
+    out.keys["accuracy.turnover.order"] = "\n".join([
+        "| dt | " + " | ".join(num(d, "g") for d in dts) + " |",
+        "|---" * (len(dts) + 1) + "|",
+        "| error against explicit dt = 0.0025 | " + " | ".join(sci(e, 2) for e in errs) + " |",
+    ])
+    out.keys["accuracy.turnover.orders"] = " and ".join(num(o, ".2f") for o in orders)
+    m = re.search(r"stiff state, split: tol 1e-7 -> \(([^)]*)\), tol 1e-10 -> \(([^)]*)\); explicit: tol 1e-7 -> \(([^)]*)\)",
+                  text)
+    (e7, s7), (e10, s10), (ex, sx) = (floats(g) for g in m.groups())
+    out.keys["accuracy.turnover.stiff"] = "\n".join([
+        "| turnover, tol | steps | error |",
+        "|---|---|---|",
+        f"| explicit, 1e-7 | {num(int(sx), 'd')} | {sci(ex, 2)} |",
+        f"| split, 1e-7 | {num(int(s7), 'd')} | {sci(e7, 2)} |",
+        f"| split, 1e-10 | {num(int(s10), 'd')} | {sci(e10, 2)} |",
+    ])
+    out.keys["accuracy.turnover.undercount"] = f"{num(e7 / 1e-7, '.0f')}-fold"
+
+
+@recipe(fast=True)
+def turnover_smooth(eng, out):
+    """Both treatments at two tolerances to t = 20, against explicit at tol 1e-9."""
+    from ..series import _h5
+
+    h5py, np = _h5()
+    ref, _ = eng.run("s3", *POINT, "time.t_end=20", "time.tol=1e-9", name="turnover_ref20")
+    with h5py.File(ref / "run.h5", "r") as f:
+        r = {k: np.asarray(f["final"][k]) for k in f["final"]}
+    rows = ["| turnover, tol | steps | rhs evaluations | wall | max error |", "|---|---|---|---|---|"]
+    res = {}
+    for tv in ("explicit", "split"):
+        for tol in ("1e-6", "1e-8"):
+            d, s = eng.run("s3", *POINT, "time.t_end=20", f"time.tol={tol}", f'time.turnover="{tv}"',
+                           name=f"turnover_{tv}_{tol}")
+            with h5py.File(d / "run.h5", "r") as f:
+                err = max(float(np.max(np.abs(np.asarray(f["final"][k]) - r[k]))) for k in r)
+            res[(tv, tol)] = (s, err)
+            sp = lambda v: num(v, "d")
+            rows.append(f"| {tv}, {tol} | {sp(s['steps'])} | {sp(s['rhs_evals'])} | {wall(s['wall_seconds'], '.2f')} s | "
+                        f"{sci(err, 2)} |")
+    out.keys["accuracy.turnover.smooth"] = "\n".join(rows)
+    cost = [res[("split", t)][0]["wall_seconds"] / res[("explicit", t)][0]["wall_seconds"] for t in ("1e-6", "1e-8")]
+    rhs = [res[("split", t)][0]["rhs_evals"] / res[("explicit", t)][0]["rhs_evals"] for t in ("1e-6", "1e-8")]
+    gain = [res[("explicit", t)][1] / res[("split", t)][1] for t in ("1e-6", "1e-8")]
+    out.keys["accuracy.turnover.trade"] = (
+        f"the split costs {wall(min(cost), '.0f')}–{wall(max(cost), '.0f')}× the wall time of explicit "
+        f"({num(min(rhs), '.0f')}–{num(max(rhs), '.0f')}× the right-hand sides), for a "
+        f"{num(min(gain), '.0f')}–{num(max(gain), '.0f')}× smaller error"
+    )
+
+
+@recipe()
+def turnover_stalled(eng, out):
+    """The stalled run itself, to t = 1000: explicit stalls, split goes on."""
+    _, ex = eng.run("s3", *POINT, "time.t_end=1000", 'time.turnover="explicit"', name="turnover_full_explicit")
+    _, sp = eng.run("s3", *POINT, "time.t_end=1000", 'time.turnover="split"', name="turnover_full_split")
+    out.keys["accuracy.turnover.stalled"] = (
+        f"stops as `{ex['status']}` at t = {num(ex['t_final'], '.1f')} after {wall(ex['wall_seconds'], '.0f')} s: "
+        f"{num(ex['steps'], 'd')} steps"
+    )
+    out.keys["accuracy.turnover.split"] = (
+        f"At t = {num(sp['t_final'], '.2f')} ({wall(sp['wall_seconds'], '.0f')} s, "
+        f"{num(sp['steps'], 'd')} steps) it stops as `{sp['status']}` at n_max = 1024: "
+        f"φ_max = {num(sp['phi_max'], '.2g')}, ε_min = {num(sp['eps_min'], '.2g')}"
     )

@@ -1,5 +1,6 @@
 """docs/phases.md: the linear diagrams, the converged nonlinear sweeps, the bundled scenes."""
 
+import re
 import sys
 from collections import Counter
 from pathlib import Path
@@ -39,7 +40,9 @@ def fig1c_converged_linear(eng, out):
     out.keys["phases.fig1c.linear.table"] = grid_table(d)
     text, c = counts(res["points"])
     missing = [k for k in ("failed", "unresolved", "stalled") if k not in c]
-    out.keys["phases.fig1c.linear.runs"] = f"Runs: {text}" + (f"; none {', '.join(f'`{k}`' for k in missing)}" if missing else "")
+    none = [f"`{k}`" for k in missing]
+    none = ", ".join(none[:-1]) + f" or {none[-1]}" if len(none) > 1 else "".join(none)
+    out.keys["phases.fig1c.linear.runs"] = f"Runs: {text}" + (f"; none {none}" if missing else "")
     out.keys["phases.fig1c.linear.cpu"] = f"{num(len(res['points']), 'd')} runs took {cpu(res['points'])} s of CPU"
     out.image(d / "phase_diagram.png", "img/fig1c_converged_linear.png")
 
@@ -54,3 +57,173 @@ def fig1c_converged_exponential(eng, out):
         f"; every stalled and unresolved run had reached n_max = {n_max[0]}" if len(n_max) == 1 else "")
     out.keys["phases.fig1c.exponential.cpu"] = f"the exponential law's {cpu(res['points'])} s"
     out.image(d / "phase_diagram.png", "img/fig1c_converged_exponential.png")
+
+
+def span(vals, fmt=".1f"):
+    """"a–b" of a list of numbers (one value: "a")."""
+    lo, hi = min(vals), max(vals)
+    return num(lo, fmt) if f"{lo:{fmt}}" == f"{hi:{fmt}}" else f"{num(lo, fmt)}–{num(hi, fmt)}"
+
+
+def key(r, axes):
+    return tuple(round(float(r[a]), 9) for a in axes) + (int(r.get("repeat", 0) or 0),)
+
+
+@recipe(fast=True)
+def linear_pictures(eng, out):
+    """The linear-theory diagrams (Fig. 1a, and Fig. 1c's linear phases) and the kymograph."""
+    d, _ = eng.sweep("configs/sweeps/fig1a.toml")
+    out.image(d / "phase_diagram.png", "img/fig1a_linear.png")
+    d, _ = eng.sweep("configs/sweeps/fig1c_linear_theory.toml")
+    out.image(d / "phase_diagram.png", "img/fig1c_linear.png")
+    d, _ = eng.run("travelling", "time.t_end=1200", name="travelling_1200")
+    out.image(eng.plot(d, "--field", "phi", name="travelling_1200_plot"), "img/kymograph_travelling.png")
+
+
+SPLITS = ["B8", "B7", "B6", "B5", "B4", "B3", "B2"]
+
+
+@recipe()
+def split_reruns(eng, out):
+    """The stalled exponential runs of Fig. 1c rerun with the turnover split off."""
+    explicit, _ = eng.sweep("configs/sweeps/fig1c_converged_exponential.toml")
+    dirs = [eng.sweep(f"configs/sweeps/fig1c_exponential_split/{b}.toml", name=f"split_{b}")[0] for b in SPLITS]
+    import contextlib
+    import io
+    import runpy
+
+    buf = io.StringIO()
+    argv = sys.argv
+    try:
+        sys.argv = ["split_reruns.py", str(explicit), *map(str, dirs)]
+        with contextlib.redirect_stdout(buf):
+            runpy.run_path(str(Path(phase_grid.__file__).with_name("split_reruns.py")), run_name="__main__")
+    finally:
+        sys.argv = argv
+    # the cached directories' names carry a hash: the row names the sweep file
+    lines = [re.sub(r"\| split_([A-Za-z0-9_]+)-[0-9a-f]{12} ", r"| \1 ", l) for l in buf.getvalue().splitlines()]
+    out.keys["phases.split.table"] = "\n".join(lines)
+
+
+def cell(runs, split_runs):
+    """A threshold-table cell: the majority class with its agreement, what the stalled runs
+    reached, and what their split reruns did."""
+    c = Counter(r["class"] for r in runs)
+    best = max(c, key=lambda k: (c[k], -phase_grid.ORDER.index(k)))
+    text = f"{best} ({c[best]}/{len(runs)})"
+    stalled = [float(r["t_final"]) for r in runs if r["class"] == "stalled"]
+    if stalled:
+        text += f", stalled at t = {span(stalled, '.0f')}"
+    if split_runs:
+        cs = Counter(r["class"] for r in split_runs)
+        ns = sorted({r["n_reached"] for r in split_runs})
+        text += ("; split: " + ", ".join(f"{k} {v}" for k, v in sorted(cs.items())) + f" at n = {', '.join(ns)} "
+                 f"(t = {span([float(r['t_final']) for r in split_runs], '.0f')})")
+    return text
+
+
+@recipe()
+def threshold(eng, out):
+    lin_dir, lin = eng.sweep("configs/sweeps/threshold_converged_linear.toml")
+    exp_dir, exp = eng.sweep("configs/sweeps/threshold_converged_exponential.toml")
+    _, split = eng.sweep("configs/sweeps/fig1c_exponential_split/threshold_B4.toml", name="split_threshold_B4")
+    by = lambda rows: {round(float(r["params.zeta_avg"]), 9): [q for q in rows if round(float(q["params.zeta_avg"]), 9) == round(float(r["params.zeta_avg"]), 9)] for r in rows}
+    L, E, S = by(lin["points"]), by(exp["points"]), by(split["points"])
+    rows = ["| ζ_avg | linear law | exponential law |", "|---|---|---|"]
+    for z in sorted(L):
+        rows.append(f"| {num(z, 'g')} | {cell(L[z], [])} | {cell(E.get(z, []), S.get(z, []))} |")
+    out.keys["phases.threshold.table"] = "\n".join(rows)
+    out.image(lin_dir / "phase_diagram.png", "img/threshold_linear.png")
+    out.image(exp_dir / "phase_diagram.png", "img/threshold_exponential.png")
+
+
+@recipe()
+def eta_linear(eng, out):
+    d, res = eng.sweep("configs/sweeps/oscillatory_converged_linear.toml")
+    out.keys["phases.eta.linear.table"] = grid_table(d)
+    text, c = counts(res["points"])
+    n = sorted({r["n_reached"] for r in res["points"] if r["class"] == "unresolved"})
+    out.keys["phases.eta.linear.runs"] = f"{text}" + (f" (every unresolved one at n_max = {n[0]})" if len(n) == 1 else "")
+    out.keys["phases.eta.linear.cpu"] = f"{num(len(res['points']), 'd')} runs, {cpu(res['points'])} s of CPU"
+    out.image(d / "phase_diagram.png", "img/eta_converged_linear.png")
+
+
+@recipe()
+def travelling_resolution(eng, out):
+    _, res = eng.sweep("configs/sweeps/travelling_resolution.toml")
+    rows = ["| n | class | carrier mode | speed | sideband ratio | Ω |", "|---|---|---|---|---|---|"]
+    for r in sorted(res["points"], key=lambda r: int(r["domain.n"])):
+        rows.append(f"| {r['domain.n']} | {r['class']} | {r['mode']} | {num(abs(float(r['speed'])), '.5f')} | "
+                    f"{num(float(r['sideband_ratio']), '.4f')} | {num(float(r['modulation_frequency']), '.4f')} |")
+    out.keys["phases.travelling.table"] = "\n".join(rows)
+    sp = [float(r["speed"]) for r in res["points"]]
+    sb = [float(r["sideband_ratio"]) for r in res["points"]]
+    out.keys["phases.travelling.agree"] = (
+        f"speed {num(abs(sp[0]), '.7f')} against {num(abs(sp[1]), '.7f')}, sideband ratio "
+        f"{num(sb[0], '.6f')} against {num(sb[1], '.6f')}"
+    )
+
+
+@recipe()
+def verify_linear(eng, out):
+    """Every other Fig. 1c point from the same fields on finer grids (n = 256 → 2048)."""
+    _, base = eng.sweep("configs/sweeps/fig1c_converged_linear.toml")
+    _, fine = eng.sweep("configs/sweeps/fig1c_verify_linear.toml")
+    axes = ["params.B", "params.zeta_avg"]
+    by_key = {key(r, axes): r for r in base["points"]}
+    pairs = [(by_key[key(r, axes)], r) for r in fine["points"] if key(r, axes) in by_key]
+    same = sum(a["class"] == b["class"] for a, b in pairs)
+    c = Counter(b["class"] for _, b in pairs)
+    later = sorted(float(b["t_final"]) - float(a["t_final"]) for a, b in pairs if a["class"] == b["class"] == "blowup")
+    out.keys["phases.verify.linear"] = (
+        f"{num(same, 'd')} of the {num(len(pairs), 'd')} runs get the same class "
+        "(" + ", ".join(f"{k} {num(v, 'd')}" for k, v in c.most_common()) + f"; {cpu(fine['points'])} s of CPU)"
+    )
+    if later:
+        out.keys["phases.verify.later"] = (
+            f"a median {num(later[len(later) // 2], '.3f')} (at most {num(later[-1], '.3f')}) later"
+        )
+
+
+@recipe()
+def eta_exponential(eng, out):
+    d, res = eng.sweep("configs/sweeps/oscillatory_converged_exponential.toml")
+    out.keys["phases.eta.exponential.table"] = grid_table(d)
+    text, _ = counts(res["points"])
+    out.keys["phases.eta.exponential.runs"] = f"Runs: {text}"
+    out.keys["phases.eta.exponential.cpu"] = f"{num(len(res['points']), 'd')} runs, {cpu(res['points'])} s of CPU"
+    out.image(d / "phase_diagram.png", "img/eta_converged_exponential.png")
+
+
+# the one stalled Fig. 1c run the split carries to t = 1000: B = 5, ζ_avg = 4.0, seed 3
+BURST = ("params.B=5", "params.zeta_avg=4.0", 'params.unbinding="exponential"', 'initial.kind="noise"',
+         "initial.seed=3", "domain.n=128", "domain.adaptive=true", "domain.n_max=1024", "output.every=0.5",
+         "time.t_end=1000", 'time.turnover="split"')
+
+
+@recipe()
+def bursts(eng, out):
+    """The bursting puncta at two tolerances: where the bursts begin, their statistics."""
+    from ..series import diagnostics
+
+    import numpy as np
+
+    stats = []
+    for tol in ("1e-6", "1e-7"):
+        d, s = eng.run("s3", *BURST, f"time.tol={tol}", name=f"bursts_{tol}")
+        diag = diagnostics(d)
+        t, u, e = diag["t"], diag["phi_max"], diag["eps_min"]
+        start = float(t[np.argmax(u > 10.0)])
+        late = t > 300
+        stats.append((start, float(np.median(u[late])), float(u.max()), float(e.min()), s))
+        if tol == "1e-6":
+            out.image(eng.plot(d, "--field", "phi", name="bursts_1e-6_plot"), "img/bursts_exponential_phi.png")
+    (a, b) = stats
+    out.keys["phases.bursts.start"] = (
+        f"the bursts (φ_max first above 10) begin at t = {num(a[0], '.1f')} and {num(b[0], '.1f')}"
+    )
+    out.keys["phases.bursts.median"] = f"{num(a[1], '.2f')} and {num(b[1], '.2f')}"
+    out.keys["phases.bursts.largest"] = (
+        f"{num(a[2], '.1f')} and {num(b[2], '.1f')}, and ε_min {num(a[3], '.1f')} and {num(b[3], '.1f')}"
+    )
+    out.keys["phases.bursts.status"] = f"`{a[4]['status']}` and `{b[4]['status']}` at t = {num(a[4]['t_final'], '.0f')}"
