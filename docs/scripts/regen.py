@@ -35,7 +35,8 @@ NUMBERS = "docs/numbers.json"
 
 
 def selected(args):
-    out = [r for r in RECIPES if (not args.fast or r.fast) and (not args.only or r.name.startswith(args.only))]
+    out = [r for r in RECIPES if (not args.fast or r.fast) and (not args.only or r.name.startswith(args.only))
+           and (not r.hours or args.all or (args.only and r.name == args.only))]
     if not out:
         raise SystemExit(f"no recipe matches --only {args.only!r}{' among the fast ones' if args.fast else ''}")
     return out
@@ -60,8 +61,10 @@ def evaluate(recipes, eng):
     return texts
 
 
-def check(root, texts, complete):
-    """The differences between the pages under `root` and `texts`, as lines."""
+def check(root, texts, complete, skipped_prefixes=()):
+    """The differences between the pages under `root` and `texts`, as lines. With `complete`,
+    a span no recipe made is one, unless its key starts with one of `skipped_prefixes` (the
+    keys of the recipes not run)."""
     documented = markers.scan(root)
     bad = []
     for key, (enc, r) in sorted(texts.items()):
@@ -78,12 +81,12 @@ def check(root, texts, complete):
             bad.append(f"{rel}: {key} ({r.name}): {why}\n    documented: {doc!r}\n    engine now: {text!r}")
     if complete:
         for key, (page, _) in sorted(documented.items()):
-            if key not in texts:
+            if key not in texts and not key.startswith(tuple(skipped_prefixes)):
                 bad.append(f"{Path(page).relative_to(root)}: {key}: no recipe makes it")
     return bad
 
 
-def write(root, texts, recipes, complete):
+def write(root, texts, recipes):
     plain = {k: values.decode(v)[0] for k, (v, _) in texts.items()}
     documented = markers.scan(root)
     missing = sorted(set(plain) - set(documented))
@@ -99,7 +102,7 @@ def write(root, texts, recipes, complete):
                 print(f"wrote docs/{target}", file=sys.stderr)
     # the provenance of every key: its page, its text and the commands behind it
     path = root / NUMBERS
-    record = json.loads(path.read_text()) if path.exists() and not complete else {}
+    record = json.loads(path.read_text()) if path.exists() else {}
     for k, (enc, r) in texts.items():
         record[k] = {
             "page": str(Path(documented[k][0]).relative_to(root)),
@@ -109,7 +112,8 @@ def write(root, texts, recipes, complete):
             "commands": r.commands,
         }
     # a key no page has any more (a partial write keeps the others' records)
-    record = {k: v for k, v in record.items() if k in documented or k.startswith("img/")}
+    record = {k: v for k, v in record.items()
+              if k in documented or (k.startswith("img/") and (root / "docs" / k).exists())}
     for r in recipes:
         for _, target in r.images:
             record[f"img/{Path(target).name}"] = {"page": "docs/" + target, "recipe": r.name, "commands": r.commands}
@@ -132,16 +136,20 @@ def main():
     ap.add_argument("--fast", action="store_true", help="only the CI subset of recipes")
     ap.add_argument("--only", help="only recipes whose name starts with this")
     ap.add_argument("--selftest", action="store_true", help="check: then run the selftest on the same values")
+    ap.add_argument("--all", action="store_true", help="also the recipes that take hours (named by `list`)")
     ap.add_argument("--bin", default=str(ROOT / "target/release/stresslet"))
     ap.add_argument("--cache", default=str(ROOT / "out/docs"))
     args = ap.parse_args()
     if args.command == "list":
         for r in RECIPES:
-            print(f"{r.name}{'  (fast)' if r.fast else ''}")
+            print(f"{r.name}{'  (fast)' if r.fast else ''}{'  (hours: --all)' if r.hours else ''}")
         coverage(ROOT)
         return 0
     recipes = selected(args)
     complete = not args.fast and not args.only
+    skipped = [r for r in RECIPES if r.hours and r not in recipes]
+    if complete and skipped:
+        print("not run (hours of CPU; --all runs them): " + ", ".join(r.name for r in skipped), file=sys.stderr)
     t0 = time.time()
     try:
         eng = Engine(args.bin, args.cache)
@@ -152,14 +160,14 @@ def main():
     print(f"{len(texts)} keys from {len(recipes)} recipes in {time.time() - t0:.1f} s "
           f"({eng.seconds:.1f} s of engine runs not cached)", file=sys.stderr)
     if args.command == "write":
-        write(ROOT, texts, recipes, complete)
+        write(ROOT, texts, recipes)
         return 0
     if args.command == "show":
         for k, (v, r) in texts.items():
             print(f"--- {k} ({r.name})\n{values.decode(v)[0]}")
         return 0
     if args.command == "check":
-        bad = check(ROOT, texts, complete)
+        bad = check(ROOT, texts, complete, [k for r in skipped for k in getattr(r.func, "keys", ())])
         for line in bad:
             print(line)
         print(f"check: {len(texts) - len(bad)} of {len(texts)} keys as documented", file=sys.stderr)

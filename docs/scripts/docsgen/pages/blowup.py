@@ -72,10 +72,32 @@ def s1_modes_fits(eng, out):
         f"{num(at(diag, 'mass_phi', e['t_last']) / 35.0, '.2f')}"
     )
     out.keys["blowup.s1_modes.at39"] = num(at(diag, "phi_max", 3.9), ".3g")
+    out.keys["blowup.cons.start"] = f"φ_max = {num(at(diag, 'phi_max', 3.9), '.3g')}"
     e = fits[1024]
     out.keys["blowup.s1_modes.collapse"] = f"p = {num(e['p'], '.3f')} and r = {num(e['r'], '.3f')}"
     w = next(w for w in s["warnings"] if w["kind"] == "negative_unbinding_rate")
     out.keys["blowup.s1_modes.warn"] = f"t = {num(w['t'], '.2f')}"
+    # the local exponent on the finest grid: ln(φ_max − mean) against ln(t0 − t), with the
+    # online t0, over a low and a high window of the peak
+    import numpy as np
+
+    d, s = s1_modes(eng, NS[-1])
+    diag = diagnostics(d)
+    t0 = s["blowup"]["t0"]
+    h = diag["phi_max"] - diag["mass_phi"] / 35.0
+    slopes = []
+    for lo, hi in ((1.0, 8.0), (30.0, 300.0)):
+        m = (h >= lo) & (h <= hi) & (diag["t"] < t0)
+        slopes.append(-np.polyfit(np.log(t0 - diag["t"][m]), np.log(h[m]), 1)[0])
+    i = int(np.argmax(diag["phi_max"] > 10.0))
+    early = fits[NS[-1]]["t0"]
+    out.keys["blowup.s1_modes.local"] = (
+        f"the fit over 1 ≤ φ_max − φ̄ ≤ 8 puts t0 at {num(early, '.4f')}, but at N = 4096 the run passes that time and "
+        f"goes on to t = {num(s['t_final'], '.3f')} (φ_max = {num(s['phi_max'], '.3g')}). Against the online t0 of its "
+        f"last factor-10 rise ({num(t0, '.4f')}), the local exponent d ln(φ_max − φ̄) / d ln(t0 − t) is "
+        f"{num(slopes[0], '.2f')} over 1–8 and {num(slopes[1], '.2f')} over 30–300. Where φ_max passes 10, "
+        f"ε_min = {num(float(diag['eps_min'][i]), '.2f')}"
+    )
 
 
 @recipe(fast=True)
@@ -151,7 +173,7 @@ def conservative(eng, out):
         f"* the FWHM of φ above its mean goes {' → '.join(width)}.",
     ])
     diag = diagnostics(d)
-    out.keys["blowup.cons.rho253"] = f"ρ_max = {num(at(diag, 'rho_max', 2.53), '.4g')} at t = 2.53"
+    out.keys["blowup.cons.rho253"] = f"ρ_max = {num(at(diag, 'rho_max', 2.53), '.4g')}"
     t, x = diag["t"], np.unwrap(diag["x_phi_max"] * 2 * np.pi / 35.0) * 35.0 / (2 * np.pi)
     speeds = []
     for a, b in ((0.3, 0.6), (2.0, 2.5)):

@@ -185,7 +185,7 @@ def verify_linear(eng, out):
         )
 
 
-@recipe()
+@recipe(hours=True)
 def eta_exponential(eng, out):
     d, res = eng.sweep("configs/sweeps/oscillatory_converged_exponential.toml")
     out.keys["phases.eta.exponential.table"] = grid_table(d)
@@ -227,3 +227,7 @@ def bursts(eng, out):
         f"{num(a[2], '.1f')} and {num(b[2], '.1f')}, and ε_min {num(a[3], '.1f')} and {num(b[3], '.1f')}"
     )
     out.keys["phases.bursts.status"] = f"`{a[4]['status']}` and `{b[4]['status']}` at t = {num(a[4]['t_final'], '.0f')}"
+
+
+# the key prefix of the spans eta_exponential makes (a complete check without --all skips them)
+eta_exponential.keys = ("phases.eta.exponential.",)
