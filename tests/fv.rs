@@ -325,6 +325,11 @@ fn s3_at_eta_zero_with_the_papers_upwind_scheme_breaks_down_sooner_on_finer_grid
     let (c, d) = (run(1.0, 176, 2), run(1.0, 350, 3));
     assert_eq!(c.status, Status::Completed);
     assert_eq!(d.status, Status::Completed);
+    // for docs/accuracy.md (docs/scripts/regen.py reads it with --nocapture)
+    eprintln!(
+        "paper procedure, one mode: eta = 0 loses resolution at t = {} (dx = 0.2) and {} (dx = 0.1); eta = 1: phi_max {} and {}",
+        a.t_final, b.t_final, c.last_state["phi_max"], d.last_state["phi_max"]
+    );
     assert!(
         (c.last_state["phi_max"] - d.last_state["phi_max"]).abs() < 0.02 * d.last_state["phi_max"],
         "{} vs {}",

@@ -111,17 +111,37 @@ class Engine:
 
 def cargo_output(eng, args, stderr=False):
     """The standard output (and with `stderr`, the standard error after it) of `cargo ARGS`
-    in the workspace (an example, a test)."""
+    in the workspace."""
     cmd = ["cargo", *args]
     eng.commands.append(" ".join(cmd))
-    root = Path(__file__).resolve().parents[3]
-    p = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
+    p = subprocess.run(cmd, cwd=eng.root, capture_output=True, text=True)
     if p.returncode != 0:
         raise EngineError(f"`{' '.join(cmd)}` failed:\n{p.stdout[-1500:]}{p.stderr[-1500:]}")
     return p.stdout + (p.stderr if stderr else "")
 
 
-def test_lines(eng, package, test, name, prefix):
-    """The lines a cargo test prints that start with `prefix` (run with --nocapture)."""
-    out = cargo_output(eng, ["test", "--release", "-q", "-p", package, "--test", test, "--", "--nocapture", name])
-    return [l[len(prefix):].strip() for l in out.splitlines() if l.startswith(prefix)]
+# The workspace's test build (`cargo test --workspace --release`, what CI runs first) holds
+# every test and example with the whole workspace's features: selecting the same packages
+# reuses it, where `-p` or a plain `cargo run --example` would rebuild with other features.
+WORKSPACE = ["--release", "-q", "--workspace"]
+
+
+def example_output(eng, name):
+    """What the workspace example `name` prints (built with the workspace's test build)."""
+    cargo_output(eng, ["build", *WORKSPACE, "--examples"])
+    eng.commands[-1] = f"cargo run --release --example {name}"
+    exe = eng.root / "target" / "release" / "examples" / name
+    p = subprocess.run([str(exe)], cwd=eng.root, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise EngineError(f"example {name} failed:\n{p.stdout[-1500:]}{p.stderr[-1500:]}")
+    return p.stdout
+
+
+def test_output(eng, target, name):
+    """What the test `name` of the test target `target` prints, stdout then stderr."""
+    return cargo_output(eng, ["test", *WORKSPACE, "--test", target, "--", "--nocapture", name], stderr=True)
+
+
+def test_lines(eng, target, name, prefix):
+    """The lines the test `name` prints that start with `prefix`."""
+    return [l[len(prefix):].strip() for l in test_output(eng, target, name).splitlines() if l.startswith(prefix)]

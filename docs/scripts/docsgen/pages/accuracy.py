@@ -3,7 +3,7 @@
 import json
 import re
 
-from ..engine import cargo_output
+from ..engine import test_output
 from ..recipes import recipe
 from ..values import num, sci, wall
 
@@ -113,8 +113,7 @@ def floats(text):
 @recipe(fast=True)
 def turnover_tests(eng, out):
     """The order of the split and the stiff state, as the turnover tests print them."""
-    text = cargo_output(eng, ["test", "--release", "-q", "--test", "integration", "--", "--nocapture", "turnover"],
-                        stderr=True)
+    text = test_output(eng, "integration", "turnover")
     m = re.search(r"split: dt \[([^\]]*)\] -> errors \[([^\]]*)\], orders \[([^\]]*)\]", text)
     dts, errs, orders = (floats(g) for g in m.groups())
     out.keys["accuracy.turnover.order"] = "\n".join([
@@ -182,3 +181,75 @@ def turnover_stalled(eng, out):
         f"{num(sp['steps'], 'd')} steps) it stops as `{sp['status']}` at n_max = 1024: "
         f"φ_max = {num(sp['phi_max'], '.2g')}, ε_min = {num(sp['eps_min'], '.2g')}"
     )
+
+
+def wave(d, length=35.0, window=10.0):
+    """(mode, wavelength, speed, φ_max range over the second half) of a run's final pattern:
+    the strongest Fourier mode of φ over the last `window` time units, its speed from the
+    drift of its phase, and the range of the per-step φ_max over t ≥ t_final / 2."""
+    from ..series import _h5, diagnostics
+
+    h5py, np = _h5()
+    with h5py.File(d / "run.h5", "r") as f:
+        t = np.asarray(f["t"])
+        phi = np.asarray(f["fields"]["phi"])
+    keep = t >= t[-1] - window
+    c = np.fft.rfft(phi[keep], axis=1)
+    m = int(np.argmax(np.abs(c[:, 1:]).mean(axis=0))) + 1
+    phase = np.unwrap(np.angle(c[:, m]))
+    omega = np.polyfit(t[keep], phase, 1)[0]
+    k = 2 * np.pi * m / length
+    diag = diagnostics(d)
+    late = diag["t"] >= diag["t"][-1] / 2
+    return m, length / m, -omega / k, float(diag["phi_max"][late].min()), float(diag["phi_max"][late].max())
+
+
+PAPER = ("params.eta=0.0", "allow_ill_posed=true", 'time.scheme="sbdf2"', "time.dt=0.001", "time.t_end=50", "time.max_steps=1e6",
+         "output.every=0.1")
+
+
+@recipe()
+def paper_procedure(eng, out):
+    """S3 at η = 0 with the paper's first-order upwind finite differences, and other schemes."""
+    rows = ["| scheme | dx | what the run does to t = 50 |", "|---|---|---|"]
+    results = []
+    cases = [("FV upwind (paper)", 'space.limiter="upwind"', "fv", 176), ("FV upwind", 'space.limiter="upwind"', "fv", 350),
+             ("FV upwind", 'space.limiter="upwind"', "fv", 700), ("FV MUSCL (van Leer)", 'space.limiter="vanleer"', "fv", 176),
+             ("FV MUSCL (van Leer)", 'space.limiter="vanleer"', "fv", 350), ("FV MUSCL (van Leer)", 'space.limiter="vanleer"', "fv", 700),
+             ("spectral", None, "spectral", 176)]
+    for label, limiter, method, n in cases:
+        sets = [*PAPER, f'space.method="{method}"', f"domain.n={n}"] + ([limiter] if limiter else [])
+        d, s = eng.run("s3", *sets, ok=(0, 3, 4, 5, 6), name=f"s3_paper_{method}_{(limiter or '').split('=')[-1].strip(chr(34))}_{n}")
+        dx = num(35.0 / n, ".2g")
+        if s["status"] == "completed":
+            m, lam, c, lo, hi = wave(d)
+            what = (f"completes: a wave of mode {m} (wavelength {num(lam, '.2g')}) travels at "
+                    f"{'+' if c > 0 else ''}{num(c, '.2f')}; φ_max is {num(lo, '.2f')}–{num(hi, '.2f')}")
+        else:
+            what = f"`{s['status']}` at t = {num(s['t_final'], '.3g')}"
+        rows.append(f"| {label} | {dx} | {what} |")
+        results.append((label, n, s))
+    out.keys["accuracy.paper.table"] = "\n".join(rows)
+    first = results[0][2]["locally_ill_posed"]
+    out.keys["accuracy.paper.local"] = f"Re λ = {num(first['max_re_eigenvalue'], '.2f')} at t = {num(first['t'], 'g')}"
+    done = [f"{label} at dx = {num(35.0 / n, '.2g')}" for label, n, s in results if s["status"] == "completed"]
+    upwind = [(n, s) for label, n, s in results if label.startswith("FV upwind")]
+    out.keys["accuracy.paper.summary"] = (
+        f"Of the seven runs {'only ' if len(done) == 1 else ''}{num(len(done), 'd')} "
+        f"{'reaches' if len(done) == 1 else 'reach'} t = 50 "
+        f"({', '.join(done) or 'none'}). Halving dx with the paper's scheme ends the run as "
+        + " and ".join(f"`{s['status']}` at t = {num(s['t_final'], '.3g')} (dx = {num(35.0 / n, '.2g')})" for n, s in upwind[1:])
+    )
+
+
+@recipe(fast=True)
+def paper_one_mode(eng, out):
+    """The same procedure from one smooth mode: sooner on the finer grid at η = 0."""
+    text = test_output(eng, "integration", "s3_at_eta_zero_with_the_papers_upwind_scheme")
+    m = re.search(r"paper procedure, one mode: eta = 0 loses resolution at t = (\S+) \(dx = 0.2\) and (\S+) "
+                  r"\(dx = 0.1\); eta = 1: phi_max (\S+) and (\S+)", text)
+    a, b, c, d = (float(g) for g in m.groups())
+    out.keys["accuracy.paper.one_mode"] = (
+        f"lose resolution at t = {num(a, '.3f')} (dx = 0.2) and t = {num(b, '.3f')} (dx = 0.1)"
+    )
+    out.keys["accuracy.paper.eta1"] = f"{sci(abs(c - d) / abs(d), 1)} in φ_max"

@@ -2,7 +2,7 @@
 
 import re
 
-from ..engine import cargo_output
+from ..engine import example_output
 from ..recipes import recipe
 from ..series import diagnostics
 from ..values import num, pm, sci, wall
@@ -20,7 +20,7 @@ def refinements(d, t_end=None):
 
 
 def example(eng):
-    return cargo_output(eng, ["run", "--release", "-q", "--example", "adaptive"])
+    return example_output(eng, "adaptive")
 
 
 @recipe(fast=True)

@@ -15,7 +15,7 @@ def s1_modes(eng, n):
 @recipe(fast=True)
 def synthetic(eng, out):
     rows = {}
-    for line in test_lines(eng, "stresslet-blowup", "synthetic", "t0_within", "synthetic"):
+    for line in test_lines(eng, "synthetic", "t0_within", "synthetic"):
         kv = dict(f.split("=") for f in line.split())
         rows[(float(kv["p"]), float(kv["noise"]))] = {k: float(v) for k, v in kv.items()}
     names = {1 / 3: "1/3", 0.5: "1/2", 1.0: "1", 2.0: "2"}

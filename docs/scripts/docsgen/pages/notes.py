@@ -2,7 +2,7 @@
 
 import re
 
-from ..engine import cargo_output
+from ..engine import test_output
 from ..recipes import recipe
 from ..series import diagnostics
 from ..values import num, pm
@@ -54,8 +54,7 @@ def well_posedness(eng, out):
 
 @recipe(fast=True)
 def damped_scenes(eng, out):
-    text = cargo_output(eng, ["test", "--release", "-q", "--test", "integration", "--",
-                              "--nocapture", "s3_s4_s5_decay_at_the_linear_rate_at_eta_1"], stderr=True)
+    text = test_output(eng, "integration", "s3_s4_s5_decay_at_the_linear_rate_at_eta_1")
     found = re.findall(r"(s[345]): decay rate (-?[0-9.]+) vs slowest Re lambda (-?[0-9.]+)", text)
     if len(found) != 3:
         raise SystemExit(f"notes: the decay test printed {len(found)} of its 3 lines")

@@ -1,6 +1,7 @@
 """docs/phases.md: the linear diagrams, the converged nonlinear sweeps, the bundled scenes."""
 
 import re
+import statistics
 import sys
 from collections import Counter
 from pathlib import Path
@@ -231,3 +232,49 @@ def bursts(eng, out):
 
 # the key prefix of the spans eta_exponential makes (a complete check without --all skips them)
 eta_exponential.keys = ("phases.eta.exponential.",)
+
+
+def describe(runs):
+    """What the seeds at one point do, class by class, with each class's measured numbers."""
+    parts = []
+    by = {}
+    for r in sorted(runs, key=lambda r: int(r["repeat"])):
+        by.setdefault(r["class"], []).append(r)
+    for cls in sorted(by, key=lambda c: (-len(by[c]), phase_grid.ORDER.index(c))):
+        rs = by[cls]
+        what = f"{cls} ×{len(rs)}"
+        if cls == "travelling":
+            what += " (speed " + ", ".join(num(float(r["speed"]), "+.2f") for r in rs) + ")"
+        elif cls == "modulated":
+            what += " (sideband ratio " + ", ".join(num(float(r["sideband_ratio"]), ".2f") for r in rs) + ")"
+        elif cls == "swap":
+            what += (" (mode " + ", ".join(sorted({r["mode"] for r in rs})) + ", period "
+                     + ", ".join(num(float(r["period"]), ".2f") for r in rs) + ")")
+        elif cls in ("stalled", "blowup", "unresolved"):
+            what += " (t = " + ", ".join(num(float(r["t_final"]), ".3g") for r in rs) + ")"
+        parts.append(what)
+    return "; ".join(parts)
+
+
+THRESHOLD = [(2, 2.5), (3, 3.0), (4, 3.5), (5, 4.0)]
+
+
+@recipe()
+def fig1c_details(eng, out):
+    """The threshold points and the stalled runs of the two converged Fig. 1c sweeps."""
+    _, lin = eng.sweep("configs/sweeps/fig1c_converged_linear.toml")
+    _, exp = eng.sweep("configs/sweeps/fig1c_converged_exponential.toml")
+
+    def at(res, b, z):
+        return [r for r in res["points"] if abs(float(r["params.B"]) - b) < 1e-9 and abs(float(r["params.zeta_avg"]) - z) < 1e-9]
+
+    for law, res in (("linear", lin), ("exponential", exp)):
+        out.keys[f"phases.fig1c.{law}.threshold"] = "; ".join(
+            f"({b}, {num(z, 'g')}): {describe(at(res, b, z))}" for b, z in THRESHOLD)
+    stalled = sorted(float(r["t_final"]) for r in exp["points"] if r["class"] == "stalled")
+    out.keys["phases.fig1c.exponential.stalled"] = (
+        f"median t = {num(statistics.median(stalled), '.1f')}; range {num(stalled[0], '.1f')}–{num(stalled[-1], '.0f')}"
+    )
+    out.keys["phases.fig1c.exponential.b2"] = (
+        f"at ζ_avg = 2.75 ({describe(at(exp, 2, 2.75))}) and at 3.0 ({describe(at(exp, 2, 3.0))})"
+    )

@@ -2,7 +2,7 @@
 
 import re
 
-from ..engine import cargo_output
+from ..engine import example_output
 from ..recipes import recipe
 from ..series import _h5
 from ..values import num, wall
@@ -61,7 +61,7 @@ DEDALUS_SECONDS = 22.7  # Dedalus, SBDF2, N = 512, dt = 1e-4 on this machine kin
 
 @recipe(fast=True)
 def speed(eng, out):
-    text = cargo_output(eng, ["run", "--release", "-q", "--example", "s1_speed_accuracy"])
+    text = example_output(eng, "s1_speed_accuracy")
     rows, ms = [], {}
     for line in text.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
