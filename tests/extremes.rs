@@ -58,6 +58,13 @@ fn stiff_elasticity_b_1000_decays_at_the_linear_rate_without_limiting_the_step()
         let a0 = amp(&advance(&mut *st, 1.0));
         let a1 = amp(&advance(&mut *st, 3.0));
         let rate = (a1 / a0).ln() / 2.0;
+        // for docs/accuracy.md (docs/scripts/regen.py reads it with --nocapture)
+        let fastest = ev.iter().map(|z| z.re).fold(f64::INFINITY, f64::min);
+        eprintln!(
+            "stiff elasticity, {method}: fastest eigenvalue {fastest}, decay {rate} vs {}, {} steps",
+            lam.re,
+            st.stats().accepted
+        );
         assert!(
             (rate - lam.re).abs() < 1e-4 * lam.re.abs(),
             "{method}: decay {rate} vs {}",
@@ -97,6 +104,7 @@ fn n_16384_on_l_35_matches_the_coarse_solution() {
         let want = spectral_at(&reference, 2, &x);
         let e = rel_l2(&f[2], &want);
         let tol = if method == "fv" { 1e-6 } else { 1e-9 };
+        eprintln!("n = 16384, {method}: relative difference {e:e}");
         assert!(e < tol, "{method} n = 16384: {e:.2e}");
     }
 }

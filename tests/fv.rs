@@ -120,6 +120,8 @@ fn fv_with_eta_zero_converges_and_matches_the_eta_to_zero_trend() {
     };
     let (p0, p3, p2) = (run(0.0), run(1e-3), run(1e-2));
     let (d3, d2) = (rel_l2(&p3, &p0), rel_l2(&p2, &p0));
+    // for docs/accuracy.md (docs/scripts/regen.py reads it with --nocapture)
+    eprintln!("fv eta -> 0: relative difference to eta = 0 at t = 2: eta = 1e-3 -> {d3:e}, 1e-2 -> {d2:e}");
     assert!(
         d3 < 1e-3 && d2 > 5.0 * d3,
         "continuous in eta: {d3:.2e} {d2:.2e}"
@@ -204,17 +206,24 @@ fn sharp_fronts_at_small_diffusion_stay_positive_and_oscillation_free_in_fv() {
     fv_set.push("space.method=\"fv\"");
     let sc = scene("s3", &fv_set);
     let mut st = scene_stepper(&sc);
+    let (mut fv_min, mut fv_extrema) = (f64::INFINITY, 0);
     for k in 1..=20 {
         let f = advance(&mut *st, 0.1 * k as f64);
         let (min, extrema) = species_stats(&f);
         assert!(min >= -1e-12, "t = {}: species min {min}", st.t());
         assert!(extrema <= 8, "t = {}: {extrema} local extrema", st.t());
+        fv_min = fv_min.min(min);
+        fv_extrema = fv_extrema.max(extrema);
     }
     // the spectral stepper on the same grid: Gibbs ringing, negative species
     let sc = scene("s3", &set);
     let mut sp = scene_stepper(&sc);
     let f = advance(&mut *sp, 0.2);
     let (min, extrema) = species_stats(&f);
+    // for docs/accuracy.md (docs/scripts/regen.py reads it with --nocapture)
+    eprintln!(
+        "sharp fronts: fv to t = 2: species min {fv_min:e}, at most {fv_extrema} extrema; spectral at t = 0.2: species min {min}, {extrema} extrema"
+    );
     assert!(
         min < -1e-3 && extrema > 100,
         "spectral: min {min}, {extrema} extrema"

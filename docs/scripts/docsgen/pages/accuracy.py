@@ -253,3 +253,78 @@ def paper_one_mode(eng, out):
         f"lose resolution at t = {num(a, '.3f')} (dx = 0.2) and t = {num(b, '.3f')} (dx = 0.1)"
     )
     out.keys["accuracy.paper.eta1"] = f"{sci(abs(c - d) / abs(d), 1)} in φ_max"
+
+
+@recipe(fast=True)
+def extremes(eng, out):
+    """Stiff elasticity, N = 16384, sharp fronts and η → 0, as their tests print them; S1 run
+    into its singularity with both methods through the CLI."""
+    text = test_output(eng, "integration", "stiff_elasticity_b_1000")
+    found = dict((m, (float(a), float(b), float(c), int(n))) for m, a, b, c, n in re.findall(
+        r"stiff elasticity, (\w+): fastest eigenvalue (\S+), decay (\S+) vs (\S+), (\d+) steps", text))
+    out.keys["accuracy.extremes.stiff"] = (
+        f"The fast eigenvalue of mode 3 is {num(found['spectral'][0], '.0f')}. A mode along the slowest eigenvector "
+        f"decays at its linear rate to {sci(max(abs(b - c) / abs(c) for _, b, c, _ in found.values()), 1)} relative, "
+        f"with both methods, in {num(max(n for *_, n in found.values()), 'd')} steps or fewer to t = 3"
+    )
+    text = test_output(eng, "integration", "n_16384_on_l_35")
+    e = dict((m, float(v)) for m, v in re.findall(r"n = 16384, (\w+): relative difference (\S+)", text))
+    out.keys["accuracy.extremes.fine.spectral"] = f"to {sci(e['spectral'], 1)}"
+    out.keys["accuracy.extremes.fine.fv"] = f"to {sci(e['fv'], 1)}"
+    text = test_output(eng, "integration", "sharp_fronts_at_small_diffusion")
+    m = re.search(r"sharp fronts: fv to t = 2: species min (\S+), at most (\d+) extrema; spectral at t = 0.2: "
+                  r"species min (\S+), (\d+) extrema", text)
+    fv_min, fv_ext, sp_min, sp_ext = float(m.group(1)), int(m.group(2)), float(m.group(3)), int(m.group(4))
+    out.keys["accuracy.extremes.fronts"] = (
+        f"FV keeps both species ≥ {sci(fv_min, 1) if fv_min < 0 else num(0, 'd')} with at most {num(fv_ext, 'd')} local "
+        f"extrema. On the same grid the spectral representation rings: by t = 0.2 a species reaches "
+        f"{num(sp_min, '.2g')} and there are {num(sp_ext, 'd')} extrema"
+    )
+    text = test_output(eng, "integration", "fv_with_eta_zero_converges")
+    m = re.search(r"fv eta -> 0: relative difference to eta = 0 at t = 2: eta = 1e-3 -> (\S+), 1e-2 -> (\S+)", text)
+    out.keys["accuracy.extremes.eta0"] = f"{sci(float(m.group(1)), 2)} at η = 1e-3 and {sci(float(m.group(2)), 2)} at η = 1e-2"
+    ends = []
+    for n in (128, 256, 512):
+        _, s = eng.run("s1_modes", "params.eta=0.0", "allow_ill_posed=true", f"domain.n={n}", "time.t_end=3.0",
+                       name=f"s1_modes_eta0_allowed_{n}")
+        ends.append(s)
+    statuses = sorted({s["status"] for s in ends})
+    out.keys["accuracy.extremes.eta0_allowed"] = (
+        "allowed to go on, the spectral runs stop as " + "/".join(f"`{x}`" for x in statuses) + " at t = "
+        + ", ".join(num(s["t_final"], ".2f") for s in ends[:-1]) + f" and {num(ends[-1]['t_final'], '.2f')} for n = 128, "
+        "256 and 512: sooner on the finer grid"
+    )
+    d = {}
+    for method in ("spectral", "fv"):
+        _, s = eng.run("s1_modes", f'space.method="{method}"', name=f"s1_modes_{method}_blowup")
+        d[method] = s
+    b = [d[m]["blowup"] for m in ("spectral", "fv")]
+    out.keys["accuracy.extremes.singularity"] = (
+        f"spectral gives t0 = {num(b[0]['t0'], '.3f')}, x0 = {num(b[0]['x0'], '.2f')}, p = {num(b[0]['p'], '.2f')} "
+        f"(status `{d['spectral']['status']}`); FV t0 = {num(b[1]['t0'], '.3f')}, x0 = {num(b[1]['x0'], '.2f')}, "
+        f"p = {num(b[1]['p'], '.2f')} (`{d['fv']['status']}`)"
+    )
+
+
+@recipe()
+def long_oscillatory(eng, out):
+    """The travelling scene to t = 10⁴ at n = 256: bounded, its speed constant."""
+    from ..series import _h5
+
+    h5py, np = _h5()
+    d, s = eng.run("travelling", "time.t_end=10000", "output.every=1.0", name="travelling_10000")
+    with h5py.File(d / "run.h5", "r") as f:
+        t = np.asarray(f["t"])
+        phi = np.asarray(f["fields"]["phi"])
+    c = np.fft.rfft(phi, axis=1)[:, 5] / phi.shape[1]
+    speeds, amps = [], []
+    for a, b in ((5000, 7500), (7500, 10000)):
+        m = (t >= a) & (t <= b)
+        omega = np.polyfit(t[m], np.unwrap(np.angle(c[m])), 1)[0]
+        speeds.append(-omega / (2 * np.pi * 5 / 35.0))
+        amps.extend(2 * np.abs(c[m]))
+    out.keys["accuracy.extremes.long"] = (
+        f"{num(s['steps'], 'd')} steps, {wall(s['wall_seconds'], '.0f')} s. It ends `{s['status']}`; over t = 5000–7500 "
+        f"and 7500–10000 the speeds of mode 5 are {num(speeds[0], '.5f')} and {num(speeds[1], '.5f')}, and its "
+        f"amplitude is {num(min(amps), '.4f')}–{num(max(amps), '.4f')}"
+    )
