@@ -227,6 +227,10 @@ def bursts(eng, out):
     out.keys["phases.bursts.largest"] = (
         f"{num(a[2], '.1f')} and {num(b[2], '.1f')}, and ε_min {num(a[3], '.1f')} and {num(b[3], '.1f')}"
     )
+    out.keys["phases.bursts.agree"] = (
+        f"the medians agree to {num(100 * abs(a[1] - b[1]) / b[1], '.0f')} % and the largest bursts to "
+        f"{num(100 * abs(a[2] - b[2]) / b[2], '.0f')} %"
+    )
     out.keys["phases.bursts.status"] = f"`{a[4]['status']}` and `{b[4]['status']}` at t = {num(a[4]['t_final'], '.0f')}"
 
 
