@@ -176,6 +176,16 @@ def turnover_stalled(eng, out):
         f"stops as `{ex['status']}` at t = {num(ex['t_final'], '.1f')} after {wall(ex['wall_seconds'], '.0f')} s: "
         f"{num(ex['steps'], 'd')} steps"
     )
+    m = re.search(r"last (\d+) steps advanced t by (\S+) \(dt = (\S+) at t = (\S+)\).*?largest local turnover rate is "
+                  r"(\S+) at x = (\S+) and rate × dt = ([0-9.]+)", ex["reason"])
+    steps, span, dt, t, rate, x, prod = m.groups()
+    out.keys["phases.threshold.crawl"] = (
+        f"with φ_max = {num(ex['phi_max'], '.3g')} and ε_min = {num(ex['eps_min'], '.3g')} it stops as `{ex['status']}` at "
+        f"t = {num(float(t), '.1f')}, saying that its last {steps} steps advanced t by {num(float(span), '.3g')} "
+        f"(dt = {sci(float(dt), 2)}) and that the largest local turnover rate, {sci(float(rate), 2)} at "
+        f"x = {num(float(x.rstrip(';,')), '.2f')}, times the step is {num(float(prod), '.2f')}: the explicit part of ARK4 is "
+        f"at its stability bound"
+    )
     out.keys["accuracy.turnover.split"] = (
         f"At t = {num(sp['t_final'], '.2f')} ({wall(sp['wall_seconds'], '.0f')} s, "
         f"{num(sp['steps'], 'd')} steps) it stops as `{sp['status']}` at n_max = 1024: "

@@ -128,8 +128,17 @@ def threshold(eng, out):
     lin_dir, lin = eng.sweep("configs/sweeps/threshold_converged_linear.toml")
     exp_dir, exp = eng.sweep("configs/sweeps/threshold_converged_exponential.toml")
     _, split = eng.sweep("configs/sweeps/fig1c_exponential_split/threshold_B4.toml", name="split_threshold_B4")
-    by = lambda rows: {round(float(r["params.zeta_avg"]), 9): [q for q in rows if round(float(q["params.zeta_avg"]), 9) == round(float(r["params.zeta_avg"]), 9)] for r in rows}
-    L, E, S = by(lin["points"]), by(exp["points"]), by(split["points"])
+    # the Fig. 1c split reruns at B = 4 are the same runs (parameters and seeds) at 3.75 and 4.0
+    _, split_b4 = eng.sweep("configs/sweeps/fig1c_exponential_split/B4.toml", name="split_B4")
+
+    def by(rows):
+        out = {}
+        for r in rows:
+            out.setdefault(round(float(r["params.zeta_avg"]), 9), []).append(r)
+        return out
+
+    L, E = by(lin["points"]), by(exp["points"])
+    S = by(split["points"] + [r for r in split_b4["points"] if round(float(r["params.zeta_avg"]), 9) in E])
     rows = ["| ζ_avg | linear law | exponential law |", "|---|---|---|"]
     for z in sorted(L):
         rows.append(f"| {num(z, 'g')} | {cell(L[z], [])} | {cell(E.get(z, []), S.get(z, []))} |")
@@ -282,3 +291,54 @@ def fig1c_details(eng, out):
     out.keys["phases.fig1c.exponential.b2"] = (
         f"at ζ_avg = 2.75 ({describe(at(exp, 2, 2.75))}) and at 3.0 ({describe(at(exp, 2, 3.0))})"
     )
+
+
+def line_summary(runs, axis="params.zeta_avg"):
+    """One line of a sweep, point by point along `axis`: how far every seed is damped, what
+    the points in between do (class by class, with their numbers), and from where every seed
+    ends in one class."""
+    by = {}
+    for r in runs:
+        by.setdefault(round(float(r[axis]), 9), []).append(r)
+    zs = sorted(by)
+    # a blow-up and a run that outgrew its finest grid are both a collapse
+    group = {"blowup": "collapse", "unresolved": "collapse"}
+    groups = {z: {group.get(r["class"], r["class"]) for r in by[z]} for z in zs}
+    k = 0
+    while k < len(zs) and groups[zs[k]] == {"damped"}:
+        k += 1
+    j = len(zs)
+    while j > k and len(groups[zs[j - 1]]) == 1 and groups[zs[j - 1]] == groups[zs[-1]]:
+        j -= 1
+    parts = []
+    if k:
+        parts.append(f"damped for every seed up to {num(zs[k - 1], 'g')}")
+    parts += [f"{num(z, 'g')}: {describe(by[z])}" for z in zs[k:j]]
+    if j < len(zs) and groups[zs[-1]] != {"damped"}:
+        tail_runs = [r for z in zs[j:] for r in by[z]]
+        c = Counter(r["class"] for r in tail_runs)
+        what = (f"`{next(iter(c))}`" if len(c) == 1 else
+                "collapses (" + ", ".join(f"{k2} ×{v}" for k2, v in sorted(c.items())) + ")")
+        ts = [float(r["t_final"]) for r in tail_runs]
+        tail = f" (t = {span(ts, '.3g')})" if set(c) <= {"blowup", "stalled", "unresolved"} else ""
+        start = f"from {num(zs[j], 'g')}" if j > 0 else "from the first point on,"
+        parts.append(f"{start} every seed {what}{tail}")
+    return "; ".join(parts)
+
+
+@recipe()
+def threshold_lines(eng, out):
+    """The B = 4 threshold line, point by point, for both laws."""
+    _, lin = eng.sweep("configs/sweeps/threshold_converged_linear.toml")
+    _, exp = eng.sweep("configs/sweeps/threshold_converged_exponential.toml")
+    out.keys["phases.threshold.linear.line"] = line_summary(lin["points"])
+    out.keys["phases.threshold.exponential.line"] = line_summary(exp["points"])
+
+
+@recipe()
+def eta_lines(eng, out):
+    """The linear law's η sweep, row by row."""
+    _, res = eng.sweep("configs/sweeps/oscillatory_converged_linear.toml")
+    for eta in (2.0, 1.0, 0.5, 0.25):
+        rows = [r for r in res["points"] if abs(float(r["params.eta"]) - eta) < 1e-9]
+        out.keys[f"phases.eta.linear.{num(eta, 'g')}"] = line_summary(rows)
