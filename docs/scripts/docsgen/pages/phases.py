@@ -66,6 +66,18 @@ def span(vals, fmt=".1f"):
     return num(lo, fmt) if f"{lo:{fmt}}" == f"{hi:{fmt}}" else f"{num(lo, fmt)}–{num(hi, fmt)}"
 
 
+def phase_grid_rows(d):
+    import csv
+
+    with open(Path(d) / "points.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def scene_seed(eng, scene):
+    m = re.search(r"(?m)^seed = (\d+)", (eng.root / "configs" / "scenes" / f"{scene}.toml").read_text())
+    return int(m.group(1)) if m else 0
+
+
 def key(r, axes):
     return tuple(round(float(r[a]), 9) for a in axes) + (int(r.get("repeat", 0) or 0),)
 
@@ -104,6 +116,28 @@ def split_reruns(eng, out):
     # the cached directories' names carry a hash: the row names the sweep file
     lines = [re.sub(r"\| split_([A-Za-z0-9_]+)-[0-9a-f]{12} ", r"| \1 ", l) for l in buf.getvalue().splitlines()]
     out.keys["phases.split.table"] = "\n".join(lines)
+    # run by run: how much later (or sooner) the split run ends than the explicit stall, and
+    # the split runs that end otherwise than `unresolved`
+    axes = ["params.B", "params.zeta_avg"]
+    exp_rows = {key(r, axes): r for r in phase_grid_rows(explicit)}
+    seed0 = scene_seed(eng, "s3")
+    delays, others = {}, []
+    for b, d in zip(SPLITS, dirs):
+        bval = float(b[1:])
+        for r in phase_grid_rows(d):
+            r = dict(r, **{"params.B": str(bval)})
+            e = exp_rows.get(key(r, axes))
+            if e is None:
+                continue
+            if e["class"] == "stalled":
+                delays.setdefault(bval, []).append(float(r["t_final"]) - float(e["t_final"]))
+            if r["class"] != "unresolved":
+                seed = seed0 + int(r["repeat"])
+                others.append(f"(B = {num(bval, 'g')}, ζ_avg = {num(float(r['params.zeta_avg']), 'g')}, seed {seed}): "
+                              f"{describe([r])}, its explicit run `{e['class']}` at t = {num(float(e['t_final']), '.3g')}")
+    out.keys["phases.split.delays"] = ", ".join(
+        f"{span(v, '.1f')} at B = {num(b, 'g')}" for b, v in sorted(delays.items()) if len(v) > 1)
+    out.keys["phases.split.others"] = "; ".join(others) if others else "none"
 
 
 def cell(runs, split_runs):
@@ -342,3 +376,32 @@ def eta_lines(eng, out):
     for eta in (2.0, 1.0, 0.5, 0.25):
         rows = [r for r in res["points"] if abs(float(r["params.eta"]) - eta) < 1e-9]
         out.keys[f"phases.eta.linear.{num(eta, 'g')}"] = line_summary(rows)
+
+
+def one_point(eng, name, toml):
+    """A one-point nonlinear sweep written into the cache (as the classifier test runs it)."""
+    path = eng.cache / f"{name}.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(toml)
+    _, res = eng.sweep(str(path), name=name)
+    return res["points"]
+
+
+@recipe()
+def bundled_scenes(eng, out):
+    """The classifier on the bundled scenes, as crates/sweep/tests/sweep.rs runs them."""
+    (t,) = one_point(eng, "travelling_n64", 'scene = "travelling"\nkind = "nonlinear"\n'
+                     'set = { "domain.n" = 64, "time.t_end" = 1500.0 }\n[[axis]]\nkey = "params.B"\nvalues = [4.0]\n')
+    out.keys["phases.scenes.travelling"] = (
+        f"`{t['class']}`: carrier mode {t['mode']} at speed {num(float(t['speed']), '.2f')}, sideband ratio "
+        f"{num(float(t['sideband_ratio']), '.2f')}"
+    )
+    (w,) = one_point(eng, "swap_exponential_point", 'scene = "swap_exponential"\nkind = "nonlinear"\n'
+                     '[[axis]]\nkey = "params.zeta_avg"\nvalues = [3.55]\n')
+    (b,) = one_point(eng, "swap_linear_point", 'scene = "swap_exponential"\nkind = "nonlinear"\n'
+                     'set = { "params.unbinding" = "linear" }\n[[axis]]\nkey = "params.zeta_avg"\nvalues = [3.55]\n')
+    out.keys["phases.scenes.swap"] = (
+        f"`{w['class']}`, mode {w['mode']}, period {num(float(w['period']), '.2f')}; the same scene with linear "
+        f"unbinding → `{b['class']}`"
+    )
+    out.keys["model.swap_exponential"] = f"mode {w['mode']}, period {num(float(w['period']), '.2f')}"
