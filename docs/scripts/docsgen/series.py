@@ -4,14 +4,12 @@ from pathlib import Path
 
 
 def _h5():
+    """(h5py, numpy), or a clear exit naming what to install."""
     try:
-        import h5py  # noqa: F401
-        import numpy  # noqa: F401
+        import h5py
+        import numpy
     except ImportError as e:  # pragma: no cover
         raise SystemExit(f"this recipe reads run.h5 and needs h5py and numpy ({e}): pip install h5py numpy")
-    import h5py
-    import numpy
-
     return h5py, numpy
 
 

@@ -351,10 +351,13 @@ def line_summary(runs, axis="params.zeta_avg"):
     if j < len(zs) and groups[zs[-1]] != {"damped"}:
         tail_runs = [r for z in zs[j:] for r in by[z]]
         c = Counter(r["class"] for r in tail_runs)
-        what = (f"`{next(iter(c))}`" if len(c) == 1 else
-                "collapses (" + ", ".join(f"{k2} ×{v}" for k2, v in sorted(c.items())) + ")")
         ts = [float(r["t_final"]) for r in tail_runs]
-        tail = f" (t = {span(ts, '.3g')})" if set(c) <= {"blowup", "stalled", "unresolved"} else ""
+        when = f"t = {span(ts, '.3g')}" if set(c) <= {"blowup", "stalled", "unresolved"} else ""
+        if len(c) == 1:
+            what, tail = f"`{next(iter(c))}`", f" ({when})" if when else ""
+        else:
+            what = "collapses (" + ", ".join(f"{k2} ×{v}" for k2, v in sorted(c.items())) + (f"; {when}" if when else "") + ")"
+            tail = ""
         start = f"from {num(zs[j], 'g')}" if j > 0 else "from the first point on,"
         parts.append(f"{start} every seed {what}{tail}")
     return "; ".join(parts)
@@ -375,7 +378,7 @@ def eta_lines(eng, out):
     _, res = eng.sweep("configs/sweeps/oscillatory_converged_linear.toml")
     for eta in (2.0, 1.0, 0.5, 0.25):
         rows = [r for r in res["points"] if abs(float(r["params.eta"]) - eta) < 1e-9]
-        out.keys[f"phases.eta.linear.{num(eta, 'g')}"] = line_summary(rows)
+        out.keys[f"phases.eta.linear.{eta:g}"] = line_summary(rows)
 
 
 def one_point(eng, name, toml):
