@@ -48,7 +48,7 @@ fn t0_within_half_a_percent_and_p_within_two_hundredths() {
             let e = estimate(&s, 10.0, 400, Some(35.0)).expect("a divergence is found");
             // one line per case for docs/blowup.md's table (docs/scripts/regen.py reads them
             // with --nocapture)
-            println!(
+            eprintln!(
                 "synthetic p={p} noise={noise} t0_error={:e} t0_err={:e} p_error={:e} p_err={:e} r={}",
                 (e.t0 - t0).abs(),
                 e.t0_err,
