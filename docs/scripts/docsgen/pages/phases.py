@@ -141,17 +141,21 @@ def split_reruns(eng, out):
 
 
 def cell(runs, split_runs):
-    """A threshold-table cell: the majority class with its agreement, what the stalled runs
-    reached, and what their split reruns did."""
+    """A threshold-table cell: the majority class with its agreement (and how far the stalled
+    runs got), the other seeds' classes, and what the split reruns of the stalled ones did."""
     c = Counter(r["class"] for r in runs)
     best = max(c, key=lambda k: (c[k], -phase_grid.ORDER.index(k)))
-    text = f"{best} ({c[best]}/{len(runs)})"
-    stalled = [float(r["t_final"]) for r in runs if r["class"] == "stalled"]
-    if stalled:
-        text += f", stalled at t = {span(stalled, '.0f')}"
+
+    def times(cls):
+        return span([float(r["t_final"]) for r in runs if r["class"] == cls], ".0f")
+
+    text = f"{best} ({c[best]}/{len(runs)}" + (f", t = {times(best)}" if best == "stalled" else "")
+    for cls in sorted(set(c) - {best}):
+        text += f"; {cls} ×{c[cls]}" + (f" at t = {times(cls)}" if cls == "stalled" else "")
+    text += ")"
     if split_runs:
         cs = Counter(r["class"] for r in split_runs)
-        ns = sorted({r["n_reached"] for r in split_runs})
+        ns = sorted({str(r["n_reached"]) for r in split_runs})
         text += ("; split: " + ", ".join(f"{k} {v}" for k, v in sorted(cs.items())) + f" at n = {', '.join(ns)} "
                  f"(t = {span([float(r['t_final']) for r in split_runs], '.0f')})")
     return text
@@ -173,6 +177,13 @@ def threshold(eng, out):
 
     L, E = by(lin["points"]), by(exp["points"])
     S = by(split["points"] + [r for r in split_b4["points"] if round(float(r["params.zeta_avg"]), 9) in E])
+    # the seed that stalls at 3.65 is docs/accuracy.md's turnover run (seed 3), rerun split there
+    from .accuracy import POINT
+    from ..series import diagnostics
+
+    d, s = eng.run("s3", *POINT, "time.t_end=1000", 'time.turnover="split"', name="turnover_full_split")
+    S.setdefault(3.65, []).append({"class": s["status"], "t_final": s["t_final"],
+                                    "n_reached": int(diagnostics(d)["n"][-1])})
     rows = ["| ζ_avg | linear law | exponential law |", "|---|---|---|"]
     for z in sorted(L):
         rows.append(f"| {num(z, 'g')} | {cell(L[z], [])} | {cell(E.get(z, []), S.get(z, []))} |")
