@@ -134,7 +134,14 @@ def split_reruns(eng, out):
             if r["class"] != "unresolved":
                 seed = seed0 + int(r["repeat"])
                 others.append(f"(B = {num(bval, 'g')}, ζ_avg = {num(float(r['params.zeta_avg']), 'g')}, seed {seed}): "
-                              f"{describe([r])}, its explicit run `{e['class']}` at t = {num(float(e['t_final']), '.3g')}")
+                              f"{describe([r])}, its explicit run `{e['class']}` at t = {num(float(e['t_final']), '.4g')}")
+            if bval == 5 and abs(float(r["params.zeta_avg"]) - 4.0) < 1e-9 and e["class"] == "stalled":
+                out.keys["phases.split.burst_class"] = describe([r])
+    counts_by_b = {}
+    for b, d in zip(SPLITS, dirs):
+        counts_by_b[b] = Counter(r["class"] for r in phase_grid_rows(d))
+    out.keys["phases.split.b2"] = ", ".join(f"{k} {v}" for k, v in sorted(counts_by_b["B2"].items()))
+    out.keys["phases.split.b3"] = ", ".join(f"{k} {v}" for k, v in sorted(counts_by_b["B3"].items()))
     out.keys["phases.split.delays"] = ", ".join(
         f"{span(v, '.1f')} at B = {num(b, 'g')}" for b, v in sorted(delays.items()) if len(v) > 1)
     out.keys["phases.split.others"] = "; ".join(others) if others else "none"
@@ -309,7 +316,7 @@ def describe(runs):
             what += (" (mode " + ", ".join(sorted({r["mode"] for r in rs})) + ", period "
                      + ", ".join(num(float(r["period"]), ".2f") for r in rs) + ")")
         elif cls in ("stalled", "blowup", "unresolved"):
-            what += " (t = " + ", ".join(num(float(r["t_final"]), ".3g") for r in rs) + ")"
+            what += " (t = " + ", ".join(num(float(r["t_final"]), ".4g") for r in rs) + ")"
         parts.append(what)
     return "; ".join(parts)
 
