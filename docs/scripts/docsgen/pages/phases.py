@@ -35,29 +35,33 @@ def cpu(points):
     return wall(sum(float(r["wall_seconds"]) for r in points), ".0f")
 
 
+def diagram(eng, out, name, prefix, picture):
+    """A two-axis sweep's majority table (key PREFIX.table) and picture; returns its rows and
+    the class counts (as text and as a Counter)."""
+    d, res = eng.sweep(f"configs/sweeps/{name}.toml")
+    out.keys[f"{prefix}.table"] = grid_table(d)
+    out.image(d / "phase_diagram.png", f"img/{picture}.png")
+    return res, *counts(res["points"])
+
+
 @recipe()
 def fig1c_converged_linear(eng, out):
-    d, res = eng.sweep("configs/sweeps/fig1c_converged_linear.toml")
-    out.keys["phases.fig1c.linear.table"] = grid_table(d)
-    text, c = counts(res["points"])
+    res, text, c = diagram(eng, out, "fig1c_converged_linear", "phases.fig1c.linear", "fig1c_converged_linear")
     missing = [k for k in ("failed", "unresolved", "stalled") if k not in c]
     none = [f"`{k}`" for k in missing]
     none = ", ".join(none[:-1]) + f" or {none[-1]}" if len(none) > 1 else "".join(none)
     out.keys["phases.fig1c.linear.runs"] = f"Runs: {text}" + (f"; none {none}" if missing else "")
     out.keys["phases.fig1c.linear.cpu"] = f"{num(len(res['points']), 'd')} runs took {cpu(res['points'])} s of CPU"
-    out.image(d / "phase_diagram.png", "img/fig1c_converged_linear.png")
 
 
 @recipe()
 def fig1c_converged_exponential(eng, out):
-    d, res = eng.sweep("configs/sweeps/fig1c_converged_exponential.toml")
-    out.keys["phases.fig1c.exponential.table"] = grid_table(d)
-    text, c = counts(res["points"])
+    res, text, c = diagram(eng, out, "fig1c_converged_exponential", "phases.fig1c.exponential",
+                           "fig1c_converged_exponential")
     n_max = sorted({r["n_reached"] for r in res["points"] if r["class"] in ("stalled", "unresolved")})
     out.keys["phases.fig1c.exponential.runs"] = f"Runs: {text}" + (
         f"; every stalled and unresolved run had reached n_max = {n_max[0]}" if len(n_max) == 1 else "")
     out.keys["phases.fig1c.exponential.cpu"] = f"the exponential law's {cpu(res['points'])} s"
-    out.image(d / "phase_diagram.png", "img/fig1c_converged_exponential.png")
 
 
 def span(vals, fmt=".1f"):
@@ -201,13 +205,10 @@ def threshold(eng, out):
 
 @recipe()
 def eta_linear(eng, out):
-    d, res = eng.sweep("configs/sweeps/oscillatory_converged_linear.toml")
-    out.keys["phases.eta.linear.table"] = grid_table(d)
-    text, c = counts(res["points"])
+    res, text, _ = diagram(eng, out, "oscillatory_converged_linear", "phases.eta.linear", "eta_converged_linear")
     n = sorted({r["n_reached"] for r in res["points"] if r["class"] == "unresolved"})
     out.keys["phases.eta.linear.runs"] = f"{text}" + (f" (every unresolved one at n_max = {n[0]})" if len(n) == 1 else "")
     out.keys["phases.eta.linear.cpu"] = f"{num(len(res['points']), 'd')} runs, {cpu(res['points'])} s of CPU"
-    out.image(d / "phase_diagram.png", "img/eta_converged_linear.png")
 
 
 @recipe()
@@ -249,12 +250,10 @@ def verify_linear(eng, out):
 
 @recipe(hours=True)
 def eta_exponential(eng, out):
-    d, res = eng.sweep("configs/sweeps/oscillatory_converged_exponential.toml")
-    out.keys["phases.eta.exponential.table"] = grid_table(d)
-    text, _ = counts(res["points"])
+    res, text, _ = diagram(eng, out, "oscillatory_converged_exponential", "phases.eta.exponential",
+                           "eta_converged_exponential")
     out.keys["phases.eta.exponential.runs"] = f"Runs: {text}"
     out.keys["phases.eta.exponential.cpu"] = f"{num(len(res['points']), 'd')} runs, {cpu(res['points'])} s of CPU"
-    out.image(d / "phase_diagram.png", "img/eta_converged_exponential.png")
 
 
 # the one stalled Fig. 1c run the split carries to t = 1000: B = 5, ζ_avg = 4.0, seed 3
