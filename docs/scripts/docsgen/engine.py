@@ -65,6 +65,15 @@ class Engine:
         self.last = meta
         return d, meta
 
+    def scratch(self, name, text):
+        """Writes `text` to a file of the cache (a scene or sweep file a recipe composes) and
+        returns its path; commands show it as NAME."""
+        path = self.cache / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+        self.names[str(path)] = name
+        return path
+
     def run(self, scene, *sets, name=None, force=True, ok=(0, 4, 5, 6), flags=()):
         """`stresslet run SCENE --set K=V ...`; returns (directory, summary.json).
 

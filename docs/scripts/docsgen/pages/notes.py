@@ -12,9 +12,7 @@ def ainf(eng, scene, name):
     """The eigenvalues of A∞ that `stresslet linear` prints for SCENE at η = 0."""
     src = (eng.root / "configs" / "scenes" / f"{scene}.toml").read_text()
     toml = re.sub(r"(?m)^eta = .*$", "eta = 0.0", src)
-    path = eng.cache / f"{name}.toml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(toml)
+    path = eng.scratch(f"{name}.toml", toml)
     _, meta = eng.tool(["linear", str(path)], name, out_flag=False)
     vals = re.search(r"eigenvalues \[([^\]]+)\]", meta["stdout"]).group(1)
     return [complex(v.strip().replace("i", "j")) for v in vals.split(",")]

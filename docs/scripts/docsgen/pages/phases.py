@@ -400,9 +400,7 @@ def eta_lines(eng, out):
 
 def one_point(eng, name, toml):
     """A one-point nonlinear sweep written into the cache (as the classifier test runs it)."""
-    path = eng.cache / f"{name}.toml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(toml)
+    path = eng.scratch(f"{name}.toml", toml)
     _, res = eng.sweep(str(path), name=name)
     return res["points"]
 
