@@ -72,8 +72,6 @@ def check(root, texts, complete, skipped_prefixes=()):
             bad.append(f"{key} ({r.name}): no span <!-- gen:{key} --> in the pages")
             continue
         page, doc = documented[key]
-        if isinstance(enc, values.Timing):
-            continue
         text, raws = values.decode(enc)
         why = values.compare(doc, text, raws)
         if why:
@@ -108,7 +106,7 @@ def write(root, texts, recipes):
             "page": str(Path(documented[k][0]).relative_to(root)),
             "recipe": r.name,
             "text": plain[k],
-            "timing": isinstance(enc, values.Timing),
+            "timing": values.has_timing(values.decode(enc)[1]),
             "commands": r.commands,
         }
     # a key no page has any more (a partial write keeps the others' records)
@@ -182,7 +180,7 @@ def selftest(texts):
     import math
 
     # (key, index of a number the engine computed: not a literal, not a timing)
-    numeric = [(k, i) for k, (v, _) in sorted(texts.items()) if not isinstance(v, values.Timing)
+    numeric = [(k, i) for k, (v, _) in sorted(texts.items())
                for i, r in enumerate(values.decode(v)[1][:1]) if r is not None and not math.isnan(r)]
     if not numeric:
         raise SystemExit("selftest: no generated number to change")

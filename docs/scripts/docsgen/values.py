@@ -47,8 +47,9 @@ def wall(value, fmt=".3g"):
     return f"{_OPEN}nan{_MID}{text}{_CLOSE}"
 
 
-class Timing(str):
-    """A text the check does not compare (wall times, CPU seconds)."""
+def has_timing(raws):
+    """Whether a decoded text holds a timing (a number `wall` printed)."""
+    return any(r is not None and math.isnan(r) for r in raws)
 
 
 def decode(text):

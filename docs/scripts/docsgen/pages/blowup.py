@@ -12,6 +12,13 @@ def s1_modes(eng, n):
     return eng.run("s1_modes", f"domain.n={n}", name=f"s1_modes_{n}")
 
 
+def window_fit(eng, n):
+    """`stresslet blowup --range 1,8` of the S1 modes run at N = n: (its directory, estimate)."""
+    d, _ = s1_modes(eng, n)
+    fit_dir, fit = eng.blowup(d, "--range", "1,8", name=f"s1_modes_{n}_fit")
+    return fit_dir, fit["estimate"]
+
+
 @recipe(fast=True)
 def synthetic(eng, out):
     rows = {}
@@ -40,8 +47,8 @@ def s1_modes_fits(eng, out):
     fits, table, online = {}, [], []
     for n in NS:
         d, s = s1_modes(eng, n)
-        fit_dir, fit = eng.blowup(d, "--range", "1,8", name=f"s1_modes_{n}_fit")
-        e = fits[n] = fit["estimate"]
+        fit_dir, e = window_fit(eng, n)
+        fits[n] = e
         table.append(
             f"| {n} | {pm(e['t0'], e['t0_err'], '.4f', '.1g')} | {pm(e['p'], e['p_err'], '.3f', '.2g')} | "
             f"{pm(e['r'], e['r_err'], '.3f', '.2g')} | {num(e['x0'], '.3f')} |"

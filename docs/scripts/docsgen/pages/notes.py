@@ -6,6 +6,7 @@ from ..engine import test_output
 from ..recipes import recipe
 from ..series import diagnostics
 from ..values import num, pm
+from .blowup import window_fit
 
 
 def ainf(eng, scene, name):
@@ -63,10 +64,7 @@ def damped_scenes(eng, out):
 
 @recipe(fast=True)
 def exponents(eng, out):
-    fits = {}
-    for n in (512, 1024, 2048, 4096):
-        d, _ = eng.run("s1_modes", f"domain.n={n}", name=f"s1_modes_{n}")
-        fits[n] = eng.blowup(d, "--range", "1,8", name=f"s1_modes_{n}_fit")[1]["estimate"]
+    fits = {n: window_fit(eng, n)[1] for n in (2048, 4096)}
     e = fits[4096]
     out.keys["notes.p_r"] = f"p = {pm(e['p'], e['p_err'], '.2f', '.1g')} and r = {pm(e['r'], e['r_err'], '.2f', '.1g')}"
     d, s = eng.run("s1_modes", "domain.n=2048", 'params.unbinding="exponential"', "time.t_end=12", name="s1_modes_exp_2048")

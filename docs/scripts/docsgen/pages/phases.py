@@ -70,13 +70,6 @@ def span(vals, fmt=".1f"):
     return num(lo, fmt) if f"{lo:{fmt}}" == f"{hi:{fmt}}" else f"{num(lo, fmt)}–{num(hi, fmt)}"
 
 
-def phase_grid_rows(d):
-    import csv
-
-    with open(Path(d) / "points.csv", newline="") as f:
-        return list(csv.DictReader(f))
-
-
 def scene_seed(eng, scene):
     m = re.search(r"(?m)^seed = (\d+)", (eng.root / "configs" / "scenes" / f"{scene}.toml").read_text())
     return int(m.group(1)) if m else 0
@@ -103,8 +96,9 @@ SPLITS = ["B8", "B7", "B6", "B5", "B4", "B3", "B2"]
 @recipe()
 def split_reruns(eng, out):
     """The stalled exponential runs of Fig. 1c rerun with the turnover split off."""
-    explicit, _ = eng.sweep("configs/sweeps/fig1c_converged_exponential.toml")
-    dirs = [eng.sweep(f"configs/sweeps/fig1c_exponential_split/{b}.toml", name=f"split_{b}")[0] for b in SPLITS]
+    explicit, explicit_res = eng.sweep("configs/sweeps/fig1c_converged_exponential.toml")
+    splits = [eng.sweep(f"configs/sweeps/fig1c_exponential_split/{b}.toml", name=f"split_{b}") for b in SPLITS]
+    dirs = [d for d, _ in splits]
     import contextlib
     import io
     import runpy
@@ -123,12 +117,12 @@ def split_reruns(eng, out):
     # run by run: how much later (or sooner) the split run ends than the explicit stall, and
     # the split runs that end otherwise than `unresolved`
     axes = ["params.B", "params.zeta_avg"]
-    exp_rows = {key(r, axes): r for r in phase_grid_rows(explicit)}
+    exp_rows = {key(r, axes): r for r in explicit_res["points"]}
     seed0 = scene_seed(eng, "s3")
     delays, others = {}, []
-    for b, d in zip(SPLITS, dirs):
+    for b, (_, res) in zip(SPLITS, splits):
         bval = float(b[1:])
-        for r in phase_grid_rows(d):
+        for r in res["points"]:
             r = dict(r, **{"params.B": str(bval)})
             e = exp_rows.get(key(r, axes))
             if e is None:
@@ -141,9 +135,7 @@ def split_reruns(eng, out):
                               f"{describe([r])}, its explicit run `{e['class']}` at t = {num(float(e['t_final']), '.4g')}")
             if bval == 5 and abs(float(r["params.zeta_avg"]) - 4.0) < 1e-9 and e["class"] == "stalled":
                 out.keys["phases.split.burst_class"] = describe([r])
-    counts_by_b = {}
-    for b, d in zip(SPLITS, dirs):
-        counts_by_b[b] = Counter(r["class"] for r in phase_grid_rows(d))
+    counts_by_b = {b: Counter(r["class"] for r in res["points"]) for b, (_, res) in zip(SPLITS, splits)}
     out.keys["phases.split.b2"] = ", ".join(f"{k} {v}" for k, v in sorted(counts_by_b["B2"].items()))
     out.keys["phases.split.b3"] = ", ".join(f"{k} {v}" for k, v in sorted(counts_by_b["B3"].items()))
     out.keys["phases.split.delays"] = ", ".join(
