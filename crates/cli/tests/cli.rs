@@ -1158,3 +1158,115 @@ fn every_subcommand_has_its_own_line_of_help() {
         }
     }
 }
+
+#[test]
+fn continue_writes_a_branch_a_run_can_start_from_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("branch");
+    let o = stresslet(&[
+        "continue",
+        "travelling",
+        "--set",
+        "domain.n=64",
+        "--set",
+        "params.zeta_avg=3.4",
+        "--param",
+        "params.zeta_avg",
+        "--to",
+        "3.5",
+        "--hopf",
+        "5",
+        "--ds",
+        "1e-3",
+        "--max-points",
+        "6",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("Hopf point of box mode 5 at params.zeta_avg = 3.48854776"),
+        "{text}"
+    );
+    for f in ["branch.csv", "branch.h5", "branch.json", "branch.png"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(out.join("branch.csv")).expect("csv");
+    let mut lines = csv.lines();
+    assert!(lines
+        .next()
+        .expect("header")
+        .starts_with("params.zeta_avg,c,period,amplitude,stable,bifurcation"));
+    assert_eq!(lines.count(), 6);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("branch.json")).expect("json"))
+            .expect("JSON");
+    assert_eq!(json["stop"], "max_points");
+    assert_eq!(json["hopf"]["mode"], 5);
+    // a run starts from point 5 of the branch (branch.h5 has the run-file layout)
+    let h5 = out.join("branch.h5");
+    let run = dir.path().join("run");
+    let o = run_scene(
+        "travelling",
+        &[
+            "domain.n=64",
+            "time.t_end=1",
+            "initial.kind=\"file\"",
+            &format!("initial.path={:?}", h5.to_str().expect("utf8")),
+            "initial.index=5",
+        ],
+        &run,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // bad input: the key, the value and the constraint; nothing written
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["--param", "domain.L", "--to", "40", "--hopf"],
+            "--param domain.L",
+        ),
+        (
+            &["--param", "params.zeta_avg", "--to", "3.9", "--hopf", "5"],
+            "already grows in mode(s) 5",
+        ),
+        (
+            &["--param", "params.zeta_avg", "--to", "4.0", "--hopf", "99"],
+            "--hopf 99",
+        ),
+        (
+            &[
+                "--param",
+                "params.zeta_avg",
+                "--to",
+                "4.0",
+                "--hopf",
+                "--ds=-1",
+            ],
+            "--ds -1",
+        ),
+    ];
+    for (args, want) in cases {
+        let bad = dir.path().join("bad");
+        let mut all = vec!["continue", "travelling", "--set", "domain.n=64"];
+        all.extend_from_slice(args);
+        all.extend(["--out", bad.to_str().expect("utf8")]);
+        let o = stresslet(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+        assert!(!bad.exists(), "{args:?} wrote {}", bad.display());
+    }
+    // walls and planes are refused, naming why
+    for (scene, want) in [("s8", "walls"), ("chains_2d", "plane")] {
+        let o = stresslet(&[
+            "continue",
+            scene,
+            "--param",
+            "params.zeta_avg",
+            "--to",
+            "3",
+            "--hopf",
+        ]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains(want), "{scene}: {}", stderr(&o));
+    }
+}

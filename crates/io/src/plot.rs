@@ -1288,3 +1288,116 @@ mod tests {
         assert_eq!(groups(&t[..100], 540).len(), 100);
     }
 }
+
+/// One branch of a bifurcation diagram: its points `(parameter, value)` with each point's
+/// stability, and the bifurcations on it `(parameter, value, name)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BranchCurve {
+    /// the legend's name
+    pub name: String,
+    /// `(p, value, stable)` in branch order
+    pub points: Vec<(f64, f64, bool)>,
+    /// `(p, value, label)` of each bifurcation
+    pub marks: Vec<(f64, f64, String)>,
+}
+
+/// A bifurcation diagram: each branch's value against the parameter, solid where it is
+/// stable and dashed where it is not, its bifurcations marked and labelled.
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+pub fn bifurcation(
+    path: &Path,
+    branches: &[BranchCurve],
+    labels: (&str, &str),
+    title: &str,
+) -> Result<(), IoError> {
+    ensure_font();
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(path, e))?;
+    let all = || {
+        branches
+            .iter()
+            .flat_map(|b| b.points.iter())
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+    };
+    let (mut x0, mut x1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+        (a.min(p.0), b.max(p.0))
+    });
+    let (mut y0, mut y1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+        (a.min(p.1), b.max(p.1))
+    });
+    if x0.is_nan() || x0 >= x1 {
+        (x0, x1) = (x0.min(0.0) - 1.0, x0.max(0.0) + 1.0);
+    }
+    if y0.is_nan() || y0 >= y1 {
+        (y0, y1) = (y0.min(0.0) - 1.0, y0.max(0.0) + 1.0);
+    }
+    let (px, py) = (0.04 * (x1 - x0), 0.06 * (y1 - y0));
+    let mut ch = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0 - px..x1 + px, y0.min(0.0) - py..y1 + py)
+        .map_err(|e| perr(path, e))?;
+    ch.configure_mesh()
+        .x_desc(labels.0)
+        .y_desc(labels.1)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| perr(path, e))?;
+    let palette = [
+        BLUE,
+        RED,
+        RGBColor(0, 140, 60),
+        RGBColor(200, 120, 0),
+        MAGENTA,
+        BLACK,
+    ];
+    for (i, b) in branches.iter().enumerate() {
+        let col = palette[i % palette.len()];
+        // consecutive points of equal stability form one piece; a piece joins its neighbour
+        let mut start = 0;
+        while start + 1 < b.points.len() {
+            let stable = b.points[start + 1].2 && b.points[start].2;
+            let mut end = start + 1;
+            while end + 1 < b.points.len() && (b.points[end + 1].2 && b.points[end].2) == stable {
+                end += 1;
+            }
+            let piece: Vec<(f64, f64)> = b.points[start..=end].iter().map(|p| (p.0, p.1)).collect();
+            if stable {
+                ch.draw_series(LineSeries::new(piece, col.stroke_width(3)))
+                    .map_err(|e| perr(path, e))?;
+            } else {
+                ch.draw_series(DashedLineSeries::new(piece, 8, 6, col.stroke_width(2)))
+                    .map_err(|e| perr(path, e))?;
+            }
+            start = end;
+        }
+        ch.draw_series(std::iter::once(Circle::new(
+            (f64::NAN, f64::NAN),
+            0,
+            col.filled(),
+        )))
+        .map_err(|e| perr(path, e))?
+        .label(b.name.clone())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(3)));
+        for (p, v, name) in &b.marks {
+            ch.draw_series(std::iter::once(Cross::new(
+                (*p, *v),
+                6,
+                BLACK.stroke_width(2),
+            )))
+            .map_err(|e| perr(path, e))?;
+            ch.draw_series(std::iter::once(Text::new(
+                name.clone(),
+                (*p, *v),
+                ("sans-serif", 14).into_font().color(&BLACK),
+            )))
+            .map_err(|e| perr(path, e))?;
+        }
+    }
+    draw_key(&mut ch, SeriesLabelPosition::UpperLeft, path)?;
+    root.present().map_err(|e| perr(path, e))
+}

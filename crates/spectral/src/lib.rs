@@ -24,6 +24,7 @@ mod rhs;
 mod stepper;
 
 pub use grid::Grid;
+pub use rhs::Rhs;
 pub use stepper::{
     Pseudospectral, Refinement, Scheme, SpectralConfig, SpectralError, SpectralStepper,
 };
