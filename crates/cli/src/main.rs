@@ -196,6 +196,16 @@ enum Cmd {
         /// Most points on the branch.
         #[arg(long, default_value_t = 200)]
         max_points: usize,
+        /// Continue periodic orbits (standing swaps) by Newton–Krylov shooting instead of
+        /// travelling waves; starts from a run (--from or --file).
+        #[arg(long)]
+        orbit: bool,
+        /// With --orbit: the period guess [default: read off the run's last half].
+        #[arg(long, requires = "orbit")]
+        period: Option<f64>,
+        /// With --orbit: the flow map's time step (a period takes ceil(T/dt) equal ARK4 steps).
+        #[arg(long, default_value_t = 0.01)]
+        dt: f64,
     },
     /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
     /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
@@ -371,6 +381,9 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             ds,
             ds_max,
             max_points,
+            orbit,
+            period,
+            dt,
         } => continuation::run(continuation::Args {
             scene,
             set,
@@ -387,6 +400,9 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
                 max_points,
                 ..Default::default()
             },
+            orbit,
+            period,
+            dt,
         }),
         Cmd::Blowup {
             run,

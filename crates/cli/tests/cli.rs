@@ -1255,6 +1255,47 @@ fn continue_writes_a_branch_a_run_can_start_from_and_refuses_bad_input() {
         assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
         assert!(!bad.exists(), "{args:?} wrote {}", bad.display());
     }
+    // a swap's orbit branch from a run (two orbits: the run's and one step on)
+    let swap = dir.path().join("swap");
+    let o = run_scene(
+        "swap_exponential",
+        &[
+            "domain.adaptive=false",
+            "domain.n=128",
+            "time.t_end=120",
+            "output.every=0.25",
+        ],
+        &swap,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let orbits = dir.path().join("orbits");
+    let o = stresslet(&[
+        "continue",
+        "swap_exponential",
+        "--set",
+        "domain.adaptive=false",
+        "--set",
+        "domain.n=128",
+        "--param",
+        "params.zeta_avg",
+        "--to",
+        "3.6",
+        "--orbit",
+        "--from",
+        swap.to_str().expect("utf8"),
+        "--max-points",
+        "2",
+        "--out",
+        orbits.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("orbit: params.zeta_avg = 3.550000, period 4.2"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(orbits.join("branch.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 3, "{csv}");
     // walls and planes are refused, naming why
     for (scene, want) in [("s8", "walls"), ("chains_2d", "plane")] {
         let o = stresslet(&[

@@ -18,7 +18,9 @@
 
 pub mod branch;
 pub mod dense;
+pub mod front;
 pub mod hopf;
+pub mod orbit;
 pub mod stability;
 pub mod system;
 

@@ -29,7 +29,8 @@ pub struct System {
     pub n: usize,
     /// Domain length.
     pub l: f64,
-    dealias: f64,
+    /// De-aliasing factor of the products.
+    pub dealias: f64,
     /// Fields of the model.
     pub nf: usize,
     /// Field names, in storage order.

@@ -1,0 +1,664 @@
+//! The scene-level front of the continuation, shared by the CLI (`stresslet continue`) and
+//! the Python wheel: a request (the parameter, its end, the start) checked against a scene,
+//! the branch computed, and written as branch.csv, branch.h5 (a run-file layout: any point
+//! starts a run with `initial.kind = "file"`), branch.json and branch.png.
+
+use crate::{self as cont, Branch, HopfPoint, Settings, Start, Stop, System};
+use num_complex::Complex64 as C;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use stresslet_scene::{Scene, SceneError};
+
+/// A scene with overrides (the CLI loads a file or a bundled name, Python parses its text).
+pub type SceneLoader = dyn Fn(&[String]) -> Result<Scene, SceneError> + Send + Sync;
+
+/// What went wrong: the user's input (a bad key, value or start), or writing the files.
+#[derive(Debug, thiserror::Error)]
+pub enum FrontError {
+    /// Bad input: names the key, the value and the constraint.
+    #[error("{0}")]
+    Input(String),
+    /// The files could not be written.
+    #[error("writing the branch: {0}")]
+    Write(String),
+}
+
+fn bad(m: impl std::fmt::Display) -> FrontError {
+    FrontError::Input(m.to_string())
+}
+
+/// Where a branch starts.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Begin {
+    /// The Hopf point of the homogeneous state of this box mode (`None`: the first met).
+    Hopf(Option<usize>),
+    /// Snapshot (or branch point) `index` of a run file or a branch.h5 (negative from the end).
+    File(PathBuf, i64),
+}
+
+/// A continuation request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Request {
+    /// The dotted scene key moved (under `params.`).
+    pub param: String,
+    /// Where it is moved to.
+    pub to: f64,
+    /// The start.
+    pub begin: Begin,
+    /// Periodic orbits (swaps) by shooting instead of travelling waves.
+    pub orbit: bool,
+    /// The orbit's period guess (default: read off the run).
+    pub period: Option<f64>,
+    /// The flow map's step (orbits).
+    pub dt: f64,
+    /// Step control.
+    pub settings: Settings,
+}
+
+/// A computed branch, ready to be written or returned.
+pub struct Outcome {
+    /// The discretised problem (its grid, packing and names).
+    pub sys: System,
+    /// The points.
+    pub rows: Vec<Row>,
+    /// The parameter's key.
+    pub key: String,
+    /// Why the branch ended.
+    pub stop: Stop,
+    /// The Hopf point it started from.
+    pub hopf: Option<HopfPoint>,
+    /// The scene as TOML.
+    pub scene_toml: String,
+    /// `"travelling waves"` or `"periodic orbits"`.
+    pub what: &'static str,
+    /// What the spectra hold: `"eigenvalue"` or `"multiplier"`.
+    pub spectrum: &'static str,
+    /// The printed summary.
+    pub report: String,
+}
+
+/// The value of dotted `key` in the scene's TOML.
+fn scene_value(toml_text: &str, key: &str) -> Option<f64> {
+    let table: toml::Table = toml_text.parse().ok()?;
+    let mut v = toml::Value::Table(table);
+    for part in key.split('.') {
+        v = v.get(part)?.clone();
+    }
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+}
+
+/// Fourier-resamples grid values `u` at uniform points `x` (any offset) onto `n` points `j L/n`.
+fn resample(x: &[f64], u: &[f64], l: f64, n: usize) -> Vec<f64> {
+    let m_in = x.len();
+    let nact = (n / 2).min(m_in.div_ceil(2));
+    let coef: Vec<C> = (0..nact)
+        .map(|m| {
+            let k = 2.0 * std::f64::consts::PI * m as f64 / l;
+            x.iter()
+                .zip(u)
+                .map(|(&xj, &uj)| uj * C::from_polar(1.0, -k * xj))
+                .sum::<C>()
+                / m_in as f64
+        })
+        .collect();
+    (0..n)
+        .map(|j| {
+            let xj = j as f64 * l / n as f64;
+            coef.iter()
+                .enumerate()
+                .map(|(m, c)| {
+                    let k = 2.0 * std::f64::consts::PI * m as f64 / l;
+                    let w = if m == 0 { 1.0 } else { 2.0 };
+                    w * (c * C::from_polar(1.0, k * xj)).re
+                })
+                .sum()
+        })
+        .collect()
+}
+
+/// The starting state and a speed guess from snapshots `index − 1` and `index` of a run file
+/// (or the single snapshot of a branch file, whose speed it stores).
+fn state_from_file(sys: &System, path: &Path, index: i64) -> Result<(Vec<f64>, f64), FrontError> {
+    let names = sys.names.clone();
+    let snap = stresslet_io::read_snapshot(path, index, &names).map_err(bad)?;
+    let on_grid = |s: &stresslet_io::Snapshot| -> Vec<Vec<f64>> {
+        s.fields
+            .iter()
+            .map(|(_, u)| resample(&s.x, u, sys.l, sys.n))
+            .collect()
+    };
+    let x = sys.from_grid(&on_grid(&snap));
+    // a branch file holds each point's speed; a run's speed is read off two snapshots
+    if let Some(c) = branch_speed(path, index) {
+        return Ok((x, c));
+    }
+    // the snapshot before (none before the first)
+    let before = if index == 0 { i64::MIN } else { index - 1 };
+    let c = match stresslet_io::read_snapshot(path, before, &names) {
+        Ok(prev) if prev.t < snap.t => {
+            let xp = sys.from_grid(&on_grid(&prev));
+            let f = sys.nf - 1;
+            let m = sys.carrier(&x, f);
+            if m == 0 {
+                0.0
+            } else {
+                let dth = (sys.coef(&x, f, m) / sys.coef(&xp, f, m)).arg();
+                -dth / (sys.k[m] * (snap.t - prev.t))
+            }
+        }
+        _ => 0.0,
+    };
+    Ok((x, c))
+}
+
+/// A period guess from a run file: the mean interval between the upward zero crossings of the
+/// real part of the last density's carrier coefficient over the last half of the run.
+fn period_from_run(sys: &System, path: &Path) -> Result<f64, FrontError> {
+    let run = stresslet_io::read_run(path).map_err(bad)?;
+    let name = sys.names[sys.nf - 1];
+    let Some((_, snaps)) = run.fields.iter().find(|(n, _)| n == name) else {
+        return Err(bad(format!("{}: no field {name}", path.display())));
+    };
+    let l = sys.l;
+    let xs = &run.x;
+    let coef = |u: &[f64], m: usize| -> f64 {
+        let k = 2.0 * std::f64::consts::PI * m as f64 / l;
+        xs.iter()
+            .zip(u)
+            .map(|(x, v)| v * (k * x).cos())
+            .sum::<f64>()
+            / xs.len() as f64
+    };
+    let last = snaps
+        .last()
+        .ok_or_else(|| bad(format!("{}: no snapshots", path.display())))?;
+    let m = (1..sys.nact)
+        .max_by(|&a, &b| {
+            let e = |m| {
+                let k = 2.0 * std::f64::consts::PI * m as f64 / l;
+                let (c, s) = xs.iter().zip(last).fold((0.0, 0.0), |(c, s), (x, v)| {
+                    (c + v * (k * x).cos(), s + v * (k * x).sin())
+                });
+                c * c + s * s
+            };
+            e(a).total_cmp(&e(b))
+        })
+        .unwrap_or(1);
+    let half = run.t.len() / 2;
+    let series: Vec<(f64, f64)> = run.t[half..]
+        .iter()
+        .zip(&snaps[half..])
+        .map(|(t, u)| (*t, coef(u, m)))
+        .collect();
+    let ups: Vec<f64> = series
+        .windows(2)
+        .filter(|w| w[0].1 < 0.0 && w[1].1 >= 0.0)
+        .map(|w| w[0].0 + (w[1].0 - w[0].0) * w[0].1 / (w[0].1 - w[1].1))
+        .collect();
+    if ups.len() < 3 {
+        return Err(bad(format!(
+            "{}: the last half of the run holds {} oscillations of mode {m}; a period guess needs 3 (give --period T)",
+            path.display(),
+            ups.len().saturating_sub(1)
+        )));
+    }
+    Ok((ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64)
+}
+
+/// The speed stored for point `index` of a branch file, if `path` is one.
+fn branch_speed(path: &Path, index: i64) -> Option<f64> {
+    let file = hdf5::File::open(path).ok()?;
+    let c: Vec<f64> = file.dataset("c").ok()?.read_raw().ok()?;
+    let i = if index < 0 {
+        c.len() as i64 + index
+    } else {
+        index
+    };
+    c.get(usize::try_from(i).ok()?).copied()
+}
+
+/// The printed summary of an orbit branch.
+fn orbit_report(
+    sys: &System,
+    branch: &cont::orbit::OrbitBranch,
+    key: &str,
+    period: f64,
+    dt: f64,
+    secs: f64,
+) -> String {
+    let first = &branch.points[0];
+    let mut text = format!(
+        "orbit: {key} = {:.6}, period {:.8} (guess {period:.6}), shift {:.2e}, amplitude {:.4e}, {} ({} multipliers outside the unit circle; leading |mu| = {:.6})\n",
+        first.orbit.p,
+        first.orbit.period,
+        first.orbit.shift,
+        first.orbit.amplitude,
+        if first.floquet.unstable == 0 { "stable" } else { "unstable" },
+        first.floquet.unstable,
+        first.floquet.multipliers.first().map_or(f64::NAN, |m| m.norm())
+    );
+    for (i, pt) in branch.points.iter().enumerate() {
+        if let Some((kind, at)) = &pt.bifurcation {
+            text.push_str(&format!(
+                "point {i}: {kind} at {key} ≈ {at:.6}; now {}\n",
+                if pt.floquet.unstable == 0 {
+                    "stable"
+                } else {
+                    "unstable"
+                }
+            ));
+        }
+    }
+    let last = &branch.points[branch.points.len() - 1].orbit;
+    text.push_str(&format!(
+        "end: {key} = {:.6}, period {:.6}, amplitude {:.4e}: {}\n{} orbits, {:.1} s (n = {}, dt = {})\n",
+        last.p, last.period, last.amplitude, branch.stop, branch.points.len(), secs, sys.n, dt
+    ));
+    text
+}
+
+/// The printed summary: the start, the bifurcations, the end.
+fn report(sys: &System, b: &Branch, key: &str, secs: f64) -> String {
+    let mut s = String::new();
+    if let Some(h) = &b.hopf {
+        s.push_str(&format!(
+            "Hopf point of box mode {} at {key} = {:.10}: omega = {:.10}, c = {:+.10}\n",
+            h.mode, h.p, h.omega, h.c
+        ));
+    }
+    let first = &b.points[0];
+    s.push_str(&format!(
+        "start: {key} = {:.6}, c = {:+.6}, amplitude {:.4e}, mode {}, {}\n",
+        first.p,
+        first.c,
+        first.amplitude,
+        first.mode,
+        if first.stability.stable() {
+            "stable"
+        } else {
+            "unstable"
+        }
+    ));
+    for (i, pt) in b.points.iter().enumerate() {
+        if let Some(bif) = &pt.bifurcation {
+            s.push_str(&format!(
+                "point {i}: {} at {key} ≈ {:.6} (critical mode {}, eigenvalue {:.4e}{:+.4e}i); now {}\n",
+                bif.kind,
+                bif.at,
+                bif.mode,
+                bif.eigenvalue.re,
+                bif.eigenvalue.im,
+                if pt.stability.stable() { "stable" } else { "unstable" }
+            ));
+        }
+    }
+    let last = &b.points[b.points.len() - 1];
+    s.push_str(&format!(
+        "end: {key} = {:.6}, c = {:+.6}, amplitude {:.4e}: {}\n{} points, {} evaluations of the right-hand side, {:.1} s (n = {})\n",
+        last.p,
+        last.c,
+        last.amplitude,
+        b.stop,
+        b.points.len(),
+        sys.evals,
+        secs,
+        sys.n
+    ));
+    s
+}
+
+/// One point of a branch as the files hold it (a wave or an orbit).
+#[allow(missing_docs)]
+pub struct Row {
+    p: f64,
+    c: f64,
+    period: Option<f64>,
+    amplitude: f64,
+    stable: bool,
+    bifurcation: Option<(String, f64, Option<usize>)>,
+    mode: usize,
+    unstable: usize,
+    /// the leading eigenvalue (waves) or multiplier (orbits)
+    lead: Option<C>,
+    spectrum: Vec<C>,
+    residual: f64,
+    tail: f64,
+    x: Vec<f64>,
+}
+
+fn wave_rows(sys: &System, b: &Branch) -> Vec<Row> {
+    b.points
+        .iter()
+        .map(|pt| Row {
+            p: pt.p,
+            c: pt.c,
+            period: pt.period(sys.l),
+            amplitude: pt.amplitude,
+            stable: pt.stability.stable(),
+            bifurcation: pt
+                .bifurcation
+                .as_ref()
+                .map(|bf| (bf.kind.clone(), bf.at, Some(bf.mode))),
+            mode: pt.mode,
+            unstable: pt.stability.unstable,
+            lead: pt.stability.leading_eigenvalue(),
+            spectrum: pt.stability.eigenvalues.clone(),
+            residual: pt.residual,
+            tail: pt.tail,
+            x: pt.x.clone(),
+        })
+        .collect()
+}
+
+fn orbit_rows(sys: &System, b: &cont::orbit::OrbitBranch) -> Vec<Row> {
+    b.points
+        .iter()
+        .map(|pt| {
+            let o = &pt.orbit;
+            Row {
+                p: o.p,
+                c: o.shift / o.period,
+                period: Some(o.period),
+                amplitude: o.amplitude,
+                stable: pt.floquet.unstable == 0,
+                bifurcation: pt
+                    .bifurcation
+                    .as_ref()
+                    .map(|(k, at)| (k.clone(), *at, None)),
+                mode: sys.carrier(&o.x, sys.nf - 1),
+                unstable: pt.floquet.unstable,
+                lead: pt.floquet.multipliers.first().copied(),
+                spectrum: pt.floquet.multipliers.clone(),
+                residual: o.residual,
+                tail: sys.tail(&o.x),
+                x: o.x.clone(),
+            }
+        })
+        .collect()
+}
+
+/// Writes branch.csv, branch.h5, branch.json and branch.png into `out` (an existing
+/// directory), each to a temporary name renamed into place.
+///
+/// # Errors
+/// [`FrontError::Write`] naming the file.
+pub fn write(out: &Path, o: &Outcome) -> Result<(), FrontError> {
+    let (sys, rows, key) = (&o.sys, &o.rows, o.key.as_str());
+    let meta = o;
+    let mut csv = format!(
+        "{key},c,period,amplitude,stable,bifurcation,mode,unstable,lambda_re,lambda_im,critical_mode,bifurcation_at,residual,tail\n"
+    );
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.12e}"));
+    for r in rows {
+        let bif = r.bifurcation.as_ref();
+        csv.push_str(&format!(
+            "{:.12e},{:.12e},{},{:.12e},{},{},{},{},{},{},{},{},{:.3e},{:.3e}\n",
+            r.p,
+            r.c,
+            opt(r.period),
+            r.amplitude,
+            r.stable,
+            bif.map_or("", |b| b.0.as_str()),
+            r.mode,
+            r.unstable,
+            opt(r.lead.map(|l| l.re)),
+            opt(r.lead.map(|l| l.im)),
+            bif.and_then(|b| b.2)
+                .map_or(String::new(), |m| m.to_string()),
+            opt(bif.map(|b| b.1)),
+            r.residual,
+            r.tail
+        ));
+    }
+    atomic_write(&out.join("branch.csv"), csv.as_bytes())?;
+    // branch.h5: a run-file layout (x, t, fields/<name>) so that `initial.kind = "file"` starts
+    // a run from any point (index = the point), plus the branch's columns and spectra
+    let xg: Vec<f64> = (0..sys.n)
+        .map(|j| j as f64 * sys.l / sys.n as f64)
+        .collect();
+    let grids: Vec<Vec<Vec<f64>>> = rows.iter().map(|r| sys.to_grid(&r.x)).collect();
+    let fields: Vec<(String, Vec<Vec<f64>>)> = sys
+        .names
+        .iter()
+        .enumerate()
+        .map(|(f, name)| {
+            (
+                format!("fields/{name}"),
+                grids.iter().map(|g| g[f].clone()).collect(),
+            )
+        })
+        .collect();
+    let col = |f: &dyn Fn(&Row) -> f64| -> Vec<f64> { rows.iter().map(f).collect() };
+    let index: Vec<f64> = (0..rows.len()).map(|i| i as f64).collect();
+    let keep = rows.iter().map(|r| r.spectrum.len()).max().unwrap_or(0);
+    let spec = |f: &dyn Fn(&C) -> f64| -> Vec<Vec<f64>> {
+        rows.iter()
+            .map(|r| {
+                (0..keep)
+                    .map(|i| r.spectrum.get(i).map_or(f64::NAN, f))
+                    .collect()
+            })
+            .collect()
+    };
+    let (ere, eim) = (spec(&|z| z.re), spec(&|z| z.im));
+    let (name_re, name_im) = (
+        format!("{}s_re", meta.spectrum),
+        format!("{}s_im", meta.spectrum),
+    );
+    let mut matrices: Vec<(&str, &[Vec<f64>])> = fields
+        .iter()
+        .map(|(n, v)| (n.as_str(), v.as_slice()))
+        .collect();
+    matrices.push((&name_re, &ere));
+    matrices.push((&name_im, &eim));
+    let hopf = meta.hopf.as_ref();
+    stresslet_io::write_tables(
+        &out.join("branch.h5"),
+        &[
+            ("L", sys.l),
+            ("hopf_p", hopf.map_or(f64::NAN, |h| h.p)),
+            ("hopf_omega", hopf.map_or(f64::NAN, |h| h.omega)),
+            ("hopf_mode", hopf.map_or(f64::NAN, |h| h.mode as f64)),
+        ],
+        &[
+            ("param", key),
+            ("stop", &meta.stop.to_string()),
+            ("scene", &meta.scene_toml),
+            ("kind", meta.what),
+        ],
+        &[
+            ("x", &xg),
+            ("t", &index),
+            ("param", &col(&|r| r.p)),
+            ("c", &col(&|r| r.c)),
+            ("period", &col(&|r| r.period.unwrap_or(f64::NAN))),
+            ("amplitude", &col(&|r| r.amplitude)),
+            ("stable", &col(&|r| f64::from(u8::from(r.stable)))),
+        ],
+        &matrices,
+    )
+    .map_err(|e| FrontError::Write(e.to_string()))?;
+    let bifs: Vec<serde_json::Value> = rows
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| {
+            r.bifurcation.as_ref().map(|(kind, at, mode)| serde_json::json!({"point": i, "kind": kind, "at": at, "mode": mode}))
+        })
+        .collect();
+    let json = serde_json::json!({
+        "param": key,
+        "kind": meta.what,
+        "points": rows.len(),
+        "stop": meta.stop.code(),
+        "stop_reason": meta.stop.to_string(),
+        "hopf": hopf.map(|h| serde_json::json!({"p": h.p, "mode": h.mode, "omega": h.omega, "c": h.c})),
+        "bifurcations": bifs,
+        "n": sys.n,
+    });
+    stresslet_io::write_json_atomic(&out.join("branch.json"), &json)
+        .map_err(|e| FrontError::Write(e.to_string()))?;
+    let curve = stresslet_io::plot::BranchCurve {
+        name: meta.what.into(),
+        points: rows.iter().map(|r| (r.p, r.amplitude, r.stable)).collect(),
+        marks: rows
+            .iter()
+            .filter_map(|r| {
+                r.bifurcation
+                    .as_ref()
+                    .map(|b| (b.1, r.amplitude, b.0.replace('_', " ")))
+            })
+            .collect(),
+    };
+    stresslet_io::plot::bifurcation(
+        &out.join("branch.png"),
+        &[curve],
+        (key, "amplitude (max − min of the last density)"),
+        "branch (solid: stable, dashed: unstable)",
+    )
+    .map_err(|e| FrontError::Write(e.to_string()))?;
+    Ok(())
+}
+
+fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), FrontError> {
+    let tmp = path.with_extension("tmp");
+    let w = |e: std::io::Error| FrontError::Write(format!("{}: {e}", tmp.display()));
+    std::fs::write(&tmp, bytes).map_err(w)?;
+    std::fs::rename(&tmp, path).map_err(w)?;
+    Ok(())
+}
+
+/// Checks `req` against the scene `load(&[])`, computes the branch, and returns it with its
+/// printed summary. `progress(points, most)` after each point.
+///
+/// # Errors
+/// [`FrontError::Input`] naming the key, the value and the constraint; a start that does not
+/// converge is the input's too (the state is not near a wave or an orbit).
+pub fn compute(
+    load: Arc<SceneLoader>,
+    label: &str,
+    req: &Request,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Outcome, FrontError> {
+    let base = load(&[]).map_err(bad)?;
+    let Some((l, n, walls)) = base.domain.as_line() else {
+        return Err(bad(format!(
+            "{label}: continuation solves 1D periodic scenes; this scene is on a plane (dim = 2)"
+        )));
+    };
+    if walls {
+        return Err(bad(format!(
+            "{label}: domain.boundary = \"walls\": continuation solves periodic lines (travelling waves need a periodic box)"
+        )));
+    }
+    let key = req.param.clone();
+    if !key.starts_with("params.") {
+        return Err(bad(format!("--param {key}: continuation moves a model parameter (a key under params., e.g. params.zeta_avg)")));
+    }
+    let Some(p0) = scene_value(&base.toml, &key) else {
+        return Err(bad(format!("--param {key}: the scene does not set it; give its starting value with --set {key}=VALUE")));
+    };
+    if !req.to.is_finite() || req.to == p0 {
+        return Err(bad(format!(
+            "--to {}: must be finite and differ from the starting {key} = {p0}",
+            req.to
+        )));
+    }
+    let s = &req.settings;
+    for (name, v, ok) in [
+        ("--ds", s.ds, s.ds > 0.0 && s.ds.is_finite()),
+        (
+            "--ds-max",
+            s.ds_max,
+            s.ds_max >= s.ds && s.ds_max.is_finite(),
+        ),
+        ("--dt", req.dt, req.dt > 0.0 && req.dt.is_finite()),
+    ] {
+        if !ok {
+            return Err(bad(format!(
+                "{name} {v}: must be finite and > 0 (and --ds <= --ds-max)"
+            )));
+        }
+    }
+    if s.max_points < 2 {
+        return Err(bad(format!(
+            "--max-points {}: must be at least 2",
+            s.max_points
+        )));
+    }
+    // the model at p: the scene with the parameter set (its validation applies at every p)
+    let (loader, k) = (Arc::clone(&load), key.clone());
+    let model_at = Box::new(move |p: f64| {
+        loader(&[format!("{k}={p:?}")])
+            .and_then(|s| s.build_model())
+            .map_err(|e| e.to_string())
+    });
+    model_at(req.to).map_err(|e| bad(format!("--to {}: {e}", req.to)))?;
+    let mut sys = System::new(n, l, base.dealias, p0, model_at).map_err(bad)?;
+    let started = std::time::Instant::now();
+    let most = s.max_points;
+    if req.orbit {
+        let (path, index) = match &req.begin {
+            Begin::File(path, index) => (path.clone(), *index),
+            Begin::Hopf(_) => return Err(bad("--orbit starts from a run: give --from DIR or --file F (a Hopf start is for travelling waves)")),
+        };
+        let (x, _) = state_from_file(&sys, &path, index)?;
+        let period = match req.period {
+            Some(t) if t > 0.0 && t.is_finite() => t,
+            Some(t) => return Err(bad(format!("--period {t}: must be finite and > 0"))),
+            None => period_from_run(&sys, &path)?,
+        };
+        let os = cont::orbit::OrbitSettings {
+            dt: req.dt,
+            ..Default::default()
+        };
+        let orbit = cont::orbit::solve_orbit(&mut sys, &x, period, 0.0, p0, &os).map_err(bad)?;
+        let branch = cont::orbit::orbit_branch(&mut sys, orbit, req.to, s, &os, &mut |i, _| {
+            progress(i, most)
+        })
+        .map_err(bad)?;
+        let report = orbit_report(
+            &sys,
+            &branch,
+            &key,
+            period,
+            req.dt,
+            started.elapsed().as_secs_f64(),
+        );
+        let rows = orbit_rows(&sys, &branch);
+        return Ok(Outcome {
+            sys,
+            rows,
+            key,
+            stop: branch.stop,
+            hopf: None,
+            scene_toml: base.toml,
+            what: "periodic orbits",
+            spectrum: "multiplier",
+            report,
+        });
+    }
+    let start = match &req.begin {
+        Begin::Hopf(mode) => {
+            Start::Hopf(cont::hopf::find(&sys, p0, req.to, mode.filter(|m| *m > 0)).map_err(bad)?)
+        }
+        Begin::File(path, index) => {
+            let (x, c) = state_from_file(&sys, path, *index)?;
+            Start::State { x, c, p: p0 }
+        }
+    };
+    let branch = cont::continue_branch(&mut sys, start, req.to, s, &mut |i, _| progress(i, most))
+        .map_err(bad)?;
+    let report = report(&sys, &branch, &key, started.elapsed().as_secs_f64());
+    let rows = wave_rows(&sys, &branch);
+    Ok(Outcome {
+        sys,
+        rows,
+        key,
+        stop: branch.stop,
+        hopf: branch.hopf,
+        scene_toml: base.toml,
+        what: "travelling waves",
+        spectrum: "eigenvalue",
+        report,
+    })
+}

@@ -1,0 +1,105 @@
+//! A swap (standing oscillation) as a periodic orbit: Newton–Krylov shooting from a run's late
+//! state converges to an orbit whose period is the run's, with the neutral multipliers of the
+//! time shift and the translation.
+#![allow(clippy::unwrap_used)]
+
+use std::sync::Arc;
+use stresslet_continuation::orbit::{self, OrbitSettings};
+use stresslet_continuation::System;
+use stresslet_model::{Model, Stepper};
+use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
+
+const SCENE: &str = "swap_exponential";
+const N: usize = 128;
+
+fn model_at(p: f64) -> Result<Arc<dyn Model>, String> {
+    stresslet_scene::load(
+        SCENE,
+        &[
+            format!("params.zeta_avg={p:?}"),
+            "domain.adaptive=false".into(),
+        ],
+    )
+    .and_then(|s| s.build_model())
+    .map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_swap_is_a_periodic_orbit_with_the_period_of_its_run() {
+    let scene = stresslet_scene::load(
+        SCENE,
+        &["domain.adaptive=false".into(), format!("domain.n={N}")],
+    )
+    .unwrap();
+    let (l, _, _) = scene.domain.as_line().unwrap();
+    let model = scene.build_model().unwrap();
+    let names = model.field_names().to_vec();
+    let ic = stresslet_scene::initial_fields(
+        &scene.initial,
+        &names,
+        &model.steady_state(),
+        &scene.grid(),
+    )
+    .unwrap();
+    let cfg = SpectralConfig::new(N, l, Scheme::Ark4, 1e-3, Some(1e-9));
+    let mut st = SpectralStepper::new(model, cfg, &ic).unwrap();
+    let mut sys = System::new(N, l, 2.0, 3.55, Box::new(model_at)).unwrap();
+    // the run: to t = 300, then the times its last density's mode-6 coefficient crosses zero upwards
+    let (f, m) = (sys.nf - 1, 6);
+    let t_settle = 300.0;
+    while st.t() < t_settle {
+        st.step(t_settle).unwrap();
+    }
+    let mut crossings = vec![];
+    let mut prev = (st.t(), st.coefficients(f)[m].re);
+    while crossings.len() < 12 {
+        st.step(f64::INFINITY).unwrap();
+        let now = (st.t(), st.coefficients(f)[m].re);
+        if prev.1 < 0.0 && now.1 >= 0.0 {
+            crossings.push(prev.0 + (now.0 - prev.0) * prev.1 / (prev.1 - now.1));
+        }
+        prev = now;
+    }
+    let gaps: Vec<f64> = crossings.windows(2).map(|w| w[1] - w[0]).collect();
+    let run_period = gaps.iter().sum::<f64>() / gaps.len() as f64;
+    let spread = gaps
+        .iter()
+        .fold(0.0_f64, |a, g| a.max((g - run_period).abs()));
+    let mut u = vec![];
+    st.fields_into(&mut u);
+    let x = sys.from_grid(&u);
+    let s = OrbitSettings::default();
+    let t0 = std::time::Instant::now();
+    let orbit = orbit::solve_orbit(&mut sys, &x, run_period, 0.0, 3.55, &s).unwrap();
+    let fl = orbit::floquet(&mut sys, &orbit, &s, 6).unwrap();
+    eprintln!(
+        "swap orbit: run period {run_period:.8} (spread {spread:.1e} over {} periods), shooting T = {:.8}, shift {:.1e}, residual {:.1e}, {} Newton iterations, {} integrations, {:.1} s; amplitude {:.4}; multipliers {:?}, neutral {:?}",
+        gaps.len(), orbit.period, orbit.shift, orbit.residual, orbit.iters, orbit.integrations, t0.elapsed().as_secs_f64(), orbit.amplitude,
+        fl.multipliers.iter().map(|z| (z.re, z.im)).collect::<Vec<_>>(), fl.neutral
+    );
+    assert!(
+        (orbit.period - run_period).abs() < 1e-6 * run_period,
+        "T {} against the run's {run_period}",
+        orbit.period
+    );
+    // the run converges to it: it is stable, with the time shift and the translation neutral
+    assert_eq!(fl.unstable, 0, "{:?}", fl.multipliers);
+    assert!(fl.multipliers[0].norm() < 1.0);
+    assert_eq!(fl.neutral.len(), 2, "{:?}", fl.neutral);
+    assert!(fl.neutral.iter().all(|(mu, _)| (mu - 1.0).norm() < 1e-5));
+    // Newton from a poorer guess: 3 % off in period, the state a quarter period later
+    let mut st2 = st;
+    let t_q = st2.t() + 0.25 * run_period;
+    while st2.t() < t_q {
+        st2.step(t_q).unwrap();
+    }
+    st2.fields_into(&mut u);
+    let x2 = sys.from_grid(&u);
+    let again = orbit::solve_orbit(&mut sys, &x2, 1.03 * run_period, 0.0, 3.55, &s).unwrap();
+    eprintln!(
+        "from a 3 % wrong period: T = {:.8} after {} Newton iterations",
+        again.period, again.iters
+    );
+    assert!(again.iters >= 2);
+    assert!((again.period - orbit.period).abs() < 1e-7 * run_period);
+}
