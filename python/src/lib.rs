@@ -711,6 +711,108 @@ fn read_run<'py>(
     ))
 }
 
+/// A branch of travelling waves or periodic orbits (`stresslet continue`): a dict of its
+/// columns, states and spectra; with `out`, the CLI's branch files are written there too.
+#[pyfunction]
+#[pyo3(signature = (scene, param, to, hopf = None, file = None, point = -1, orbit = false,
+                    period = None, dt = 0.01, ds = 0.01, ds_max = 0.1, max_points = 200, out = None))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of `stresslet.continuation`
+fn continuation(
+    py: Python<'_>,
+    scene: &PyScene,
+    param: String,
+    to: f64,
+    hopf: Option<usize>,
+    file: Option<String>,
+    point: i64,
+    orbit: bool,
+    period: Option<f64>,
+    dt: f64,
+    ds: f64,
+    ds_max: f64,
+    max_points: usize,
+    out: Option<String>,
+) -> PyResult<PyObject> {
+    use stresslet_continuation::front::{self, Begin, FrontError, Request};
+    let begin = match (hopf, file) {
+        (Some(m), None) => Begin::Hopf(Some(m)),
+        (None, Some(f)) => Begin::File(std::path::PathBuf::from(f), point),
+        _ => return Err(PyValueError::new_err("give exactly one start: hopf=N (0: the first met) or file=PATH")),
+    };
+    let (text, origin, stem, overrides) = (scene.text.clone(), scene.origin.clone(), scene.stem.clone(), scene.overrides.clone());
+    let load: std::sync::Arc<front::SceneLoader> = std::sync::Arc::new(move |extra: &[String]| {
+        let mut over = overrides.clone();
+        over.extend_from_slice(extra);
+        stresslet_scene::parse(&text, &origin, &stem, &over)
+    });
+    let req = Request {
+        param,
+        to,
+        begin,
+        orbit,
+        period,
+        dt,
+        settings: stresslet_continuation::Settings { ds, ds_max, max_points, ..Default::default() },
+    };
+    let label = scene.stem.clone();
+    let outcome = py
+        .allow_threads(|| front::compute(load, &label, &req, &mut |_, _| {}))
+        .map_err(|e| match e {
+            FrontError::Input(m) => PyValueError::new_err(m),
+            e @ FrontError::Write(_) => PyRuntimeError::new_err(e.to_string()),
+        })?;
+    if let Some(dir) = out {
+        let dir = std::path::PathBuf::from(dir);
+        std::fs::create_dir_all(&dir).map_err(|e| PyValueError::new_err(format!("out {}: {e}", dir.display())))?;
+        front::write(&dir, &outcome).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    }
+    let o = &outcome;
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&front::Row) -> f64| -> Vec<f64> { o.rows.iter().map(f).collect() };
+    d.set_item("param", &o.key)?;
+    d.set_item("kind", o.what)?;
+    d.set_item(o.key.as_str(), col(&|r| r.p).into_pyarray(py))?;
+    d.set_item("c", col(&|r| r.c).into_pyarray(py))?;
+    d.set_item("period", col(&|r| r.period.unwrap_or(f64::NAN)).into_pyarray(py))?;
+    d.set_item("amplitude", col(&|r| r.amplitude).into_pyarray(py))?;
+    d.set_item("stable", o.rows.iter().map(|r| r.stable).collect::<Vec<bool>>())?;
+    d.set_item(
+        "bifurcation",
+        o.rows.iter().map(|r| r.bifurcation.as_ref().map_or(String::new(), |b| b.0.clone())).collect::<Vec<String>>(),
+    )?;
+    d.set_item("mode", o.rows.iter().map(|r| r.mode).collect::<Vec<usize>>())?;
+    d.set_item("unstable", o.rows.iter().map(|r| r.unstable).collect::<Vec<usize>>())?;
+    d.set_item(
+        o.spectrum.to_string() + "s",
+        o.rows.iter().map(|r| r.spectrum.iter().map(|z| (z.re, z.im)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+    )?;
+    let x: Vec<f64> = (0..o.sys.n).map(|j| j as f64 * o.sys.l / o.sys.n as f64).collect();
+    d.set_item("x", x.into_pyarray(py))?;
+    let fields = PyDict::new(py);
+    let grids: Vec<Vec<Vec<f64>>> = o.rows.iter().map(|r| o.sys.to_grid(&r.x)).collect();
+    for (f, name) in o.sys.names.iter().enumerate() {
+        let flat: Vec<f64> = grids.iter().flat_map(|g| g[f].iter().copied()).collect();
+        let arr = numpy::ndarray::Array2::from_shape_vec((grids.len(), o.sys.n), flat).map_err(value_error)?;
+        fields.set_item(*name, arr.into_pyarray(py))?;
+    }
+    d.set_item("fields", fields)?;
+    d.set_item("stop", o.stop.code())?;
+    d.set_item("stop_reason", o.stop.to_string())?;
+    d.set_item("report", &o.report)?;
+    match &o.hopf {
+        Some(h) => {
+            let hd = PyDict::new(py);
+            hd.set_item("p", h.p)?;
+            hd.set_item("mode", h.mode)?;
+            hd.set_item("omega", h.omega)?;
+            hd.set_item("c", h.c)?;
+            d.set_item("hopf", hd)?;
+        }
+        None => d.set_item("hopf", py.None())?,
+    }
+    Ok(d.into_any().unbind())
+}
+
 /// The engine version.
 #[pyfunction]
 fn version() -> &'static str {
@@ -728,6 +830,7 @@ fn _stresslet(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_info, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_points, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    m.add_function(wrap_pyfunction!(continuation, m)?)?;
     m.add_function(wrap_pyfunction!(read_run, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_dir, m)?)?;
     Ok(())

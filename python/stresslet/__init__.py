@@ -27,8 +27,9 @@ from . import linear
 from ._progress import Progress, Reporter
 from ._run import Run, open
 from ._sweep import sweep
+from ._continuation import continuation
 
-__all__ = ["Scene", "Simulation", "Run", "open", "linear", "sweep", "__version__"]
+__all__ = ["Scene", "Simulation", "Run", "open", "linear", "sweep", "continuation", "__version__"]
 __version__ = _native.version()
 
 # statuses after which a run does not go on

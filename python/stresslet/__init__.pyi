@@ -5,6 +5,7 @@ import numpy as np
 from . import linear as linear
 from ._run import Run as Run, open as open
 from ._sweep import SweepResult as SweepResult, sweep as sweep
+from ._continuation import continuation as continuation
 
 __version__: str
 

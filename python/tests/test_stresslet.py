@@ -399,3 +399,28 @@ def test_a_sweep_into_a_directory_equals_the_cli_and_resumes(tmp_path):
         stresslet.sweep({**SWEEP, "set": {"domain.n": 64, "time.t_end": 50.0}}, out=d, resume=True)
     with pytest.raises(ValueError, match="out=DIR"):
         stresslet.sweep(SWEEP, resume=True)
+
+
+def test_continuation_matches_the_cli_and_starts_at_the_linear_hopf_point(cli, tmp_path):
+    scene = Scene.from_toml("travelling", **{"domain.n": 64, "params.zeta_avg": 3.4})
+    b = stresslet.continuation(scene, "params.zeta_avg", 3.6, hopf=5, ds=1e-4, max_points=4, out=tmp_path / "py")
+    assert b["kind"] == "travelling waves" and b["stop"] == "max_points"
+    p, c = b["params.zeta_avg"], b["c"]
+    assert p.shape == (4,) and b["fields"]["phi"].shape == (4, 64)
+    # the first wave sits at the Hopf point and turns at the linear frequency
+    lam = stresslet.linear.dispersion(Scene.from_toml("travelling", **{"params.zeta_avg": b["hopf"]["p"]}), 2 * np.pi * 5 / 35.0)
+    assert abs(lam[0].real) < 1e-10
+    assert abs(abs(c[0]) * 2 * np.pi * 5 / 35.0 - abs(lam[0].imag)) < 1e-6
+    # the CLI computes the same branch, to the digits it writes
+    out = tmp_path / "cli"
+    subprocess.run([cli, "continue", "travelling", "--set", "domain.n=64", "--set", "params.zeta_avg=3.4",
+                    "--param", "params.zeta_avg", "--to", "3.6", "--hopf", "5", "--ds", "1e-4",
+                    "--max-points", "4", "--out", str(out)], check=True, capture_output=True)
+    rows = np.genfromtxt(out / "branch.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    np.testing.assert_allclose(rows["paramszeta_avg"], p, rtol=1e-11)
+    np.testing.assert_allclose(rows["c"], c, rtol=1e-11)
+    assert (tmp_path / "py" / "branch.h5").is_file()
+    with pytest.raises(ValueError, match="exactly one start"):
+        stresslet.continuation(scene, "params.zeta_avg", 3.6)
+    with pytest.raises(ValueError, match="--param domain.L"):
+        stresslet.continuation(scene, "domain.L", 40.0, hopf=True)

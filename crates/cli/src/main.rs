@@ -197,7 +197,8 @@ enum Cmd {
         #[arg(long, default_value_t = 200)]
         max_points: usize,
         /// Continue periodic orbits (standing swaps) by Newton–Krylov shooting instead of
-        /// travelling waves; starts from a run (--from or --file).
+        /// travelling waves; from a run (--from, --file) or a Hopf point (--hopf N: the
+        /// standing oscillation born there).
         #[arg(long)]
         orbit: bool,
         /// With --orbit: the period guess [default: read off the run's last half].

@@ -308,22 +308,33 @@ fn report(sys: &System, b: &Branch, key: &str, secs: f64) -> String {
 }
 
 /// One point of a branch as the files hold it (a wave or an orbit).
-#[allow(missing_docs)]
 pub struct Row {
-    p: f64,
-    c: f64,
-    period: Option<f64>,
-    amplitude: f64,
-    stable: bool,
-    bifurcation: Option<(String, f64, Option<usize>)>,
-    mode: usize,
-    unstable: usize,
-    /// the leading eigenvalue (waves) or multiplier (orbits)
-    lead: Option<C>,
-    spectrum: Vec<C>,
-    residual: f64,
-    tail: f64,
-    x: Vec<f64>,
+    /// The parameter.
+    pub p: f64,
+    /// The speed (orbits: the drift per period over the period).
+    pub c: f64,
+    /// The temporal period (waves: at a fixed point; `None` for a steady pattern).
+    pub period: Option<f64>,
+    /// max − min of the last density (orbits: over the orbit).
+    pub amplitude: f64,
+    /// Whether nothing grows.
+    pub stable: bool,
+    /// `(kind, where, critical mode)` of a bifurcation since the previous point.
+    pub bifurcation: Option<(String, f64, Option<usize>)>,
+    /// The carrier mode of the last density.
+    pub mode: usize,
+    /// Eigenvalues (multipliers) that grow.
+    pub unstable: usize,
+    /// The leading eigenvalue (waves) or multiplier (orbits).
+    pub lead: Option<C>,
+    /// The leading eigenvalues or multipliers.
+    pub spectrum: Vec<C>,
+    /// The Newton residual.
+    pub residual: f64,
+    /// The spectral tail.
+    pub tail: f64,
+    /// The state, packed.
+    pub x: Vec<f64>,
 }
 
 fn wave_rows(sys: &System, b: &Branch) -> Vec<Row> {
@@ -597,25 +608,35 @@ pub fn compute(
     let started = std::time::Instant::now();
     let most = s.max_points;
     if req.orbit {
-        let (path, index) = match &req.begin {
-            Begin::File(path, index) => (path.clone(), *index),
-            Begin::Hopf(_) => return Err(bad("--orbit starts from a run: give --from DIR or --file F (a Hopf start is for travelling waves)")),
-        };
-        let (x, _) = state_from_file(&sys, &path, index)?;
-        let period = match req.period {
-            Some(t) if t > 0.0 && t.is_finite() => t,
-            Some(t) => return Err(bad(format!("--period {t}: must be finite and > 0"))),
-            None => period_from_run(&sys, &path)?,
-        };
         let os = cont::orbit::OrbitSettings {
             dt: req.dt,
             ..Default::default()
         };
-        let orbit = cont::orbit::solve_orbit(&mut sys, &x, period, 0.0, p0, &os).map_err(bad)?;
-        let branch = cont::orbit::orbit_branch(&mut sys, orbit, req.to, s, &os, &mut |i, _| {
-            progress(i, most)
-        })
-        .map_err(bad)?;
+        let (orbit, secant, period, hopf) = match &req.begin {
+            Begin::File(path, index) => {
+                let (x, _) = state_from_file(&sys, path, *index)?;
+                let period = match req.period {
+                    Some(t) if t > 0.0 && t.is_finite() => t,
+                    Some(t) => return Err(bad(format!("--period {t}: must be finite and > 0"))),
+                    None => period_from_run(&sys, path)?,
+                };
+                let orbit =
+                    cont::orbit::solve_orbit(&mut sys, &x, period, 0.0, p0, &os).map_err(bad)?;
+                (orbit, None, period, None)
+            }
+            Begin::Hopf(mode) => {
+                let h = cont::hopf::find(&sys, p0, req.to, mode.filter(|m| *m > 0)).map_err(bad)?;
+                let (orbit, secant) =
+                    cont::orbit::orbit_from_hopf(&mut sys, &h, s.ds, &os).map_err(bad)?;
+                let period = 2.0 * std::f64::consts::PI / h.omega;
+                (orbit, Some(secant), period, Some(h))
+            }
+        };
+        let branch =
+            cont::orbit::orbit_branch(&mut sys, orbit, secant, req.to, s, &os, &mut |i, _| {
+                progress(i, most)
+            })
+            .map_err(bad)?;
         let report = orbit_report(
             &sys,
             &branch,
@@ -630,7 +651,7 @@ pub fn compute(
             rows,
             key,
             stop: branch.stop,
-            hopf: None,
+            hopf,
             scene_toml: base.toml,
             what: "periodic orbits",
             spectrum: "multiplier",

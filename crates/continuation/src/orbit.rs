@@ -469,15 +469,62 @@ fn crossing(f0: &Floquet, f1: &Floquet) -> Option<String> {
     }
 }
 
+/// The standing oscillation born at the Hopf point `h` of the homogeneous state: the orbit of
+/// amplitude `ds` along the standing eigenvector `Re(v) cos(kx)` (period near `2π/ω`), found
+/// with the arclength condition from the Hopf point, and the secant from it (to start
+/// [`orbit_branch`]).
+///
+/// # Errors
+/// When the shooting does not converge (try a smaller `ds`).
+pub fn orbit_from_hopf(
+    sys: &mut System,
+    h: &crate::HopfPoint,
+    ds: f64,
+    s: &OrbitSettings,
+) -> Result<(Orbit, Vec<f64>), String> {
+    let n = sys.len();
+    let mut z0 = sys.homogeneous(h.p)?;
+    z0.extend([2.0 * std::f64::consts::PI / h.omega, 0.0, h.p]);
+    let mut tau = vec![0.0; n + 3];
+    for f in 0..sys.nf {
+        tau[sys.index(f, h.mode)] = h.vector[f].re;
+    }
+    let tn = norm(&tau);
+    tau.iter_mut().for_each(|v| *v /= tn);
+    let guess: Vec<f64> = z0.iter().zip(&tau).map(|(a, t)| a + ds * t).collect();
+    let arc = Arclength {
+        tau: &tau,
+        z0: &z0,
+        ds,
+    };
+    let o = newton_orbit(
+        sys,
+        (&guess[..n], guess[n], guess[n + 1], guess[n + 2]),
+        Some(&arc),
+        s,
+    )
+    .map_err(|e| {
+        format!("the first standing oscillation of the Hopf branch: {e}; try a smaller --ds")
+    })?;
+    let z1: Vec<f64> =
+        o.x.iter()
+            .copied()
+            .chain([o.period, o.shift, o.p])
+            .collect();
+    let secant = z1.iter().zip(&z0).map(|(a, b)| a - b).collect();
+    Ok((o, secant))
+}
+
 /// Continues the orbit `start` towards the parameter value `to` by pseudo-arclength with a
-/// secant predictor (the first secant from a second orbit at `p + ds`), each orbit's
-/// multipliers from Arnoldi. `progress(points, p)` after each point.
+/// secant predictor (the first secant `secant`, or from a second orbit at `p + ds`), each
+/// orbit's multipliers from Arnoldi. `progress(points, p)` after each point.
 ///
 /// # Errors
 /// When the second orbit does not converge.
 pub fn orbit_branch(
     sys: &mut System,
     start: Orbit,
+    secant: Option<Vec<f64>>,
     to: f64,
     b: &crate::Settings,
     s: &OrbitSettings,
@@ -498,28 +545,37 @@ pub fn orbit_branch(
         bifurcation: None,
     }];
     progress(1, points[0].orbit.p);
-    let first = &points[0].orbit;
-    let second = solve_orbit(
-        sys,
-        &first.x,
-        first.period,
-        first.shift,
-        first.p + side * b.ds,
-        s,
-    )?;
-    let mut secant: Vec<f64> = z_of(&second)
-        .iter()
-        .zip(&z_of(first))
-        .map(|(a, c)| a - c)
-        .collect();
-    let mut ds = norm(&secant);
-    let fl = floquet(sys, &second, s, b.keep)?;
-    points.push(OrbitPoint {
-        orbit: second,
-        floquet: fl,
-        bifurcation: None,
-    });
-    progress(2, points[1].orbit.p);
+    let (mut secant, mut ds) = match secant {
+        Some(sec) => {
+            let ds = norm(&sec);
+            (sec, ds)
+        }
+        None => {
+            let first = &points[0].orbit;
+            let second = solve_orbit(
+                sys,
+                &first.x,
+                first.period,
+                first.shift,
+                first.p + side * b.ds,
+                s,
+            )?;
+            let sec: Vec<f64> = z_of(&second)
+                .iter()
+                .zip(&z_of(first))
+                .map(|(a, c)| a - c)
+                .collect();
+            let fl = floquet(sys, &second, s, b.keep)?;
+            points.push(OrbitPoint {
+                orbit: second,
+                floquet: fl,
+                bifurcation: None,
+            });
+            progress(2, points[1].orbit.p);
+            let ds = norm(&sec);
+            (sec, ds)
+        }
+    };
     let stop = loop {
         if points.len() >= b.max_points {
             break crate::Stop::MaxPoints(b.max_points);

@@ -103,3 +103,39 @@ fn a_swap_is_a_periodic_orbit_with_the_period_of_its_run() {
     assert!(again.iters >= 2);
     assert!((again.period - orbit.period).abs() < 1e-7 * run_period);
 }
+
+#[test]
+fn the_standing_branch_starts_at_the_hopf_point_with_the_linear_period() {
+    let model = |p: f64| -> Result<Arc<dyn Model>, String> {
+        stresslet_scene::load("travelling", &[format!("params.zeta_avg={p:?}")])
+            .and_then(|s| s.build_model())
+            .map_err(|e| e.to_string())
+    };
+    let (l, _, _) = stresslet_scene::load("travelling", &[])
+        .unwrap()
+        .domain
+        .as_line()
+        .unwrap();
+    let mut sys = System::new(64, l, 2.0, 3.4, Box::new(model)).unwrap();
+    let h = stresslet_continuation::hopf::find(&sys, 3.4, 4.0, Some(5)).unwrap();
+    let s = OrbitSettings::default();
+    // amplitude 2e-4: the linear guess is off by O(a²) ≈ 4e-8, so Newton must correct it
+    let (o, secant) = orbit::orbit_from_hopf(&mut sys, &h, 2e-4, &s).unwrap();
+    assert!(o.iters >= 1, "the guess was already an orbit");
+    let linear = 2.0 * std::f64::consts::PI / h.omega;
+    eprintln!(
+        "standing branch: p* = {:.12}, first orbit at p = {:.12} (amplitude {:.2e}, {} Newton iterations), period {:.10} against 2π/Im λ = {:.10}, shift {:.1e}",
+        h.p, o.p, o.amplitude, o.iters, o.period, linear, o.shift
+    );
+    assert!((o.p - h.p).abs() < 1e-6);
+    assert!(
+        (o.period - linear).abs() < 1e-6 * linear,
+        "{} against {linear}",
+        o.period
+    );
+    // a standing oscillation: no drift, and mode 5 with its mirror image (a cosine, not a wave)
+    assert!(o.shift.abs() < 1e-8);
+    assert_eq!(sys.carrier(&o.x, sys.nf - 1), 5);
+    // the secant points along the branch (the amplitude grows)
+    assert!(secant.iter().map(|v| v * v).sum::<f64>().sqrt() > 0.0);
+}
