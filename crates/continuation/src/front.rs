@@ -151,58 +151,39 @@ fn state_from_file(sys: &System, path: &Path, index: i64) -> Result<(Vec<f64>, f
     Ok((x, c))
 }
 
-/// A period guess from a run file: the mean interval between the upward zero crossings of the
-/// real part of the last density's carrier coefficient over the last half of the run.
-fn period_from_run(sys: &System, path: &Path) -> Result<f64, FrontError> {
+/// The orbit a run file has settled on, as the sweep classifier reads its last density: a
+/// swap gives its period (shift 0); a modulated wave its modulation period `2π/Ω` in the
+/// carrier's frame and the carrier's drift over it (a relative periodic orbit).
+fn orbit_from_run(sys: &System, path: &Path) -> Result<(f64, f64, &'static str), FrontError> {
     let run = stresslet_io::read_run(path).map_err(bad)?;
     let name = sys.names[sys.nf - 1];
     let Some((_, snaps)) = run.fields.iter().find(|(n, _)| n == name) else {
         return Err(bad(format!("{}: no field {name}", path.display())));
     };
-    let l = sys.l;
-    let xs = &run.x;
-    let coef = |u: &[f64], m: usize| -> f64 {
-        let k = 2.0 * std::f64::consts::PI * m as f64 / l;
-        xs.iter()
-            .zip(u)
-            .map(|(x, v)| v * (k * x).cos())
-            .sum::<f64>()
-            / xs.len() as f64
-    };
-    let last = snaps
-        .last()
-        .ok_or_else(|| bad(format!("{}: no snapshots", path.display())))?;
-    let m = (1..sys.nact)
-        .max_by(|&a, &b| {
-            let e = |m| {
-                let k = 2.0 * std::f64::consts::PI * m as f64 / l;
-                let (c, s) = xs.iter().zip(last).fold((0.0, 0.0), |(c, s), (x, v)| {
-                    (c + v * (k * x).cos(), s + v * (k * x).sin())
-                });
-                c * c + s * s
-            };
-            e(a).total_cmp(&e(b))
-        })
-        .unwrap_or(1);
-    let half = run.t.len() / 2;
-    let series: Vec<(f64, f64)> = run.t[half..]
-        .iter()
-        .zip(&snaps[half..])
-        .map(|(t, u)| (*t, coef(u, m)))
-        .collect();
-    let ups: Vec<f64> = series
-        .windows(2)
-        .filter(|w| w[0].1 < 0.0 && w[1].1 >= 0.0)
-        .map(|w| w[0].0 + (w[1].0 - w[0].0) * w[0].1 / (w[0].1 - w[1].1))
-        .collect();
-    if ups.len() < 3 {
-        return Err(bad(format!(
-            "{}: the last half of the run holds {} oscillations of mode {m}; a period guess needs 3 (give --period T)",
+    let c = stresslet_sweep::classify(
+        &run.t,
+        snaps,
+        sys.l,
+        stresslet_model::Status::Completed,
+        None,
+    );
+    match c.class {
+        stresslet_model::Class::Swap if c.period.is_finite() => Ok((c.period, 0.0, "swap")),
+        stresslet_model::Class::Modulated if c.modulation_frequency.is_finite() && c.modulation_frequency != 0.0 => {
+            let t = 2.0 * std::f64::consts::PI / c.modulation_frequency.abs();
+            Ok((t, c.speed * t, "modulated"))
+        }
+        stresslet_model::Class::Travelling => Err(bad(format!(
+            "{}: the run settled on a rigid travelling wave (speed {:.6}): continue it without --orbit",
             path.display(),
-            ups.len().saturating_sub(1)
-        )));
+            c.speed
+        ))),
+        other => Err(bad(format!(
+            "{}: the run's last density is classed {} (not a swap or a modulated wave): no periodic orbit to start from (give --period T to try one)",
+            path.display(),
+            other.as_str()
+        ))),
     }
-    Ok((ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64)
 }
 
 /// The speed stored for point `index` of a branch file, if `path` is one.
@@ -511,12 +492,19 @@ pub fn write(out: &Path, o: &Outcome) -> Result<(), FrontError> {
     let curve = stresslet_io::plot::BranchCurve {
         name: meta.what.into(),
         points: rows.iter().map(|r| (r.p, r.amplitude, r.stable)).collect(),
+        // each bifurcation on the curve: its amplitude interpolated between its two points
         marks: rows
             .iter()
-            .filter_map(|r| {
-                r.bifurcation
-                    .as_ref()
-                    .map(|b| (b.1, r.amplitude, b.0.replace('_', " ")))
+            .enumerate()
+            .filter_map(|(i, r)| {
+                let b = r.bifurcation.as_ref()?;
+                let amp = match i.checked_sub(1).map(|j| &rows[j]) {
+                    Some(q) if q.p != r.p => {
+                        q.amplitude + (b.1 - q.p) / (r.p - q.p) * (r.amplitude - q.amplitude)
+                    }
+                    _ => r.amplitude,
+                };
+                Some((b.1, amp, b.0.replace('_', " ")))
             })
             .collect(),
     };
@@ -615,13 +603,16 @@ pub fn compute(
         let (orbit, secant, period, hopf) = match &req.begin {
             Begin::File(path, index) => {
                 let (x, _) = state_from_file(&sys, path, *index)?;
-                let period = match req.period {
-                    Some(t) if t > 0.0 && t.is_finite() => t,
+                let (period, shift) = match req.period {
+                    Some(t) if t > 0.0 && t.is_finite() => (t, 0.0),
                     Some(t) => return Err(bad(format!("--period {t}: must be finite and > 0"))),
-                    None => period_from_run(&sys, path)?,
+                    None => {
+                        let (t, s, _) = orbit_from_run(&sys, path)?;
+                        (t, s)
+                    }
                 };
                 let orbit =
-                    cont::orbit::solve_orbit(&mut sys, &x, period, 0.0, p0, &os).map_err(bad)?;
+                    cont::orbit::solve_orbit(&mut sys, &x, period, shift, p0, &os).map_err(bad)?;
                 (orbit, None, period, None)
             }
             Begin::Hopf(mode) => {

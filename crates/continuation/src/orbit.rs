@@ -407,13 +407,23 @@ fn newton_orbit(
         };
         let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
         let (step, _) = gmres(&mut apply, &rhs, 1e-10, s.krylov)?;
+        // a damped step: at most 10 % of the pattern's size (its largest non-mean coefficient,
+        // or 0.1) and 5 % of the period (a long orbit's monodromy can be ill-conditioned, and a
+        // wild state may run into a singularity)
+        let pattern = (0..sys.nf)
+            .flat_map(|f| (1..sys.nact).map(move |m| (f, m)))
+            .map(|(f, m)| sys.coef(&x, f, m).norm())
+            .fold(0.0, f64::max);
+        let lim = (0.1 * pattern.max(0.1) / max_abs(&step[..n]).max(1e-300))
+            .min(0.05 * t / step[n].abs().max(1e-300))
+            .min(1.0);
         for i in 0..n {
-            x[i] += step[i];
+            x[i] += lim * step[i];
         }
-        t += step[n];
-        sh += step[n + 1];
+        t += lim * step[n];
+        sh += lim * step[n + 1];
         if arc.is_some() {
-            p += step[n + 2];
+            p += lim * step[n + 2];
         }
         if !(t.is_finite() && t > 0.0) {
             return Err(format!(
@@ -583,6 +593,10 @@ pub fn orbit_branch(
         let last = &points[points.len() - 1].orbit;
         if (last.p - to) * side >= 0.0 {
             break crate::Stop::Reached(last.p);
+        }
+        let tail = sys.tail(&last.x);
+        if tail > b.tail_max {
+            break crate::Stop::LostResolution { p: last.p, tail };
         }
         let tn = norm(&secant);
         let tau: Vec<f64> = secant.iter().map(|v| v / tn).collect();
