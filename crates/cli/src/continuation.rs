@@ -9,23 +9,58 @@ use std::sync::Arc;
 use stresslet_continuation::front::{self, Begin, FrontError, Request};
 use stresslet_continuation::Settings;
 
-/// What `stresslet continue` was asked.
+/// What `stresslet continue` takes.
+#[derive(clap::Args)]
 pub struct Args {
+    /// Scene file or bundled scene name (a periodic 1D scene).
     pub scene: String,
+    /// Override a scene key.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// The parameter to move (a key under params., e.g. params.zeta_avg).
+    #[arg(long)]
     pub param: String,
+    /// Where to move it.
+    #[arg(long)]
     pub to: f64,
+    /// Start from the Hopf point of the homogeneous state of box mode N (without N: the
+    /// first met as the parameter moves towards --to).
+    #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "0",
+          conflicts_with_all = ["from", "file"], required_unless_present_any = ["from", "file"])]
     pub hopf: Option<usize>,
+    /// Start from a run's last snapshot (DIR or DIR/run.h5) at the scene's parameter value;
+    /// its speed is read off the last two snapshots.
+    #[arg(long, value_name = "DIR", conflicts_with = "file")]
     pub from: Option<PathBuf>,
+    /// Start from snapshot --point of a run file, or point --point of a branch.h5.
+    #[arg(long, value_name = "F")]
     pub file: Option<PathBuf>,
+    /// With --file: the snapshot or point (negative counts from the end).
+    #[arg(long, default_value_t = -1, allow_negative_numbers = true)]
     pub point: i64,
+    /// Output directory [default: out/<scene name>-continue].
+    #[arg(long)]
     pub out: Option<PathBuf>,
-    pub settings: Settings,
-    /// continue periodic orbits (swaps) instead of travelling waves
+    /// First arclength step (from a Hopf point: the first wave's amplitude).
+    #[arg(long, default_value_t = 0.01)]
+    pub ds: f64,
+    /// Largest arclength step.
+    #[arg(long, default_value_t = 0.1)]
+    pub ds_max: f64,
+    /// Most points on the branch.
+    #[arg(long, default_value_t = 200)]
+    pub max_points: usize,
+    /// Continue periodic orbits (standing swaps) by Newton–Krylov shooting instead of
+    /// travelling waves; from a run (--from, --file) or a Hopf point (--hopf N: the
+    /// standing oscillation born there).
+    #[arg(long)]
     pub orbit: bool,
-    /// the orbit's period guess (default: read off the run)
+    /// With --orbit: the period guess [default: the run's swap period or modulation period,
+    /// as the sweep classifier reads it].
+    #[arg(long, requires = "orbit")]
     pub period: Option<f64>,
-    /// the flow map's step
+    /// With --orbit: the flow map's time step (a period takes ceil(T/dt) equal ARK4 steps).
+    #[arg(long, default_value_t = 0.01)]
     pub dt: f64,
 }
 
@@ -79,10 +114,15 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         orbit: a.orbit,
         period: a.period,
         dt: a.dt,
-        settings: a.settings.clone(),
+        settings: Settings {
+            ds: a.ds,
+            ds_max: a.ds_max,
+            max_points: a.max_points,
+            ..Default::default()
+        },
     };
     let what = if a.orbit { "orbits" } else { "points" };
-    let mut bar = Progress::new(a.settings.max_points as u64, "{pos}/{len}", what);
+    let mut bar = Progress::new(a.max_points as u64, "{pos}/{len}", what);
     // the branch is computed before the directory is made: bad input writes nothing
     let outcome = front::compute(load, &a.scene, &req, &mut |i, n| bar.count(i, n, None))
         .map_err(classified)?;

@@ -154,60 +154,11 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Continue a branch of travelling (or steady) waves in one scene parameter: Newton on
-    /// the co-moving equations, pseudo-arclength steps, each point's stability and the
-    /// bifurcations between points (writes branch.csv, branch.h5, branch.json, branch.png).
-    Continue {
-        /// Scene file or bundled scene name (a periodic 1D scene).
-        scene: String,
-        /// Override a scene key.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// The parameter to move (a key under params., e.g. params.zeta_avg).
-        #[arg(long)]
-        param: String,
-        /// Where to move it.
-        #[arg(long)]
-        to: f64,
-        /// Start from the Hopf point of the homogeneous state of box mode N (without N: the
-        /// first met as the parameter moves towards --to).
-        #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "0",
-              conflicts_with_all = ["from", "file"], required_unless_present_any = ["from", "file"])]
-        hopf: Option<usize>,
-        /// Start from a run's last snapshot (DIR or DIR/run.h5) at the scene's parameter value;
-        /// its speed is read off the last two snapshots.
-        #[arg(long, value_name = "DIR", conflicts_with = "file")]
-        from: Option<PathBuf>,
-        /// Start from snapshot --point of a run file, or point --point of a branch.h5.
-        #[arg(long, value_name = "F")]
-        file: Option<PathBuf>,
-        /// With --file: the snapshot or point (negative counts from the end).
-        #[arg(long, default_value_t = -1, allow_negative_numbers = true)]
-        point: i64,
-        /// Output directory [default: out/<scene name>-continue].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// First arclength step (from a Hopf point: the first wave's amplitude).
-        #[arg(long, default_value_t = 0.01)]
-        ds: f64,
-        /// Largest arclength step.
-        #[arg(long, default_value_t = 0.1)]
-        ds_max: f64,
-        /// Most points on the branch.
-        #[arg(long, default_value_t = 200)]
-        max_points: usize,
-        /// Continue periodic orbits (standing swaps) by Newton–Krylov shooting instead of
-        /// travelling waves; from a run (--from, --file) or a Hopf point (--hopf N: the
-        /// standing oscillation born there).
-        #[arg(long)]
-        orbit: bool,
-        /// With --orbit: the period guess [default: read off the run's last half].
-        #[arg(long, requires = "orbit")]
-        period: Option<f64>,
-        /// With --orbit: the flow map's time step (a period takes ceil(T/dt) equal ARK4 steps).
-        #[arg(long, default_value_t = 0.01)]
-        dt: f64,
-    },
+    /// Continue a branch of travelling (or steady) waves, or with --orbit of periodic orbits,
+    /// in one scene parameter: Newton on the co-moving equations (or shooting), pseudo-
+    /// arclength steps, each point's stability and the bifurcations between points (writes
+    /// branch.csv, branch.h5, branch.json, branch.png; docs/continuation.md).
+    Continue(continuation::Args),
     /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
     /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
     Blowup {
@@ -369,42 +320,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             methods,
             out,
         } => convergence_cmd(&scene, &set, t_end, &methods, out),
-        Cmd::Continue {
-            scene,
-            set,
-            param,
-            to,
-            hopf,
-            from,
-            file,
-            point,
-            out,
-            ds,
-            ds_max,
-            max_points,
-            orbit,
-            period,
-            dt,
-        } => continuation::run(continuation::Args {
-            scene,
-            set,
-            param,
-            to,
-            hopf,
-            from,
-            file,
-            point,
-            out,
-            settings: stresslet_continuation::Settings {
-                ds,
-                ds_max,
-                max_points,
-                ..Default::default()
-            },
-            orbit,
-            period,
-            dt,
-        }),
+        Cmd::Continue(args) => continuation::run(args),
         Cmd::Blowup {
             run,
             field,

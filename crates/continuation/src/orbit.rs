@@ -479,6 +479,25 @@ fn crossing(f0: &Floquet, f1: &Floquet) -> Option<String> {
     }
 }
 
+/// One pseudo-arclength corrector from `z0` along the unit `tau` by `ds` (state, T, s, p).
+fn arclength_step(
+    sys: &mut System,
+    z0: &[f64],
+    tau: &[f64],
+    ds: f64,
+    s: &OrbitSettings,
+) -> Result<Orbit, String> {
+    let n = sys.len();
+    let guess: Vec<f64> = z0.iter().zip(tau).map(|(a, t)| a + ds * t).collect();
+    let arc = Arclength { tau, z0, ds };
+    newton_orbit(
+        sys,
+        (&guess[..n], guess[n], guess[n + 1], guess[n + 2]),
+        Some(&arc),
+        s,
+    )
+}
+
 /// The standing oscillation born at the Hopf point `h` of the homogeneous state: the orbit of
 /// amplitude `ds` along the standing eigenvector `Re(v) cos(kx)` (period near `2π/ω`), found
 /// with the arclength condition from the Hopf point, and the secant from it (to start
@@ -501,19 +520,7 @@ pub fn orbit_from_hopf(
     }
     let tn = norm(&tau);
     tau.iter_mut().for_each(|v| *v /= tn);
-    let guess: Vec<f64> = z0.iter().zip(&tau).map(|(a, t)| a + ds * t).collect();
-    let arc = Arclength {
-        tau: &tau,
-        z0: &z0,
-        ds,
-    };
-    let o = newton_orbit(
-        sys,
-        (&guess[..n], guess[n], guess[n + 1], guess[n + 2]),
-        Some(&arc),
-        s,
-    )
-    .map_err(|e| {
+    let o = arclength_step(sys, &z0, &tau, ds, s).map_err(|e| {
         format!("the first standing oscillation of the Hopf branch: {e}; try a smaller --ds")
     })?;
     let z1: Vec<f64> =
@@ -601,18 +608,7 @@ pub fn orbit_branch(
         let tn = norm(&secant);
         let tau: Vec<f64> = secant.iter().map(|v| v / tn).collect();
         let z0 = z_of(last);
-        let guess: Vec<f64> = z0.iter().zip(&tau).map(|(a, t)| a + ds * t).collect();
-        let arc = Arclength {
-            tau: &tau,
-            z0: &z0,
-            ds,
-        };
-        let attempt = newton_orbit(
-            sys,
-            (&guess[..n], guess[n], guess[n + 1], guess[n + 2]),
-            Some(&arc),
-            s,
-        );
+        let attempt = arclength_step(sys, &z0, &tau, ds, s);
         match attempt {
             Ok(o) => {
                 let fl = floquet(sys, &o, s, b.keep)?;

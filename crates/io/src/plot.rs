@@ -993,14 +993,7 @@ pub fn scatter_loglog(
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(|e| perr(path, e))?;
-    let palette = [
-        BLUE,
-        RED,
-        RGBColor(0, 140, 60),
-        RGBColor(200, 120, 0),
-        MAGENTA,
-        BLACK,
-    ];
+    let palette = PALETTE;
     for (i, (name, p)) in series.iter().enumerate() {
         let col = palette[i % palette.len()];
         let mut p = p.clone();
@@ -1021,6 +1014,16 @@ pub fn scatter_loglog(
     draw_key(&mut ch, SeriesLabelPosition::UpperRight, path)?;
     root.present().map_err(|e| perr(path, e))
 }
+
+/// The colours of the series of a line plot, in order.
+const PALETTE: [RGBColor; 6] = [
+    BLUE,
+    RED,
+    RGBColor(0, 140, 60),
+    RGBColor(200, 120, 0),
+    MAGENTA,
+    BLACK,
+];
 
 /// The colour of a sweep class.
 fn class_colour(c: Class) -> RGBColor {
@@ -1347,14 +1350,7 @@ pub fn bifurcation(
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(|e| perr(path, e))?;
-    let palette = [
-        BLUE,
-        RED,
-        RGBColor(0, 140, 60),
-        RGBColor(200, 120, 0),
-        MAGENTA,
-        BLACK,
-    ];
+    let palette = PALETTE;
     for (i, b) in branches.iter().enumerate() {
         let col = palette[i % palette.len()];
         // consecutive points of equal stability form one piece; a piece joins its neighbour
