@@ -154,3 +154,25 @@ def test_output(eng, target, name):
 def test_lines(eng, target, name, prefix):
     """The lines the test `name` prints that start with `prefix`."""
     return [l[len(prefix):].strip() for l in test_output(eng, target, name).splitlines() if l.startswith(prefix)]
+
+
+def branch(eng, scene, *sets, flags=(), name):
+    """`stresslet continue SCENE --set K=V ... FLAGS`; returns (directory, branch.csv rows as
+    dicts of floats and strings, branch.json)."""
+    import csv
+
+    args = ["continue", scene]
+    for s in sets:
+        args += ["--set", s]
+    d, meta = eng.tool([*args, *flags], name)
+    with open(d / "branch.csv", newline="") as f:
+        rows = []
+        for r in csv.DictReader(f):
+            row = {}
+            for k, v in r.items():
+                try:
+                    row[k] = float(v) if v not in ("", "true", "false") else {"": None, "true": True, "false": False}[v]
+                except ValueError:
+                    row[k] = v
+            rows.append(row)
+    return d, rows, json.loads((d / "branch.json").read_text()), meta["stdout"]

@@ -33,7 +33,8 @@ def num(value, fmt=".3g", minus="−"):
 def sci(x, digits=1):
     """2e-4 / 2.15e-4 style: `digits` significant digits, no padded exponent."""
     m, e = f"{x:.{digits - 1}e}".split("e")
-    return num(x, f".{digits - 1}e").replace(f"{m}e{e}", f"{m}e{int(e)}")
+    shown = m.replace("-", "−", 1)  # num prints a negative mantissa with the typographic minus
+    return num(x, f".{digits - 1}e").replace(f"{shown}e{e}", f"{shown}e{int(e)}")
 
 
 def pm(value, err, fmt=".4f", err_fmt=".2g"):
