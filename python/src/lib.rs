@@ -737,14 +737,24 @@ fn continuation(
     let begin = match (hopf, file) {
         (Some(m), None) => Begin::Hopf(Some(m)),
         (None, Some(f)) => Begin::File(std::path::PathBuf::from(f), point),
-        _ => return Err(PyValueError::new_err("give exactly one start: hopf=N (0: the first met) or file=PATH")),
+        _ => {
+            return Err(PyValueError::new_err(
+                "give exactly one start: hopf=N (0: the first met) or file=PATH",
+            ))
+        }
     };
-    let (text, origin, stem, overrides) = (scene.text.clone(), scene.origin.clone(), scene.stem.clone(), scene.overrides.clone());
-    let load: std::sync::Arc<front::SceneLoader> = std::sync::Arc::new(move |extra: &[String]| {
-        let mut over = overrides.clone();
-        over.extend_from_slice(extra);
-        stresslet_scene::parse(&text, &origin, &stem, &over)
-    });
+    let (text, origin, stem, overrides) = (
+        scene.text.clone(),
+        scene.origin.clone(),
+        scene.stem.clone(),
+        scene.overrides.clone(),
+    );
+    let load: std::sync::Arc<front::SceneLoader> =
+        std::sync::Arc::new(move |extra: &[String]| {
+            let mut over = overrides.clone();
+            over.extend_from_slice(extra);
+            stresslet_scene::parse(&text, &origin, &stem, &over)
+        });
     let req = Request {
         param,
         to,
@@ -752,7 +762,12 @@ fn continuation(
         orbit,
         period,
         dt,
-        settings: stresslet_continuation::Settings { ds, ds_max, max_points, ..Default::default() },
+        settings: stresslet_continuation::Settings {
+            ds,
+            ds_max,
+            max_points,
+            ..Default::default()
+        },
     };
     let label = scene.stem.clone();
     let outcome = py
@@ -763,7 +778,8 @@ fn continuation(
         })?;
     if let Some(dir) = out {
         let dir = std::path::PathBuf::from(dir);
-        std::fs::create_dir_all(&dir).map_err(|e| PyValueError::new_err(format!("out {}: {e}", dir.display())))?;
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| PyValueError::new_err(format!("out {}: {e}", dir.display())))?;
         front::write(&dir, &outcome).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     }
     let o = &outcome;
@@ -773,26 +789,51 @@ fn continuation(
     d.set_item("kind", o.what)?;
     d.set_item(o.key.as_str(), col(&|r| r.p).into_pyarray(py))?;
     d.set_item("c", col(&|r| r.c).into_pyarray(py))?;
-    d.set_item("period", col(&|r| r.period.unwrap_or(f64::NAN)).into_pyarray(py))?;
+    d.set_item(
+        "period",
+        col(&|r| r.period.unwrap_or(f64::NAN)).into_pyarray(py),
+    )?;
     d.set_item("amplitude", col(&|r| r.amplitude).into_pyarray(py))?;
-    d.set_item("stable", o.rows.iter().map(|r| r.stable).collect::<Vec<bool>>())?;
+    d.set_item(
+        "stable",
+        o.rows.iter().map(|r| r.stable).collect::<Vec<bool>>(),
+    )?;
     d.set_item(
         "bifurcation",
-        o.rows.iter().map(|r| r.bifurcation.as_ref().map_or(String::new(), |b| b.0.clone())).collect::<Vec<String>>(),
+        o.rows
+            .iter()
+            .map(|r| {
+                r.bifurcation
+                    .as_ref()
+                    .map_or(String::new(), |b| b.0.clone())
+            })
+            .collect::<Vec<String>>(),
     )?;
-    d.set_item("mode", o.rows.iter().map(|r| r.mode).collect::<Vec<usize>>())?;
-    d.set_item("unstable", o.rows.iter().map(|r| r.unstable).collect::<Vec<usize>>())?;
+    d.set_item(
+        "mode",
+        o.rows.iter().map(|r| r.mode).collect::<Vec<usize>>(),
+    )?;
+    d.set_item(
+        "unstable",
+        o.rows.iter().map(|r| r.unstable).collect::<Vec<usize>>(),
+    )?;
     d.set_item(
         o.spectrum.to_string() + "s",
-        o.rows.iter().map(|r| r.spectrum.iter().map(|z| (z.re, z.im)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        o.rows
+            .iter()
+            .map(|r| r.spectrum.iter().map(|z| (z.re, z.im)).collect::<Vec<_>>())
+            .collect::<Vec<_>>(),
     )?;
-    let x: Vec<f64> = (0..o.sys.n).map(|j| j as f64 * o.sys.l / o.sys.n as f64).collect();
+    let x: Vec<f64> = (0..o.sys.n)
+        .map(|j| j as f64 * o.sys.l / o.sys.n as f64)
+        .collect();
     d.set_item("x", x.into_pyarray(py))?;
     let fields = PyDict::new(py);
     let grids: Vec<Vec<Vec<f64>>> = o.rows.iter().map(|r| o.sys.to_grid(&r.x)).collect();
     for (f, name) in o.sys.names.iter().enumerate() {
         let flat: Vec<f64> = grids.iter().flat_map(|g| g[f].iter().copied()).collect();
-        let arr = numpy::ndarray::Array2::from_shape_vec((grids.len(), o.sys.n), flat).map_err(value_error)?;
+        let arr = numpy::ndarray::Array2::from_shape_vec((grids.len(), o.sys.n), flat)
+            .map_err(value_error)?;
         fields.set_item(*name, arr.into_pyarray(py))?;
     }
     d.set_item("fields", fields)?;
