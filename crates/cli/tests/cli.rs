@@ -1296,6 +1296,40 @@ fn continue_writes_a_branch_a_run_can_start_from_and_refuses_bad_input() {
     );
     let csv = std::fs::read_to_string(orbits.join("branch.csv")).expect("csv");
     assert_eq!(csv.lines().count(), 3, "{csv}");
+    // a run of another box, or one with no pattern, is refused as a start, naming why
+    for (sets, want) in [
+        (
+            &["domain.n=64", "domain.L=30", "time.t_end=1"][..],
+            "not the scene's box",
+        ),
+        (
+            &["domain.n=64", "time.t_end=1", "initial.kind=\"steady\""][..],
+            "is homogeneous",
+        ),
+    ] {
+        let r = dir.path().join("start");
+        let o = run_scene("travelling", sets, &r);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let bad = dir.path().join("bad_start");
+        let o = stresslet(&[
+            "continue",
+            "travelling",
+            "--set",
+            "domain.n=64",
+            "--param",
+            "params.zeta_avg",
+            "--to",
+            "3.6",
+            "--from",
+            r.to_str().expect("utf8"),
+            "--out",
+            bad.to_str().expect("utf8"),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{sets:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{sets:?}: {}", stderr(&o));
+        assert!(!bad.exists());
+        std::fs::remove_dir_all(&r).expect("rm");
+    }
     // walls and planes are refused, naming why
     for (scene, want) in [("s8", "walls"), ("chains_2d", "plane")] {
         let o = stresslet(&[

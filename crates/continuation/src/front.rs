@@ -121,6 +121,21 @@ fn resample(x: &[f64], u: &[f64], l: f64, n: usize) -> Vec<f64> {
 fn state_from_file(sys: &System, path: &Path, index: i64) -> Result<(Vec<f64>, f64), FrontError> {
     let names = sys.names.clone();
     let snap = stresslet_io::read_snapshot(path, index, &names).map_err(bad)?;
+    // the file's grid must be the scene's box: uniform points a spacing L/m apart
+    let m_in = snap.x.len();
+    let spacing = if m_in > 1 {
+        snap.x[1] - snap.x[0]
+    } else {
+        f64::NAN
+    };
+    let fits = (spacing - sys.l / m_in as f64).abs() <= 1e-9 * sys.l; // false for NaN too
+    if !fits {
+        return Err(bad(format!(
+            "{}: its grid ({m_in} points {spacing} apart) is not the scene's box of length {} (the run is of another scene or domain)",
+            path.display(),
+            sys.l
+        )));
+    }
     let on_grid = |s: &stresslet_io::Snapshot| -> Vec<Vec<f64>> {
         s.fields
             .iter()
@@ -128,6 +143,12 @@ fn state_from_file(sys: &System, path: &Path, index: i64) -> Result<(Vec<f64>, f
             .collect()
     };
     let x = sys.from_grid(&on_grid(&snap));
+    if (0..sys.nf).all(|f| (1..sys.nact).all(|m| sys.coef(&x, f, m).norm() < 1e-12)) {
+        return Err(bad(format!(
+            "{}: snapshot {index} is homogeneous: no pattern to continue (start from a Hopf point with --hopf)",
+            path.display()
+        )));
+    }
     // a branch file holds each point's speed; a run's speed is read off two snapshots
     if let Some(c) = branch_speed(path, index) {
         return Ok((x, c));
