@@ -34,9 +34,13 @@ def window_text(rows, info):
     after = rows[b + 1] if b + 1 < len(rows) else rows[b]
     hi = after["bifurcation_at"] if after["bifurcation_at"] is not None else rows[b]["params.zeta_avg"]
     pts = "point" if a == b else "points"
+    end = ""
+    if after is not rows[b] and after["bifurcation"]:
+        mode = f" of mode {num(int(after['critical_mode']), 'd')}" if after["critical_mode"] is not None else ""
+        end = f"; the stretch ends at a {after['bifurcation'].replace('_', ' ')} point{mode}"
     return (f"{head}, stable between ζ_avg ≈ {num(min(lo, hi), '.4f')} and {num(max(lo, hi), '.4f')} "
             f"({num(b - a + 1, 'd')} {pts} of its {num(len(rows), 'd')}: amplitude {num(rows[a]['amplitude'], '.3f')}, "
-            f"speed {num(abs(rows[a]['c']), '.3f')}), unstable elsewhere")
+            f"speed {num(abs(rows[a]['c']), '.3f')}), unstable elsewhere{end}")
 
 
 def swaps(eng, law, b, n):
