@@ -242,28 +242,7 @@ fn newton(
         }
         last = res;
         let m = if free_p { n + 2 } else { n + 1 };
-        let mut a = sys
-            .jacobian(&z[..n], c, p, false)
-            .map_err(|e| (res, Some(e)))?;
-        let gc = sys.derivative(&z[..n]);
-        let gp = if free_p {
-            Some(sys.d_param(&z[..n], c, p).map_err(|e| (res, Some(e)))?)
-        } else {
-            None
-        };
-        for (i, row) in a.iter_mut().enumerate() {
-            let conserved_row = (0..sys.nf).any(|f| sys.conserved[f] && sys.index(f, 0) == i);
-            row.push(if conserved_row { 0.0 } else { gc[i] });
-            if let Some(gp) = &gp {
-                row.push(if conserved_row { 0.0 } else { gp[i] });
-            }
-        }
-        let mut phase = d.clone();
-        phase.push(0.0);
-        if free_p {
-            phase.push(0.0);
-        }
-        a.push(phase);
+        let mut a = bordered(sys, z.as_slice(), &d, free_p).map_err(|e| (res, Some(e)))?;
         if let Closure::Arclength { tau, .. } = closure {
             a.push(tau.to_vec());
         }
@@ -278,6 +257,37 @@ fn newton(
     Err((last, None))
 }
 
+/// The Jacobian of the co-moving system at `z = (U, c, p)`: `∂G/∂U` with the columns `∂G/∂c`
+/// (and, with `free_p`, `∂G/∂p`) appended, zero in the rows of the held means, and the phase
+/// condition's row `(phase, 0, 0)` below it.
+fn bordered(
+    sys: &mut System,
+    z: &[f64],
+    phase: &[f64],
+    free_p: bool,
+) -> Result<Vec<Vec<f64>>, String> {
+    let n = sys.len();
+    let (c, p) = (z[n], z[n + 1]);
+    let mut a = sys.jacobian(&z[..n], c, p, false)?;
+    let gc = sys.derivative(&z[..n]);
+    let gp = if free_p {
+        Some(sys.d_param(&z[..n], c, p)?)
+    } else {
+        None
+    };
+    for (i, row) in a.iter_mut().enumerate() {
+        let held = (0..sys.nf).any(|f| sys.conserved[f] && sys.index(f, 0) == i);
+        row.push(if held { 0.0 } else { gc[i] });
+        if let Some(gp) = &gp {
+            row.push(if held { 0.0 } else { gp[i] });
+        }
+    }
+    let mut last = phase.to_vec();
+    last.extend(std::iter::repeat_n(0.0, 1 + usize::from(free_p)));
+    a.push(last);
+    Ok(a)
+}
+
 /// The unit tangent at `z` (state, c, p), oriented along `prev` (or towards increasing p
 /// times `sign` when there is no previous tangent).
 fn tangent(
@@ -287,18 +297,8 @@ fn tangent(
     sign: f64,
 ) -> Result<Vec<f64>, String> {
     let n = sys.len();
-    let (c, p) = (z[n], z[n + 1]);
-    let mut a = sys.jacobian(&z[..n], c, p, false)?;
-    let gc = sys.derivative(&z[..n]);
-    let gp = sys.d_param(&z[..n], c, p)?;
-    for (i, row) in a.iter_mut().enumerate() {
-        let conserved_row = (0..sys.nf).any(|f| sys.conserved[f] && sys.index(f, 0) == i);
-        row.push(if conserved_row { 0.0 } else { gc[i] });
-        row.push(if conserved_row { 0.0 } else { gp[i] });
-    }
-    let mut phase = sys.derivative(&z[..n]);
-    phase.extend([0.0, 0.0]);
-    a.push(phase);
+    let phase = sys.derivative(&z[..n]);
+    let mut a = bordered(sys, z, &phase, true)?;
     let last = match prev {
         Some(t) => t.to_vec(),
         None => {

@@ -175,7 +175,7 @@ fn state_from_file(sys: &System, path: &Path, index: i64) -> Result<(Vec<f64>, f
 /// The orbit a run file has settled on, as the sweep classifier reads its last density: a
 /// swap gives its period (shift 0); a modulated wave its modulation period `2π/Ω` in the
 /// carrier's frame and the carrier's drift over it (a relative periodic orbit).
-fn orbit_from_run(sys: &System, path: &Path) -> Result<(f64, f64, &'static str), FrontError> {
+fn orbit_from_run(sys: &System, path: &Path) -> Result<(f64, f64), FrontError> {
     let run = stresslet_io::read_run(path).map_err(bad)?;
     let name = sys.names[sys.nf - 1];
     let Some((_, snaps)) = run.fields.iter().find(|(n, _)| n == name) else {
@@ -189,10 +189,10 @@ fn orbit_from_run(sys: &System, path: &Path) -> Result<(f64, f64, &'static str),
         None,
     );
     match c.class {
-        stresslet_model::Class::Swap if c.period.is_finite() => Ok((c.period, 0.0, "swap")),
+        stresslet_model::Class::Swap if c.period.is_finite() => Ok((c.period, 0.0)),
         stresslet_model::Class::Modulated if c.modulation_frequency.is_finite() && c.modulation_frequency != 0.0 => {
             let t = 2.0 * std::f64::consts::PI / c.modulation_frequency.abs();
-            Ok((t, c.speed * t, "modulated"))
+            Ok((t, c.speed * t))
         }
         stresslet_model::Class::Travelling => Err(bad(format!(
             "{}: the run settled on a rigid travelling wave (speed {:.6}): continue it without --orbit",
@@ -627,10 +627,7 @@ pub fn compute(
                 let (period, shift) = match req.period {
                     Some(t) if t > 0.0 && t.is_finite() => (t, 0.0),
                     Some(t) => return Err(bad(format!("--period {t}: must be finite and > 0"))),
-                    None => {
-                        let (t, s, _) = orbit_from_run(&sys, path)?;
-                        (t, s)
-                    }
+                    None => orbit_from_run(&sys, path)?,
                 };
                 let orbit =
                     cont::orbit::solve_orbit(&mut sys, &x, period, shift, p0, &os).map_err(bad)?;

@@ -96,16 +96,7 @@ fn state(sys: &System, st: &mut SpectralStepper) -> Vec<f64> {
 
 /// `x` translated by `s` (U(x − s)).
 fn shifted(sys: &System, x: &[f64], s: f64) -> Vec<f64> {
-    let mut y = x.to_vec();
-    for f in 0..sys.nf {
-        for m in 1..sys.nact {
-            let i = sys.index(f, m);
-            let z = C::new(x[i], x[i + 1]) * C::from_polar(1.0, -sys.k[m] * s);
-            y[i] = z.re;
-            y[i + 1] = z.im;
-        }
-    }
-    y
+    stresslet_continuation::orbit::unshift(sys, x, -s)
 }
 
 fn run_to(st: &mut SpectralStepper, t: f64) {
