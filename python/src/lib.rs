@@ -715,7 +715,8 @@ fn read_run<'py>(
 /// columns, states and spectra; with `out`, the CLI's branch files are written there too.
 #[pyfunction]
 #[pyo3(signature = (scene, param, to, hopf = None, file = None, point = -1, orbit = false,
-                    period = None, dt = 0.01, ds = 0.01, ds_max = 0.1, max_points = 200, out = None))]
+                    period = None, dt = 0.01, ds = 0.01, ds_max = 0.1, max_points = 200, out = None,
+                    steady = false))]
 #[allow(clippy::too_many_arguments)] // the keyword arguments of `stresslet.continuation`
 fn continuation(
     py: Python<'_>,
@@ -732,9 +733,11 @@ fn continuation(
     ds_max: f64,
     max_points: usize,
     out: Option<String>,
+    steady: bool,
 ) -> PyResult<PyObject> {
     use stresslet_continuation::front::{self, Begin, FrontError, Request};
     let begin = match (hopf, file) {
+        (Some(m), None) if steady => Begin::Steady(Some(m)),
         (Some(m), None) => Begin::Hopf(Some(m)),
         (None, Some(f)) => Begin::File(std::path::PathBuf::from(f), point),
         _ => {

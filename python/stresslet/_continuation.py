@@ -16,6 +16,7 @@ def continuation(
     to: float,
     *,
     hopf: Union[bool, int, None] = None,
+    steady: Union[bool, int, None] = None,
     from_run: Optional[Union[str, os.PathLike]] = None,
     file: Optional[Union[str, os.PathLike]] = None,
     point: int = -1,
@@ -30,9 +31,10 @@ def continuation(
     """Continue a branch in the scene parameter ``param`` (a key under ``params.``) to ``to``.
 
     Exactly one start: ``hopf=N`` (the Hopf point of box mode N of the homogeneous state;
-    ``hopf=True`` the first met), ``from_run=DIR`` (a run's last snapshot) or ``file=PATH``
+    ``hopf=True`` the first met), ``steady=N`` (its stationary bifurcation: steady patterns), ``from_run=DIR`` (a run's last snapshot) or ``file=PATH``
     (snapshot or branch point ``point`` of a run file or a ``branch.h5``). ``orbit=True``
-    continues periodic orbits (swaps) by shooting instead of travelling waves.
+    continues periodic orbits by shooting instead of travelling waves: swaps, and modulated
+    waves as relative periodic orbits (at their shortest period, ``c`` their drift speed).
 
     Returns a dict: the parameter values under ``param``, ``c``, ``period``, ``amplitude``,
     ``stable``, ``bifurcation`` (names, "" where none), ``mode``, ``unstable``, the leading
@@ -44,14 +46,17 @@ def continuation(
 
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a stresslet.Scene, not {type(scene).__name__}")
-    starts = [s is not None and s is not False for s in (hopf, from_run, file)]
+    starts = [s is not None and s is not False for s in (hopf, steady, from_run, file)]
     if sum(starts) != 1:
-        raise ValueError("give exactly one start: hopf=N, from_run=DIR or file=PATH")
+        raise ValueError("give exactly one start: hopf=N, steady=N, from_run=DIR or file=PATH")
+    if starts[1] and orbit:
+        raise ValueError("steady=N starts steady patterns, not periodic orbits: drop orbit=True")
     mode = None
-    if hopf is not None and hopf is not False:
-        mode = 0 if hopf is True else int(hopf)
+    onset = hopf if starts[0] else steady
+    if onset is not None and onset is not False:
+        mode = 0 if onset is True else int(onset)
         if mode < 0:
-            raise ValueError(f"hopf = {hopf}: a box mode is a positive integer")
+            raise ValueError(f"{'hopf' if starts[0] else 'steady'} = {onset}: a box mode is a positive integer")
     path = None
     if from_run is not None:
         path = os.path.join(os.fspath(from_run), "run.h5") if os.path.isdir(from_run) else os.fspath(from_run)
@@ -71,4 +76,5 @@ def continuation(
         float(ds_max),
         int(max_points),
         None if out is None else os.fspath(out),
+        bool(starts[1]),
     )

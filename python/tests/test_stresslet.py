@@ -424,3 +424,11 @@ def test_continuation_matches_the_cli_and_starts_at_the_linear_hopf_point(cli, t
         stresslet.continuation(scene, "params.zeta_avg", 3.6)
     with pytest.raises(ValueError, match="--param domain.L"):
         stresslet.continuation(scene, "domain.L", 40.0, hopf=True)
+    # steady patterns: the stationary bifurcation of S1's box mode 1, c zero to round-off
+    s1 = Scene.from_toml("s1", **{"domain.n": 64, "params.zeta_avg": 0.2})
+    st = stresslet.continuation(s1, "params.zeta_avg", 0.4, steady=1, ds=1e-3, max_points=3)
+    assert st["hopf"]["omega"] == 0.0 and np.all(np.abs(st["c"]) < 1e-12)
+    lam = stresslet.linear.dispersion(Scene.from_toml("s1", **{"params.zeta_avg": st["hopf"]["p"]}), 2 * np.pi / 35.0)
+    assert abs(lam[0].real) < 1e-10 and lam[0].imag == 0.0
+    with pytest.raises(ValueError, match="not periodic orbits"):
+        stresslet.continuation(s1, "params.zeta_avg", 0.4, steady=1, orbit=True)

@@ -26,8 +26,14 @@ pub struct Args {
     /// Start from the Hopf point of the homogeneous state of box mode N (without N: the
     /// first met as the parameter moves towards --to).
     #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "0",
-          conflicts_with_all = ["from", "file"], required_unless_present_any = ["from", "file"])]
+          conflicts_with_all = ["from", "file", "steady"],
+          required_unless_present_any = ["from", "file", "steady"])]
     pub hopf: Option<usize>,
+    /// Start from the stationary bifurcation of the homogeneous state of box mode N (a real
+    /// eigenvalue through zero; without N: the first met): the steady patterns born there.
+    #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "0",
+          conflicts_with_all = ["from", "file", "orbit"])]
+    pub steady: Option<usize>,
     /// Start from a run's last snapshot (DIR or DIR/run.h5) at the scene's parameter value;
     /// its speed is read off the last two snapshots.
     #[arg(long, value_name = "DIR", conflicts_with = "file")]
@@ -50,13 +56,15 @@ pub struct Args {
     /// Most points on the branch.
     #[arg(long, default_value_t = 200)]
     pub max_points: usize,
-    /// Continue periodic orbits (standing swaps) by Newton–Krylov shooting instead of
-    /// travelling waves; from a run (--from, --file) or a Hopf point (--hopf N: the
-    /// standing oscillation born there).
+    /// Continue periodic orbits by Newton–Krylov shooting instead of travelling waves: swaps
+    /// (standing oscillations) and modulated waves (relative periodic orbits, found at the
+    /// shortest period and their shift); from a run (--from, --file) or a Hopf point (--hopf N:
+    /// the standing oscillation born there).
     #[arg(long)]
     pub orbit: bool,
-    /// With --orbit: the period guess [default: the run's swap period or modulation period,
-    /// as the sweep classifier reads it].
+    /// With --orbit: a standing orbit's period guess [default: the run's swap period, or for a
+    /// modulated wave its modulation period as the sweep classifier reads it, reduced to the
+    /// orbit's shortest period with its shift].
     #[arg(long, requires = "orbit")]
     pub period: Option<f64>,
     /// With --orbit: the flow map's time step (a period takes ceil(T/dt) equal ARK4 steps).
@@ -73,6 +81,7 @@ fn classified(e: FrontError) -> anyhow::Error {
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let begin = match (&a.hopf, &a.from, &a.file) {
+        _ if a.steady.is_some() => Begin::Steady(a.steady),
         (Some(m), None, None) => Begin::Hopf(Some(*m)),
         (None, Some(dir), None) => Begin::File(
             if dir.is_dir() {
@@ -85,7 +94,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         (None, None, Some(f)) => Begin::File(f.clone(), a.point),
         _ => {
             return Err(input(
-                "give exactly one start: --hopf [N], --from DIR or --file F",
+                "give exactly one start: --hopf [N], --steady [N], --from DIR or --file F",
             ))
         }
     };

@@ -112,6 +112,18 @@ pub enum Stop {
         /// where
         p: f64,
     },
+    /// A modulated wave's branch met the rigid travelling wave: the orbit's motion is a
+    /// translation to better than [`crate::orbit::RIGID`] (its modulation vanishes at a Hopf
+    /// point of the wave).
+    RigidWave {
+        /// the last orbit's parameter
+        p: f64,
+        /// its modulation (the part of its motion that is not a translation)
+        modulation: f64,
+        /// where the modulation vanishes, from its square's linear trend over the last two
+        /// orbits (NaN without two)
+        at: f64,
+    },
     /// The model refused a parameter value.
     Model(String),
 }
@@ -131,6 +143,11 @@ impl std::fmt::Display for Stop {
                 "the pattern outgrew the grid at {p} (spectral tail {tail:.2e}); raise domain.n"
             ),
             Stop::Homogeneous { p } => write!(f, "the branch returned to the homogeneous state at {p}"),
+            Stop::RigidWave { p, modulation, at } => write!(
+                f,
+                "the modulated wave met the rigid travelling wave at {p} (modulation {modulation:.1e} of its motion), \
+                 vanishing near {at:.7}: a Hopf point of the wave"
+            ),
             Stop::Model(m) => write!(f, "the model refused a parameter value: {m}"),
         }
     }
@@ -145,6 +162,7 @@ impl Stop {
             Stop::StepTooSmall { .. } => "step_too_small",
             Stop::LostResolution { .. } => "lost_resolution",
             Stop::Homogeneous { .. } => "homogeneous",
+            Stop::RigidWave { .. } => "rigid_wave",
             Stop::Model(_) => "model",
         }
     }

@@ -32,6 +32,9 @@ fn bad(m: impl std::fmt::Display) -> FrontError {
 pub enum Begin {
     /// The Hopf point of the homogeneous state of this box mode (`None`: the first met).
     Hopf(Option<usize>),
+    /// The stationary bifurcation of the homogeneous state of this box mode (`None`: the
+    /// first met), where steady patterns are born.
+    Steady(Option<usize>),
     /// Snapshot (or branch point) `index` of a run file or a branch.h5 (negative from the end).
     File(PathBuf, i64),
 }
@@ -145,7 +148,7 @@ fn state_from_file(sys: &System, path: &Path, index: i64) -> Result<(Vec<f64>, f
     let x = sys.from_grid(&on_grid(&snap));
     if (0..sys.nf).all(|f| (1..sys.nact).all(|m| sys.coef(&x, f, m).norm() < 1e-12)) {
         return Err(bad(format!(
-            "{}: snapshot {index} is homogeneous: no pattern to continue (start from a Hopf point with --hopf)",
+            "{}: snapshot {index} is homogeneous: no pattern to continue (start from a Hopf point with --hopf, or a stationary bifurcation with --steady)",
             path.display()
         )));
     }
@@ -172,10 +175,19 @@ fn state_from_file(sys: &System, path: &Path, index: i64) -> Result<(Vec<f64>, f
     Ok((x, c))
 }
 
-/// The orbit a run file has settled on, as the sweep classifier reads its last density: a
+/// The orbit a run settled on, as the sweep classifier reads its last density.
+enum RunOrbit {
+    /// A swap: its period.
+    Swap(f64),
+    /// A modulated wave: its modulation period `2π/Ω` in the carrier's frame, and the
+    /// carrier's box mode.
+    Modulated(f64, usize),
+}
+
+/// The periodic orbit a run's last density settled on, as the sweep classifier reads it: a
 /// swap gives its period (shift 0); a modulated wave its modulation period `2π/Ω` in the
-/// carrier's frame and the carrier's drift over it (a relative periodic orbit).
-fn orbit_from_run(sys: &System, path: &Path) -> Result<(f64, f64), FrontError> {
+/// carrier's frame (a relative periodic orbit, whose shift is found from the state).
+fn orbit_from_run(sys: &System, path: &Path) -> Result<RunOrbit, FrontError> {
     let run = stresslet_io::read_run(path).map_err(bad)?;
     let name = sys.names[sys.nf - 1];
     let Some((_, snaps)) = run.fields.iter().find(|(n, _)| n == name) else {
@@ -189,10 +201,14 @@ fn orbit_from_run(sys: &System, path: &Path) -> Result<(f64, f64), FrontError> {
         None,
     );
     match c.class {
-        stresslet_model::Class::Swap if c.period.is_finite() => Ok((c.period, 0.0)),
-        stresslet_model::Class::Modulated if c.modulation_frequency.is_finite() && c.modulation_frequency != 0.0 => {
-            let t = 2.0 * std::f64::consts::PI / c.modulation_frequency.abs();
-            Ok((t, c.speed * t))
+        stresslet_model::Class::Swap if c.period.is_finite() => Ok(RunOrbit::Swap(c.period)),
+        stresslet_model::Class::Modulated
+            if c.modulation_frequency.is_finite() && c.modulation_frequency != 0.0 =>
+        {
+            Ok(RunOrbit::Modulated(
+                std::f64::consts::TAU / c.modulation_frequency.abs(),
+                c.mode.max(1),
+            ))
         }
         stresslet_model::Class::Travelling => Err(bad(format!(
             "{}: the run settled on a rigid travelling wave (speed {:.6}): continue it without --orbit",
@@ -230,10 +246,11 @@ fn orbit_report(
 ) -> String {
     let first = &branch.points[0];
     let mut text = format!(
-        "orbit: {key} = {:.6}, period {:.8} (guess {period:.6}), shift {:.2e}, amplitude {:.4e}, {} ({} multipliers outside the unit circle; leading |mu| = {:.6})\n",
+        "orbit: {key} = {:.6}, period {:.8} (guess {period:.6}), shift {:.6} (drift speed {:.6}), amplitude {:.4e}, {} ({} multipliers outside the unit circle; leading |mu| = {:.6})\n",
         first.orbit.p,
         first.orbit.period,
         first.orbit.shift,
+        first.orbit.drift,
         first.orbit.amplitude,
         if first.floquet.unstable == 0 { "stable" } else { "unstable" },
         first.floquet.unstable,
@@ -264,8 +281,16 @@ fn report(sys: &System, b: &Branch, key: &str, secs: f64) -> String {
     let mut s = String::new();
     if let Some(h) = &b.hopf {
         s.push_str(&format!(
-            "Hopf point of box mode {} at {key} = {:.10}: omega = {:.10}, c = {:+.10}\n",
-            h.mode, h.p, h.omega, h.c
+            "{} of box mode {} at {key} = {:.10}: omega = {:.10}, c = {:+.10}\n",
+            if h.omega == 0.0 {
+                "stationary bifurcation"
+            } else {
+                "Hopf point"
+            },
+            h.mode,
+            h.p,
+            h.omega,
+            h.c
         ));
     }
     let first = &b.points[0];
@@ -370,7 +395,7 @@ fn orbit_rows(sys: &System, b: &cont::orbit::OrbitBranch) -> Vec<Row> {
             let o = &pt.orbit;
             Row {
                 p: o.p,
-                c: o.shift / o.period,
+                c: o.drift,
                 period: Some(o.period),
                 amplitude: o.amplitude,
                 stable: pt.floquet.unstable == 0,
@@ -627,7 +652,17 @@ pub fn compute(
                 let (period, shift) = match req.period {
                     Some(t) if t > 0.0 && t.is_finite() => (t, 0.0),
                     Some(t) => return Err(bad(format!("--period {t}: must be finite and > 0"))),
-                    None => orbit_from_run(&sys, path)?,
+                    None => match orbit_from_run(&sys, path)? {
+                        RunOrbit::Swap(t) => (t, 0.0),
+                        // the run's modulation period may be a multiple of the orbit's own,
+                        // and the shift is read off the state
+                        RunOrbit::Modulated(t, mode) => {
+                            let (t, shift, _) =
+                                cont::orbit::shortest_period(&sys, &x, t, p0, req.dt, mode)
+                                    .map_err(bad)?;
+                            (t, shift)
+                        }
+                    },
                 };
                 let orbit =
                     cont::orbit::solve_orbit(&mut sys, &x, period, shift, p0, &os).map_err(bad)?;
@@ -639,6 +674,11 @@ pub fn compute(
                     cont::orbit::orbit_from_hopf(&mut sys, &h, s.ds, &os).map_err(bad)?;
                 let period = 2.0 * std::f64::consts::PI / h.omega;
                 (orbit, Some(secant), period, Some(h))
+            }
+            Begin::Steady(_) => {
+                return Err(bad(
+                    "--steady with --orbit: a stationary bifurcation starts steady patterns, not periodic orbits (drop --orbit)",
+                ))
             }
         };
         let branch =
@@ -671,6 +711,16 @@ pub fn compute(
         Begin::Hopf(mode) => {
             Start::Hopf(cont::hopf::find(&sys, p0, req.to, mode.filter(|m| *m > 0)).map_err(bad)?)
         }
+        Begin::Steady(mode) => Start::Hopf(
+            cont::hopf::find_onset(
+                &sys,
+                p0,
+                req.to,
+                mode.filter(|m| *m > 0),
+                cont::hopf::Onset::Stationary,
+            )
+            .map_err(bad)?,
+        ),
         Begin::File(path, index) => {
             let (x, c) = state_from_file(&sys, path, *index)?;
             Start::State { x, c, p: p0 }

@@ -1,17 +1,20 @@
-//! Hopf points of the homogeneous state, from the linear theory of the box's modes.
+//! Hopf points and stationary bifurcations of the homogeneous state, from the linear theory of
+//! the box's modes.
 
 use crate::system::System;
 use num_complex::Complex64 as C;
 use stresslet_model::linear;
 
-/// Where box mode `mode` of the homogeneous state loses stability to an oscillation.
+/// Where box mode `mode` of the homogeneous state loses stability: to an oscillation (a Hopf
+/// point), or to a steady pattern (a stationary bifurcation: `omega = c = 0`, the eigenvector
+/// real).
 #[derive(Debug, Clone, PartialEq)]
 pub struct HopfPoint {
     /// The parameter value (bisected to round-off).
     pub p: f64,
     /// The box mode (wave number `2π mode / L`).
     pub mode: usize,
-    /// `Im λ` there: the oscillation's angular frequency.
+    /// `Im λ` there: the oscillation's angular frequency (0 at a stationary bifurcation).
     pub omega: f64,
     /// The travelling wave's speed as it is born, `−ω / k`.
     pub c: f64,
@@ -25,6 +28,15 @@ fn lead(sys: &System, m: usize, p: f64) -> Result<C, String> {
     Ok(linear::lambda_max(model.as_ref(), sys.k[m]))
 }
 
+/// Which loss of stability [`find_onset`] looks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Onset {
+    /// A complex pair through the imaginary axis (travelling and standing waves are born).
+    Hopf,
+    /// A real eigenvalue through zero (steady patterns are born).
+    Stationary,
+}
+
 /// The first Hopf point met as the parameter moves from `p0` towards `to`: of box mode `mode`,
 /// or of any mode (the nearest to `p0`) when `mode` is `None`. A real instability (Im λ = 0 at
 /// the crossing) is not a Hopf point and is passed over.
@@ -32,10 +44,30 @@ fn lead(sys: &System, m: usize, p: f64) -> Result<C, String> {
 /// # Errors
 /// When no mode crosses in the interval, or the model rejects a parameter value.
 pub fn find(sys: &System, p0: f64, to: f64, mode: Option<usize>) -> Result<HopfPoint, String> {
+    find_onset(sys, p0, to, mode, Onset::Hopf)
+}
+
+/// The first loss of stability of kind `kind` met as the parameter moves from `p0` towards
+/// `to` ([`find`] for Hopf points; [`Onset::Stationary`] for a real eigenvalue through zero,
+/// where a steady pattern is born).
+///
+/// # Errors
+/// When no mode crosses in the interval, or the model rejects a parameter value.
+pub fn find_onset(
+    sys: &System,
+    p0: f64,
+    to: f64,
+    mode: Option<usize>,
+    kind: Onset,
+) -> Result<HopfPoint, String> {
+    let (flag, what) = match kind {
+        Onset::Hopf => ("--hopf", "Hopf point"),
+        Onset::Stationary => ("--steady", "stationary bifurcation"),
+    };
     let modes: Vec<usize> = match mode {
         Some(m) if m == 0 || m >= sys.nact => {
             return Err(format!(
-                "--hopf {m}: the box holds modes 1 to {}",
+                "{flag} {m}: the box holds modes 1 to {}",
                 sys.nact - 1
             ))
         }
@@ -64,7 +96,7 @@ pub fn find(sys: &System, p0: f64, to: f64, mode: Option<usize>) -> Result<HopfP
                     }
                 }
                 let at = 0.5 * (a + b);
-                if lead(sys, m, at)?.im.abs() > 1e-9 {
+                if (lead(sys, m, at)?.im.abs() > 1e-9) == (kind == Onset::Hopf) {
                     if best.is_none_or(|(q, _)| (at - p0).abs() < (q - p0).abs()) {
                         best = Some((at, m));
                     }
@@ -85,12 +117,12 @@ pub fn find(sys: &System, p0: f64, to: f64, mode: Option<usize>) -> Result<HopfP
             String::new()
         } else {
             format!(
-                " (at {p0} the homogeneous state already grows in mode(s) {}: start on the stable side of the Hopf point)",
+                " (at {p0} the homogeneous state already grows in mode(s) {}: start on the stable side of the {what})",
                 growing.join(", ")
             )
         };
         return Err(format!(
-            "no Hopf point of {which} of the homogeneous state between {p0} and {to}{already}"
+            "no {what} of {which} of the homogeneous state between {p0} and {to}{already}"
         ));
     };
     let model = sys.model(p)?;
@@ -98,6 +130,9 @@ pub fn find(sys: &System, p0: f64, to: f64, mode: Option<usize>) -> Result<HopfP
     let mut lambda = linear::lambda_max(model.as_ref(), k);
     if lambda.im < 0.0 {
         lambda = lambda.conj();
+    }
+    if kind == Onset::Stationary {
+        lambda = C::new(0.0, 0.0);
     }
     let a = model.linear_matrix(k);
     let vector = null_vector(&a, sys.nf, C::new(0.0, lambda.im));

@@ -19,6 +19,15 @@ use num_complex::Complex64 as C;
 use stresslet_model::Stepper;
 use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
 
+/// A relative periodic orbit whose motion is a translation to better than this fraction
+/// ([`System::modulation`]) is taken for the rigid travelling wave it has met: its branch stops
+/// there, rather than at a spurious fold where the corrector turns back along the same orbits.
+pub const RIGID: f64 = 1e-3;
+
+/// An orbit whose shift per period is within this fraction of the box of a whole number of
+/// boxes is standing: its drift is 0.
+pub const STANDING: f64 = 1e-6;
+
 /// How the flow map integrates and how the solves converge.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OrbitSettings {
@@ -65,6 +74,9 @@ pub struct Orbit {
     pub residual: f64,
     /// max − min of the last density over the orbit.
     pub amplitude: f64,
+    /// The pattern's mean speed (0 for a standing oscillation): the carrier's drift over the
+    /// orbit ([`Seen::drift`]), which `shift / period` gives only modulo `L / period`.
+    pub drift: f64,
 }
 
 /// The Floquet multipliers of an orbit.
@@ -104,8 +116,20 @@ pub fn unshift(sys: &System, x: &[f64], s: f64) -> Vec<f64> {
     y
 }
 
+/// What a flow-map integration saw along the way (with `observe`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Seen {
+    /// The last density's range (max − min) over the steps.
+    pub range: f64,
+    /// The mean speed of the last density's carrier (its strongest mode at the start): minus
+    /// the unwrapped turn of that mode's phase over the integration, over `k t`. For a
+    /// relative periodic orbit this is the pattern's drift, which the shift per period gives
+    /// only modulo `L / T`.
+    pub drift: f64,
+}
+
 /// The flow map: the state after time `t` from `x` at parameter `p`, in `ceil(t / dt)` equal
-/// ARK4 steps; with `range`, also the last density's range (max − min) over the steps.
+/// ARK4 steps; with `observe`, also what [`Seen`] holds (NaN without).
 ///
 /// # Errors
 /// The model's or the stepper's message.
@@ -115,22 +139,32 @@ pub fn flow_map(
     x: &[f64],
     t: f64,
     dt: f64,
-    range: bool,
-) -> Result<(Vec<f64>, f64), String> {
+    observe: bool,
+) -> Result<(Vec<f64>, Seen), String> {
     let steps = (t / dt).ceil().max(1.0);
     let mut cfg = SpectralConfig::new(sys.n, sys.l, Scheme::Ark4, t / steps, None);
     cfg.dealias = sys.dealias;
     let model = sys.model(p)?;
     let mut st = SpectralStepper::new(model, cfg, &sys.to_grid(x)).map_err(|e| e.to_string())?;
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let last = sys.nf - 1;
+    let m = sys.carrier(x, last);
+    let mut phase = st.coefficients(last).get(m).map_or(0.0, |z| z.arg());
+    let mut turn = 0.0;
     let mut u = vec![];
     while st.t() < t {
         st.step(t).map_err(|e| e.to_string())?;
-        if range {
+        if observe {
             st.fields_into(&mut u);
-            for v in &u[sys.nf - 1] {
+            for v in &u[last] {
                 lo = lo.min(*v);
                 hi = hi.max(*v);
+            }
+            if m > 0 {
+                let now = st.coefficients(last)[m].arg();
+                let d = now - phase;
+                turn += d - std::f64::consts::TAU * (d / std::f64::consts::TAU).round();
+                phase = now;
             }
         }
     }
@@ -141,7 +175,18 @@ pub fn flow_map(
     }
     let mut out = vec![0.0; sys.len()];
     sys.pack(&y, &mut out);
-    Ok((out, hi - lo))
+    let seen = if observe {
+        Seen {
+            range: hi - lo,
+            drift: if m > 0 { -turn / (sys.k[m] * t) } else { 0.0 },
+        }
+    } else {
+        Seen {
+            range: f64::NAN,
+            drift: f64::NAN,
+        }
+    };
+    Ok((out, seen))
 }
 
 /// A linear operator given by its products (each may fail with the model's message).
@@ -212,6 +257,81 @@ pub fn gmres(
         }
     }
     Ok((x, rel))
+}
+
+/// The distance `‖S₋ₛ y − x‖` (conserved means left out) minimised over the shift `s`: a scan
+/// of `8n` shifts over the box, then golden-section refinement. Returns `(s, distance)`.
+pub fn best_shift(sys: &System, x: &[f64], y: &[f64]) -> (f64, f64) {
+    let dist = |s: f64| {
+        let z = unshift(sys, y, s);
+        let mut d: Vec<f64> = z.iter().zip(x).map(|(a, b)| a - b).collect();
+        for f in 0..sys.nf {
+            if sys.conserved[f] {
+                d[sys.index(f, 0)] = 0.0;
+            }
+        }
+        norm(&d)
+    };
+    let cells = 8 * sys.n;
+    let h = sys.l / cells as f64;
+    let (mut s0, mut d0) = (0.0, dist(0.0));
+    for j in 1..cells {
+        let d = dist(j as f64 * h);
+        if d < d0 {
+            (s0, d0) = (j as f64 * h, d);
+        }
+    }
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (s0 - h, s0 + h);
+    for _ in 0..60 {
+        let (c, e) = (b - g * (b - a), a + g * (b - a));
+        if dist(c) < dist(e) {
+            b = e;
+        } else {
+            a = c;
+        }
+    }
+    let s = 0.5 * (a + b);
+    let d = dist(s);
+    if d < d0 {
+        (s, d)
+    } else {
+        (s0, d0)
+    }
+}
+
+/// The shortest period of a relative periodic orbit near `x`: a run's modulation period `T`
+/// may be `q` times the orbit's own, which returns to itself shifted after `T / q` (a mode-m
+/// carrier with sidebands m ± 1 repeats after `T / m`, shifted by the drift `± L / m`; the
+/// shorter period has multipliers further from 1, so Newton converges better). For each
+/// `q ≤ q_max`, the state after `T / q` is compared with `x` at its best shift; the largest `q`
+/// whose distance is within twice the full period's is taken. Returns `(T / q, shift, q)`.
+///
+/// # Errors
+/// The model's or the stepper's message.
+pub fn shortest_period(
+    sys: &System,
+    x: &[f64],
+    period: f64,
+    p: f64,
+    dt: f64,
+    q_max: usize,
+) -> Result<(f64, f64, usize), String> {
+    let mut found = vec![];
+    for q in 1..=q_max.max(1) {
+        let t = period / q as f64;
+        let (y, _) = flow_map(sys, p, x, t, dt, false)?;
+        let (s, d) = best_shift(sys, x, &y);
+        found.push((t, s, q, d));
+    }
+    let full = found[0].3;
+    let best = found
+        .iter()
+        .rev()
+        .find(|f| f.3 <= 2.0 * full)
+        .copied()
+        .unwrap_or(found[0]);
+    Ok((best.0, best.1, best.2))
 }
 
 /// The shooting problem at one orbit guess: the end state, the residual and its pieces.
@@ -346,7 +466,7 @@ fn newton_orbit(
             ));
         }
         if res < s.tol * max_abs(&x).max(1.0) {
-            let (_, amplitude) = flow_map(sys, p, &x, t, s.dt, true)?;
+            let (_, seen) = flow_map(sys, p, &x, t, s.dt, true)?;
             return Ok(Orbit {
                 x,
                 period: t,
@@ -355,7 +475,14 @@ fn newton_orbit(
                 iters: iter,
                 integrations,
                 residual: res,
-                amplitude,
+                amplitude: seen.range,
+                // a standing orbit returns unshifted; its carrier passes through zero, so its
+                // phase turn says nothing
+                drift: if (sh - sys.l * (sh / sys.l).round()).abs() < STANDING * sys.l {
+                    0.0
+                } else {
+                    seen.drift
+                },
             });
         }
         if iter == s.max_iters || (iter > 4 && res > last) {
@@ -479,23 +606,41 @@ fn crossing(f0: &Floquet, f1: &Floquet) -> Option<String> {
     }
 }
 
-/// One pseudo-arclength corrector from `z0` along the unit `tau` by `ds` (state, T, s, p).
+/// One pseudo-arclength corrector from `z0` by `ds` along the unit tangent `tau` of the
+/// weighted coordinates `W z` (state, T, s, p; `w` the weights of T and s): predictor
+/// `z0 + ds W⁻¹ tau`, arclength row `⟨W tau, z − z0⟩ = ds`.
 fn arclength_step(
     sys: &mut System,
     z0: &[f64],
     tau: &[f64],
-    ds: f64,
+    (ds, w): (f64, f64),
     s: &OrbitSettings,
 ) -> Result<Orbit, String> {
     let n = sys.len();
-    let guess: Vec<f64> = z0.iter().zip(tau).map(|(a, t)| a + ds * t).collect();
-    let arc = Arclength { tau, z0, ds };
+    let mut dir = tau.to_vec();
+    let mut row = tau.to_vec();
+    for i in [n, n + 1] {
+        dir[i] /= w;
+        row[i] *= w;
+    }
+    let guess: Vec<f64> = z0.iter().zip(&dir).map(|(a, t)| a + ds * t).collect();
+    let arc = Arclength { tau: &row, z0, ds };
     newton_orbit(
         sys,
         (&guess[..n], guess[n], guess[n + 1], guess[n + 2]),
         Some(&arc),
         s,
     )
+}
+
+/// `v` in the weighted coordinates of [`arclength_step`], made a unit vector; and its norm.
+fn weighted_unit(v: &[f64], n: usize, w: f64) -> (Vec<f64>, f64) {
+    let mut u = v.to_vec();
+    u[n] *= w;
+    u[n + 1] *= w;
+    let len = norm(&u);
+    u.iter_mut().for_each(|x| *x /= len);
+    (u, len)
 }
 
 /// The standing oscillation born at the Hopf point `h` of the homogeneous state: the orbit of
@@ -520,7 +665,7 @@ pub fn orbit_from_hopf(
     }
     let tn = norm(&tau);
     tau.iter_mut().for_each(|v| *v /= tn);
-    let o = arclength_step(sys, &z0, &tau, ds, s).map_err(|e| {
+    let o = arclength_step(sys, &z0, &tau, (ds, 1.0), s).map_err(|e| {
         format!("the first standing oscillation of the Hopf branch: {e}; try a smaller --ds")
     })?;
     let z1: Vec<f64> =
@@ -555,6 +700,9 @@ pub fn orbit_branch(
             .collect()
     };
     let side = (to - start.p).signum();
+    // the arclength measures T and s relative to the starting period: a modulated wave's period
+    // can change a thousand times faster than the parameter, and would otherwise set the step
+    let w = 1.0 / start.period;
     let fl = floquet(sys, &start, s, b.keep)?;
     let mut points = vec![OrbitPoint {
         orbit: start,
@@ -564,22 +712,36 @@ pub fn orbit_branch(
     progress(1, points[0].orbit.p);
     let (mut secant, mut ds) = match secant {
         Some(sec) => {
-            let ds = norm(&sec);
+            let ds = weighted_unit(&sec, n, w).1;
             (sec, ds)
         }
         None => {
-            let first = &points[0].orbit;
-            let second = solve_orbit(
-                sys,
-                &first.x,
-                first.period,
-                first.shift,
-                first.p + side * b.ds,
-                s,
-            )?;
+            // the second orbit at p + ds, the step halved while Newton fails (a branch near its
+            // onset changes fast with p)
+            let first = points[0].orbit.clone();
+            let mut step = b.ds;
+            let second = loop {
+                match solve_orbit(
+                    sys,
+                    &first.x,
+                    first.period,
+                    first.shift,
+                    first.p + side * step,
+                    s,
+                ) {
+                    Ok(o) => break o,
+                    Err(e) if step * 0.5 < b.ds_min => {
+                        return Err(format!(
+                            "the second orbit, at {} (a step of {step:.1e}): {e}",
+                            first.p + side * step
+                        ))
+                    }
+                    Err(_) => step *= 0.5,
+                }
+            };
             let sec: Vec<f64> = z_of(&second)
                 .iter()
-                .zip(&z_of(first))
+                .zip(&z_of(&first))
                 .map(|(a, c)| a - c)
                 .collect();
             let fl = floquet(sys, &second, s, b.keep)?;
@@ -589,7 +751,7 @@ pub fn orbit_branch(
                 bifurcation: None,
             });
             progress(2, points[1].orbit.p);
-            let ds = norm(&sec);
+            let ds = weighted_unit(&sec, n, w).1;
             (sec, ds)
         }
     };
@@ -605,10 +767,29 @@ pub fn orbit_branch(
         if tail > b.tail_max {
             break crate::Stop::LostResolution { p: last.p, tail };
         }
-        let tn = norm(&secant);
-        let tau: Vec<f64> = secant.iter().map(|v| v / tn).collect();
+        if last.drift != 0.0 {
+            let modulation = sys.modulation(&last.x, last.p)?;
+            if modulation < RIGID {
+                // the modulation's square falls linearly to its Hopf point
+                let at = match points.len() {
+                    k if k >= 2 => {
+                        let prev = &points[k - 2].orbit;
+                        let m0 = sys.modulation(&prev.x, prev.p)?.powi(2);
+                        let m1 = modulation.powi(2);
+                        last.p - m1 * (prev.p - last.p) / (m0 - m1)
+                    }
+                    _ => f64::NAN,
+                };
+                break crate::Stop::RigidWave {
+                    p: last.p,
+                    modulation,
+                    at,
+                };
+            }
+        }
+        let (tau, _) = weighted_unit(&secant, n, w);
         let z0 = z_of(last);
-        let attempt = arclength_step(sys, &z0, &tau, ds, s);
+        let attempt = arclength_step(sys, &z0, &tau, (ds, w), s);
         match attempt {
             Ok(o) => {
                 let fl = floquet(sys, &o, s, b.keep)?;

@@ -219,6 +219,26 @@ impl System {
         d
     }
 
+    /// How far the state's motion is from a rigid translation: `|F − (F·∂xU / |∂xU|²) ∂xU| / |F|`
+    /// (0 for a travelling wave, whose time derivative is `−c ∂xU`; NaN for a state at rest).
+    ///
+    /// # Errors
+    /// The model's message when `p` is out of its range.
+    pub fn modulation(&mut self, x: &[f64], p: f64) -> Result<f64, String> {
+        let mut f = vec![0.0; self.len()];
+        self.flow(x, 0.0, p, &mut f)?;
+        let d = self.derivative(x);
+        let dd: f64 = d.iter().map(|v| v * v).sum();
+        let fd: f64 = f.iter().zip(&d).map(|(a, b)| a * b).sum();
+        let ff: f64 = f.iter().map(|v| v * v).sum();
+        let rest: f64 = f
+            .iter()
+            .zip(&d)
+            .map(|(a, b)| (a - fd / dd * b).powi(2))
+            .sum();
+        Ok((rest / ff).sqrt())
+    }
+
     /// `F(U) + c ∂x U` at parameter `p` into `g`: the time derivative of the state in the frame
     /// moving at `c` (zero for a travelling wave of speed c). Rows of conserved means hold zero.
     ///

@@ -244,3 +244,76 @@ fn a_stable_wave_decays_at_the_computed_eigenvalue() {
         lam.re
     );
 }
+
+/// S1's mixture (B = 10) at ζ_avg ≈ 0.3: the homogeneous state loses stability to box mode 1
+/// through a real eigenvalue, a stationary bifurcation.
+fn s1_model(p: f64) -> Result<Arc<dyn Model>, String> {
+    stresslet_scene::load("s1", &[format!("params.zeta_avg={p:?}")])
+        .and_then(|s| s.build_model())
+        .map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_steady_pattern_is_the_same_solver_with_zero_speed() {
+    let (l, _, _) = stresslet_scene::load("s1", &[])
+        .unwrap()
+        .domain
+        .as_line()
+        .unwrap();
+    let mut sys = System::new(N, l, 2.0, 0.2, Box::new(s1_model)).unwrap();
+    let h = hopf::find_onset(&sys, 0.2, 0.4, Some(1), hopf::Onset::Stationary).unwrap();
+    let lam = linear::lambda_max(s1_model(h.p).unwrap().as_ref(), sys.k[1]);
+    assert!(
+        lam.re.abs() < 1e-12 && lam.im == 0.0,
+        "λ at the stationary point: {lam}"
+    );
+    assert_eq!((h.omega, h.c), (0.0, 0.0));
+    // a Hopf search over the same range finds nothing: the onset is stationary
+    assert!(hopf::find(&sys, 0.2, 0.4, Some(1)).is_err());
+    let s = Settings {
+        ds: 1e-3,
+        max_points: 3,
+        ..Settings::default()
+    };
+    let b = continue_branch(&mut sys, Start::Hopf(h.clone()), 0.4, &s, &mut |_, _| {}).unwrap();
+    let pts = &b.points;
+    // c is an unknown of the solve, and stays zero: the pattern is mirror-symmetric
+    assert!(
+        pts.iter().all(|pt| pt.c.abs() < 1e-10),
+        "{:?}",
+        pts.iter().map(|p| p.c).collect::<Vec<_>>()
+    );
+    // a pitchfork: p − p* grows as the amplitude squared
+    let bend: Vec<f64> = pts
+        .iter()
+        .map(|pt| (pt.p - h.p) / pt.amplitude.powi(2))
+        .collect();
+    eprintln!(
+        "steady branch: p* = {:.12}; points at p − p* = {:?}, amplitudes {:?}, (p − p*)/a² = {bend:?}, c = {:?}; stable {:?}, leading eigenvalues {:?}",
+        h.p,
+        pts.iter().map(|pt| pt.p - h.p).collect::<Vec<_>>(),
+        pts.iter().map(|pt| pt.amplitude).collect::<Vec<_>>(),
+        pts.iter().map(|pt| pt.c).collect::<Vec<_>>(),
+        pts.iter().map(|pt| pt.stability.stable()).collect::<Vec<_>>(),
+        pts.iter().map(|pt| pt.stability.eigenvalues[0]).collect::<Vec<_>>(),
+    );
+    assert!(((bend[1] - bend[0]) / bend[0]).abs() < 0.01, "{bend:?}");
+    // exchange of stability: the branch is stable where it bifurcates to the unstable side of
+    // the homogeneous state (supercritical), unstable otherwise
+    let supercritical = pts[0].p > h.p;
+    assert_eq!(pts[0].stability.stable(), supercritical);
+    // a steady solution of the stepper: the adaptive ARK4 run from it stays put
+    let pt = &pts[1];
+    let cfg = SpectralConfig::new(sys.n, sys.l, Scheme::Ark4, 1e-3, Some(1e-10));
+    let mut st = SpectralStepper::new(s1_model(pt.p).unwrap(), cfg, &sys.to_grid(&pt.x)).unwrap();
+    run_to(&mut st, 50.0);
+    let moved = state(&sys, &mut st)
+        .iter()
+        .zip(&pt.x)
+        .fold(0.0f64, |a, (u, v)| a.max((u - v).abs()));
+    eprintln!(
+        "steady pattern after t = 50: moved {moved:.1e} (amplitude {:.3e})",
+        pt.amplitude
+    );
+    assert!(moved < 1e-8, "{moved:e}");
+}
