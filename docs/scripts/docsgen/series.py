@@ -51,3 +51,33 @@ def fwhm(x, u):
         j -= 1
     left = j - (h[j % n] - half) / (h[j % n] - h[(j - 1) % n])
     return float((right - left) * (x[1] - x[0]))
+
+
+def beat_growth(run_dir, field, mode, t_from, t_to, window=200.0):
+    """The growth rate of the oscillation of |û_mode(t)| (a second wave beating with the pattern)
+    between t_from and t_to: its frequency is the strongest of |û_mode| − its mean over the
+    whole interval (a scan of 2000 frequencies up to the sampling limit), its amplitude in
+    consecutive windows the projection on that frequency, and the rate the slope of their
+    logarithm against the windows' centres. Returns (rate, amplitude in the first window, in
+    the last)."""
+    h5py, np = _h5()
+    with h5py.File(Path(run_dir) / "run.h5", "r") as f:
+        ts = np.asarray(f["t"])
+        u = np.asarray(f["fields"][field])
+    a = np.abs(np.fft.rfft(u, axis=1)[:, mode]) / u.shape[1]
+    sel = (ts >= t_from) & (ts < t_to)
+    t_all, x_all = ts[sel], a[sel] - a[sel].mean()
+    nyquist = np.pi / np.median(np.diff(t_all))
+    omegas = np.linspace(0.01, nyquist, 2000)
+    power = [abs(np.sum(x_all * np.exp(-1j * w * t_all))) for w in omegas]
+    omega = omegas[int(np.argmax(power))]
+    centres, amps = [], []
+    t0 = t_from
+    while t0 + window <= t_to + 1e-9:
+        s = (ts >= t0) & (ts < t0 + window)
+        x = a[s] - a[s].mean()
+        centres.append(t0 + window / 2)
+        amps.append(float(abs(np.sum(x * np.exp(-1j * omega * ts[s]))) * 2 / len(x)))
+        t0 += window
+    rate = float(np.polyfit(centres, np.log(amps), 1)[0])
+    return rate, amps[0], amps[-1]

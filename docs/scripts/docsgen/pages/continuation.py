@@ -1,5 +1,7 @@
 """docs/continuation.md: the travelling and standing branches at B = 4 and 3 for both laws."""
 
+import math
+
 from ..engine import branch
 from ..recipes import recipe
 from ..values import num, sci
@@ -52,7 +54,7 @@ def swaps(eng, law, b, n):
 
 STOPS = {"lost_resolution": "the pattern outgrows the grid", "reached": "the range ends",
          "max_points": "the last point asked for", "step_too_small": "Newton fails at the smallest step",
-         "homogeneous": "it returns to the homogeneous state"}
+         "homogeneous": "it returns to the homogeneous state", "rigid_wave": "it meets the rigid travelling wave"}
 
 
 def tw_text(rows, info):
@@ -180,6 +182,11 @@ def hopf_start(eng, out):
     )
 
 
+def roundoff(x):
+    """A value at round-off as a bound (its digits change with the machine); larger ones as they are."""
+    return "below 10⁻¹² (round-off)" if abs(x) < 1e-12 else sci(x, 1)
+
+
 @recipe(fast=True)
 def checks(eng, out):
     """What the continuation's tests measure (they print it; the bounds are theirs)."""
@@ -210,6 +217,28 @@ def checks(eng, out):
     out.keys["cont.check.swap"] = f"{num(shot, '.8f')} against the run's {num(run, '.8f')}"
     period, linear = grab(orbits, r"standing branch: .*period " + num_re + r" against 2π/Im λ = " + num_re)
     out.keys["cont.check.standing"] = f"{num(period, '.8f')} against 2π/Im λ = {num(linear, '.8f')}"
+    start, bend0, bend1 = grab(waves, r"steady branch: p\* = " + num_re + r";.*\(p − p\*\)/a² = \[" + num_re + ", "
+                               + num_re)
+    moved, = grab(waves, r"steady pattern after t = 50: moved " + num_re)
+    cs = [abs(float(v)) for v in re.search(r"steady branch: .*c = \[([^\]]*)\]", waves).group(1).split(",")]
+    shape = ("bends back (subcritical, and unstable, as the exchange of stability requires)" if bend0 < 0 else
+             "bends forward (supercritical, and stable, as the exchange of stability requires)")
+    out.keys["cont.check.steady"] = (
+        f"the branch starts at the linear threshold ζ_avg = {num(start, '.9f')} and {shape} as a pitchfork: "
+        f"(ζ_avg − ζ*)/a² = {num(bend0, '.4f')} and {num(bend1, '.4f')} at its first two points; c is "
+        f"{roundoff(max(cs))}, and the adaptive ARK4 run from the second point (tolerance 10⁻¹⁰) moves it by "
+        f"{roundoff(moved)} in t = 50"
+    )
+    modulation, q, period, drift, speed, tau, near = grab(
+        orbits, r"modulated wave: modulation period " + num_re + r" = " + num_re + r" × orbit period; orbit T = "
+        + num_re + r", .*drift " + num_re + r" \(run's speed " + num_re + r"\).*run's recurrence τ = " + num_re
+        + r" .*run within " + num_re + " of")
+    lead, = grab(orbits, r"modulated wave: .*multipliers \[\(" + num_re + ", " + num_re + ", " + num_re + r"\)")[2:]
+    out.keys["cont.check.modulated"] = (
+        f"1/{num(int(q), 'd')} of the run's modulation period {num(modulation, '.3f')}: T = {num(period, '.6f')} "
+        f"against the run's recurrence {num(tau, '.6f')} (the run within {sci(near, 1)} of the orbit), drift "
+        f"{num(drift, '.6f')} against the run's carrier speed {num(speed, '.6f')}, leading multiplier |μ| = "
+        f"{num(lead, '.5f')}")
 
 
 @recipe(fast=True)
@@ -224,4 +253,96 @@ def mode5(eng, out):
     out.keys["cont.mode5"] = (
         f"c = {num(r['c'], '.5f')}, amplitude {num(r['amplitude'], '.3f')}, with {num(int(r['unstable']), 'd')} "
         f"growing eigenvalues; the leading one is {sci(lead.real, 3)} + {num(abs(lead.imag), '.4f')}i"
+    )
+
+
+def modulus(r):
+    """|μ| of a row's leading multiplier."""
+    return abs(complex(r["lambda_re"], r["lambda_im"]))
+
+
+@recipe()
+def modulated(eng, out):
+    """The `travelling` scene's modulated wave as a relative periodic orbit: from a run at n = 128
+    (t = 2500), its branch down and up in ζ_avg; the orbits at ζ_avg = 3.5 and 3.503 at n = 128
+    and 256 (from a run to t = 8000); and a run at n = 256 and ζ_avg = 3.503, past the torus point, whose
+    counter-propagating wave grows at the rate the multiplier gives."""
+    from ..series import beat_growth
+
+    # n = 256 from the scene's noise (drawn per grid point, so another field) reaches the orbit
+    # later: its slowest transient still has ~3e-3 at t = 2500
+    runs = {}
+    for n, t_end in ((128, 2500), (256, 8000)):
+        runs[n], _ = eng.run("travelling", f"domain.n={n}", f"time.t_end={t_end}", "output.every=0.5",
+                             name=f"travelling_{n}_{t_end}")
+    orbit = ["--orbit", "--from", str(runs[128]), "--ds", "5e-4"]
+    _, down, dinfo, _ = branch(eng, "travelling", "domain.n=128",
+                               flags=["--param", "params.zeta_avg", "--to", "3.496", *orbit, "--max-points", "30"],
+                               name="mtw_down_128")
+    d_up, up, _, report = branch(eng, "travelling", "domain.n=128",
+                                  flags=["--param", "params.zeta_avg", "--to", "3.515", *orbit, "--max-points", "30"],
+                                  name="mtw_up_128")
+    start = up[0]
+    guess = float(report.split("(guess ")[1].split(")")[0])
+    out.keys["cont.mtw.start"] = (
+        f"period T = {num(start['period'], '.5f')} (the run's modulation period, reduced to a fifth: "
+        f"{num(guess, '.4f')} read off the run, {num(start['period'], '.4f')} after Newton), drift speed "
+        f"{num(start['c'], '.5f')}, leading multiplier |μ| = {num(modulus(start), '.5f')}: stable"
+    )
+    torus = next((r for r in up if r["bifurcation"] == "torus"), None)
+    if torus is None:
+        raise SystemExit("continuation: the modulated branch has no torus point up to 3.515")
+    low = down[-1]
+    if dinfo["stop"] != "rigid_wave" or not all(r["stable"] for r in down):
+        raise SystemExit(f"continuation: the modulated branch below 3.5 ends otherwise: {dinfo['stop_reason']}")
+    end = float(dinfo["stop_reason"].split("vanishing near ")[1].split(":")[0])
+    # the rigid wave's own branch at the same resolution: where it loses stability to a sideband
+    _, rows5, _, _ = waves(eng, "linear", 4, 128, mode=5)
+    # where its stable stretch ends (the point after its last stable one)
+    last_stable = max(i for i, r in enumerate(rows5) if r["stable"])
+    side = rows5[last_stable + 1]
+    if not (side["bifurcation"] or "").startswith("sideband_hopf"):
+        raise SystemExit(f"continuation: the mode-5 wave at n = 128 loses stability otherwise ({side['bifurcation']})")
+    out.keys["cont.mtw.band"] = (
+        f"stable at every orbit from its lower end, where its modulation vanishes near ζ_avg = {num(end, '.6f')} "
+        f"(period {num(low['period'], '.3f')}): it meets the rigid mode-5 wave there, whose own branch at n = 128 "
+        f"loses stability to a sideband Hopf pair at ζ_avg ≈ {num(side['bifurcation_at'], '.5f')} (interpolated "
+        f"between two of its points). It is stable up to a "
+        f"torus bifurcation at ζ_avg ≈ {num(torus['bifurcation_at'], '.5f')} (period {num(torus['period'], '.3f')}), "
+        f"where a complex pair of multipliers leaves the unit circle; unstable beyond, to ζ_avg = "
+        f"{num(up[-1]['params.zeta_avg'], '.4f')} (period {num(up[-1]['period'], '.3f')})"
+    )
+    out.image(d_up / "branch.png", "img/continuation_mtw.png")
+    # the orbits at 3.5 and 3.503 at both resolutions (the second orbit is solved at p + ds exactly)
+    fine = {}
+    for n in (128, 256):
+        _, rows, _, _ = branch(eng, "travelling", f"domain.n={n}",
+                               flags=["--param", "params.zeta_avg", "--to", "3.503", "--orbit", "--from",
+                                      str(runs[n]), "--ds", "3e-3", "--max-points", "2"],
+                               name=f"mtw_3503_{n}")
+        fine[n] = rows
+    a, b = fine[128], fine[256]
+    out.keys["cont.mtw.resolution"] = (
+        f"at ζ_avg = 3.5 the period is {num(b[0]['period'], '.6f')} at n = 256 ({num(a[0]['period'], '.6f')} at n = 128), "
+        f"the drift {num(b[0]['c'], '.6f')} ({num(a[0]['c'], '.6f')}), |μ| = {num(modulus(b[0]), '.5f')} "
+        f"({num(modulus(a[0]), '.5f')}); at ζ_avg = 3.503 the period is {num(b[1]['period'], '.5f')} "
+        f"({num(a[1]['period'], '.5f')}), |μ| = {num(modulus(b[1]), '.5f')} ({num(modulus(a[1]), '.5f')})"
+    )
+    # past the torus point, a run leaves the orbit at the rate the multiplier gives
+    d, _ = eng.run("travelling", "params.zeta_avg=3.503", "time.t_end=4000", "output.every=0.5",
+                   name="travelling_256_3503")
+    _, coarse = eng.run("travelling", "domain.n=128", "params.zeta_avg=3.503", "time.t_end=4000",
+                        "output.every=0.5", name="travelling_128_3503")
+    out.keys["cont.mtw.collapse"] = (
+        f"collapses: φ_max reaches {num(coarse['phi_max'], '.2f')} and the run stops ({coarse['status']}) at "
+        f"t = {num(coarse['t_final'], '.0f')}" if coarse["status"] != "completed" else
+        f"completes to t = {num(coarse['t_final'], '.0f')} with φ_max = {num(coarse['phi_max'], '.3f')}"
+    )
+    rate, first, last = beat_growth(d, "phi", 6, 1400.0, 2400.0)
+    late, _, _ = beat_growth(d, "phi", 6, 2400.0, 3800.0)
+    predicted = math.log(modulus(b[1])) / b[1]["period"]
+    out.keys["cont.mtw.growth"] = (
+        f"{sci(rate, 3)} per unit time over t = 1400–2400, where its beat in |φ̂₆| grows from {sci(first, 2)} "
+        f"to {sci(last, 2)}, against ln|μ|/T = {sci(predicted, 3)} for the orbit at n = 256 (later, at larger "
+        f"amplitude, faster: {sci(late, 3)} over t = 2400–3800)"
     )
