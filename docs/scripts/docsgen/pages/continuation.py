@@ -184,7 +184,7 @@ def hopf_start(eng, out):
 
 def roundoff(x):
     """A value at round-off as a bound (its digits change with the machine); larger ones as they are."""
-    return "below 10⁻¹² (round-off)" if abs(x) < 1e-12 else sci(x, 1)
+    return "less than 10⁻¹² (round-off)" if abs(x) < 1e-12 else sci(x, 1)
 
 
 @recipe(fast=True)
@@ -225,7 +225,7 @@ def checks(eng, out):
              "bends forward (supercritical, and stable, as the exchange of stability requires)")
     out.keys["cont.check.steady"] = (
         f"the branch starts at the linear threshold ζ_avg = {num(start, '.9f')} and {shape} as a pitchfork: "
-        f"(ζ_avg − ζ*)/a² = {num(bend0, '.4f')} and {num(bend1, '.4f')} at its first two points; c is "
+        f"(ζ_avg − ζ*)/a² = {num(bend0, '.4f')} and {num(bend1, '.4f')} at its first two points; |c| is "
         f"{roundoff(max(cs))}, and the adaptive ARK4 run from the second point (tolerance 10⁻¹⁰) moves it by "
         f"{roundoff(moved)} in t = 50"
     )
