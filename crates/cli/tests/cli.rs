@@ -1159,6 +1159,79 @@ fn every_subcommand_has_its_own_line_of_help() {
     }
 }
 
+/// The number after `label` in `text`.
+fn number_after(text: &str, label: &str) -> f64 {
+    let rest = &text[text
+        .find(label)
+        .unwrap_or_else(|| panic!("no {label:?} in {text}"))
+        + label.len()..];
+    let end = rest
+        .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e'))
+        .unwrap_or(rest.len());
+    rest[..end]
+        .parse()
+        .unwrap_or_else(|e| panic!("{label:?} in {text}: {e}"))
+}
+
+#[test]
+fn continue_orbit_from_a_modulated_run_finds_the_relative_periodic_orbit() {
+    // the travelling scene ends on a modulated mode-5 wave; at n = 128 the run is near enough
+    // to it by t = 2500
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = dir.path().join("run");
+    let o = run_scene(
+        "travelling",
+        &["domain.n=128", "time.t_end=2500", "output.every=0.5"],
+        &run,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.path().join("mtw");
+    let o = stresslet(&[
+        "continue",
+        "travelling",
+        "--set",
+        "domain.n=128",
+        "--param",
+        "params.zeta_avg",
+        "--to",
+        "3.501",
+        "--orbit",
+        "--from",
+        run.to_str().expect("utf8"),
+        "--ds",
+        "5e-4",
+        "--max-points",
+        "2",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    // the orbit repeats after a fifth of the run's modulation period (sidebands 4 and 6 of a
+    // mode-5 carrier), and Newton lands within a few per cent of that
+    assert!(
+        text.contains("1/5 of the run's modulation period"),
+        "{text}"
+    );
+    let period = number_after(&text, "period ");
+    let guess = number_after(&text, "(guess ");
+    assert!((period - guess).abs() < 0.03 * guess, "{text}");
+    // c is the carrier's drift; the shift per period agrees with it modulo L/5 (a shift by a
+    // fifth of the box leaves the carrier unchanged)
+    let (shift, drift) = (
+        number_after(&text, "shift "),
+        number_after(&text, "drift speed "),
+    );
+    let fifth = 35.0 / 5.0;
+    let gap = drift * period - shift;
+    assert!((gap - fifth * (gap / fifth).round()).abs() < 1e-3, "{text}");
+    assert!(text.contains("stable (0 multipliers outside"), "{text}");
+    let csv = std::fs::read_to_string(out.join("branch.csv")).expect("csv");
+    let first: Vec<&str> = csv.lines().nth(1).expect("a row").split(',').collect();
+    let c: f64 = first[1].parse().expect("c");
+    assert!((c - drift).abs() < 1e-6 * drift.abs(), "{csv}");
+}
+
 #[test]
 fn continue_writes_a_branch_a_run_can_start_from_and_refuses_bad_input() {
     let dir = tempfile::tempdir().expect("tempdir");

@@ -240,13 +240,13 @@ fn orbit_report(
     sys: &System,
     branch: &cont::orbit::OrbitBranch,
     key: &str,
-    period: f64,
+    guess: &str,
     dt: f64,
     secs: f64,
 ) -> String {
     let first = &branch.points[0];
     let mut text = format!(
-        "orbit: {key} = {:.6}, period {:.8} (guess {period:.6}), shift {:.6} (drift speed {:.6}), amplitude {:.4e}, {} ({} multipliers outside the unit circle; leading |mu| = {:.6})\n",
+        "orbit: {key} = {:.6}, period {:.8} ({guess}), shift {:.6} (drift speed {:.6}), amplitude {:.4e}, {} ({} multipliers outside the unit circle; leading |mu| = {:.6})\n",
         first.orbit.p,
         first.orbit.period,
         first.orbit.shift,
@@ -646,34 +646,40 @@ pub fn compute(
             dt: req.dt,
             ..Default::default()
         };
-        let (orbit, secant, period, hopf) = match &req.begin {
+        let (orbit, secant, guess, hopf) = match &req.begin {
             Begin::File(path, index) => {
                 let (x, _) = state_from_file(&sys, path, *index)?;
-                let (period, shift) = match req.period {
-                    Some(t) if t > 0.0 && t.is_finite() => (t, 0.0),
+                let (period, shift, guess) = match req.period {
+                    Some(t) if t > 0.0 && t.is_finite() => (t, 0.0, format!("guess {t:.6}")),
                     Some(t) => return Err(bad(format!("--period {t}: must be finite and > 0"))),
                     None => match orbit_from_run(&sys, path)? {
-                        RunOrbit::Swap(t) => (t, 0.0),
+                        RunOrbit::Swap(t) => (t, 0.0, format!("guess {t:.6}")),
                         // the run's modulation period may be a multiple of the orbit's own,
                         // and the shift is read off the state
-                        RunOrbit::Modulated(t, mode) => {
-                            let (t, shift, _) =
-                                cont::orbit::shortest_period(&sys, &x, t, p0, req.dt, mode)
+                        RunOrbit::Modulated(m, mode) => {
+                            let (t, shift, q) =
+                                cont::orbit::shortest_period(&sys, &x, m, p0, req.dt, mode)
                                     .map_err(bad)?;
-                            (t, shift)
+                            let what = format!(
+                                "guess {t:.6}, 1/{q} of the run's modulation period {m:.6}"
+                            );
+                            (t, shift, what)
                         }
                     },
                 };
                 let orbit =
                     cont::orbit::solve_orbit(&mut sys, &x, period, shift, p0, &os).map_err(bad)?;
-                (orbit, None, period, None)
+                (orbit, None, guess, None)
             }
             Begin::Hopf(mode) => {
                 let h = cont::hopf::find(&sys, p0, req.to, mode.filter(|m| *m > 0)).map_err(bad)?;
                 let (orbit, secant) =
                     cont::orbit::orbit_from_hopf(&mut sys, &h, s.ds, &os).map_err(bad)?;
-                let period = 2.0 * std::f64::consts::PI / h.omega;
-                (orbit, Some(secant), period, Some(h))
+                let guess = format!(
+                    "guess 2π/ω = {:.6} at the Hopf point",
+                    std::f64::consts::TAU / h.omega
+                );
+                (orbit, Some(secant), guess, Some(h))
             }
             Begin::Steady(_) => {
                 return Err(bad(
@@ -690,7 +696,7 @@ pub fn compute(
             &sys,
             &branch,
             &key,
-            period,
+            &guess,
             req.dt,
             started.elapsed().as_secs_f64(),
         );

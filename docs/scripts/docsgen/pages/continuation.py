@@ -1,6 +1,7 @@
 """docs/continuation.md: the travelling and standing branches at B = 4 and 3 for both laws."""
 
 import math
+import re
 
 from ..engine import branch
 from ..recipes import recipe
@@ -190,8 +191,6 @@ def roundoff(x):
 @recipe(fast=True)
 def checks(eng, out):
     """What the continuation's tests measure (they print it; the bounds are theirs)."""
-    import re
-
     from ..engine import test_output
 
     waves = test_output(eng, "waves", "")
@@ -283,7 +282,7 @@ def modulated(eng, out):
                                   flags=["--param", "params.zeta_avg", "--to", "3.515", *orbit, "--max-points", "30"],
                                   name="mtw_up_128")
     start = up[0]
-    guess = float(report.split("(guess ")[1].split(")")[0])
+    guess = float(re.search(r"\(guess ([0-9.]+)", report).group(1))
     out.keys["cont.mtw.start"] = (
         f"period T = {num(start['period'], '.5f')} (the run's modulation period, reduced to a fifth: "
         f"{num(guess, '.4f')} read off the run, {num(start['period'], '.4f')} after Newton), drift speed "
