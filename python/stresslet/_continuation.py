@@ -31,7 +31,8 @@ def continuation(
     """Continue a branch in the scene parameter ``param`` (a key under ``params.``) to ``to``.
 
     Exactly one start: ``hopf=N`` (the Hopf point of box mode N of the homogeneous state;
-    ``hopf=True`` the first met), ``steady=N`` (its stationary bifurcation: steady patterns), ``from_run=DIR`` (a run's last snapshot) or ``file=PATH``
+    ``hopf=True`` the first met), ``steady=N`` (its stationary bifurcation: steady patterns),
+    ``from_run=DIR`` (a run's last snapshot) or ``file=PATH``
     (snapshot or branch point ``point`` of a run file or a ``branch.h5``). ``orbit=True``
     continues periodic orbits by shooting instead of travelling waves: swaps, and modulated
     waves as relative periodic orbits (at their shortest period, ``c`` their drift speed).
