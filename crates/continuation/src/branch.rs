@@ -9,7 +9,7 @@
 use crate::dense;
 use crate::hopf::HopfPoint;
 use crate::stability::{self, Bifurcation, Stability};
-use crate::system::System;
+use crate::system::{dot, System};
 
 /// Step control and tolerances.
 #[derive(Debug, Clone, PartialEq)]
@@ -196,10 +196,6 @@ pub enum Start {
 
 fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |a, b| a.max(b.abs()))
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// What closes the system besides `G = 0` and the phase condition.

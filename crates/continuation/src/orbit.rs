@@ -14,7 +14,7 @@
 //! The multipliers come from Arnoldi on the monodromy operator `S_{−s} DΦ_T`.
 
 use crate::dense;
-use crate::system::System;
+use crate::system::{dot, System};
 use num_complex::Complex64 as C;
 use stresslet_model::Stepper;
 use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
@@ -90,10 +90,6 @@ pub struct Floquet {
     pub unstable: usize,
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 fn norm(a: &[f64]) -> f64 {
     dot(a, a).sqrt()
 }
@@ -148,7 +144,7 @@ pub fn flow_map(
     let mut st = SpectralStepper::new(model, cfg, &sys.to_grid(x)).map_err(|e| e.to_string())?;
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let last = sys.nf - 1;
-    let m = sys.carrier(x, last);
+    let m = if observe { sys.carrier(x, last) } else { 0 };
     let mut phase = st.coefficients(last).get(m).map_or(0.0, |z| z.arg());
     let mut turn = 0.0;
     let mut u = vec![];

@@ -228,9 +228,7 @@ impl System {
         let mut f = vec![0.0; self.len()];
         self.flow(x, 0.0, p, &mut f)?;
         let d = self.derivative(x);
-        let dd: f64 = d.iter().map(|v| v * v).sum();
-        let fd: f64 = f.iter().zip(&d).map(|(a, b)| a * b).sum();
-        let ff: f64 = f.iter().map(|v| v * v).sum();
+        let (dd, fd, ff) = (dot(&d, &d), dot(&f, &d), dot(&f, &f));
         let rest: f64 = f
             .iter()
             .zip(&d)
@@ -401,4 +399,9 @@ impl System {
             })
             .fold(0.0, f64::max)
     }
+}
+
+/// The Euclidean inner product of two packed vectors.
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }

@@ -12,10 +12,15 @@ use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
 
 const N: usize = 64;
 
-fn model_at(p: f64) -> Result<Arc<dyn Model>, String> {
-    stresslet_scene::load("travelling", &[format!("params.zeta_avg={p:?}")])
+/// `scene`'s model at ζ_avg = p.
+fn scene_model(scene: &str, p: f64) -> Result<Arc<dyn Model>, String> {
+    stresslet_scene::load(scene, &[format!("params.zeta_avg={p:?}")])
         .and_then(|s| s.build_model())
         .map_err(|e| e.to_string())
+}
+
+fn model_at(p: f64) -> Result<Arc<dyn Model>, String> {
+    scene_model("travelling", p)
 }
 
 fn system() -> System {
@@ -248,9 +253,7 @@ fn a_stable_wave_decays_at_the_computed_eigenvalue() {
 /// S1's mixture (B = 10) at ζ_avg ≈ 0.3: the homogeneous state loses stability to box mode 1
 /// through a real eigenvalue, a stationary bifurcation.
 fn s1_model(p: f64) -> Result<Arc<dyn Model>, String> {
-    stresslet_scene::load("s1", &[format!("params.zeta_avg={p:?}")])
-        .and_then(|s| s.build_model())
-        .map_err(|e| e.to_string())
+    scene_model("s1", p)
 }
 
 #[test]
