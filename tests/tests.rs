@@ -4,6 +4,7 @@ mod util;
 
 mod adaptive;
 mod blowup;
+mod cell;
 mod conservation;
 mod convergence;
 mod docs;

@@ -60,6 +60,7 @@ fn cfg(
         kappa: None,
         refine: None,
         coefficients: None,
+        free: None,
     }
 }
 

@@ -47,6 +47,7 @@ pub fn s1_sheet(model: Arc<Mixture>, n: usize, dt: f64, tol: Option<f64>) -> Spe
         kappa: None,
         refine: None,
         coefficients: None,
+        free: None,
     };
     Spectral2dStepper::new(model, cfg, &ic).expect("stepper")
 }

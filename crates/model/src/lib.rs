@@ -37,7 +37,8 @@ pub use observer::{Control, Observer, StepView};
 pub use single::{ActiveStress, Fluid, FluidParams, Single, SingleParams};
 pub use status::{short_time, Status};
 pub use stepper::{
-    decode_state, encode_state, StateError, StepError, StepReport, StepStats, Stepper, StepperState,
+    decode_state, encode_state, CellMechanics, StateError, StepError, StepReport, StepStats,
+    Stepper, StepperState,
 };
 pub use wetting::{Wetting, WettingParams};
 

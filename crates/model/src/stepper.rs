@@ -24,6 +24,19 @@ pub struct StepStats {
     pub rhs_evals: usize,
 }
 
+/// A free cell's mechanics ([`Stepper::cell_mechanics`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellMechanics {
+    /// each anchor's reaction force P_i = −∫ χ_i (κ_i u + Γ_i v) dA (x, y)
+    pub anchor_forces: Vec<[f64; 2]>,
+    /// the substrate's friction ∫ ψ_δ v dA, which the anchors' forces sum to
+    pub friction: [f64; 2],
+    /// force-balance solves so far, and their conjugate-gradient iterations
+    pub solves: usize,
+    /// iterations of all solves
+    pub iterations: usize,
+}
+
 /// Why a step could not be taken. The stepper's state is the last good (finite) one.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -92,6 +105,12 @@ pub trait Stepper: Send {
     /// A resolution indicator for field `f`, where the discretisation has one: for spectral
     /// steppers the fraction of the field's spectral energy in the top third of the modes.
     fn tail_fraction(&self, _f: usize) -> Option<f64> {
+        None
+    }
+    /// A free cell's mechanics at the current state (its anchors' reaction forces, the
+    /// substrate's friction, its force-balance solver's work); `None` where the stepper has
+    /// no free cell.
+    fn cell_mechanics(&mut self) -> Option<CellMechanics> {
         None
     }
     /// Everything needed to continue this run bit-for-bit (see [`StepperState`]).

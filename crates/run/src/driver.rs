@@ -222,6 +222,23 @@ impl<'a> Driver<'a> {
         &*self.stepper
     }
 
+    /// A free cell's mechanics at the current state, as the summary's `cell` entry (anchors'
+    /// reaction forces, their sum against the substrate's friction, the solver's work).
+    pub fn cell_report(&mut self) -> Option<serde_json::Value> {
+        let m = self.stepper.cell_mechanics()?;
+        let sum = m
+            .anchor_forces
+            .iter()
+            .fold([0.0, 0.0], |s, f| [s[0] + f[0], s[1] + f[1]]);
+        Some(serde_json::json!({
+            "anchor_forces": m.anchor_forces,
+            "anchor_force_sum": sum,
+            "substrate_friction": m.friction,
+            "force_balance_solves": m.solves,
+            "force_balance_iterations_mean": m.iterations as f64 / m.solves.max(1) as f64,
+        }))
+    }
+
     /// The fields on the grid after the last step, field-major.
     pub fn fields(&self) -> &[Vec<f64>] {
         &self.fields

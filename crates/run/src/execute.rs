@@ -306,7 +306,11 @@ fn drive_loop(
         }
     };
     driver.flush(writer)?;
-    let summary = driver.summary(status, writer.counts());
+    let cell = driver.cell_report();
+    let mut summary = driver.summary(status, writer.counts());
+    if let Some(c) = cell {
+        summary.reports.insert("cell".into(), c);
+    }
     let t = driver.stepper().t();
     writer.finish(t, driver.output_fields(), summary.status)?;
     stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;

@@ -51,6 +51,29 @@ pub fn build_stepper(
                     (td.mask(g), td.kappa(g))
                 })))
             },
+            free: match &td.boundary {
+                stresslet_scene::CellBoundary::Free(f) => {
+                    let grid = scene.grid();
+                    Some(stresslet_spectral2d::FreeCellConfig {
+                        psi: td.indicator(&grid).unwrap_or_default(),
+                        residual: f.residual,
+                        anchors: td
+                            .anchor_spots(&grid)
+                            .into_iter()
+                            .map(
+                                |(profile, kappa, friction)| stresslet_spectral2d::AnchorSpot {
+                                    profile,
+                                    kappa,
+                                    friction,
+                                },
+                            )
+                            .collect(),
+                        tol: f.tol,
+                        max_iter: f.max_iter,
+                    })
+                }
+                stresslet_scene::CellBoundary::Mask => None,
+            },
         };
         let st = stresslet_spectral2d::Spectral2dStepper::new(Arc::new(mixture), cfg, fields)
             .map_err(|e| initial_error(&e))?;

@@ -14,7 +14,13 @@ pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
             Domain::Plane { nx, ny, .. } => {
                 // an adaptive run ends at its largest grid
                 let k = scene.refine.map_or(1, |r| (r.n_max / nx).max(1));
-                stresslet_spectral2d::memory_estimate(nx * k, ny * k)
+                let free = scene.two_d.as_ref().map_or(0.0, |td| match td.boundary {
+                    stresslet_scene::CellBoundary::Free(_) => {
+                        stresslet_spectral2d::free_cell_memory_estimate(nx, ny, td.anchors.len())
+                    }
+                    stresslet_scene::CellBoundary::Mask => 0.0,
+                });
+                stresslet_spectral2d::memory_estimate(nx * k, ny * k) + free
             }
             _ => f64::INFINITY,
         };

@@ -28,6 +28,14 @@ const SCENES: &[(&str, &str)] = &[
         include_str!("../../../configs/scenes/cell_anchors_2d.toml"),
     ),
     (
+        "cell_free_disk",
+        include_str!("../../../configs/scenes/cell_free_disk.toml"),
+    ),
+    (
+        "cell_web",
+        include_str!("../../../configs/scenes/cell_web.toml"),
+    ),
+    (
         "travelling",
         include_str!("../../../configs/scenes/travelling.toml"),
     ),

@@ -15,7 +15,9 @@ mod two_d;
 pub use bundled::{bundled, bundled_names};
 pub use initial::{band_limited_noise, initial_fields, Initial, ModeSpec, NOISE_MODES};
 pub use overrides::{apply_override, check_key, MAX_KEY_DEPTH};
-pub use two_d::{Anchor, Cell, Mode2d, TwoD};
+pub use two_d::{
+    Anchor, Cell, CellBoundary, FreeSettings, Mode2d, TwoD, FREE_KAPPA, FREE_RESIDUAL,
+};
 
 use raw::{
     count, finite, req_f64, required, FluidRaw, Mixture2dRaw, MixtureRaw, RawBlowup, RawDomain,
@@ -718,6 +720,16 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         modes: modes_2d,
         ..td
     });
+    if refine.is_some()
+        && two_d
+            .as_ref()
+            .is_some_and(|td| matches!(td.boundary, CellBoundary::Free(_)))
+    {
+        return Err(SceneError::invalid(
+            "domain.adaptive",
+            "true: not available with cell.boundary = \"free\" (use a fixed grid)",
+        ));
+    }
     let blowup = blowup_config(raw.blowup.unwrap_or_default(), field_names)?;
     Ok(Scene {
         name,

@@ -123,11 +123,17 @@ pub(crate) struct RawMode {
 raw_tables! {
     /// `[cell]` of a 2D scene.
     RawCell {
+        boundary: String,
         shape: String,
         center: [f64; 2],
         radius: f64,
         size: [f64; 2],
+        points: Vec<[f64; 2]>,
         edge: f64,
+        width: f64,
+        residual: f64,
+        tol: f64,
+        max_iter: i64,
     }
 }
 
@@ -139,6 +145,7 @@ pub(crate) struct RawAnchor {
     pub y: Option<f64>,
     pub radius: Option<f64>,
     pub kappa: Option<f64>,
+    pub friction: Option<f64>,
 }
 
 /// The parameter structs of the mixture and of the models built on it, from one field list.

@@ -21,7 +21,108 @@ pub enum Cell {
         /// width and height
         size: (f64, f64),
     },
+    /// `shape = "ellipse"`, `center = [x, y]`, `size = [w, h]` (its axes along x and y)
+    Ellipse {
+        /// centre
+        center: (f64, f64),
+        /// width and height
+        size: (f64, f64),
+    },
+    /// `shape = "polygon"`, `points = [[x, y], ...]` (at least three vertices, in order)
+    Polygon {
+        /// vertices
+        points: Vec<(f64, f64)>,
+    },
 }
+
+impl Cell {
+    /// Signed distance from the cell's boundary (negative inside) of a point `(dx, dy)` from
+    /// the centre (`x`, `y` absolute for a polygon): exact for the disk, the rectangle and the
+    /// polygon, to first order off the boundary for the ellipse.
+    fn distance(&self, (dx, dy): (f64, f64), (x, y): (f64, f64)) -> f64 {
+        match self {
+            Cell::Disk { radius, .. } => (dx * dx + dy * dy).sqrt() - radius,
+            Cell::Rectangle { size, .. } => {
+                let (qx, qy) = (dx.abs() - size.0 / 2.0, dy.abs() - size.1 / 2.0);
+                let outside = (qx.max(0.0).powi(2) + qy.max(0.0).powi(2)).sqrt();
+                outside + qx.max(qy).min(0.0)
+            }
+            Cell::Ellipse { size, .. } => {
+                let (a, b) = (size.0 / 2.0, size.1 / 2.0);
+                let q = ((dx / a).powi(2) + (dy / b).powi(2)).sqrt();
+                let grad = ((dx / (a * a)).powi(2) + (dy / (b * b)).powi(2)).sqrt();
+                if grad * a.min(b) < 1e-12 {
+                    -a.min(b)
+                } else {
+                    (q - 1.0) * q / grad
+                }
+            }
+            Cell::Polygon { points } => {
+                let mut d2 = f64::INFINITY;
+                let mut inside = false;
+                for i in 0..points.len() {
+                    let (a, b) = (points[i], points[(i + 1) % points.len()]);
+                    let (ex, ey) = (b.0 - a.0, b.1 - a.1);
+                    let (wx, wy) = (x - a.0, y - a.1);
+                    let t = ((wx * ex + wy * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
+                    d2 = d2.min((wx - t * ex).powi(2) + (wy - t * ey).powi(2));
+                    if (a.1 > y) != (b.1 > y) && x < a.0 + (y - a.1) * ex / ey {
+                        inside = !inside;
+                    }
+                }
+                if inside {
+                    -d2.sqrt()
+                } else {
+                    d2.sqrt()
+                }
+            }
+        }
+    }
+
+    /// The centre (a polygon's vertex mean).
+    fn center(&self) -> (f64, f64) {
+        match self {
+            Cell::Disk { center, .. }
+            | Cell::Rectangle { center, .. }
+            | Cell::Ellipse { center, .. } => *center,
+            Cell::Polygon { points } => {
+                let n = points.len() as f64;
+                (
+                    points.iter().map(|p| p.0).sum::<f64>() / n,
+                    points.iter().map(|p| p.1).sum::<f64>() / n,
+                )
+            }
+        }
+    }
+}
+
+/// What the cell's boundary is (`cell.boundary`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CellBoundary {
+    /// `"mask"` (the default): a masked sheet, binding only inside the cell, the same elastomer
+    /// outside, anchors as tethers in the sheet
+    Mask,
+    /// `"free"`: a traction-free boundary closed to the species (the diffuse-domain problem)
+    Free(FreeSettings),
+}
+
+/// The diffuse-domain settings of a free cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreeSettings {
+    /// `cell.width`: the interface width w (ψ = ½(1 − tanh(2d/w)); default 4 grid cells)
+    pub width: f64,
+    /// `cell.residual`: the weight δ outside the cell (default 1e-2)
+    pub residual: f64,
+    /// `cell.tol`: the force balance's relative residual (default 1e-8)
+    pub tol: f64,
+    /// `cell.max_iter`: its most iterations per solve (default 2000)
+    pub max_iter: usize,
+}
+
+/// Default `cell.residual` of a free cell.
+pub const FREE_RESIDUAL: f64 = 1e-2;
+/// Default anchor stiffness `anchors[i].kappa` of a free cell.
+pub const FREE_KAPPA: f64 = 200.0;
 
 /// An anchor spot (focal adhesion) tethering the mesh: `[[anchors]]` with `x`, `y`, `radius`,
 /// `kappa` (tether stiffness, force −κ u).
@@ -35,6 +136,9 @@ pub struct Anchor {
     pub radius: f64,
     /// tether stiffness
     pub kappa: f64,
+    /// friction (force −Γ v on the spot; free cells only, default 0: a large friction slows
+    /// the force balance's solver, ~300 iterations at Γ = 1e3 against ~30 without)
+    pub friction: f64,
 }
 
 /// One Fourier mode of a 2D initial condition: `{ field, n = [nx, ny], amp, phase }`.
@@ -59,6 +163,8 @@ pub struct TwoD {
     pub eta_s: f64,
     /// `[cell]`
     pub cell: Option<Cell>,
+    /// `cell.boundary`
+    pub boundary: CellBoundary,
     /// `cell.edge`: width of the smooth edge of the mask and the anchor spots (default 2 grid cells)
     pub edge: f64,
     /// `[[anchors]]`
@@ -98,6 +204,7 @@ impl TwoD {
     ) -> Result<TwoD, SceneError> {
         let (l, n) = (domain.lengths(), domain.counts());
         let h = (l[0] / n[0] as f64).max(l[1] / n[1] as f64);
+        let mut boundary = CellBoundary::Mask;
         let (cell, edge) = match cell {
             None => (None, 2.0 * h),
             Some(c) => {
@@ -106,51 +213,248 @@ impl TwoD {
                     None => (l[0] / 2.0, l[1] / 2.0),
                 };
                 let edge = positive(c.edge.unwrap_or(2.0 * h), "cell.edge")?;
+                let size = |shape: &str| -> Result<(f64, f64), SceneError> {
+                    let size = c.size.ok_or_else(|| {
+                        SceneError::invalid(
+                            "cell.size",
+                            format!("required for shape = \"{shape}\", missing ([w, h])"),
+                        )
+                    })?;
+                    let size = pair(size, "cell.size")?;
+                    positive(size.0, "cell.size")?;
+                    positive(size.1, "cell.size")?;
+                    Ok(size)
+                };
+                const SHAPES: [&str; 4] = ["disk", "rectangle", "ellipse", "polygon"];
                 let cell = match c.shape.as_deref().unwrap_or("disk") {
                     "disk" => Cell::Disk {
                         center,
                         radius: positive(req_f64("cell.radius", c.radius)?, "cell.radius")?,
                     },
-                    "rectangle" => {
-                        let size = c.size.ok_or_else(|| {
-                            SceneError::invalid("cell.size", "required, missing ([w, h])")
+                    "rectangle" => Cell::Rectangle {
+                        center,
+                        size: size("rectangle")?,
+                    },
+                    "ellipse" => Cell::Ellipse {
+                        center,
+                        size: size("ellipse")?,
+                    },
+                    "polygon" => {
+                        let pts = c.points.clone().ok_or_else(|| {
+                            SceneError::invalid(
+                                "cell.points",
+                                "required for shape = \"polygon\", missing ([[x, y], ...])",
+                            )
                         })?;
-                        let size = pair(size, "cell.size")?;
-                        positive(size.0, "cell.size")?;
-                        positive(size.1, "cell.size")?;
-                        Cell::Rectangle { center, size }
+                        if pts.len() < 3 {
+                            return Err(SceneError::invalid(
+                                "cell.points",
+                                format!("{} points: a polygon needs at least 3", pts.len()),
+                            ));
+                        }
+                        let points = pts
+                            .into_iter()
+                            .map(|p| pair(p, "cell.points"))
+                            .collect::<Result<Vec<_>, _>>()?;
+                        Cell::Polygon { points }
                     }
                     other => {
                         return Err(SceneError::invalid(
                             "cell.shape",
                             format!(
-                                "\"{other}\": unknown (known: disk, rectangle){}",
-                                crate::did_you_mean(other, &["disk", "rectangle"])
+                                "\"{other}\": unknown (known: {}){}",
+                                SHAPES.join(", "),
+                                crate::did_you_mean(other, &SHAPES)
                             ),
                         ))
                     }
                 };
+                match c.boundary.as_deref().unwrap_or("mask") {
+                    "mask" => {
+                        for (key, set) in [
+                            ("cell.width", c.width.is_some()),
+                            ("cell.residual", c.residual.is_some()),
+                            ("cell.tol", c.tol.is_some()),
+                            ("cell.max_iter", c.max_iter.is_some()),
+                        ] {
+                            if set {
+                                return Err(SceneError::invalid(
+                                    key,
+                                    "only with cell.boundary = \"free\"",
+                                ));
+                            }
+                        }
+                        if matches!(cell, Cell::Ellipse { .. } | Cell::Polygon { .. }) {
+                            return Err(SceneError::invalid(
+                                "cell.shape",
+                                "ellipse and polygon cells need cell.boundary = \"free\"",
+                            ));
+                        }
+                    }
+                    "free" => {
+                        let width = positive(c.width.unwrap_or(4.0 * h), "cell.width")?;
+                        let residual = c.residual.unwrap_or(FREE_RESIDUAL);
+                        if !(residual > 0.0 && residual <= 1.0) {
+                            return Err(SceneError::invalid(
+                                "cell.residual",
+                                format!("{residual}: must be in (0, 1]"),
+                            ));
+                        }
+                        let tol = c.tol.unwrap_or(1e-8);
+                        if !(tol > 0.0 && tol < 1.0) {
+                            return Err(SceneError::invalid(
+                                "cell.tol",
+                                format!("{tol}: must be in (0, 1)"),
+                            ));
+                        }
+                        let max_iter = match c.max_iter {
+                            None => 2000,
+                            Some(v) if v >= 1 => v as usize,
+                            Some(v) => {
+                                return Err(SceneError::invalid(
+                                    "cell.max_iter",
+                                    format!("{v}: must be at least 1"),
+                                ))
+                            }
+                        };
+                        boundary = CellBoundary::Free(FreeSettings {
+                            width,
+                            residual,
+                            tol,
+                            max_iter,
+                        });
+                    }
+                    other => {
+                        return Err(SceneError::invalid(
+                            "cell.boundary",
+                            format!(
+                                "\"{other}\": unknown (known: mask, free){}",
+                                crate::did_you_mean(other, &["mask", "free"])
+                            ),
+                        ))
+                    }
+                }
+                if c.points.is_some() && !matches!(cell, Cell::Polygon { .. }) {
+                    return Err(SceneError::invalid(
+                        "cell.points",
+                        "only with shape = \"polygon\"",
+                    ));
+                }
                 (Some(cell), edge)
             }
         };
+        let free = matches!(boundary, CellBoundary::Free(_));
         let mut spots = vec![];
         for (i, a) in anchors.unwrap_or_default().into_iter().enumerate() {
             let key = |k: &str| format!("anchors[{i}].{k}");
+            let kappa = match (a.kappa, free) {
+                (None, true) => FREE_KAPPA,
+                (k, _) => positive(req_f64(&key("kappa"), k)?, &key("kappa"))?,
+            };
+            let friction = match (a.friction, free) {
+                (None, _) => 0.0,
+                (Some(_), false) => {
+                    return Err(SceneError::invalid(
+                        key("friction"),
+                        "only with cell.boundary = \"free\"",
+                    ))
+                }
+                (Some(v), true) if v.is_finite() && v >= 0.0 => v,
+                (Some(v), true) => {
+                    return Err(SceneError::invalid(
+                        key("friction"),
+                        format!("{v}: must be finite and >= 0"),
+                    ))
+                }
+            };
             spots.push(Anchor {
                 x: req_f64(&key("x"), a.x)?,
                 y: req_f64(&key("y"), a.y)?,
                 radius: positive(req_f64(&key("radius"), a.radius)?, &key("radius"))?,
-                kappa: positive(req_f64(&key("kappa"), a.kappa)?, &key("kappa"))?,
+                kappa,
+                friction,
             });
         }
-        Ok(TwoD {
+        if free && !spots.is_empty() && cell.is_none() {
+            return Err(SceneError::invalid("cell", "required, missing"));
+        }
+        let td = TwoD {
             mu,
             eta_s,
             cell,
+            boundary,
             edge,
             anchors: spots,
             modes: None,
-        })
+        };
+        if let CellBoundary::Free(f) = td.boundary {
+            td.check_inside(domain, f.width)?;
+        }
+        Ok(td)
+    }
+
+    /// A free cell and its interface (two widths beyond the boundary) must lie inside the box:
+    /// the indicator is below 1e-3 on the box's periodic seams (x = 0 and y = 0).
+    fn check_inside(&self, domain: &Domain, width: f64) -> Result<(), SceneError> {
+        let Some(psi) = self.indicator(&Grid::nodes(*domain)) else {
+            return Ok(());
+        };
+        let n = domain.counts();
+        let nx = n[0];
+        // the periodic seams x = 0 and y = 0 (the first column and row)
+        let edge = (0..nx).chain((0..n[1]).map(|i| i * nx));
+        let worst = edge.map(|q| psi[q]).fold(0.0, f64::max);
+        if worst > 1e-3 {
+            return Err(SceneError::invalid(
+                "cell",
+                format!(
+                    "the cell's indicator is {worst:.3} on the box's edge: a free cell and its interface (width {width}) must lie inside the box"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The free cell's indicator ψ = ½(1 − tanh(2d/w)) on the plane `grid` (d the signed
+    /// distance from the boundary, w `cell.width`), or `None` unless the boundary is free.
+    pub fn indicator(&self, grid: &Grid) -> Option<Vec<f64>> {
+        let (Some(cell), CellBoundary::Free(f)) = (self.cell.as_ref(), &self.boundary) else {
+            return None;
+        };
+        let (xs, ys) = (grid.axis(0), grid.axis(1));
+        let c = cell.center();
+        Some(
+            (0..grid.len())
+                .map(|i| {
+                    let (x, y) = (xs[i % xs.len()], ys[i / xs.len()]);
+                    let d = cell.distance((x - c.0, y - c.1), (x, y));
+                    0.5 * (1.0 - (2.0 * d / f.width).tanh())
+                })
+                .collect(),
+        )
+    }
+
+    /// A free cell's anchors on the plane `grid`: each spot's profile ½(1 − tanh(2(r − a)/w))
+    /// (a its radius, w the interface width), its tether stiffness and friction. Empty unless
+    /// the boundary is free.
+    pub fn anchor_spots(&self, grid: &Grid) -> Vec<(Vec<f64>, f64, f64)> {
+        let CellBoundary::Free(f) = &self.boundary else {
+            return vec![];
+        };
+        let delta = Self::deltas(grid);
+        self.anchors
+            .iter()
+            .map(|a| {
+                let profile = (0..grid.len())
+                    .map(|i| {
+                        let (dx, dy) = delta(i, a.x, a.y);
+                        let d = (dx * dx + dy * dy).sqrt() - a.radius;
+                        0.5 * (1.0 - (2.0 * d / f.width).tanh())
+                    })
+                    .collect();
+                (profile, a.kappa, a.friction)
+            })
+            .collect()
     }
 
     /// For each point of the plane `grid` (row-major), its periodic distance components
@@ -168,6 +472,9 @@ impl TwoD {
 
     /// The cell mask m ∈ [0, 1] on the plane `grid`, or `None` without a cell.
     pub fn mask(&self, grid: &Grid) -> Option<Vec<f64>> {
+        if self.boundary != CellBoundary::Mask {
+            return None;
+        }
         let cell = self.cell.as_ref()?;
         let step = |d: f64| 0.5 * (1.0 - (d / self.edge).tanh());
         let delta = Self::deltas(grid);
@@ -182,6 +489,8 @@ impl TwoD {
                         let (dx, dy) = delta(i, center.0, center.1);
                         step(dx.abs() - size.0 / 2.0) * step(dy.abs() - size.1 / 2.0)
                     }
+                    // refused with a masked sheet when the scene is read
+                    Cell::Ellipse { .. } | Cell::Polygon { .. } => 1.0,
                 })
                 .collect(),
         )
@@ -189,7 +498,7 @@ impl TwoD {
 
     /// The tether stiffness κ(x) on the plane `grid` (smooth spots), or `None` without anchors.
     pub fn kappa(&self, grid: &Grid) -> Option<Vec<f64>> {
-        if self.anchors.is_empty() {
+        if self.anchors.is_empty() || self.boundary != CellBoundary::Mask {
             return None;
         }
         let delta = Self::deltas(grid);

@@ -26,8 +26,14 @@
 //! Dealiasing: the 2/3 rule (modes with |k_x| > nx/3 or |k_y| > ny/3 are kept at zero).
 
 mod fft2;
+mod free;
 
 pub use fft2::Fft2;
+pub use free::{
+    equilibrium as free_cell_equilibrium, memory_estimate as free_cell_memory_estimate, AnchorSpot,
+    FreeCellConfig,
+};
+use free::{FreeCell, Modes};
 
 use num_complex::Complex64 as C;
 use rayon::prelude::*;
@@ -37,8 +43,8 @@ use stresslet_imex::{
     Parallelism, TimeConfig,
 };
 use stresslet_model::{
-    Domain, Grid, Mat3, Mixture, MixtureParams, Model, StateError, StepError, StepReport,
-    StepStats, Stepper, StepperState,
+    CellMechanics, Domain, Grid, Mat3, Mixture, MixtureParams, Model, StateError, StepError,
+    StepReport, StepStats, Stepper, StepperState,
 };
 
 const ZERO: C = C::new(0.0, 0.0);
@@ -64,6 +70,60 @@ pub fn memory_estimate(nx: usize, ny: usize) -> f64 {
     let per_mode = nm * (3.0 * 8.0 + 1.0 + 8.0 + 8.0);
     let grid = 4.0 * n * 8.0;
     state + operator + scratch + per_mode + grid
+}
+
+/// The wave vectors of a grid's spectrum and which of them a truncation keeps.
+pub(crate) struct Lattice {
+    /// per spectrum entry: (k_x, k_y, k²)
+    pub k: Vec<(f64, f64, f64)>,
+    /// per spectrum entry: kept (the 2/3 rule with `dealias`, else all but the Nyquist modes)
+    pub keep: Vec<bool>,
+    /// Parseval weight per kept coefficient (0 where not kept)
+    pub weights: Vec<f64>,
+    /// spectrum columns that hold a kept mode (the leading ones)
+    pub kept_cols: usize,
+}
+
+impl Lattice {
+    pub(crate) fn new(fft: &Fft2, (lx, ly): (f64, f64), dealias: bool) -> Self {
+        let (nx, ny, mx, nm) = (fft.nx, fft.ny, fft.mx, fft.len());
+        let (dkx, dky) = (
+            2.0 * std::f64::consts::PI / lx,
+            2.0 * std::f64::consts::PI / ly,
+        );
+        let mut k = Vec::with_capacity(nm);
+        let mut keep = Vec::with_capacity(nm);
+        let mut weights = Vec::with_capacity(nm);
+        for r in 0..ny {
+            let iy = if r <= ny / 2 {
+                r as f64
+            } else {
+                r as f64 - ny as f64
+            };
+            for c in 0..mx {
+                let (kx, ky) = (c as f64 * dkx, iy * dky);
+                k.push((kx, ky, kx * kx + ky * ky));
+                let kept = if dealias {
+                    3 * c < nx && 3 * (iy.abs() as usize) < ny
+                } else {
+                    c < nx / 2 && r != ny / 2
+                };
+                keep.push(kept);
+                let w = if c == 0 || c == nx / 2 { 1.0 } else { 2.0 };
+                weights.push(if kept { w } else { 0.0 });
+            }
+        }
+        let kept_cols = (0..mx)
+            .filter(|&c| (0..ny).any(|r| keep[r * mx + c]))
+            .max()
+            .map_or(0, |c| c + 1);
+        Lattice {
+            k,
+            keep,
+            weights,
+            kept_cols,
+        }
+    }
 }
 
 /// Components of the state.
@@ -147,6 +207,9 @@ pub struct Spectral2dConfig {
     /// the mask and the tethers on any grid, for a refined grid (required with `refine` when
     /// `mask` or `kappa` is given)
     pub coefficients: Option<OnGrid>,
+    /// a free cell (the diffuse-domain problem of [`FreeCellConfig`]) instead of the periodic
+    /// sheet; `mask` and `kappa` must then be `None` (its anchors carry their own tethers)
+    pub free: Option<FreeCellConfig>,
 }
 
 /// When a 2D run refines: after an accepted step in which a field's spectral tail (its energy
@@ -202,6 +265,8 @@ pub struct Pseudospectral2d {
     diff: f64,
     mask: Option<Vec<f64>>,
     kappa: Option<Vec<f64>>,
+    /// the free cell's coefficients and solver (`None`: the periodic sheet)
+    free: Option<FreeCell>,
     grid: Grid,
     parallel: bool,
     evals: usize,
@@ -286,7 +351,11 @@ impl Discretization for Pseudospectral2d {
 
     fn rhs(&mut self, y: &[C], out: &mut [C]) {
         self.evals += 1;
-        let (nm, n, mx) = (self.nm, self.n(), self.fft.mx);
+        if self.free.is_some() {
+            self.rhs_free(y, out);
+            return;
+        }
+        let (nm, mx) = (self.nm, self.fft.mx);
         let par = self.parallel;
         // the state is truncated (`project`): its spectra vanish beyond the kept columns, and
         // the products' spectra are read only there, so those transforms are pruned
@@ -325,16 +394,7 @@ impl Discretization for Pseudospectral2d {
                 let (a, b) = s.split_at_mut(2);
                 self.displacement(y, &mut a[1], &mut b[0]);
             }
-            self.fft
-                .inverse_from_pruned(&s[1], &mut tmp, &mut g[3], cols);
-            self.fft
-                .inverse_from_pruned(&s[2], &mut tmp, &mut g[4], cols);
-            for j in 0..n {
-                g[3][j] *= -kappa[j];
-                g[4][j] *= -kappa[j];
-            }
-            self.fft.forward(&g[3], &mut s[3]);
-            self.fft.forward(&g[4], &mut s[4]);
+            self.tethers(kappa, &mut s, &mut g, &mut tmp, self.fft.mx);
         }
         // velocity spectrum (s[5], s[6]) and ε̇, θ̇ per mode; ū̇ (mode 0) after
         let (eta_l, eta_s, mu) = (self.eta + self.eta_s, self.eta_s, self.mu);
@@ -437,63 +497,7 @@ impl Discretization for Pseudospectral2d {
             g[5] = a;
             g[6] = b;
         }
-        for d in 0..2 {
-            let f = d + 1;
-            let (mut sx, mut sy, mut src) = (
-                std::mem::take(&mut s[7]),
-                std::mem::take(&mut s[8]),
-                std::mem::take(&mut s[9]),
-            );
-            // the fluxes ρ v, φ v, formed row by row inside their transforms
-            {
-                let (gf, vx, vy, nx) = (&g[f], &g[3], &g[4], self.fft.nx);
-                for (v, spec) in [(vx, &mut sx), (vy, &mut sy)] {
-                    let flux = |r: usize, row: &mut [f64]| {
-                        let o = r * nx;
-                        for (k, z) in row.iter_mut().enumerate() {
-                            *z = gf[o + k] * v[o + k];
-                        }
-                    };
-                    self.fft.forward_fused(flux, spec, cols);
-                }
-            }
-            if sources {
-                self.fft.forward_pruned(&g[5 + d], &mut src, cols);
-            }
-            let base = [RHO, PHI][d] * nm;
-            let (k, keep, diff) = (&self.k, &self.keep, self.diff);
-            let (yd, od) = (&y[base..base + nm], &mut out[base..base + nm]);
-            let (sx_r, sy_r, src_r) = (&sx, &sy, &src);
-            let chunk = mx * CHUNK_ROWS;
-            let run = |i: usize, o: &mut [C]| {
-                for (q, o) in o.iter_mut().enumerate() {
-                    let m = i * chunk + q;
-                    *o = if keep[m] {
-                        let (kx, ky, k2) = k[m];
-                        let v = -I * (sx_r[m] * kx + sy_r[m] * ky) - yd[m] * (diff * k2);
-                        if sources {
-                            v + src_r[m]
-                        } else {
-                            v + ZERO
-                        }
-                    } else {
-                        ZERO
-                    };
-                }
-            };
-            if par {
-                od.par_chunks_mut(chunk)
-                    .enumerate()
-                    .for_each(|(i, o)| run(i, o));
-            } else {
-                od.chunks_mut(chunk)
-                    .enumerate()
-                    .for_each(|(i, o)| run(i, o));
-            }
-            s[7] = sx;
-            s[8] = sy;
-            s[9] = src;
-        }
+        self.species(y, out, &g, &mut s, sources);
         self.g = g;
         self.s = s;
         self.tmp = tmp;
@@ -552,6 +556,267 @@ impl Discretization for Pseudospectral2d {
 }
 
 impl Pseudospectral2d {
+    /// The species' right-hand sides (into `out`'s ρ and φ components) from the grids of the
+    /// transported densities (`g[1]`, `g[2]`), the transport velocity (`g[3]`, `g[4]`) and,
+    /// with `sources`, their sources (`g[5]`, `g[6]`): −∇·(ρ v) − Dk² ρ̂ + ŝ per kept mode.
+    fn species(&self, y: &[C], out: &mut [C], g: &[Vec<f64>], s: &mut [Vec<C>], sources: bool) {
+        let (nm, mx, par, cols) = (self.nm, self.fft.mx, self.parallel, self.kept_cols);
+        for d in 0..2 {
+            let f = d + 1;
+            let (mut sx, mut sy, mut src) = (
+                std::mem::take(&mut s[7]),
+                std::mem::take(&mut s[8]),
+                std::mem::take(&mut s[9]),
+            );
+            // the fluxes ρ v, φ v, formed row by row inside their transforms
+            {
+                let (gf, vx, vy, nx) = (&g[f], &g[3], &g[4], self.fft.nx);
+                for (v, spec) in [(vx, &mut sx), (vy, &mut sy)] {
+                    let flux = |r: usize, row: &mut [f64]| {
+                        let o = r * nx;
+                        for (k, z) in row.iter_mut().enumerate() {
+                            *z = gf[o + k] * v[o + k];
+                        }
+                    };
+                    self.fft.forward_fused(flux, spec, cols);
+                }
+            }
+            if sources {
+                self.fft.forward_pruned(&g[5 + d], &mut src, cols);
+            }
+            let base = [RHO, PHI][d] * nm;
+            let (k, keep, diff) = (&self.k, &self.keep, self.diff);
+            let (yd, od) = (&y[base..base + nm], &mut out[base..base + nm]);
+            let (sx_r, sy_r, src_r) = (&sx, &sy, &src);
+            let chunk = mx * CHUNK_ROWS;
+            let run = |i: usize, o: &mut [C]| {
+                for (q, o) in o.iter_mut().enumerate() {
+                    let m = i * chunk + q;
+                    *o = if keep[m] {
+                        let (kx, ky, k2) = k[m];
+                        let v = -I * (sx_r[m] * kx + sy_r[m] * ky) - yd[m] * (diff * k2);
+                        if sources {
+                            v + src_r[m]
+                        } else {
+                            v + ZERO
+                        }
+                    } else {
+                        ZERO
+                    };
+                }
+            };
+            if par {
+                od.par_chunks_mut(chunk)
+                    .enumerate()
+                    .for_each(|(i, o)| run(i, o));
+            } else {
+                od.chunks_mut(chunk)
+                    .enumerate()
+                    .for_each(|(i, o)| run(i, o));
+            }
+            s[7] = sx;
+            s[8] = sy;
+            s[9] = src;
+        }
+    }
+
+    /// The tethers' force −κ u into `s[3]`, `s[4]` (the first `cols` columns of their spectra)
+    /// from the displacement û in `s[1]`, `s[2]`, through the grids `g[3]`, `g[4]`.
+    fn tethers(
+        &self,
+        kappa: &[f64],
+        s: &mut [Vec<C>],
+        g: &mut [Vec<f64>],
+        tmp: &mut [C],
+        cols: usize,
+    ) {
+        let kept = self.kept_cols;
+        for c in 0..2 {
+            self.fft
+                .inverse_from_pruned(&s[1 + c], tmp, &mut g[3 + c], kept);
+            for (v, k) in g[3 + c].iter_mut().zip(kappa) {
+                *v *= -k;
+            }
+            self.fft.forward_pruned(&g[3 + c], &mut s[3 + c], cols);
+        }
+    }
+
+    /// The right-hand side of a free cell (see [`FreeCellConfig`] and the `free` module): the
+    /// stress weighted by ψ_δ, the force balance solved by conjugate gradients, the species as
+    /// mass densities c = ψ_δ ρ with the drift that closes the boundary.
+    fn rhs_free(&mut self, y: &[C], out: &mut [C]) {
+        let Some(mut free) = self.free.take() else {
+            return;
+        };
+        let (nm, n, cols, nx) = (self.nm, self.n(), self.kept_cols, self.fft.nx);
+        let mut g = std::mem::take(&mut self.g);
+        let mut s = std::mem::take(&mut self.s);
+        let mut tmp = std::mem::take(&mut self.tmp);
+        tmp.resize(nm, ZERO);
+        for (f, c) in [EPS, RHO, PHI].into_iter().enumerate() {
+            self.fft
+                .inverse_from_pruned(self.part(y, c), &mut tmp, &mut g[f], cols);
+        }
+        // concentrations ρ = c/ψ_s; the model's stress of them, whose active part (what the
+        // densities add to the passive σ_el(ε, 0, 0)) acts inside the cell only: the weighted
+        // isotropic stress is ψ_δ σ_el(ε, 0, 0) + ψ (σ_el(ε, ρ, φ) − σ_el(ε, 0, 0))
+        for j in 0..n {
+            free.conc[0][j] = g[1][j] / free.species_weight[j];
+            free.conc[1][j] = g[2][j] / free.species_weight[j];
+        }
+        {
+            let fl: [&[f64]; 3] = [&g[0], &free.conc[0], &free.conc[1]];
+            self.model.stress(&fl, &mut free.sigma);
+            let fl: [&[f64]; 3] = [&g[0], &free.zeros, &free.zeros];
+            self.model.stress(&fl, &mut free.passive);
+        }
+        // û (s[1], s[2]) and the shear strains ∂x u_x − ∂y u_y, ∂y u_x + ∂x u_y on the grid
+        {
+            let (a, b) = s.split_at_mut(2);
+            self.displacement(y, &mut a[1], &mut b[0]);
+        }
+        for m in 0..nm {
+            let (kx, ky, _) = self.k[m];
+            let (ux, uy) = (s[1][m], s[2][m]);
+            s[3][m] = I * kx * ux - I * ky * uy;
+            s[4][m] = I * ky * ux + I * kx * uy;
+        }
+        for c in 0..2 {
+            self.fft
+                .inverse_from_pruned(&s[3 + c], &mut tmp, &mut free.strain[c], cols);
+        }
+        // the elastic and active stress, weighted: S_xx, S_yy, S_xy into s[7], s[8], s[9]
+        {
+            let (w, sig, e, mu) = (&free.weight, &free.sigma, &free.strain, self.mu);
+            let (psi, passive) = (&free.psi, &free.passive);
+            // ψ_δ σ_el − (ψ_δ − ψ)(σ_el − σ_passive), without forming a grid
+            let iso = |j: usize| w[j] * sig[j] - (w[j] - psi[j]) * (sig[j] - passive[j]);
+            let row = |r: usize| r * nx..(r + 1) * nx;
+            let (a, b) = s.split_at_mut(8);
+            let (sxx, rest) = (&mut a[7], b);
+            let (syy, sxy) = rest.split_at_mut(1);
+            self.fft.forward_fused(
+                |r, o| {
+                    for (k, j) in row(r).enumerate() {
+                        o[k] = iso(j) + w[j] * mu * e[0][j];
+                    }
+                },
+                sxx,
+                cols,
+            );
+            self.fft.forward_fused(
+                |r, o| {
+                    for (k, j) in row(r).enumerate() {
+                        o[k] = iso(j) - w[j] * mu * e[0][j];
+                    }
+                },
+                &mut syy[0],
+                cols,
+            );
+            self.fft.forward_fused(
+                |r, o| {
+                    for (k, j) in row(r).enumerate() {
+                        o[k] = w[j] * mu * e[1][j];
+                    }
+                },
+                &mut sxy[0],
+                cols,
+            );
+        }
+        // the anchors' tethers −κ u into s[3], s[4]
+        let tethers = free.kappa.is_some();
+        if let Some(kappa) = &free.kappa {
+            self.tethers(kappa, &mut s, &mut g, &mut tmp, cols);
+        }
+        // the force density ĝ = i k·Ŝ + f̂ (s[5], s[6]), then A v = g
+        for m in 0..nm {
+            let (kx, ky, _) = self.k[m];
+            let (fx, fy) = if tethers {
+                (s[3][m], s[4][m])
+            } else {
+                (ZERO, ZERO)
+            };
+            if self.keep[m] {
+                s[5][m] = I * (kx * s[7][m] + ky * s[9][m]) + fx;
+                s[6][m] = I * (kx * s[9][m] + ky * s[8][m]) + fy;
+            } else {
+                s[5][m] = ZERO;
+                s[6][m] = ZERO;
+            }
+        }
+        let force = [std::mem::take(&mut s[5]), std::mem::take(&mut s[6])];
+        {
+            let modes = Modes {
+                fft: &self.fft,
+                k: &self.k,
+                keep: &self.keep,
+                weights: &self.weights,
+                cols,
+                eta: self.eta,
+                eta_s: self.eta_s,
+                friction: 1.0,
+            };
+            free.solve(&modes, &force);
+        }
+        let [f5, f6] = force;
+        s[5] = f5;
+        s[6] = f6;
+        // ε̇ = i k·v̂, θ̇ = i k⊥·v̂, the mean displacement moves with the mean velocity
+        {
+            let (v_x, v_y) = (&free.x[0], &free.x[1]);
+            let (o_eps, rest) = out.split_at_mut(nm);
+            for m in 0..nm {
+                let (kx, ky, _) = self.k[m];
+                let (a, b) = (v_x[m], v_y[m]);
+                if m > 0 && self.keep[m] {
+                    o_eps[m] = I * (a * kx + b * ky);
+                    rest[m] = I * (b * kx - a * ky);
+                } else {
+                    o_eps[m] = ZERO;
+                    rest[m] = ZERO;
+                }
+            }
+            out[4 * nm] = C::new(v_x[0].re, 0.0);
+            out[4 * nm + 1] = C::new(v_y[0].re, 0.0);
+        }
+        // the transport velocity v + D ∇ ln ψ_δ on the grid (g[3], g[4])
+        self.fft
+            .inverse_from_pruned(&free.x[0], &mut tmp, &mut g[3], cols);
+        self.fft
+            .inverse_from_pruned(&free.x[1], &mut tmp, &mut g[4], cols);
+        for j in 0..n {
+            g[3][j] += free.drift[0][j];
+            g[4][j] += free.drift[1][j];
+        }
+        // the sources, inside the cell only: ψ S(ε, ρ, φ)
+        let sources = self.model.has_sources();
+        if sources {
+            let (mut a, mut b) = (std::mem::take(&mut g[5]), std::mem::take(&mut g[6]));
+            {
+                let fl: [&[f64]; 3] = [&g[0], &free.conc[0], &free.conc[1]];
+                let mut outs: [&mut [f64]; 2] = [&mut a, &mut b];
+                self.model.sources(self.grid.x(), &fl, &mut outs);
+            }
+            for j in 0..n {
+                a[j] *= free.psi[j];
+                b[j] *= free.psi[j];
+            }
+            g[5] = a;
+            g[6] = b;
+        }
+        if free.failed {
+            // the force balance did not converge: a non-finite right-hand side makes the
+            // stepper refuse the step
+            out.iter_mut().for_each(|z| *z = C::new(f64::NAN, f64::NAN));
+        } else {
+            self.species(y, out, &g, &mut s, sources);
+        }
+        self.g = g;
+        self.s = s;
+        self.tmp = tmp;
+        self.free = Some(free);
+    }
+
     /// Field `f`'s spectral energy beyond 2/3 of the kept modes along either axis, and in all
     /// kept modes but the mean.
     fn tail_parts(&self, y: &[C], f: usize) -> (f64, f64) {
@@ -630,39 +895,17 @@ impl Spectral2dStepper {
                 }
             }
         }
-        let fft = Fft2::new(nx, ny, cfg.time.parallel == Parallelism::Threads);
-        let (mx, nm) = (fft.mx, fft.len());
-        let (dkx, dky) = (
-            2.0 * std::f64::consts::PI / cfg.lx,
-            2.0 * std::f64::consts::PI / cfg.ly,
-        );
-        let mut k = Vec::with_capacity(nm);
-        let mut keep = Vec::with_capacity(nm);
-        let mut w1 = Vec::with_capacity(nm);
-        for r in 0..ny {
-            let iy = if r <= ny / 2 {
-                r as f64
-            } else {
-                r as f64 - ny as f64
-            };
-            for c in 0..mx {
-                let (kx, ky) = (c as f64 * dkx, iy * dky);
-                k.push((kx, ky, kx * kx + ky * ky));
-                let kept = if cfg.dealias {
-                    3 * c < nx && 3 * (iy.abs() as usize) < ny
-                } else {
-                    c < nx / 2 && r != ny / 2
-                };
-                keep.push(kept);
-                let w = if c == 0 || c == nx / 2 { 1.0 } else { 2.0 };
-                w1.push(if kept { w } else { 0.0 });
-            }
+        if let Some(fc) = &cfg.free {
+            Self::check_free(fc, n, &mask, &kappa, cfg)?;
         }
-        let weights = w1;
-        let kept_cols = (0..mx)
-            .filter(|&c| (0..ny).any(|r| keep[r * mx + c]))
-            .max()
-            .map_or(0, |c| c + 1);
+        let fft = Fft2::new(nx, ny, cfg.time.parallel == Parallelism::Threads);
+        let nm = fft.len();
+        let Lattice {
+            k,
+            keep,
+            weights,
+            kept_cols,
+        } = Lattice::new(&fft, (cfg.lx, cfg.ly), cfg.dealias);
         let p = model.params().clone();
         let longitudinal = Mixture::new(MixtureParams {
             B: p.B + cfg.mu,
@@ -699,6 +942,10 @@ impl Spectral2dStepper {
             nx,
             ny,
         };
+        let free = cfg
+            .free
+            .as_ref()
+            .map(|fc| FreeCell::new(fc, &fft, cfg.lx, cfg.ly, model.diffusion()));
         let components = ["eps", "theta", "rho", "phi", "u_x", "u_y"]
             .into_iter()
             .enumerate()
@@ -723,6 +970,7 @@ impl Spectral2dStepper {
             diff: model.diffusion(),
             mask,
             kappa,
+            free,
             grid: Grid::new(domain, vec![xs, ys]),
             parallel: cfg.time.parallel == Parallelism::Threads,
             evals: 0,
@@ -731,6 +979,73 @@ impl Spectral2dStepper {
             tmp: Vec::with_capacity(nm),
             model,
         })
+    }
+
+    /// Refuses a free cell's settings that cannot be used (naming the key).
+    fn check_free(
+        fc: &FreeCellConfig,
+        n: usize,
+        mask: &Option<Vec<f64>>,
+        kappa: &Option<Vec<f64>>,
+        cfg: &Spectral2dConfig,
+    ) -> Result<(), Spectral2dError> {
+        let bad = |key: &'static str, value: String, message: &'static str| {
+            Err(Spectral2dError::Invalid {
+                key,
+                value,
+                message,
+            })
+        };
+        if mask.is_some() || kappa.is_some() {
+            return bad(
+                "cell.boundary",
+                "\"free\"".into(),
+                "a free cell carries its own indicator and anchors (no mask, no sheet tethers)",
+            );
+        }
+        if cfg.refine.is_some() {
+            return bad(
+                "domain.adaptive",
+                "true".into(),
+                "not available with cell.boundary = \"free\" (use a fixed grid)",
+            );
+        }
+        if fc.psi.len() != n || fc.psi.iter().any(|p| !(0.0..=1.0).contains(p)) {
+            return bad(
+                "cell",
+                format!("{} values", fc.psi.len()),
+                "the indicator must hold nx × ny values in [0, 1]",
+            );
+        }
+        if !(fc.residual > 0.0 && fc.residual <= 1.0) {
+            return bad(
+                "cell.residual",
+                fc.residual.to_string(),
+                "must be in (0, 1]",
+            );
+        }
+        if !(fc.tol > 0.0 && fc.tol < 1.0) {
+            return bad("cell.tol", fc.tol.to_string(), "must be in (0, 1)");
+        }
+        if fc.max_iter == 0 {
+            return bad("cell.max_iter", "0".into(), "must be at least 1");
+        }
+        for a in &fc.anchors {
+            let ok = a.profile.len() == n
+                && a.profile.iter().all(|p| (0.0..=1.0).contains(p))
+                && a.kappa.is_finite()
+                && a.kappa >= 0.0
+                && a.friction.is_finite()
+                && a.friction >= 0.0;
+            if !ok {
+                return bad(
+                    "anchors",
+                    format!("kappa {}, friction {}", a.kappa, a.friction),
+                    "an anchor needs nx × ny profile values in [0, 1] and finite kappa, friction >= 0",
+                );
+            }
+        }
+        Ok(())
     }
 
     /// Builds the stepper from grid values `initial[f][j]` (row-major ny × nx) of ε, ρ, φ.
@@ -778,7 +1093,15 @@ impl Spectral2dStepper {
                 });
             }
             let c = [EPS, RHO, PHI][f];
-            disc.fft.forward(u, &mut y0[c * nm..(c + 1) * nm]);
+            match (&disc.free, c) {
+                // a free cell carries the species as mass densities: the cell holds them
+                // (c = ψ ρ; outside, the residual medium starts empty)
+                (Some(free), RHO | PHI) => {
+                    let mass: Vec<f64> = u.iter().zip(&free.psi).map(|(r, w)| r * w).collect();
+                    disc.fft.forward(&mass, &mut y0[c * nm..(c + 1) * nm]);
+                }
+                _ => disc.fft.forward(u, &mut y0[c * nm..(c + 1) * nm]),
+            }
         }
         let out_grid = disc.grid.clone();
         Ok(Spectral2dStepper {
@@ -902,6 +1225,32 @@ impl Spectral2dStepper {
         self.inner.transforms()
     }
 
+    /// A free cell's mechanics at the current state: each anchor's reaction force
+    /// P_i = −∫ χ_i (κ_i u + Γ_i v) dA and the substrate's friction ∫ ψ_δ v dA (one fresh
+    /// force-balance solve); `None` for the periodic sheet.
+    pub fn anchor_forces(&mut self) -> Option<(Vec<[f64; 2]>, [f64; 2])> {
+        self.inner.disc.free.as_ref()?;
+        let mut out = Vec::new();
+        self.inner.evaluate_rhs(&mut out);
+        let (ux, uy) = self.inner.disc.displacement_grid(self.inner.state());
+        let d = &self.inner.disc;
+        let free = d.free.as_ref()?;
+        let n = d.fft.nx * d.fft.ny;
+        let (mut vx, mut vy) = (vec![0.0; n], vec![0.0; n]);
+        let mut tmp = vec![ZERO; d.nm];
+        d.fft.inverse_from(&free.x[0], &mut tmp, &mut vx);
+        d.fft.inverse_from(&free.x[1], &mut tmp, &mut vy);
+        let da = self.cfg.lx * self.cfg.ly / n as f64;
+        Some(free.reactions((&ux, &uy), (&vx, &vy), da))
+    }
+
+    /// A free cell's force-balance solver so far: solves, their conjugate-gradient iterations,
+    /// and whether the last one missed its tolerance; `None` for the periodic sheet.
+    pub fn force_balance_stats(&self) -> Option<(usize, usize, bool)> {
+        let f = self.inner.disc.free.as_ref()?;
+        Some((f.solves, f.iterations, f.failed))
+    }
+
     /// Index of wave numbers (n_x, n_y) in [`Spectral2dStepper::spectrum`] (n_x ≥ 0).
     pub fn mode_index(&self, n_x: usize, n_y: i64) -> usize {
         let ny = self.inner.disc.fft.ny as i64;
@@ -971,6 +1320,16 @@ impl Stepper for Spectral2dStepper {
     }
     fn tail_fraction(&self, f: usize) -> Option<f64> {
         self.inner.tail_fraction(f)
+    }
+    fn cell_mechanics(&mut self) -> Option<CellMechanics> {
+        let (anchor_forces, friction) = self.anchor_forces()?;
+        let (solves, iterations, _) = self.force_balance_stats()?;
+        Some(CellMechanics {
+            anchor_forces,
+            friction,
+            solves,
+            iterations,
+        })
     }
     fn save_state(&self) -> StepperState {
         refined_state(self.level, self.inner.save_state())
