@@ -159,6 +159,26 @@ enum Cmd {
     /// arclength steps, each point's stability and the bifurcations between points (writes
     /// branch.csv, branch.h5, branch.json, branch.png; docs/continuation.md).
     Continue(continuation::Args),
+    /// The tension chains of a 2D run's snapshot: the ridges of a field (default phi) as a graph
+    /// of chains, junctions and ends, with each chain's length, curvature and tension (the
+    /// isotropic stress integrated across it) and each junction's valence and angles (writes
+    /// chains.json beside the run; docs/cell.md).
+    Chains {
+        /// The run directory or its run.h5.
+        run: PathBuf,
+        /// Snapshot time (the nearest snapshot) [default: the last].
+        #[arg(long)]
+        t: Option<f64>,
+        /// The field whose ridges are the chains.
+        #[arg(long, default_value = "phi")]
+        field: String,
+        /// A cell is in a chain's band when the field exceeds mean + LEVEL × (max − mean).
+        #[arg(long, default_value_t = 0.3)]
+        level: f64,
+        /// Free-ended branches shorter than this many cells are pruned.
+        #[arg(long, default_value_t = 4)]
+        min_cells: usize,
+    },
     /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
     /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
     Blowup {
@@ -328,6 +348,13 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             window,
             out,
         } => blowup_cmd(&run, field, range, window, out),
+        Cmd::Chains {
+            run,
+            t,
+            field,
+            level,
+            min_cells,
+        } => chains_cmd(&run, t, &field, level, min_cells),
         Cmd::Plot {
             run,
             kind,
@@ -649,6 +676,136 @@ fn blowup_cmd(
 }
 
 /// `stresslet plot`: re-plots an existing run.
+/// `stresslet chains`: the chain graph of one snapshot, into chains.json beside the run.
+fn chains_cmd(
+    run: &Path,
+    t: Option<f64>,
+    field: &str,
+    level: f64,
+    min_cells: usize,
+) -> anyhow::Result<ExitCode> {
+    if !(level.is_finite() && level > 0.0 && level < 1.0) {
+        return Err(input(format!("--level {level}: must be in (0, 1)")));
+    }
+    let file = if run.is_dir() {
+        run.join("run.h5")
+    } else {
+        run.to_path_buf()
+    };
+    if !file.is_file() {
+        return Err(input(format!("{}: no run.h5 there", run.display())));
+    }
+    let dir = file
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let data = stresslet_io::read_run(&file).map_err(input)?;
+    if !data.is_plane() {
+        return Err(input(format!(
+            "{}: the run lies on a line; chains are found on a plane",
+            file.display()
+        )));
+    }
+    if data.t.is_empty() {
+        return Err(input(format!(
+            "{}: the run has no snapshots",
+            file.display()
+        )));
+    }
+    let k = match t {
+        None => data.t.len() - 1,
+        Some(tt) if tt.is_finite() => (0..data.t.len())
+            .min_by(|&a, &b| (data.t[a] - tt).abs().total_cmp(&(data.t[b] - tt).abs()))
+            .unwrap_or(0),
+        Some(tt) => return Err(input(format!("--t {tt}: must be finite"))),
+    };
+    let names: Vec<&str> = data.fields.iter().map(|(n, _)| n.as_str()).collect();
+    let values = data.field(field).ok_or_else(|| {
+        input(format!(
+            "--field {field}: the run has fields {}{}",
+            names.join(", "),
+            stresslet_scene::did_you_mean(field, &names)
+        ))
+    })?[k]
+        .clone();
+    let scene = stresslet_scene::parse(&data.scene, &file.display().to_string(), "run", &[])
+        .map_err(input)?;
+    let (nx, ny) = (data.x.len(), data.y.len());
+    let grid = scene.grid();
+    let td = scene.two_d.as_ref();
+    let psi = td.and_then(|td| td.indicator(&grid));
+    let inside = psi.clone().or_else(|| td.and_then(|td| td.mask(&grid)));
+    // the isotropic stress the run's force balance sees (a free cell's weighted one)
+    let stress = match (data.field("eps"), data.field("rho"), data.field("phi")) {
+        (Some(e), Some(r), Some(p)) if e[k].len() == nx * ny => {
+            let model = scene.build_model().map_err(input)?;
+            let (e, mut r, mut p) = (e[k].clone(), r[k].clone(), p[k].clone());
+            let mut sigma = vec![0.0; nx * ny];
+            if let (Some(psi), Some(stresslet_scene::CellBoundary::Free(f))) =
+                (&psi, td.map(|td| &td.boundary))
+            {
+                let weight = |s: f64| s + stresslet_spectral2d::SPECIES_RESIDUAL * (1.0 - s);
+                for j in 0..nx * ny {
+                    r[j] /= weight(psi[j]);
+                    p[j] /= weight(psi[j]);
+                }
+                let zeros = vec![0.0; nx * ny];
+                let mut passive = vec![0.0; nx * ny];
+                model.stress(&[&e, &r, &p], &mut sigma);
+                model.stress(&[&e, &zeros, &zeros], &mut passive);
+                for j in 0..nx * ny {
+                    let w = psi[j] + f.residual * (1.0 - psi[j]);
+                    sigma[j] = w * passive[j] + psi[j] * (sigma[j] - passive[j]);
+                }
+            } else {
+                model.stress(&[&e, &r, &p], &mut sigma);
+            }
+            Some(sigma)
+        }
+        _ => None,
+    };
+    let (hx, hy) = (
+        data.x.get(1).map_or(1.0, |x1| x1 - data.x[0]),
+        data.y.get(1).map_or(1.0, |y1| y1 - data.y[0]),
+    );
+    let settings = stresslet_chains::Settings { level, min_cells };
+    let graph = stresslet_chains::analyse(
+        &stresslet_chains::Field {
+            nx,
+            ny,
+            hx,
+            hy,
+            values: &values,
+            inside: inside.as_deref(),
+            stress: stress.as_deref(),
+        },
+        &settings,
+    );
+    let junctions = graph.junctions().count();
+    let ends = graph.nodes.iter().filter(|n| n.valence == 1).count();
+    let report = serde_json::json!({
+        "t": data.t[k],
+        "field": field,
+        "settings": settings,
+        "stress": if stress.is_some() { "the isotropic stress of the force balance" } else { "none" },
+        "graph": graph,
+    });
+    let out = dir.join("chains.json");
+    stresslet_io::write_json_atomic(&out, &report).map_err(input)?;
+    let lengths: Vec<String> = graph
+        .chains
+        .iter()
+        .map(|c| format!("{:.3}", c.length))
+        .collect();
+    println!(
+        "t = {}: {} chains (lengths {}), {junctions} junctions, {ends} free ends; wrote {}",
+        data.t[k],
+        graph.chains.len(),
+        lengths.join(", "),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
 fn plot_cmd(
     run: &Path,
     kind: Option<PlotKind>,

@@ -1418,3 +1418,48 @@ fn continue_writes_a_branch_a_run_can_start_from_and_refuses_bad_input() {
         assert!(stderr(&o).contains(want), "{scene}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn chains_finds_the_free_disks_rim_ring_and_refuses_a_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("disk");
+    let o = run_scene(
+        "cell_free_disk",
+        &[
+            "domain.nx=64",
+            "domain.ny=64",
+            "time.t_end=1.0",
+            "output.every=0.5",
+        ],
+        &out,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = stresslet(&["chains", out.to_str().expect("utf8")]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(out.join("chains.json")).expect("chains.json");
+    let r: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    let chains = r["graph"]["chains"].as_array().expect("chains");
+    // φ gathers in a ring inside the free rim (radius 15): one closed chain
+    assert_eq!(chains.len(), 1, "{text}");
+    let c = &chains[0];
+    assert!(c["ends"].as_array().expect("ends").is_empty());
+    let length = c["length"].as_f64().expect("length");
+    let radius = length / (2.0 * std::f64::consts::PI);
+    assert!(radius > 9.0 && radius < 15.0, "{length}");
+    let curvature = c["curvature"].as_f64().expect("curvature");
+    assert!(
+        (curvature * radius - 1.0).abs() < 0.1,
+        "{curvature} vs 1/{radius}"
+    );
+    assert!(c["tension"].as_f64().expect("tension").abs() > 0.0);
+    // a line has no chains
+    let line = dir.path().join("s1");
+    let o = run_scene("s1", &["time.t_end=0.1", "domain.n=32"], &line);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = stresslet(&["chains", line.to_str().expect("utf8")]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("on a line"), "{}", stderr(&o));
+    let o = stresslet(&["chains", out.to_str().expect("utf8"), "--level", "1.5"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--level"), "{}", stderr(&o));
+}

@@ -31,7 +31,7 @@ mod free;
 pub use fft2::Fft2;
 pub use free::{
     equilibrium as free_cell_equilibrium, memory_estimate as free_cell_memory_estimate, AnchorSpot,
-    FreeCellConfig,
+    FreeCellConfig, SPECIES_RESIDUAL,
 };
 use free::{FreeCell, Modes};
 

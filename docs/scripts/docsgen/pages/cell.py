@@ -1,5 +1,6 @@
 """docs/cell.md: the free cell (diffuse domain): its benchmark, its checks and its two scenes."""
 
+import json
 import re
 
 from ..recipes import recipe
@@ -26,6 +27,21 @@ def checks(eng, out):
     from ..engine import test_output
 
     text = test_output(eng, "integration", "cell::")
+    from ..engine import cargo_output
+
+    synth = cargo_output(eng, ["test", "--release", "-q", "-p", "stresslet-chains", "--lib", "--", "--nocapture"],
+                         stderr=True)
+    length, circ, curv, inv, tension, exact = grab(
+        synth, r"ring: length " + NUM + r" \(2πR " + NUM + r"\), curvature " + NUM + r" \(1/R " + NUM
+        + r"\), tension " + NUM + r" \(s√2π " + NUM)
+    a1, a2, a3 = grab(synth, r"angles \[" + NUM + ", " + NUM + ", " + NUM)
+    line, = grab(synth, r"line: length " + NUM)
+    out.keys["cell.chains.synthetic"] = (
+        f"a ring of radius {num(1 / inv, '.0f')} has length {num(length, '.2f')} (2πR = {num(circ, '.2f')}), "
+        f"curvature {num(curv, '.4f')} and tension {num(tension, '.3f')} against the exact {num(exact, '.3f')}; "
+        f"a three-way junction of arms at 120° gives angles {num(a1, '.1f')}°, {num(a2, '.1f')}° and "
+        f"{num(a3, '.1f')}°; a straight chain across the periodic box (length 30) is a loop of length "
+        f"{num(line, '.3f')}")
     rows = [grab(text, rf"free disk: n = {n}, w = {NUM}: max \|u − u_exact\| = {NUM} \(max \|u\| {NUM}")
             for n in (64, 128, 256)]
     orders = [float(v) for v in re.search(r"free disk: orders in w \[([^\]]*)\]", text).group(1).split(",")]
@@ -69,6 +85,18 @@ def checks(eng, out):
         f"(the force balance over the box); {num(its, '.1f')} iterations per solve")
 
 
+def chains(eng, run_dir, name):
+    """`stresslet chains RUN` (its chains.json beside the run)."""
+    eng._call(["chains", str(run_dir)], name, out_flag=False)
+    return json.loads((run_dir / "chains.json").read_text())["graph"]
+
+
+def chain_text(c):
+    spread = c["tension_spread"]
+    return (f"length {num(c['length'], '.2f')}, curvature {num(c['curvature'], '.3f')}, tension "
+            f"{num(c['tension'], '.2f')} (varying by {num(100 * spread, '.0f')} % along it)")
+
+
 def scene_text(s):
     cell = s["cell"]
     return (f"status {s['status']} at t = {num(s['t_final'], '.2f')} in {num(s['steps'], 'd')} steps "
@@ -82,6 +110,11 @@ def scenes(eng, out):
     d, s = eng.run("cell_free_disk", name="cell_free_disk")
     out.keys["cell.scene.disk"] = scene_text(s)
     out.image(eng.plot(d, "--field", "phi", name="cell_free_disk_phi_plot"), "img/cell_free_disk_phi.png")
+    g = chains(eng, d, "cell_free_disk_chains")
+    ring = [c for c in g["chains"] if not c["ends"]]
+    out.keys["cell.chains.disk"] = (
+        f"{num(len(g['chains']), 'd')} chain, closed ({num(len(ring), 'd')} loop), {chain_text(g['chains'][0])}: "
+        f"a ring of radius {num(g['chains'][0]['length'] / (2 * 3.141592653589793), '.2f')}")
     out.image(eng.plot(d, "--field", "eps", name="cell_free_disk_eps_plot"), "img/cell_free_disk_eps.png")
     d, s = eng.run("cell_web", name="cell_web")
     out.keys["cell.scene.web"] = scene_text(s)
@@ -94,4 +127,10 @@ def scenes(eng, out):
         f"({num(total[0], '.4f')}, {num(total[1], '.4f')}), the substrate's friction "
         f"({num(fr[0], '.4f')}, {num(fr[1], '.4f')})")
     out.image(eng.plot(d, "--field", "phi", name="cell_web_phi_plot"), "img/cell_web_phi.png")
+    g = chains(eng, d, "cell_web_chains")
+    junctions = sum(1 for n in g["nodes"] if n["valence"] >= 3)
+    ends = sum(1 for n in g["nodes"] if n["valence"] == 1)
+    out.keys["cell.chains.web"] = (
+        f"{num(len(g['chains']), 'd')} chains, {num(junctions, 'd')} junctions and {num(ends, 'd')} free ends; "
+        + "; ".join(chain_text(c) for c in g["chains"]))
     out.image(eng.plot(d, "--field", "eps", name="cell_web_eps_plot"), "img/cell_web_eps.png")
