@@ -162,7 +162,8 @@ enum Cmd {
     /// The tension chains of a 2D run's snapshot: the ridges of a field (default phi) as a graph
     /// of chains, junctions and ends, with each chain's length, curvature and tension (the
     /// isotropic stress integrated across it) and each junction's valence and angles (writes
-    /// chains.json beside the run; docs/cell.md).
+    /// chains.json and chains.png, the chains drawn over the field, beside the run;
+    /// docs/cell.md).
     Chains {
         /// The run directory or its run.h5.
         run: PathBuf,
@@ -791,17 +792,69 @@ fn chains_cmd(
     });
     let out = dir.join("chains.json");
     stresslet_io::write_json_atomic(&out, &report).map_err(input)?;
+    // the picture: the field with the chains, their nodes, the anchors and the cell's outline
+    let mut overlay = stresslet_io::plot::Overlay {
+        lines: graph
+            .chains
+            .iter()
+            .map(|c| c.points.iter().map(|p| (p[0], p[1])).collect())
+            .collect(),
+        junctions: graph.junctions().map(|n| (n.x, n.y)).collect(),
+        ends: graph
+            .nodes
+            .iter()
+            .filter(|n| n.valence == 1)
+            .map(|n| (n.x, n.y))
+            .collect(),
+        anchors: td.map_or_else(Vec::new, |td| {
+            td.anchors.iter().map(|a| (a.x, a.y, a.radius)).collect()
+        }),
+        outline: vec![],
+    };
+    if let Some(m) = &inside {
+        // where the indicator crosses 1/2 between neighbouring nodes
+        for j in 0..ny {
+            for i in 0..nx {
+                let q = j * nx + i;
+                for (r, dx, dy) in [
+                    (j * nx + (i + 1) % nx, hx, 0.0),
+                    (((j + 1) % ny) * nx + i, 0.0, hy),
+                ] {
+                    let (a, b) = (m[q] - 0.5, m[r] - 0.5);
+                    if a * b < 0.0 {
+                        let f = a / (a - b);
+                        overlay
+                            .outline
+                            .push((data.x[i] + f * dx, data.y[j] + f * dy));
+                    }
+                }
+            }
+        }
+    }
+    let png = dir.join("chains.png");
+    stresslet_io::plot::snapshot_2d_with(
+        &png,
+        (&data.x, &data.y),
+        &values,
+        (
+            field,
+            &format!("{field}(x, y) at t = {} and its chains", data.t[k]),
+        ),
+        &overlay,
+    )
+    .map_err(input)?;
     let lengths: Vec<String> = graph
         .chains
         .iter()
         .map(|c| format!("{:.3}", c.length))
         .collect();
     println!(
-        "t = {}: {} chains (lengths {}), {junctions} junctions, {ends} free ends; wrote {}",
+        "t = {}: {} chains (lengths {}), {junctions} junctions, {ends} free ends; wrote {}, {}",
         data.t[k],
         graph.chains.len(),
         lengths.join(", "),
-        out.display()
+        out.display(),
+        png.display()
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -711,7 +711,7 @@ fn a_run_interrupted_by_sigint_resumes_to_the_uninterrupted_result() {
             "run".to_string(),
             "travelling".into(),
             "--set".into(),
-            "time.t_end=1200".into(),
+            "time.t_end=2400".into(),
             "--set".into(),
             "output.every=2".into(),
             "--out".into(),
@@ -731,13 +731,19 @@ fn a_run_interrupted_by_sigint_resumes_to_the_uninterrupted_result() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .expect("spawn");
-    std::thread::sleep(std::time::Duration::from_millis(1200));
+    // the run takes about 1.8 s on an idle 2-core machine: signal it once it has started
+    // (its run file exists), not after a fixed delay it may outlast on a fast machine
+    let started = std::time::Instant::now();
+    while !part.join("run.h5").exists() && started.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
     sigint(&child);
     assert_eq!(child.wait().expect("wait").code(), Some(130));
     let s = summary(&part);
     assert_eq!(s["status"], "interrupted");
     let t_int = s["t_final"].as_f64().expect("t_final");
-    assert!(t_int > 0.0 && t_int < 1200.0, "interrupted at {t_int}");
+    assert!(t_int > 0.0 && t_int < 2400.0, "interrupted at {t_int}");
     assert!(part.join("checkpoint.h5").exists());
     // a second run into the directory is refused; --resume continues it
     let o = Command::new(env!("CARGO_BIN_EXE_stresslet"))
@@ -1436,6 +1442,7 @@ fn chains_finds_the_free_disks_rim_ring_and_refuses_a_line() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let o = stresslet(&["chains", out.to_str().expect("utf8")]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(out.join("chains.png").exists());
     let text = std::fs::read_to_string(out.join("chains.json")).expect("chains.json");
     let r: serde_json::Value = serde_json::from_str(&text).expect("JSON");
     let chains = r["graph"]["chains"].as_array().expect("chains");

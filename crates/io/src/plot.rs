@@ -321,7 +321,7 @@ pub fn kymograph(
     title: &str,
 ) -> Result<ColourScale, IoError> {
     let scale = ColourScale::of(field.iter().map(Vec::as_slice));
-    heatmap(path, x, t, field, name, title, "t", scale, None)?;
+    heatmap(path, x, t, field, name, title, "t", scale, None, None)?;
     Ok(scale)
 }
 
@@ -343,7 +343,64 @@ pub fn snapshot_2d(
     let rows: Vec<Vec<f64>> = field.chunks(x.len().max(1)).map(<[f64]>::to_vec).collect();
     let scale = scale.unwrap_or_else(|| ColourScale::of(rows.iter().map(Vec::as_slice)));
     let (lx, ly) = (span(x), span(y));
-    heatmap(path, x, y, &rows, name, title, "y", scale, Some(lx / ly))?;
+    heatmap(
+        path,
+        x,
+        y,
+        &rows,
+        name,
+        title,
+        "y",
+        scale,
+        Some(lx / ly),
+        None,
+    )?;
+    Ok(scale)
+}
+
+/// What [`snapshot_2d_with`] draws over a 2D map: lines (tension chains, unwrapped across the
+/// periodic edges), junctions (filled dots), free ends (rings), anchors (green rings of their
+/// radius) and a cell's outline (grey points).
+#[derive(Debug, Clone, Default)]
+pub struct Overlay {
+    /// polylines (x, y)
+    pub lines: Vec<Vec<(f64, f64)>>,
+    /// junctions
+    pub junctions: Vec<(f64, f64)>,
+    /// free ends
+    pub ends: Vec<(f64, f64)>,
+    /// anchors (x, y, radius)
+    pub anchors: Vec<(f64, f64, f64)>,
+    /// points of the outline
+    pub outline: Vec<(f64, f64)>,
+}
+
+/// [`snapshot_2d`] with an [`Overlay`] drawn over the map.
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+pub fn snapshot_2d_with(
+    path: &Path,
+    (x, y): (&[f64], &[f64]),
+    field: &[f64],
+    (name, title): (&str, &str),
+    overlay: &Overlay,
+) -> Result<ColourScale, IoError> {
+    let rows: Vec<Vec<f64>> = field.chunks(x.len().max(1)).map(<[f64]>::to_vec).collect();
+    let scale = ColourScale::of(rows.iter().map(Vec::as_slice));
+    let (lx, ly) = (span(x), span(y));
+    heatmap(
+        path,
+        x,
+        y,
+        &rows,
+        name,
+        title,
+        "y",
+        scale,
+        Some(lx / ly),
+        Some(overlay),
+    )?;
     Ok(scale)
 }
 
@@ -423,11 +480,15 @@ fn heatmap(
     t_desc: &str,
     scale: ColourScale,
     aspect: Option<f64>,
+    overlay: Option<&Overlay>,
 ) -> Result<(), IoError> {
     ensure_font();
     let layout = map_layout(aspect);
     let root = BitMapBackend::new(path, (layout.w, layout.h)).into_drawing_area();
-    draw_map(&root, layout, x, t, field, name, title, t_desc, scale).map_err(|e| perr(path, e))?;
+    draw_map(
+        &root, layout, x, t, field, name, title, t_desc, scale, overlay,
+    )
+    .map_err(|e| perr(path, e))?;
     root.present().map_err(|e| perr(path, e))
 }
 
@@ -443,6 +504,7 @@ fn draw_map<DB: DrawingBackend>(
     title: &str,
     t_desc: &str,
     scale: ColourScale,
+    overlay: Option<&Overlay>,
 ) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let MapLayout { bw, bh, .. } = layout;
@@ -524,6 +586,65 @@ fn draw_map<DB: DrawingBackend>(
         }
     }
     chart.draw_series(rects).map_err(err)?;
+    if let Some(o) = overlay {
+        let (lx, ly) = (xmax - x0, tmax - tmin);
+        chart
+            .draw_series(
+                o.outline
+                    .iter()
+                    .map(|&(a, b)| Circle::new((a, b), 1, RGBColor(90, 90, 90).filled())),
+            )
+            .map_err(err)?;
+        for line in &o.lines {
+            // back into the box, broken where the unwrapped line crosses a periodic edge
+            let mut piece: Vec<(f64, f64)> = vec![];
+            let mut pieces = vec![];
+            for &(a, b) in line {
+                let p = (
+                    x0 + (a - x0).rem_euclid(lx),
+                    tmin + (b - tmin).rem_euclid(ly),
+                );
+                if let Some(&q) = piece.last() {
+                    let q: (f64, f64) = q;
+                    if (p.0 - q.0).abs() > 0.5 * lx || (p.1 - q.1).abs() > 0.5 * ly {
+                        pieces.push(std::mem::take(&mut piece));
+                    }
+                }
+                piece.push(p);
+            }
+            pieces.push(piece);
+            for piece in pieces {
+                chart
+                    .draw_series(LineSeries::new(piece, BLACK.stroke_width(2)))
+                    .map_err(err)?;
+            }
+        }
+        chart
+            .draw_series(
+                o.junctions
+                    .iter()
+                    .map(|&p| Circle::new(p, 5, BLACK.filled())),
+            )
+            .map_err(err)?;
+        chart
+            .draw_series(
+                o.ends
+                    .iter()
+                    .map(|&p| Circle::new(p, 4, BLACK.stroke_width(2))),
+            )
+            .map_err(err)?;
+        // anchors: rings of their radius (in pixels of the x axis)
+        let px = bw as f64 / lx;
+        chart
+            .draw_series(o.anchors.iter().map(|&(a, b, r)| {
+                Circle::new(
+                    (a, b),
+                    ((r * px).round() as i32).max(3),
+                    RGBColor(0, 140, 0).stroke_width(3),
+                )
+            }))
+            .map_err(err)?;
+    }
     // colour bar, with an extend arrow at each clipped end
     let ext = 0.06 * (scale.hi - scale.lo);
     let mut cb = ChartBuilder::on(&bar)
@@ -632,6 +753,7 @@ pub fn movie(
             &format!("{name}(x, y) at t = {}", tick(t[k])),
             "y",
             scale,
+            None,
         )
         .map_err(|e| perr(path, e))?;
         root.present().map_err(|e| perr(path, e))?;

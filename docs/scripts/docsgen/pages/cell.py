@@ -86,7 +86,7 @@ def checks(eng, out):
 
 
 def chains(eng, run_dir, name):
-    """`stresslet chains RUN` (its chains.json beside the run)."""
+    """`stresslet chains RUN` (its chains.json and chains.png beside the run)."""
     eng._call(["chains", str(run_dir)], name, out_flag=False)
     return json.loads((run_dir / "chains.json").read_text())["graph"]
 
@@ -111,6 +111,7 @@ def scenes(eng, out):
     out.keys["cell.scene.disk"] = scene_text(s)
     out.image(eng.plot(d, "--field", "phi", name="cell_free_disk_phi_plot"), "img/cell_free_disk_phi.png")
     g = chains(eng, d, "cell_free_disk_chains")
+    out.image(d / "chains.png", "img/cell_free_disk_chains.png")
     ring = [c for c in g["chains"] if not c["ends"]]
     out.keys["cell.chains.disk"] = (
         f"{num(len(g['chains']), 'd')} chain, closed ({num(len(ring), 'd')} loop), {chain_text(g['chains'][0])}: "
@@ -128,6 +129,7 @@ def scenes(eng, out):
         f"({num(fr[0], '.4f')}, {num(fr[1], '.4f')})")
     out.image(eng.plot(d, "--field", "phi", name="cell_web_phi_plot"), "img/cell_web_phi.png")
     g = chains(eng, d, "cell_web_chains")
+    out.image(d / "chains.png", "img/cell_web_chains.png")
     junctions = sum(1 for n in g["nodes"] if n["valence"] >= 3)
     ends = sum(1 for n in g["nodes"] if n["valence"] == 1)
     out.keys["cell.chains.web"] = (
