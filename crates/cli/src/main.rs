@@ -677,17 +677,8 @@ fn blowup_cmd(
 }
 
 /// `stresslet plot`: re-plots an existing run.
-/// `stresslet chains`: the chain graph of one snapshot, into chains.json beside the run.
-fn chains_cmd(
-    run: &Path,
-    t: Option<f64>,
-    field: &str,
-    level: f64,
-    min_cells: usize,
-) -> anyhow::Result<ExitCode> {
-    if !(level.is_finite() && level > 0.0 && level < 1.0) {
-        return Err(input(format!("--level {level}: must be in (0, 1)")));
-    }
+/// A run's file (DIR/run.h5 or the file itself), its directory and its data.
+fn open_run(run: &Path) -> anyhow::Result<(PathBuf, PathBuf, stresslet_io::RunData)> {
     let file = if run.is_dir() {
         run.join("run.h5")
     } else {
@@ -700,6 +691,32 @@ fn chains_cmd(
         .parent()
         .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     let data = stresslet_io::read_run(&file).map_err(input)?;
+    Ok((file, dir, data))
+}
+
+/// The snapshot nearest `t` (the last without), refusing a non-finite `--t`.
+fn snapshot_index(times: &[f64], t: Option<f64>) -> anyhow::Result<usize> {
+    match t {
+        None => Ok(times.len().saturating_sub(1)),
+        Some(tt) if tt.is_finite() => Ok((0..times.len())
+            .min_by(|&a, &b| (times[a] - tt).abs().total_cmp(&(times[b] - tt).abs()))
+            .unwrap_or(0)),
+        Some(tt) => Err(input(format!("--t {tt}: must be finite"))),
+    }
+}
+
+/// `stresslet chains`: the chain graph of one snapshot, into chains.json beside the run.
+fn chains_cmd(
+    run: &Path,
+    t: Option<f64>,
+    field: &str,
+    level: f64,
+    min_cells: usize,
+) -> anyhow::Result<ExitCode> {
+    if !(level.is_finite() && level > 0.0 && level < 1.0) {
+        return Err(input(format!("--level {level}: must be in (0, 1)")));
+    }
+    let (file, dir, data) = open_run(run)?;
     if !data.is_plane() {
         return Err(input(format!(
             "{}: the run lies on a line; chains are found on a plane",
@@ -712,13 +729,7 @@ fn chains_cmd(
             file.display()
         )));
     }
-    let k = match t {
-        None => data.t.len() - 1,
-        Some(tt) if tt.is_finite() => (0..data.t.len())
-            .min_by(|&a, &b| (data.t[a] - tt).abs().total_cmp(&(data.t[b] - tt).abs()))
-            .unwrap_or(0),
-        Some(tt) => return Err(input(format!("--t {tt}: must be finite"))),
-    };
+    let k = snapshot_index(&data.t, t)?;
     let names: Vec<&str> = data.fields.iter().map(|(n, _)| n.as_str()).collect();
     let values = data.field(field).ok_or_else(|| {
         input(format!(
@@ -881,18 +892,7 @@ fn plot_run(
     out: Option<&Path>,
 ) -> anyhow::Result<Vec<PathBuf>> {
     use stresslet_io::plot;
-    let file = if run.is_dir() {
-        run.join("run.h5")
-    } else {
-        run.to_path_buf()
-    };
-    if !file.is_file() {
-        return Err(input(format!("{}: no run.h5 there", run.display())));
-    }
-    let dir = file
-        .parent()
-        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-    let data = stresslet_io::read_run(&file).map_err(input)?;
+    let (file, dir, data) = open_run(run)?;
     let plane = data.is_plane();
     let kind = kind.unwrap_or(if plane {
         PlotKind::Snapshot
@@ -929,13 +929,7 @@ fn plot_run(
             file.display()
         )));
     }
-    let k = match t {
-        None => data.t.len().saturating_sub(1),
-        Some(tt) if tt.is_finite() => (0..data.t.len())
-            .min_by(|&a, &b| (data.t[a] - tt).abs().total_cmp(&(data.t[b] - tt).abs()))
-            .unwrap_or(0),
-        Some(tt) => return Err(input(format!("--t {tt}: must be finite"))),
-    };
+    let k = snapshot_index(&data.t, t)?;
     let ext = if kind == PlotKind::Movie {
         "gif"
     } else {

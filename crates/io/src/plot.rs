@@ -340,6 +340,18 @@ pub fn snapshot_2d(
     title: &str,
     scale: Option<ColourScale>,
 ) -> Result<ColourScale, IoError> {
+    map_2d(path, (x, y), field, (name, title), scale, None)
+}
+
+/// A 2D map on its colour scale (this field's own without one), with an overlay.
+fn map_2d(
+    path: &Path,
+    (x, y): (&[f64], &[f64]),
+    field: &[f64],
+    (name, title): (&str, &str),
+    scale: Option<ColourScale>,
+    overlay: Option<&Overlay>,
+) -> Result<ColourScale, IoError> {
     let rows: Vec<Vec<f64>> = field.chunks(x.len().max(1)).map(<[f64]>::to_vec).collect();
     let scale = scale.unwrap_or_else(|| ColourScale::of(rows.iter().map(Vec::as_slice)));
     let (lx, ly) = (span(x), span(y));
@@ -353,7 +365,7 @@ pub fn snapshot_2d(
         "y",
         scale,
         Some(lx / ly),
-        None,
+        overlay,
     )?;
     Ok(scale)
 }
@@ -386,22 +398,7 @@ pub fn snapshot_2d_with(
     (name, title): (&str, &str),
     overlay: &Overlay,
 ) -> Result<ColourScale, IoError> {
-    let rows: Vec<Vec<f64>> = field.chunks(x.len().max(1)).map(<[f64]>::to_vec).collect();
-    let scale = ColourScale::of(rows.iter().map(Vec::as_slice));
-    let (lx, ly) = (span(x), span(y));
-    heatmap(
-        path,
-        x,
-        y,
-        &rows,
-        name,
-        title,
-        "y",
-        scale,
-        Some(lx / ly),
-        Some(overlay),
-    )?;
-    Ok(scale)
+    map_2d(path, (x, y), field, (name, title), None, Some(overlay))
 }
 
 /// The extent of a uniform axis that starts at 0 (nodes) or half a cell in (cell centres).
