@@ -475,3 +475,50 @@ fn a_free_cell_run_reports_its_anchors_reaction_forces_in_the_summary() {
             > 1.0
     );
 }
+
+#[test]
+fn a_free_cell_restart_is_bit_identical() {
+    // each force-balance solve starts from the preconditioner's answer, so a saved state
+    // continues to the same bits as the run that never stopped
+    let n = 32;
+    let model = Arc::new(Mixture::new(MixtureParams::default()).expect("params"));
+    let ic = initial(&model, n);
+    let h = L / n as f64;
+    let spot = AnchorSpot {
+        profile: (0..n * n)
+            .map(|q| {
+                let (x, y) = ((q % n) as f64 * h, (q / n) as f64 * h);
+                let d = ((x - L / 2.0 - R + 1.0).powi(2) + (y - L / 2.0).powi(2)).sqrt() - 1.0;
+                0.5 * (1.0 - (2.0 * d / (4.0 * h)).tanh())
+            })
+            .collect(),
+        kappa: 200.0,
+        friction: 0.0,
+    };
+    let time = TimeConfig {
+        tol: Some(1e-5),
+        dt_max: 0.1,
+        ..fixed(1e-3)
+    };
+    let cfg = config(n, time, Some(free_disk(n, vec![spot])));
+    let mut a = Spectral2dStepper::new(model.clone(), cfg.clone(), &ic).unwrap();
+    run_to(&mut a, 0.3);
+    let saved = a.save_state();
+    let mut b = Spectral2dStepper::new(model, cfg, &ic).unwrap();
+    b.load_state(&saved).expect("load");
+    run_to(&mut a, 0.6);
+    run_to(&mut b, 0.6);
+    let (mut fa, mut fb) = (vec![], vec![]);
+    a.fields_into(&mut fa);
+    b.fields_into(&mut fb);
+    for f in 0..3 {
+        assert!(
+            fa[f]
+                .iter()
+                .zip(&fb[f])
+                .all(|(p, q)| p.to_bits() == q.to_bits()),
+            "field {f}"
+        );
+    }
+    assert_eq!(a.stats().accepted, b.stats().accepted);
+}
