@@ -2,8 +2,9 @@
 //! periodic sheet recovered with ψ = 1, mass and no flux in a closed cell, and the anchors'
 //! reactions against the force balance integrated over the box.
 
+use crate::util::{advance, fixed};
 use std::sync::Arc;
-use stresslet::imex::{Parallelism, Scheme, TimeConfig, Turnover};
+use stresslet::imex::TimeConfig;
 use stresslet::model::{Mixture, MixtureParams, Stepper};
 use stresslet::spectral2d::{
     free_cell_equilibrium, AnchorSpot, FreeCellConfig, Spectral2dConfig, Spectral2dStepper,
@@ -132,18 +133,6 @@ fn a_masked_sheet_holds_the_disk_that_a_free_boundary_lets_contract() {
     assert!(moved_sheet < 0.25 * scale);
 }
 
-fn fixed(dt: f64) -> TimeConfig {
-    TimeConfig {
-        scheme: Scheme::Ark4,
-        dt,
-        tol: None,
-        dt_min: 1e-12,
-        dt_max: 1.0,
-        parallel: Parallelism::Threads,
-        turnover: Turnover::Explicit,
-    }
-}
-
 fn config(n: usize, time: TimeConfig, free: Option<FreeCellConfig>) -> Spectral2dConfig {
     Spectral2dConfig {
         nx: n,
@@ -190,12 +179,6 @@ fn initial_about(r0: f64, f0: f64, n: usize) -> Vec<Vec<f64>> {
     ]
 }
 
-fn run_to(st: &mut dyn Stepper, t: f64) {
-    while st.t() < t - 1e-12 {
-        st.step(t).expect("step");
-    }
-}
-
 #[test]
 fn with_psi_one_everywhere_the_free_cell_is_the_periodic_sheet() {
     let n = 32;
@@ -210,8 +193,8 @@ fn with_psi_one_everywhere_the_free_cell_is_the_periodic_sheet() {
     };
     let mut a = Spectral2dStepper::new(model.clone(), config(n, fixed(0.01), None), &ic).unwrap();
     let mut b = Spectral2dStepper::new(model, config(n, fixed(0.01), Some(free)), &ic).unwrap();
-    run_to(&mut a, 1.0);
-    run_to(&mut b, 1.0);
+    advance(&mut a, 1.0);
+    advance(&mut b, 1.0);
     let (mut fa, mut fb) = (vec![], vec![]);
     a.fields_into(&mut fa);
     b.fields_into(&mut fb);
@@ -277,7 +260,7 @@ fn a_free_cell_keeps_its_mass_to_round_off_and_inside_its_boundary() {
         (total, outside)
     };
     let (m0, out0) = masses(&mut st);
-    run_to(&mut st, 2.0);
+    advance(&mut st, 2.0);
     let (m1, out1) = masses(&mut st);
     for k in 0..2 {
         let drift = (m1[k] - m0[k]).abs() / m0[k];
@@ -338,7 +321,7 @@ fn the_anchors_reactions_balance_the_substrate_friction_and_hold_the_cell_in_ten
         Spectral2dStepper::new(model, config(n, time, Some(free_disk(n, anchors))), &ic).unwrap();
     let mut last = [[0.0; 2]; 2];
     for t in [0.5, 1.0] {
-        run_to(&mut st, t);
+        advance(&mut st, t);
         let (solves, iterations, _) = st.force_balance_stats().unwrap();
         eprintln!(
             "anchors: {} steps, {solves} solves, {:.1} iterations each",
@@ -502,12 +485,12 @@ fn a_free_cell_restart_is_bit_identical() {
     };
     let cfg = config(n, time, Some(free_disk(n, vec![spot])));
     let mut a = Spectral2dStepper::new(model.clone(), cfg.clone(), &ic).unwrap();
-    run_to(&mut a, 0.3);
+    advance(&mut a, 0.3);
     let saved = a.save_state();
     let mut b = Spectral2dStepper::new(model, cfg, &ic).unwrap();
     b.load_state(&saved).expect("load");
-    run_to(&mut a, 0.6);
-    run_to(&mut b, 0.6);
+    advance(&mut a, 0.6);
+    advance(&mut b, 0.6);
     let (mut fa, mut fb) = (vec![], vec![]);
     a.fields_into(&mut fa);
     b.fields_into(&mut fb);

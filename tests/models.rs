@@ -306,7 +306,19 @@ fn s6_segregates_into_dense_and_dilute_regions() {
 fn every_bundled_scene_runs_from_a_clean_checkout() {
     let dir = tempfile::tempdir().expect("tempdir");
     for name in bundled_names() {
-        let sc = load(name, &[]).expect("bundled scene parses");
+        // every scene as shipped, to its end, except the two free cells, which run their first
+        // 0.3 (about a minute each at 96², a tenth of the suite's time: their full runs are
+        // the docs' `cell.scenes` recipe, and their numerics are tests/cell.rs's)
+        let free = load(name, &[])
+            .expect("bundled scene parses")
+            .two_d
+            .is_some_and(|td| matches!(td.boundary, stresslet::scene::CellBoundary::Free(_)));
+        let set = if free {
+            vec!["time.t_end=0.3".to_string()]
+        } else {
+            vec![]
+        };
+        let sc = load(name, &set).expect("bundled scene parses");
         let s = prepare(sc, false)
             .expect("bundled scene is valid and well posed")
             .execute(RunOptions::new(dir.path().join(name)))

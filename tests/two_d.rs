@@ -2,6 +2,7 @@
 //! (Bt0 → Bt0 + μ, η → η + η_s), the transverse relaxation μk²/(1 + η_s k²), a y-independent
 //! run equal to the 1D solver, x ↔ y symmetry, conservation, and bit-identical restarts.
 
+use crate::util::{advance, fixed};
 use num_complex::Complex64;
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -14,18 +15,6 @@ fn s1(turnover: bool) -> MixtureParams {
     MixtureParams {
         turnover,
         ..MixtureParams::default()
-    }
-}
-
-fn fixed(dt: f64) -> TimeConfig {
-    TimeConfig {
-        scheme: Scheme::Ark4,
-        dt,
-        tol: None,
-        dt_min: 1e-12,
-        dt_max: 1.0,
-        parallel: stresslet::imex::Parallelism::Threads,
-        turnover: stresslet::imex::Turnover::Explicit,
     }
 }
 
@@ -87,16 +76,10 @@ fn grid(
         .collect()
 }
 
-fn run_to(st: &mut dyn Stepper, t: f64) {
-    while st.t() < t {
-        st.step(t).expect("step");
-    }
-}
-
 /// Both steppers run to `t`, and their fields.
 fn both_at(a: &mut dyn Stepper, b: &mut dyn Stepper, t: f64) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
-    run_to(a, t);
-    run_to(b, t);
+    advance(a, t);
+    advance(b, t);
     let (mut fa, mut fb) = (vec![], vec![]);
     a.fields_into(&mut fa);
     b.fields_into(&mut fb);
@@ -134,7 +117,7 @@ fn a_2d_mode_grows_at_the_1d_rate_with_bt0_plus_mu_and_eta_plus_eta_s() {
         .expect("stepper");
         let idx = st.mode_index(mx, my);
         let c0 = st.spectrum(2)[idx];
-        run_to(&mut st, 1.0);
+        advance(&mut st, 1.0);
         let c1 = st.spectrum(2)[idx];
         let rate = (c1 / c0).ln();
         let rel = (rate.re - lam.re).abs() / lam.re.abs();
@@ -165,7 +148,7 @@ fn a_transverse_displacement_decays_at_mu_k2_over_1_plus_eta_s_k2() {
     st.set_curl(&theta);
     let idx = st.mode_index(2, 3);
     let c0 = st.curl_spectrum()[idx];
-    run_to(&mut st, 0.5);
+    advance(&mut st, 0.5);
     let c1 = st.curl_spectrum()[idx];
     let k2 = kx * kx + ky * ky;
     let want = -mu * k2 / (1.0 + eta_s * k2);
@@ -214,8 +197,8 @@ fn a_y_independent_2d_run_equals_the_1d_solver_to_round_off() {
     c1.dealias = 1.0;
     c1.time.dt_max = 0.1;
     let mut st1 = SpectralStepper::new(model1, c1, &ic1).expect("1d");
-    run_to(&mut st2, 3.0);
-    run_to(&mut st1, 3.0);
+    advance(&mut st2, 3.0);
+    advance(&mut st1, 3.0);
     assert_eq!(
         st1.stats().accepted,
         st2.stats().accepted,
@@ -287,7 +270,7 @@ fn masses_are_conserved_without_turnover_and_the_mean_strain_is_zero() {
     let mut st =
         Spectral2dStepper::new(model, cfg(n, n, l, l, 1.0, 0.5, fixed(5e-3)), &ic).expect("st");
     let m0 = st.integrals();
-    run_to(&mut st, 2.0);
+    advance(&mut st, 2.0);
     let m1 = st.integrals();
     assert!(m1[0].abs() < 1e-13, "∫ε = {}", m1[0]);
     for f in 1..3 {
@@ -340,7 +323,7 @@ fn a_2d_restart_with_anchors_and_a_mask_is_bit_identical() {
             .collect(),
     );
     let mut a = Spectral2dStepper::new(model.clone(), c.clone(), &ic).expect("a");
-    run_to(&mut a, 0.5);
+    advance(&mut a, 0.5);
     let saved = a.save_state();
     let mut b = Spectral2dStepper::new(model, c, &ic).expect("b");
     b.load_state(&saved).expect("load");
@@ -379,7 +362,7 @@ fn results_do_not_depend_on_the_thread_count() {
             let mut st =
                 Spectral2dStepper::new(model.clone(), cfg(n, n, l, l, 1.0, 0.5, time), &ic)
                     .expect("st");
-            run_to(&mut st, 0.5);
+            advance(&mut st, 0.5);
             let mut f = vec![];
             st.fields_into(&mut f);
             (st.stats().accepted, f)

@@ -85,12 +85,7 @@ pub fn s1_modes() -> Vec<(usize, f64, f64)> {
 
 /// Runs to `t_end` and returns the fields.
 pub fn run_to(st: &mut SpectralStepper, t_end: f64) -> Vec<Vec<f64>> {
-    while st.t() < t_end {
-        st.step(t_end).expect("step");
-    }
-    let mut out = vec![];
-    st.fields_into(&mut out);
-    out
+    advance(st, t_end)
 }
 
 /// Relative L2 difference of two grid functions.
@@ -153,7 +148,20 @@ pub fn spectral_at(st: &SpectralStepper, f: usize, xs: &[f64]) -> Vec<f64> {
     st.values_at(f, xs)
 }
 
-/// Steps any stepper to `t_end` and returns its fields.
+/// ARK4 at the fixed step `dt` (no error control), threads on: the 2D tests' time scheme.
+pub fn fixed(dt: f64) -> stresslet::imex::TimeConfig {
+    stresslet::imex::TimeConfig {
+        scheme: stresslet::imex::Scheme::Ark4,
+        dt,
+        tol: None,
+        dt_min: 1e-12,
+        dt_max: 1.0,
+        parallel: stresslet::imex::Parallelism::Threads,
+        turnover: stresslet::imex::Turnover::Explicit,
+    }
+}
+
+/// Steps any stepper to `t_end` (its last step lands on it) and returns its fields.
 pub fn advance(st: &mut dyn Stepper, t_end: f64) -> Vec<Vec<f64>> {
     while st.t() < t_end {
         st.step(t_end).expect("step");

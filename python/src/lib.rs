@@ -432,7 +432,7 @@ impl PySim {
         }
         w.append_diagnostics(&self.sink.diagnostics).map_err(io)?;
         let status = d.end().map_or(Status::Running, |e| e.status);
-        w.finish(d.stepper().t(), &final_fields, status)
+        w.finish(d.stepper().t(), &final_fields, &[], status)
             .map_err(io)?;
         Ok(())
     }

@@ -750,27 +750,21 @@ fn chains_cmd(
     let stress = match (data.field("eps"), data.field("rho"), data.field("phi")) {
         (Some(e), Some(r), Some(p)) if e[k].len() == nx * ny => {
             let model = scene.build_model().map_err(input)?;
-            let (e, mut r, mut p) = (e[k].clone(), r[k].clone(), p[k].clone());
-            let mut sigma = vec![0.0; nx * ny];
-            if let (Some(psi), Some(stresslet_scene::CellBoundary::Free(f))) =
+            let sigma = if let (Some(psi), Some(stresslet_scene::CellBoundary::Free(f))) =
                 (&psi, td.map(|td| &td.boundary))
             {
-                let weight = |s: f64| s + stresslet_spectral2d::SPECIES_RESIDUAL * (1.0 - s);
-                for j in 0..nx * ny {
-                    r[j] /= weight(psi[j]);
-                    p[j] /= weight(psi[j]);
-                }
-                let zeros = vec![0.0; nx * ny];
-                let mut passive = vec![0.0; nx * ny];
-                model.stress(&[&e, &r, &p], &mut sigma);
-                model.stress(&[&e, &zeros, &zeros], &mut passive);
-                for j in 0..nx * ny {
-                    let w = psi[j] + f.residual * (1.0 - psi[j]);
-                    sigma[j] = w * passive[j] + psi[j] * (sigma[j] - passive[j]);
-                }
+                stresslet_spectral2d::cell_isotropic_stress(
+                    model.as_ref(),
+                    psi,
+                    f.residual,
+                    &e[k],
+                    [&r[k], &p[k]],
+                )
             } else {
-                model.stress(&[&e, &r, &p], &mut sigma);
-            }
+                let mut sigma = vec![0.0; nx * ny];
+                model.stress(&[&e[k], &r[k], &p[k]], &mut sigma);
+                sigma
+            };
             Some(sigma)
         }
         _ => None,
@@ -821,6 +815,7 @@ fn chains_cmd(
             td.anchors.iter().map(|a| (a.x, a.y, a.radius)).collect()
         }),
         outline: vec![],
+        arrows: vec![],
     };
     if let Some(m) = &inside {
         // where the indicator crosses 1/2 between neighbouring nodes
@@ -854,18 +849,80 @@ fn chains_cmd(
         &overlay,
     )
     .map_err(input)?;
+    // the cell's mechanics on the same picture: the stress and the strain, with the chains,
+    // the anchors, the outline and (at the run's last state, where a free cell writes its
+    // displacement) displacement arrows on a 16 × 16 lattice, the longest 1.5 lattice spacings
+    let mut written = vec![png];
+    let u = data.last.as_ref().and_then(|last| {
+        let close = (last.t - data.t[k]).abs() <= 1e-9 * last.t.abs().max(1.0);
+        match (close, last.field("ux"), last.field("uy")) {
+            (true, Some(ux), Some(uy)) if ux.len() == nx * ny && uy.len() == nx * ny => {
+                Some((ux, uy))
+            }
+            _ => None,
+        }
+    });
+    if let Some((ux, uy)) = u {
+        let (si, sj) = ((nx / 16).max(1), (ny / 16).max(1));
+        let lattice: Vec<usize> = (0..ny)
+            .step_by(sj)
+            .flat_map(|j| (0..nx).step_by(si).map(move |i| j * nx + i))
+            .filter(|&q| inside.as_ref().is_none_or(|m| m[q] > 0.5))
+            .collect();
+        let big = lattice
+            .iter()
+            .map(|&q| ux[q].hypot(uy[q]))
+            .fold(0.0, f64::max);
+        if big > 0.0 {
+            let scale = 1.5 * (si as f64 * hx).min(sj as f64 * hy) / big;
+            overlay.arrows = lattice
+                .iter()
+                .map(|&q| {
+                    let (i, j) = (q % nx, q / nx);
+                    ((data.x[i], data.y[j]), (scale * ux[q], scale * uy[q]))
+                })
+                .collect();
+        }
+    }
+    let arrows = if overlay.arrows.is_empty() {
+        ""
+    } else {
+        ", arrows: the displacement"
+    };
+    let eps = data.field("eps").map(|e| e[k].clone());
+    for (name, map, what) in [
+        ("stress", stress.as_ref(), "the isotropic stress"),
+        ("strain", eps.as_ref(), "the strain eps"),
+    ] {
+        if let Some(map) = map {
+            let png = dir.join(format!("cell_{name}.png"));
+            stresslet_io::plot::snapshot_2d_with(
+                &png,
+                (&data.x, &data.y),
+                map,
+                (
+                    if name == "stress" { "sigma" } else { "eps" },
+                    &format!("{what} at t = {}, its chains{arrows}", data.t[k]),
+                ),
+                &overlay,
+            )
+            .map_err(input)?;
+            written.push(png);
+        }
+    }
     let lengths: Vec<String> = graph
         .chains
         .iter()
         .map(|c| format!("{:.3}", c.length))
         .collect();
+    let list: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     println!(
         "t = {}: {} chains (lengths {}), {junctions} junctions, {ends} free ends; wrote {}, {}",
         data.t[k],
         graph.chains.len(),
         lengths.join(", "),
         out.display(),
-        png.display()
+        list.join(", ")
     );
     Ok(ExitCode::SUCCESS)
 }

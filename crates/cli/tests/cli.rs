@@ -1459,6 +1459,38 @@ fn chains_finds_the_free_disks_rim_ring_and_refuses_a_line() {
         "{curvature} vs 1/{radius}"
     );
     assert!(c["tension"].as_f64().expect("tension").abs() > 0.0);
+    // the free cell's last state carries its displacement: the rim contracts (u points inward
+    // around the whole rim, 10 < r < 14 about the centre (20, 20)), which the stress and strain
+    // pictures draw as arrows
+    let f = hdf5::File::open(out.join("run.h5")).expect("run.h5");
+    let read = |name: &str| -> Vec<f64> {
+        f.dataset(&format!("final/{name}"))
+            .expect("final displacement")
+            .read_raw()
+            .expect("read")
+    };
+    let (ux, uy) = (read("ux"), read("uy"));
+    let (n, h) = (64usize, 40.0 / 64.0);
+    let (mut inward, mut rim) = (0usize, 0usize);
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = (i as f64 * h - 20.0, j as f64 * h - 20.0);
+            let r = x.hypot(y);
+            if (10.0..14.0).contains(&r) {
+                rim += 1;
+                if ux[j * n + i] * x + uy[j * n + i] * y < 0.0 {
+                    inward += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        rim > 100 && inward == rim,
+        "{inward} of {rim} rim points move inward"
+    );
+    for png in ["cell_stress.png", "cell_strain.png"] {
+        assert!(out.join(png).exists(), "{png}");
+    }
     // a line has no chains
     let line = dir.path().join("s1");
     let o = run_scene("s1", &["time.t_end=0.1", "domain.n=32"], &line);

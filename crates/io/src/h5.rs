@@ -466,11 +466,18 @@ impl RunWriter {
         Ok(())
     }
 
-    /// Writes the last good state to `/final` and the final status attribute.
+    /// Writes the last good state to `/final` and the final status attribute; `extra` adds
+    /// datasets of the same shape beside the fields (a free cell's displacement `ux`, `uy`).
     ///
     /// # Errors
     /// [`IoError::Hdf5`] on write failure.
-    pub fn finish(&mut self, t: f64, fields: &[Vec<f64>], status: Status) -> Result<(), IoError> {
+    pub fn finish(
+        &mut self,
+        t: f64,
+        fields: &[Vec<f64>],
+        extra: &[(&str, &[f64])],
+        status: Status,
+    ) -> Result<(), IoError> {
         let e = h5err(&self.path);
         let g = match self.f()?.group("final") {
             Ok(g) => g,
@@ -478,25 +485,31 @@ impl RunWriter {
         };
         // on a plane the last state is ny × nx, as the snapshots are
         let shape: Vec<usize> = self.plane.map_or(vec![self.nx], |(py, px)| vec![py, px]);
-        for (name, f) in self.names.iter().zip(fields) {
+        let named: Vec<(&str, &[f64])> = self
+            .names
+            .iter()
+            .map(String::as_str)
+            .zip(fields.iter().map(Vec::as_slice))
+            .chain(extra.iter().copied())
+            .collect();
+        for &(name, f) in &named {
             if g.dataset(name).is_err() {
                 g.new_dataset::<f64>()
                     .shape(shape.as_slice())
-                    .create(name.as_str())
+                    .create(name)
                     .map_err(&e)?;
             }
             let ds = g.dataset(name).map_err(&e)?;
             match self.plane {
                 Some((py, px)) => {
-                    let view = ArrayView2::from_shape((py, px), f.as_slice()).map_err(|err| {
-                        IoError::Format {
+                    let view =
+                        ArrayView2::from_shape((py, px), f).map_err(|err| IoError::Format {
                             path: self.path.display().to_string(),
                             message: format!("final/{name}: {err}"),
-                        }
-                    })?;
+                        })?;
                     ds.write(&view).map_err(&e)?;
                 }
-                None => ds.write(&ArrayView1::from(f.as_slice())).map_err(&e)?,
+                None => ds.write(&ArrayView1::from(f)).map_err(&e)?,
             }
         }
         // the last state's dimensions are the snapshots' without t
@@ -510,6 +523,11 @@ impl RunWriter {
                     (format!("/final/{name}"), dims[1..].to_vec()),
                 ]
             })
+            .chain(
+                extra
+                    .iter()
+                    .map(|(name, _)| (format!("/final/{name}"), dims[1..].to_vec())),
+            )
             .collect();
         scales::attach(self.f()?, &dims, &attached).map_err(&e)?;
         if g.attr("t").is_err() {
@@ -587,6 +605,25 @@ pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot
     Ok(Snapshot { t: t[i], x, fields })
 }
 
+/// A run file's `/final` group: the last good state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LastState {
+    /// its time
+    pub t: f64,
+    /// `(name, values)` per dataset: the fields, and a free cell's displacement `ux`, `uy`
+    pub fields: Vec<(String, Vec<f64>)>,
+}
+
+impl LastState {
+    /// A dataset by name.
+    pub fn field(&self, name: &str) -> Option<&[f64]> {
+        self.fields
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+    }
+}
+
 /// A whole run file read back: every snapshot and every diagnostic column.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunData {
@@ -598,6 +635,8 @@ pub struct RunData {
     pub fields: Vec<(String, Vec<Vec<f64>>)>,
     /// `(name, values)` per diagnostic column
     pub diagnostics: Vec<(String, Vec<f64>)>,
+    /// `/final`, the last good state; `None` while the run has not finished
+    pub last: Option<LastState>,
     /// the scene TOML stored in the file
     pub scene: String,
     /// the status attribute
@@ -716,11 +755,23 @@ pub fn read_run(path: &Path) -> Result<RunData, IoError> {
             v.truncate(n);
         }
     }
+    let last = file.group("final").ok().and_then(|g| {
+        let t = g.attr("t").ok()?.read_scalar::<f64>().ok()?;
+        let mut out = vec![];
+        for name in g.member_names().ok()? {
+            let ds = g.dataset(&name).ok()?;
+            if check_numeric(&ds, file_len(path)).is_ok() {
+                out.push((name, ds.read_raw().ok()?));
+            }
+        }
+        Some(LastState { t, fields: out })
+    });
     Ok(RunData {
         x,
         t,
         fields,
         diagnostics,
+        last,
         scene: read_str_attr(&file, "scene").unwrap_or_default(),
         status: read_str_attr(&file, "status").unwrap_or_default(),
         domain: read_str_attr(&file, "domain").and_then(|d| serde_json::from_str(&d).ok()),

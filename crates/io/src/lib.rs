@@ -9,7 +9,7 @@
 //! | `/t` | nt | snapshot times (exact multiples of `output.every`) |
 //! | `/fields/<name>` | nt × nx | snapshots (`eps`, `rho`, `phi` for the mixture) |
 //! | `/diagnostics/<name>` | nd | per accepted step: `t`, `dt`, `phi_max`, `phi_min`, `eps_min`, `mass_rho`, `mass_phi`, … |
-//! | `/final/<name>` | nx | the last good state (attribute `t`), also after an early stop |
+//! | `/final/<name>` | nx | the last good state (attribute `t`), also after an early stop; a free cell adds its displacement `ux`, `uy` |
 //! | `/run_id` | bytes | the run's identity (its checkpoint carries the same; a resume checks it) |
 //! | attributes on `/` | | `scene` (TOML after overrides), `version`, `status` (`running`, `completed`, `blowup`, `diverged`, `ill_posed`, `interrupted`, `failed`) |
 //!
@@ -27,7 +27,7 @@ mod summary;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, CHECKPOINT_FORMAT};
 pub use files::{DirLock, LOCK_FILE};
-pub use h5::{read_run, read_snapshot, write_tables, RunData, RunWriter, Snapshot};
+pub use h5::{read_run, read_snapshot, write_tables, LastState, RunData, RunWriter, Snapshot};
 pub use summary::{write_json_atomic, Summary};
 
 /// Errors of the I/O layer.

@@ -372,9 +372,11 @@ fn map_2d(
 
 /// What [`snapshot_2d_with`] draws over a 2D map: lines (tension chains, unwrapped across the
 /// periodic edges), junctions (filled dots), free ends (rings), anchors (green rings of their
-/// radius) and a cell's outline (grey points).
+/// radius), a cell's outline (grey points) and arrows (a displacement field).
 #[derive(Debug, Clone, Default)]
 pub struct Overlay {
+    /// arrows: (tail, vector), both in the map's coordinates (the vector already scaled)
+    pub arrows: Vec<((f64, f64), (f64, f64))>,
     /// polylines (x, y)
     pub lines: Vec<Vec<(f64, f64)>>,
     /// junctions
@@ -630,6 +632,31 @@ fn draw_map<DB: DrawingBackend>(
                     .map(|&p| Circle::new(p, 4, BLACK.stroke_width(2))),
             )
             .map_err(err)?;
+        // arrows: a shaft and a head of a third of its length, 25° either side
+        for &((a, b), (u, v)) in &o.arrows {
+            let len = u.hypot(v);
+            if !(len.is_finite() && len > 0.0) {
+                continue;
+            }
+            let tip = (a + u, b + v);
+            let head = |turn: f64| {
+                let (c, s) = (turn.cos(), turn.sin());
+                (tip.0 - (c * u - s * v) / 3.0, tip.1 - (s * u + c * v) / 3.0)
+            };
+            let barb = 25f64.to_radians();
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(a, b), tip],
+                    BLACK.stroke_width(1),
+                )))
+                .map_err(err)?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![head(barb), tip, head(-barb)],
+                    BLACK.stroke_width(1),
+                )))
+                .map_err(err)?;
+        }
         // anchors: rings of their radius (in pixels of the x axis)
         let px = bw as f64 / lx;
         chart

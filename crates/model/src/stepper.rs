@@ -35,6 +35,8 @@ pub struct CellMechanics {
     pub solves: usize,
     /// iterations of all solves
     pub iterations: usize,
+    /// the displacement (u_x, u_y) on the grid, row-major as the fields
+    pub displacement: [Vec<f64>; 2],
 }
 
 /// Why a step could not be taken. The stepper's state is the last good (finite) one.

@@ -256,7 +256,7 @@ fn drive(
             let mut summary = driver.summary(Some(Status::Failed), writer.counts());
             summary.reason = Some(format!("{message} (at t = {})", driver.stepper().t()));
             let t = driver.stepper().t();
-            let _ = writer.finish(t, driver.output_fields(), Status::Failed);
+            let _ = writer.finish(t, driver.output_fields(), &[], Status::Failed);
             let _ = stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary);
             Err(e)
         }
@@ -308,11 +308,13 @@ fn drive_loop(
     driver.flush(writer)?;
     let cell = driver.cell_report();
     let mut summary = driver.summary(status, writer.counts());
-    if let Some(c) = cell {
-        summary.reports.insert("cell".into(), c);
+    let mut extra: Vec<(&str, &[f64])> = vec![];
+    if let Some((report, u)) = &cell {
+        summary.reports.insert("cell".into(), report.clone());
+        extra = vec![("ux", &u[0]), ("uy", &u[1])];
     }
     let t = driver.stepper().t();
-    writer.finish(t, driver.output_fields(), summary.status)?;
+    writer.finish(t, driver.output_fields(), &extra, summary.status)?;
     stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;
     Ok(summary)
 }

@@ -28,6 +28,7 @@
 use crate::fft2::Fft2;
 use crate::Lattice;
 use num_complex::Complex64 as C;
+use stresslet_model::Model;
 
 const ZERO: C = C::new(0.0, 0.0);
 const I: C = C::new(0.0, 1.0);
@@ -64,6 +65,46 @@ pub struct FreeCellConfig {
 /// below the mechanical residual δ; it bounds the mass the empty outside can take up (its share
 /// at equilibrium is δ_s times the outside area over the cell's).
 pub const SPECIES_RESIDUAL: f64 = 1e-6;
+
+/// A weight ψ + δ(1 − ψ) of the indicator ψ: the mechanical one (δ = `cell.residual`) or the
+/// species' one (δ = [`SPECIES_RESIDUAL`]).
+pub fn cell_weight(psi: f64, residual: f64) -> f64 {
+    psi + residual * (1.0 - psi)
+}
+
+/// The isotropic stress of a free cell's force balance at a point: ψ_δ σ_el(ε, 0, 0) +
+/// ψ (σ_el(ε, ρ, φ) − σ_el(ε, 0, 0)), the passive part weighted by ψ_δ (`weight`) and the
+/// active part acting inside only, from σ_el (`sigma`) and its passive part (`passive`).
+pub fn weighted_isotropic(weight: f64, psi: f64, sigma: f64, passive: f64) -> f64 {
+    weight * sigma - (weight - psi) * (sigma - passive)
+}
+
+/// The isotropic stress a free cell's force balance sees, on the grid, from a state's strain
+/// `eps` and its species' mass densities c = ψ_s ρ (what a run writes for ρ and φ): the
+/// concentrations ρ = c/ψ_s, the model's stress of them and its passive part, combined by
+/// [`weighted_isotropic`]. What the stepper's right-hand side forms, for analyses of a run.
+pub fn cell_isotropic_stress(
+    model: &dyn Model,
+    psi: &[f64],
+    residual: f64,
+    eps: &[f64],
+    mass: [&[f64]; 2],
+) -> Vec<f64> {
+    let n = psi.len();
+    let conc = |c: &[f64]| -> Vec<f64> {
+        c.iter()
+            .zip(psi)
+            .map(|(c, &p)| c / cell_weight(p, SPECIES_RESIDUAL))
+            .collect()
+    };
+    let (rho, phi, zeros) = (conc(mass[0]), conc(mass[1]), vec![0.0; n]);
+    let (mut sigma, mut passive) = (vec![0.0; n], vec![0.0; n]);
+    model.stress(&[eps, &rho, &phi], &mut sigma);
+    model.stress(&[eps, &zeros, &zeros], &mut passive);
+    (0..n)
+        .map(|j| weighted_isotropic(cell_weight(psi[j], residual), psi[j], sigma[j], passive[j]))
+        .collect()
+}
 
 /// The spectral geometry the operator needs (borrowed from the discretisation).
 pub(crate) struct Modes<'a> {
@@ -146,11 +187,11 @@ impl FreeCell {
         let (nx, ny, nm) = (fft.nx, fft.ny, fft.len());
         let n = nx * ny;
         let delta = cfg.residual;
-        let weight: Vec<f64> = cfg.psi.iter().map(|&p| p + delta * (1.0 - p)).collect();
+        let weight: Vec<f64> = cfg.psi.iter().map(|&p| cell_weight(p, delta)).collect();
         let species_weight: Vec<f64> = cfg
             .psi
             .iter()
-            .map(|&p| p + SPECIES_RESIDUAL * (1.0 - p))
+            .map(|&p| cell_weight(p, SPECIES_RESIDUAL))
             .collect();
         // D ∇ ln ψ_s, spectrally (ln ψ_s is as smooth as ψ on the scale w, and periodic)
         let ln: Vec<f64> = species_weight.iter().map(|w| w.ln()).collect();

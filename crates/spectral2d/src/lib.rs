@@ -30,8 +30,9 @@ mod free;
 
 pub use fft2::Fft2;
 pub use free::{
-    equilibrium as free_cell_equilibrium, memory_estimate as free_cell_memory_estimate, AnchorSpot,
-    FreeCellConfig, SPECIES_RESIDUAL,
+    cell_isotropic_stress, cell_weight, equilibrium as free_cell_equilibrium,
+    memory_estimate as free_cell_memory_estimate, weighted_isotropic, AnchorSpot, FreeCellConfig,
+    SPECIES_RESIDUAL,
 };
 use free::{FreeCell, Modes};
 
@@ -689,8 +690,8 @@ impl Pseudospectral2d {
         {
             let (w, sig, e, mu) = (&free.weight, &free.sigma, &free.strain, self.mu);
             let (psi, passive) = (&free.psi, &free.passive);
-            // ψ_δ σ_el − (ψ_δ − ψ)(σ_el − σ_passive), without forming a grid
-            let iso = |j: usize| w[j] * sig[j] - (w[j] - psi[j]) * (sig[j] - passive[j]);
+            // without forming a grid
+            let iso = |j: usize| weighted_isotropic(w[j], psi[j], sig[j], passive[j]);
             let row = |r: usize| r * nx..(r + 1) * nx;
             let (a, b) = s.split_at_mut(8);
             let (sxx, rest) = (&mut a[7], b);
@@ -1324,11 +1325,13 @@ impl Stepper for Spectral2dStepper {
     fn cell_mechanics(&mut self) -> Option<CellMechanics> {
         let (anchor_forces, friction) = self.anchor_forces()?;
         let (solves, iterations, _) = self.force_balance_stats()?;
+        let (ux, uy) = self.displacement();
         Some(CellMechanics {
             anchor_forces,
             friction,
             solves,
             iterations,
+            displacement: [ux, uy],
         })
     }
     fn save_state(&self) -> StepperState {
