@@ -1502,3 +1502,26 @@ fn chains_finds_the_free_disks_rim_ring_and_refuses_a_line() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--level"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_closed_pipe_ends_a_command_quietly_not_with_a_panic() {
+    // `stresslet linear SCENE | head -1`: the reader goes away while the dispersion curve is
+    // still being printed
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stresslet"))
+        .args(["linear", "s1", "--q-max", "5", "--nq", "200000"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    drop(child.stdout.take());
+    let o = child.wait_with_output().expect("wait");
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(!err.contains("panicked"), "{err}");
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        // SIGPIPE (13 on Linux and the BSDs), as `yes | head -1` ends
+        assert_eq!(o.status.signal(), Some(13), "{:?}", o.status);
+    }
+}
