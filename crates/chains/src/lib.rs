@@ -85,6 +85,13 @@ pub struct Node {
     pub directions: Vec<f64>,
     /// the angles between consecutive directions (degrees; they sum to 360 at a junction)
     pub angles: Vec<f64>,
+    /// the tension of the chain leaving in each direction (with a stress field)
+    pub tensions: Vec<Option<f64>>,
+    /// at a junction whose chains' tensions are all known, the Young–Dupré residual
+    /// |Σ γ_i t_i| / Σ |γ_i| of its chains' tensions γ_i along their unit directions t_i: zero
+    /// where the junction is in balance with an isotropic bulk stress and no junction friction
+    /// (the SI's generalised Young–Dupré equation with f_J = 0, Γ_J = 0)
+    pub balance: Option<f64>,
 }
 
 /// The chain graph of a field.
@@ -338,6 +345,8 @@ pub fn analyse(field: &Field<'_>, settings: &Settings) -> Graph {
                 y: c[1],
                 valence: 0,
                 directions: vec![],
+                tensions: vec![],
+                balance: None,
                 angles: vec![],
             }
         })
@@ -393,6 +402,7 @@ pub fn analyse(field: &Field<'_>, settings: &Settings) -> Graph {
             let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
             node.directions
                 .push(dy.atan2(dx).to_degrees().rem_euclid(360.0));
+            node.tensions.push(tension);
         }
         chains.push(Chain {
             ends,
@@ -405,7 +415,27 @@ pub fn analyse(field: &Field<'_>, settings: &Settings) -> Graph {
         });
     }
     for n in &mut nodes {
-        n.directions.sort_by(f64::total_cmp);
+        let mut leaving: Vec<(f64, Option<f64>)> = n
+            .directions
+            .iter()
+            .copied()
+            .zip(n.tensions.iter().copied())
+            .collect();
+        leaving.sort_by(|a, b| a.0.total_cmp(&b.0));
+        (n.directions, n.tensions) = leaving.into_iter().unzip();
+        let known: Option<Vec<f64>> = n.tensions.iter().copied().collect();
+        n.balance = known.filter(|g| g.len() >= 3).map(|g| {
+            let (mut fx, mut fy) = (0.0, 0.0);
+            for (d, t) in n.directions.iter().zip(&g) {
+                fx += t * d.to_radians().cos();
+                fy += t * d.to_radians().sin();
+            }
+            fx.hypot(fy)
+                / g.iter()
+                    .map(|t| t.abs())
+                    .sum::<f64>()
+                    .max(f64::MIN_POSITIVE)
+        });
         let k = n.directions.len();
         n.angles = (0..k)
             .map(|i| {
@@ -709,6 +739,62 @@ mod tests {
             // from the junction to the band's end beyond the arm's tip
             assert!((c.length - 12.0).abs() < 0.5, "{}", c.length);
         }
+    }
+
+    /// A three-way junction at (20, 20) with arms of length 12 in the directions `dirs`
+    /// (degrees), each a ridge of amplitude `amp` (its tension is amp s√(2π) with σ = φ);
+    /// returns the junction.
+    fn junction(dirs: [f64; 3], amp: [f64; 3]) -> Node {
+        let (n, l, s) = (128, 40.0, 0.8);
+        let h = l / n as f64;
+        let o = (20.0, 20.0);
+        let v: Vec<f64> = (0..n * n)
+            .map(|q| {
+                let p = ((q % n) as f64 * h, (q / n) as f64 * h);
+                dirs.iter()
+                    .zip(amp)
+                    .map(|(d, a)| {
+                        let b = (
+                            o.0 + 12.0 * d.to_radians().cos(),
+                            o.1 + 12.0 * d.to_radians().sin(),
+                        );
+                        a * (-(segment(p, o, b).powi(2)) / (2.0 * s * s)).exp()
+                    })
+                    .fold(0.0, f64::max)
+            })
+            .collect();
+        let g = field(n, l, &v, Some(&v));
+        let j: Vec<&Node> = g.junctions().collect();
+        assert_eq!(j.len(), 1, "{:?}", g.nodes);
+        j[0].clone()
+    }
+
+    #[test]
+    fn a_junction_in_young_dupre_balance_has_no_residual_and_one_out_of_balance_has_the_exact_one()
+    {
+        // tensions 1, 1, √2 along 45°, 135°, 270°: t₁ + t₂ = (0, √2) balances √2 t₃ = (0, −√2)
+        let r2 = std::f64::consts::SQRT_2;
+        let balanced = junction([45.0, 135.0, 270.0], [1.0, 1.0, r2]);
+        let b = balanced.balance.expect("tensions known");
+        // the same directions with equal tensions: |t₁ + t₂ + t₃| / 3 = (√2 − 1)/3
+        let unequal = junction([45.0, 135.0, 270.0], [1.0, 1.0, 1.0]);
+        let u = unequal.balance.expect("tensions known");
+        let exact = (r2 - 1.0) / 3.0;
+        eprintln!(
+            "Young–Dupré: balanced junction residual {b:.4} (tensions {:?}); equal tensions {u:.4} (exact {exact:.4})",
+            balanced.tensions
+        );
+        assert!(b < 0.03, "{b} {balanced:?}");
+        assert!((u - exact).abs() < 0.03, "{u} vs {exact}: {unequal:?}");
+        // the tensions follow the amplitudes: the third arm's is √2 times the others'
+        let t: Vec<f64> = balanced.tensions.iter().map(|t| t.expect("t")).collect();
+        let third = balanced
+            .directions
+            .iter()
+            .position(|d| (d - 270.0).abs() < 5.0)
+            .expect("the 270° arm");
+        let others: f64 = (0..3).filter(|&i| i != third).map(|i| t[i]).sum::<f64>() / 2.0;
+        assert!((t[third] / others - r2).abs() < 0.05, "{t:?}");
     }
 
     #[test]
