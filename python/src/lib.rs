@@ -415,7 +415,11 @@ impl PySim {
     /// The summary (as `summary.json` would hold it), as a dict.
     fn summary(&mut self, py: Python<'_>) -> PyResult<PyObject> {
         self.driver.flush(&mut self.sink).map_err(run_error)?;
-        let s = self.driver.summary(None, self.sink.counts());
+        let cell = self.driver.cell_report();
+        let mut s = self.driver.summary(None, self.sink.counts());
+        if let Some((report, _)) = cell {
+            s.reports.insert("cell".into(), report);
+        }
         to_py(py, &serde_json::to_value(&s).map_err(value_error)?)
     }
 
@@ -423,6 +427,11 @@ impl PySim {
     fn save(&mut self, path: &str) -> PyResult<()> {
         self.driver.flush(&mut self.sink).map_err(run_error)?;
         let final_fields = self.driver.output_fields().to_vec();
+        // a free cell's displacement beside the last state, as the CLI writes it
+        let cell = self.driver.cell_report().map(|(_, u)| u);
+        let extra: Vec<(&str, &[f64])> = cell
+            .as_ref()
+            .map_or_else(Vec::new, |u| vec![("ux", &u[0][..]), ("uy", &u[1][..])]);
         let d = &self.driver;
         let io = |e: stresslet_io::IoError| PyRuntimeError::new_err(e.to_string());
         let mut w =
@@ -432,7 +441,7 @@ impl PySim {
         }
         w.append_diagnostics(&self.sink.diagnostics).map_err(io)?;
         let status = d.end().map_or(Status::Running, |e| e.status);
-        w.finish(d.stepper().t(), &final_fields, &[], status)
+        w.finish(d.stepper().t(), &final_fields, &extra, status)
             .map_err(io)?;
         Ok(())
     }

@@ -432,3 +432,27 @@ def test_continuation_matches_the_cli_and_starts_at_the_linear_hopf_point(cli, t
     assert abs(lam[0].real) < 1e-10 and lam[0].imag == 0.0
     with pytest.raises(ValueError, match="not periodic orbits"):
         stresslet.continuation(s1, "params.zeta_avg", 0.4, steady=1, orbit=True)
+
+
+def test_a_free_cell_from_python_is_the_cli_run_with_its_anchors_reactions(cli, tmp_path):
+    sets = {"domain.nx": 48, "domain.ny": 48, "time.t_end": 0.2, "output.every": 0.1, "space.parallel": False}
+    sim = Simulation(Scene.from_toml("cell_web", **sets)).run()
+    sim.save(tmp_path / "py.h5")
+    out = tmp_path / "cli"
+    args = sum((["--set", f"{k}={str(v).lower() if isinstance(v, bool) else v}"] for k, v in sets.items()), [])
+    r = subprocess.run([cli, "run", "cell_web", *args, "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    a, _, _ = _h5(out / "run.h5")
+    b, _, _ = _h5(tmp_path / "py.h5")
+    assert set(a) == set(b) and "final/ux" in a and "final/uy" in a
+    for name in a:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
+    # the summary's cell entry: four anchors whose reactions sum to the substrate's friction
+    # (the same state gives the same solve, from the preconditioner's answer: the same bits)
+    cell = sim.summary["cell"]
+    written = json.loads((out / "summary.json").read_text())["cell"]
+    for key in ("anchor_forces", "anchor_force_sum", "substrate_friction"):
+        assert cell[key] == written[key], key
+    forces = np.array(cell["anchor_forces"])
+    assert forces.shape == (4, 2)
+    assert np.allclose(forces.sum(axis=0), cell["substrate_friction"], rtol=1e-6, atol=1e-9 * abs(forces).max())
