@@ -1501,6 +1501,29 @@ fn chains_finds_the_free_disks_rim_ring_and_refuses_a_line() {
     let o = stresslet(&["chains", out.to_str().expect("utf8"), "--level", "1.5"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--level"), "{}", stderr(&o));
+    // a new run over it (--force) removes the old run's chain products with the rest
+    let o = stresslet(&[
+        "run",
+        "cell_free_disk",
+        "--set",
+        "domain.nx=32",
+        "--set",
+        "domain.ny=32",
+        "--set",
+        "time.t_end=0.01",
+        "--out",
+        out.to_str().expect("utf8"),
+        "--force",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for f in [
+        "chains.json",
+        "chains.png",
+        "cell_stress.png",
+        "cell_strain.png",
+    ] {
+        assert!(!out.join(f).exists(), "{f} left behind");
+    }
 }
 
 #[test]

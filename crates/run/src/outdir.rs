@@ -22,6 +22,12 @@ const PRODUCTS: &[&str] = &[
     "blowup.h5",
     "blowup.h5.tmp",
     "blowup.png",
+    // `stresslet chains RUN`
+    "chains.json",
+    "chains.json.tmp",
+    "chains.png",
+    "cell_stress.png",
+    "cell_strain.png",
 ];
 
 /// Every field name a model of this engine has: the PNGs a run writes are named by them.
