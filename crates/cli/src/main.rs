@@ -162,7 +162,9 @@ enum Cmd {
     /// The tension chains of a 2D run's snapshot: the ridges of a field (default phi) as a graph
     /// of chains, junctions and ends, with each chain's length, curvature and tension (the
     /// isotropic stress integrated across it) and each junction's valence and angles (writes
-    /// chains.json and chains.png, the chains drawn over the field, beside the run;
+    /// chains.json and chains.png, the chains drawn over the field, beside the run, and
+    /// cell_stress.png and cell_strain.png, the stress and the strain with the chains, the
+    /// anchors, the cell's outline and, at the last state of a free cell, displacement arrows;
     /// docs/cell.md).
     Chains {
         /// The run directory or its run.h5.
@@ -870,36 +872,18 @@ fn chains_cmd(
         }
     });
     if let Some((ux, uy)) = u {
-        let (si, sj) = ((nx / 16).max(1), (ny / 16).max(1));
-        let lattice: Vec<usize> = (0..ny)
-            .step_by(sj)
-            .flat_map(|j| (0..nx).step_by(si).map(move |i| j * nx + i))
-            .filter(|&q| inside.as_ref().is_none_or(|m| m[q] > 0.5))
-            .collect();
-        let big = lattice
-            .iter()
-            .map(|&q| ux[q].hypot(uy[q]))
-            .fold(0.0, f64::max);
-        if big > 0.0 {
-            let scale = 1.5 * (si as f64 * hx).min(sj as f64 * hy) / big;
-            overlay.arrows = lattice
-                .iter()
-                .map(|&q| {
-                    let (i, j) = (q % nx, q / nx);
-                    ((data.x[i], data.y[j]), (scale * ux[q], scale * uy[q]))
-                })
-                .collect();
-        }
+        overlay.arrows =
+            displacement_arrows((&data.x, &data.y), (hx, hy), (ux, uy), inside.as_deref());
     }
     let arrows = if overlay.arrows.is_empty() {
         ""
     } else {
         ", arrows: the displacement"
     };
-    let eps = data.field("eps").map(|e| e[k].clone());
+    let eps = data.field("eps").map(|e| e[k].as_slice());
     for (name, map, what) in [
-        ("stress", stress.as_ref(), "the isotropic stress"),
-        ("strain", eps.as_ref(), "the strain eps"),
+        ("stress", stress.as_deref(), "the isotropic stress"),
+        ("strain", eps, "the strain eps"),
     ] {
         if let Some(map) = map {
             let png = dir.join(format!("cell_{name}.png"));
@@ -932,6 +916,39 @@ fn chains_cmd(
         list.join(", ")
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// Arrows of a displacement field (ux, uy on the grid of axes x, y with spacings hx, hy) on a
+/// 16 × 16 lattice, inside the cell where `inside` is given, scaled so that the longest is 1.5
+/// lattice spacings.
+fn displacement_arrows(
+    (x, y): (&[f64], &[f64]),
+    (hx, hy): (f64, f64),
+    (ux, uy): (&[f64], &[f64]),
+    inside: Option<&[f64]>,
+) -> Vec<((f64, f64), (f64, f64))> {
+    let (nx, ny) = (x.len(), y.len());
+    let (si, sj) = ((nx / 16).max(1), (ny / 16).max(1));
+    let lattice: Vec<usize> = (0..ny)
+        .step_by(sj)
+        .flat_map(|j| (0..nx).step_by(si).map(move |i| j * nx + i))
+        .filter(|&q| inside.is_none_or(|m| m[q] > 0.5))
+        .collect();
+    let big = lattice
+        .iter()
+        .map(|&q| ux[q].hypot(uy[q]))
+        .fold(0.0, f64::max);
+    if !(big > 0.0 && big.is_finite()) {
+        return vec![];
+    }
+    let scale = 1.5 * (si as f64 * hx).min(sj as f64 * hy) / big;
+    lattice
+        .iter()
+        .map(|&q| {
+            let (i, j) = (q % nx, q / nx);
+            ((x[i], y[j]), (scale * ux[q], scale * uy[q]))
+        })
+        .collect()
 }
 
 fn plot_cmd(
