@@ -460,6 +460,37 @@ fn a_free_cell_run_reports_its_anchors_reaction_forces_in_the_summary() {
 }
 
 #[test]
+fn a_force_balance_that_does_not_converge_stops_the_run_and_says_so() {
+    // five iterations cannot reach cell.tol = 1e-8 (about 20 are needed)
+    let dir = tempfile::tempdir().expect("tempdir");
+    let set: Vec<String> = [
+        "domain.nx=48",
+        "domain.ny=48",
+        "time.t_end=0.2",
+        "cell.max_iter=5",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let scene = stresslet::scene::load("cell_free_disk", &set).expect("scene");
+    let s = stresslet::run::prepare(scene, false)
+        .expect("prepare")
+        .execute(stresslet::run::RunOptions::new(dir.path().join("disk")))
+        .expect("run");
+    assert_eq!(s.status, stresslet::model::Status::Diverged);
+    let reason = s.reason.unwrap_or_default();
+    assert!(
+        reason.contains("force balance did not converge") && reason.contains("in 5 iterations"),
+        "{reason}"
+    );
+    assert!(
+        s.t_final < 1e-6,
+        "stopped at the first step, t = {}",
+        s.t_final
+    );
+}
+
+#[test]
 fn a_free_cell_restart_is_bit_identical() {
     // each force-balance solve starts from the preconditioner's answer, so a saved state
     // continues to the same bits as the run that never stopped

@@ -64,6 +64,17 @@ pub enum StepError {
         /// the step size that was refused
         dt: f64,
     },
+    /// A solve inside the right-hand side missed its tolerance (a free cell's force balance),
+    /// so the step could not be evaluated.
+    #[error("the free cell's force balance did not converge at t = {t:.6e}: conjugate gradients reached a relative residual of {residual:.3e} in {iterations} iterations (cell.tol, cell.max_iter; a smaller cell.residual or stiffer anchors make the solve harder)")]
+    SolverFailed {
+        /// current time
+        t: f64,
+        /// the relative residual the last failed solve reached
+        residual: f64,
+        /// its iterations
+        iterations: usize,
+    },
 }
 
 /// A time stepper owning its state.

@@ -154,6 +154,11 @@ pub(crate) struct FreeCell {
     pub solves: usize,
     /// whether the last solve missed its tolerance
     pub failed: bool,
+    /// solves that missed their tolerance, and the relative residual and iterations of the
+    /// last of them
+    pub failures: usize,
+    pub failed_residual: f64,
+    pub failed_iterations: usize,
     // workspace: the solution, residual, preconditioned residual, direction and its image
     pub x: Pair,
     r: Pair,
@@ -262,6 +267,9 @@ impl FreeCell {
             iterations: 0,
             solves: 0,
             failed: false,
+            failures: 0,
+            failed_residual: 0.0,
+            failed_iterations: 0,
             x: pair(),
             r: pair(),
             z: pair(),
@@ -497,6 +505,11 @@ impl FreeCell {
         }
         self.last_iterations = it;
         self.iterations += it;
+        if self.failed {
+            self.failures += 1;
+            self.failed_residual = Self::dot(modes, &self.r, &self.r).sqrt() / gnorm;
+            self.failed_iterations = it;
+        }
     }
 }
 

@@ -1274,7 +1274,19 @@ impl Stepper for Spectral2dStepper {
         self.inner.model()
     }
     fn step(&mut self, t_stop: f64) -> Result<StepReport, StepError> {
-        let rep = self.inner.step(t_stop)?;
+        let failures = self.inner.disc.free.as_ref().map_or(0, |f| f.failures);
+        let rep = self.inner.step(t_stop).map_err(|e| {
+            // a step refused after a force-balance solve failed: say so, not only what the
+            // non-finite right-hand side made of it
+            match self.inner.disc.free.as_ref() {
+                Some(f) if f.failures > failures => StepError::SolverFailed {
+                    t: self.inner.t(),
+                    residual: f.failed_residual,
+                    iterations: f.failed_iterations,
+                },
+                _ => e,
+            }
+        })?;
         if let Some(r) = self.cfg.refine {
             let nx = self.cfg.nx << self.level;
             // a refinement that cannot be built (it can: the sizes were checked at the start)
