@@ -1310,6 +1310,13 @@ fn linear_cmd(
             td.mu,
             td.eta_s
         ));
+        if td.cell.is_some() {
+            // the theory is the homogeneous periodic sheet's: a cell's boundary forces the
+            // state it perturbs (a free rim contracts even where every mode decays, docs/cell.md)
+            s.push_str(
+                "note: the cell and its anchors are not part of this theory: it is the homogeneous periodic sheet's\n",
+            );
+        }
     }
     s.push_str(&format!(
         "phase: {}{}\n",
