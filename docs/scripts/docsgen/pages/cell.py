@@ -2,6 +2,7 @@
 
 import json
 import re
+from pathlib import Path
 
 from ..recipes import recipe
 from ..values import num, sci
@@ -42,6 +43,11 @@ def checks(eng, out):
         f"a three-way junction of arms at 120° gives angles {num(a1, '.1f')}°, {num(a2, '.1f')}° and "
         f"{num(a3, '.1f')}°; a straight chain across the periodic box (length 30) is a loop of length "
         f"{num(line, '.3f')}")
+    b, u, exact = grab(synth, r"Young–Dupré: balanced junction residual " + NUM + r" .*equal tensions " + NUM
+                       + r" \(exact " + NUM)
+    out.keys["cell.chains.youngdupre"] = (
+        f"{num(b, '.4f')} at a junction whose tensions 1 : 1 : √2 balance its directions (45°, 135°, 270°), and "
+        f"{num(u, '.3f')} at the same junction with equal tensions (exact (√2 − 1)/3 = {num(exact, '.3f')})")
     rows = [grab(text, rf"free disk: n = {n}, w = {NUM}: max \|u − u_exact\| = {NUM} \(max \|u\| {NUM}")
             for n in (64, 128, 256)]
     orders = [float(v) for v in re.search(r"free disk: orders in w \[([^\]]*)\]", text).group(1).split(",")]
@@ -136,3 +142,210 @@ def scenes(eng, out):
         f"{num(len(g['chains']), 'd')} chains, {num(junctions, 'd')} junctions and {num(ends, 'd')} free ends; "
         + "; ".join(chain_text(c) for c in g["chains"]))
     out.image(eng.plot(d, "--field", "eps", name="cell_web_eps_plot"), "img/cell_web_eps.png")
+
+
+STUDY_ANCHORS = (2, 3, 4, 6)
+# (n, w): two resolutions at each of two interface widths, each w at least 5 cells (w = 2.5 is 6
+# and 8 cells; w = 1.67 is 5.3 and 6.7): at 4 cells the noise cut by the indicator already puts
+# 1e-3 of φ's spectrum in the top third of the modes, and the run stops as unresolved at t = 0.03
+STUDY_GRIDS = ((96, 2.5), (128, 2.5), (128, 1.67), (160, 1.67))
+STUDY_T = 1.2
+
+
+def web_scene(n_anchors, n, w, t_end=STUDY_T, every=0.1, extra=""):
+    """`cell_web` with `n_anchors` anchors evenly on the rim (the first on the +x axis), at n²
+    and interface width w."""
+    import math
+    base = (Path(__file__).resolve().parents[4] / "configs" / "scenes" / "cell_web.toml").read_text()
+    head, tail = base.split("[[anchors]]")[0], "[time]" + base.split("[time]")[1]
+    head = re.sub(r"nx = \d+", f"nx = {n}", head)
+    head = re.sub(r"ny = \d+", f"ny = {n}", head)
+    head = re.sub(r"width = [0-9.]+", f"width = {w}", head)
+    head = re.sub(r'name = "[^"]*"', f'name = "web{n_anchors}"', head) + extra
+    anchors = "".join(
+        f"[[anchors]]\nx = {20 + 15 * math.cos(2 * math.pi * k / n_anchors):.6f}\n"
+        f"y = {20 + 15 * math.sin(2 * math.pi * k / n_anchors):.6f}\nradius = 1.5\nkappa = 200.0\n\n"
+        for k in range(n_anchors))
+    tail = re.sub(r"t_end = [0-9.]+", f"t_end = {t_end}", tail)
+    tail = re.sub(r"every = [0-9.]+", f"every = {every}", tail)
+    return head + anchors + tail
+
+
+def web_row(s, g):
+    """What one run of the study formed: its chains and nodes, and its anchors' reactions."""
+    import math
+    chains_ = g["chains"]
+    measured = [c for c in chains_ if c["tension"] is not None]
+    forces = s["cell"]["anchor_forces"]
+    total = s["cell"]["anchor_force_sum"]
+    return {
+        "chains": len(chains_),
+        "junctions": sum(1 for n in g["nodes"] if n["valence"] >= 3),
+        "length": sum(c["length"] for c in chains_),
+        # length-weighted, over the chains whose tension was measured (a chain the stress's
+        # grid cannot cross both sides of has none)
+        "tension": (sum(c["tension"] * c["length"] for c in measured) / sum(c["length"] for c in measured)
+                    if measured else float("nan")),
+        "curvature": (sum(c["curvature"] * c["length"] for c in chains_) / sum(c["length"] for c in chains_)
+                      if chains_ else float("nan")),
+        "reaction": sum(math.hypot(*f) for f in forces) / len(forces),
+        "sum": math.hypot(*total) / sum(math.hypot(*f) for f in forces),
+        "phi_max": s["phi_max"],
+        "status": s["status"],
+    }
+
+
+def anchor_hold(eng, run_dir):
+    """(mean |u| at the anchors' centres, largest |u| inside the cell) at a free cell's last
+    state (run.h5 /final/ux, uy)."""
+    import tomllib
+    from ..series import _h5
+    h5py, np = _h5()
+    with h5py.File(Path(run_dir) / "run.h5", "r") as f:
+        x, y = np.asarray(f["x"]), np.asarray(f["y"])
+        u = np.hypot(np.asarray(f["final/ux"]), np.asarray(f["final/uy"]))
+        scene = tomllib.loads(f.attrs["scene"] if isinstance(f.attrs["scene"], str)
+                              else f.attrs["scene"].decode())
+    cx, cy = scene["cell"]["center"]
+    r = np.hypot(*np.meshgrid(x - cx, y - cy))
+    held = np.mean([u[int(np.argmin(abs(y - a["y"]))), int(np.argmin(abs(x - a["x"])))]
+                    for a in scene["anchors"]])
+    return float(held), float(u[r < scene["cell"]["radius"]].max())
+
+
+@recipe()
+def study(eng, out):
+    """2, 3, 4 and 6 anchors on the free disk, each at two resolutions and two interface widths."""
+    rows, rows_dirs = {}, {}
+    for na in STUDY_ANCHORS:
+        for n, w in STUDY_GRIDS:
+            name = f"web{na}_{n}_w{w}"
+            path = eng.scratch(f"{name}.toml", web_scene(na, n, w))
+            d, s = eng.run(str(path), "space.parallel=false", name=name)
+            g = chains(eng, d, f"{name}_chains")
+            rows[(na, n, w)] = web_row(s, g)
+            rows_dirs[(na, n, w)] = d
+            if (n, w) == (128, 2.5):
+                out.image(d / "cell_stress.png", f"img/cell_web{na}_stress.png")
+                if na == 6:
+                    out.image(d / "cell_strain.png", f"img/cell_web{na}_strain.png")
+    lines = ["| anchors | n | w | status | chains | junctions | total length | mean curvature | mean tension "
+             "| mean \\|P\\| | \\|ΣP\\| / Σ\\|P\\| | φ_max |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (na, n, w), r in rows.items():
+        lines.append(
+            f"| {num(na, 'd')} | {num(n, 'd')} | {num(w, '.3g')} | {r['status']} | {num(r['chains'], 'd')} | "
+            f"{num(r['junctions'], 'd')} | {num(r['length'], '.1f')} | {num(r['curvature'], '.3f')} | "
+            f"{num(r['tension'], '.1f')} | "
+            f"{num(r['reaction'], '.1f')} | {sci(r['sum'], 1)} | {num(r['phi_max'], '.3f')} |")
+    out.keys["cell.study.table"] = "\n" + "\n".join(lines) + "\n"
+
+    def change(key, pairs):
+        """The largest relative change of `key` between the grids of each pair, over anchor counts."""
+        return max(abs(rows[(na, *a)][key] - rows[(na, *b)][key]) / abs(rows[(na, *b)][key])
+                   for na in STUDY_ANCHORS for a, b in pairs)
+
+    def bound(x):
+        """The power of ten above x (a change whose digits are noise)."""
+        import math
+        return 10.0 ** math.ceil(math.log10(max(x, 1e-300)))
+
+    by_n = [((96, 2.5), (128, 2.5)), ((128, 1.67), (160, 1.67))]
+    by_w = [((128, 2.5), (128, 1.67))]
+    same = all(len({(rows[(na, n, w)]["chains"], rows[(na, n, w)]["junctions"]) for n, w in STUDY_GRIDS}) == 1
+               for na in STUDY_ANCHORS)
+    out.keys["cell.study.agree"] = (
+        f"{'the same' if same else 'not the same'} numbers of chains and junctions on all four grids for each "
+        f"anchor count. Refining the grid at a fixed width changes the mean reaction by less than "
+        f"{sci(bound(100 * change('reaction', by_n)), 1)} %, φ_max by {num(100 * change('phi_max', by_n), '.1f')} %, the "
+        f"mean tension by {num(100 * change('tension', by_n), '.0f')} % and the total chain length by "
+        f"{num(100 * change('length', by_n), '.0f')} %. Narrowing the interface from w = 2.5 to 1.67 (at 128²) "
+        f"changes the mean reaction by up to {num(100 * change('reaction', by_w), '.0f')} %, φ_max by "
+        f"{num(100 * change('phi_max', by_w), '.0f')} % and the total chain length by "
+        f"{num(100 * change('length', by_w), '.0f')} %")
+    # the anchors are stiff springs, not rigid: the force is κ ∫ χ u over the spot, whose area
+    # grows with w (the profile ½(1 − tanh(2(r − a)/w)) of radius a = 1.5)
+    import math
+
+    def spot_area(w, a=1.5, dr=1e-3):
+        return sum(0.5 * (1 - math.tanh(2 * (r - a) / w)) * 2 * math.pi * r * dr
+                   for r in (dr * (k + 0.5) for k in range(int((a + 6 * w) / dr))))
+
+    ratio = rows[(4, 128, 1.67)]["reaction"] / rows[(4, 128, 2.5)]["reaction"]
+    held, free = anchor_hold(eng, rows_dirs[(4, 128, 2.5)])
+    out.keys["cell.study.spring"] = (
+        f"the reaction at w = 1.67 is {num(ratio, '.3f')} of the one at w = 2.5, and the spot's area "
+        f"∫χ dA at w = 1.67 is {num(spot_area(1.67) / spot_area(2.5), '.3f')} of the one at w = 2.5; at 128² "
+        f"and w = 2.5 (4 anchors) |u| at the anchors' centres is {num(held, '.3f')}, against {num(free, '.3f')} "
+        f"at most in the cell")
+    return rows
+
+
+# below the bulk instability (ζ_avg = 3, ζ_rel = 2 are above it): the linear theory of the
+# homogeneous state (`stresslet linear`) puts each of these in the stable phase
+REGIMES = (
+    ("ζ_avg = 1.5, ζ_rel = 0.8", ["params.zeta_avg=1.5", "params.zeta_rel=0.8"]),
+    ("ζ_avg = 1, ζ_rel = 0.5", ["params.zeta_avg=1.0", "params.zeta_rel=0.5"]),
+    ("ζ_avg = 1.5, ζ_rel = 0.8 with D = 4", ["params.zeta_avg=1.5", "params.zeta_rel=0.8", "params.D=4.0"]),
+)
+
+
+@recipe()
+def regimes(eng, out):
+    """Four anchors below the bulk instability, to t = 20: does the web come to rest?"""
+    from ..series import diagnostics
+
+    path = eng.scratch("web4_slow.toml", web_scene(4, 96, 2.5, t_end=20.0, every=1.0))
+    texts = []
+    for i, (label, sets) in enumerate(REGIMES):
+        _, lin = eng.tool(["linear", str(path), *[a for s in sets for a in ("--set", s)], "--json"],
+                          f"web4_slow{i}_linear", out_flag=False)
+        phase = json.loads(lin["stdout"])["phase"]
+        d, s = eng.run(str(path), "space.parallel=false", *sets, name=f"web4_slow{i}")
+        diag = diagnostics(d)
+        at = [f"{num(float(diag['phi_max'][k]), '.2f')} at t = {num(t, '.0f')}"
+              for t in (5.0, 10.0, 15.0, 20.0)
+              for k in [int((diag["t"] >= t - 1e-9).argmax())] if diag["t"][-1] >= t - 1e-9]
+        end = (f"completed at t = 20 with φ_max still rising" if s["status"] == "completed"
+               else f"stopped {s['status']} at t = {num(s['t_final'], '.2f')}")
+        texts.append(f"{label} (linear phase: {phase}): φ_max {', '.join(at)}; {end}")
+    out.keys["cell.regimes"] = "; ".join(texts)
+
+
+# weak enough contractility and fast enough diffusion that the rim's pull saturates
+REST = ["params.zeta_avg=0.5", "params.zeta_rel=0.25", "params.D=4.0"]
+REST_T = 45.0
+
+
+@recipe()
+def rest(eng, out):
+    """Four anchors with weak contractility, run until the web is at rest, at two resolutions:
+    the paper's statements about static chains and the reactions of a resting web."""
+    import math
+    from ..series import diagnostics
+
+    texts, rows = [], {}
+    for n in (96, 128):
+        path = eng.scratch(f"web4_rest_{n}.toml", web_scene(4, n, 2.5, t_end=REST_T, every=5.0))
+        d, s = eng.run(str(path), "space.parallel=false", *REST, name=f"web4_rest_{n}")
+        g = chains(eng, d, f"web4_rest_{n}_chains")
+        diag = diagnostics(d)
+        t, p = diag["t"], diag["phi_max"]
+        k5 = int((t >= REST_T - 5.0 - 1e-9).argmax())
+        rate = (p[-1] - p[k5]) / (t[-1] - t[k5]) / p[-1]
+        forces = s["cell"]["anchor_forces"]
+        total = sum(math.hypot(*f) for f in forces)
+        fr = math.hypot(*s["cell"]["substrate_friction"])
+        rows[n] = dict(rate=rate, fr=fr / total, chains=len(g["chains"]),
+                       longest=max((c["length"] for c in g["chains"]), default=0.0),
+                       reaction=total / len(forces), phi_max=s["phi_max"], status=s["status"])
+        if n == 128:
+            out.image(d / "cell_stress.png", "img/cell_web4_rest_stress.png")
+            out.image(d / "chains.png", "img/cell_web4_rest_chains.png")
+    for n, r in rows.items():
+        texts.append(
+            f"at {num(n, 'd')}², status {r['status']}: φ_max = {num(r['phi_max'], '.4f')}, changing by "
+            f"{sci(abs(r['rate']), 1)} of itself per unit time over the last 5; the band holds "
+            f"{num(r['chains'], 'd')} ridges, the longest {num(r['longest'], '.2f')} long; the mean reaction is "
+            f"{num(r['reaction'], '.3f')}, and the substrate's friction, which the reactions sum to, is "
+            f"{sci(r['fr'], 1)} of their total")
+    out.keys["cell.rest"] = "; ".join(texts)
