@@ -305,8 +305,13 @@ def regimes(eng, out):
         at = [f"{num(float(diag['phi_max'][k]), '.2f')} at t = {num(t, '.0f')}"
               for t in (5.0, 10.0, 15.0, 20.0)
               for k in [int((diag["t"] >= t - 1e-9).argmax())] if diag["t"][-1] >= t - 1e-9]
-        end = (f"completed at t = 20 with φ_max still rising" if s["status"] == "completed"
-               else f"stopped {s['status']} at t = {num(s['t_final'], '.2f')}")
+        if s["status"] == "completed":
+            p, t = diag["phi_max"], diag["t"]
+            k15 = int((t >= 15.0 - 1e-9).argmax())
+            trend = "still rising" if p[-1] > p[k15] else "no longer rising"
+            end = f"completed at t = 20 with φ_max {trend}"
+        else:
+            end = f"stopped {s['status']} at t = {num(s['t_final'], '.2f')}"
         texts.append(f"{label} (linear phase: {phase}): φ_max {', '.join(at)}; {end}")
     out.keys["cell.regimes"] = "; ".join(texts)
 
