@@ -14,7 +14,7 @@ here="$(cd "$(dirname "$0")" && pwd)"
 root="$here/.."
 cd "$root"
 work="$(mktemp -d)"
-trap 'rm -rf "$work"' EXIT
+trap 'kill $(jobs -p) 2>/dev/null; rm -rf "$work"' EXIT
 mkdir -p "$work/scene" "$work/snapshot" "$work/seeds" "$work/overrides" "$work/sweep" \
   "$work/override-seeds"
 # override seeds: one --set per line, as users write them
@@ -44,7 +44,17 @@ run() {
     -detect_leaks="$leaks" -print_final_stats=1 2>&1 | tee "$work/$target.log" | grep -E "^Done|ERROR|panicked|crash-|timeout-" || true
   grep -q "^Done" "$work/$target.log" || { echo "fuzz target $target failed"; tail -40 "$work/$target.log"; exit 1; }
 }
-run scene "$work/scene" "$root/configs/scenes"
-run snapshot "$work/snapshot" "$work/seeds"
-run overrides "$work/overrides" "$work/override-seeds"
-run sweep "$work/sweep" "$root/configs/sweeps"
+# every target built once, then fuzzed two at a time (each fuzzer uses one core)
+cargo +nightly fuzz build -O
+run scene "$work/scene" "$root/configs/scenes" &
+a=$!
+run snapshot "$work/snapshot" "$work/seeds" &
+b=$!
+wait "$a"
+wait "$b"
+run overrides "$work/overrides" "$work/override-seeds" &
+a=$!
+run sweep "$work/sweep" "$root/configs/sweeps" &
+b=$!
+wait "$a"
+wait "$b"

@@ -375,6 +375,42 @@ fn free_cell_keys_are_checked_and_name_the_key_the_value_and_the_constraint() {
         e.contains("anchors[0].friction") && e.contains("only with"),
         "{e}"
     );
+    let masked = stresslet::scene::bundled("cell_anchors_2d")
+        .expect("bundled")
+        .replacen("kappa = 20.0", "kappa = 20.0\nwidth = 1.0", 1);
+    let e = stresslet::scene::parse(&masked, "test", "test", &[])
+        .expect_err("an anchor width on a masked sheet")
+        .to_string();
+    assert!(
+        e.contains("anchors[0].width") && e.contains("only with"),
+        "{e}"
+    );
+    let web = stresslet::scene::bundled("cell_web").expect("bundled");
+    let e = stresslet::scene::parse(
+        &web.replacen("kappa = 200.0", "kappa = 200.0\nwidth = -1.0", 1),
+        "test",
+        "test",
+        &[],
+    )
+    .expect_err("a negative anchor width")
+    .to_string();
+    assert!(e.contains("anchors[0].width") && e.contains("> 0"), "{e}");
+    // an anchor's own width sets its spot's edge, the cell's width the rest
+    let sharp = stresslet::scene::parse(
+        &web.replacen("kappa = 200.0", "kappa = 200.0\nwidth = 0.5", 1),
+        "test",
+        "test",
+        &[],
+    )
+    .expect("an anchor width");
+    let grid = sharp.grid();
+    let td = |s: &stresslet::scene::Scene| s.two_d.clone().expect("2D");
+    let (a, b) = (
+        td(&sharp).anchor_spots(&grid),
+        td(&stresslet::scene::parse(web, "test", "test", &[]).expect("web")).anchor_spots(&grid),
+    );
+    let area = |p: &[f64]| p.iter().sum::<f64>();
+    assert!(area(&a[0].0) < area(&b[0].0) && area(&a[1].0) == area(&b[1].0));
     let e = refused("cell_web", &["cell.residual=0.0"]);
     assert!(e.contains("cell.residual") && e.contains("(0, 1]"), "{e}");
     let e = refused("cell_web", &["cell.radius=19.0"]);
@@ -411,23 +447,28 @@ fn free_cell_keys_are_checked_and_name_the_key_the_value_and_the_constraint() {
     }
 }
 
+/// A bundled scene with overrides, run as the CLI runs it (into a temporary directory).
+fn run_bundled(scene: &str, set: &[&str]) -> stresslet::io::Summary {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    let scene = stresslet::scene::load(scene, &set).expect("scene");
+    stresslet::run::prepare(scene, false)
+        .expect("prepare")
+        .execute(stresslet::run::RunOptions::new(dir.path().join("run")))
+        .expect("run")
+}
+
 #[test]
 fn a_free_cell_run_reports_its_anchors_reaction_forces_in_the_summary() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let set: Vec<String> = [
-        "domain.nx=48",
-        "domain.ny=48",
-        "time.t_end=0.2",
-        "output.every=0.1",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let scene = stresslet::scene::load("cell_web", &set).expect("scene");
-    let s = stresslet::run::prepare(scene, false)
-        .expect("prepare")
-        .execute(stresslet::run::RunOptions::new(dir.path().join("web")))
-        .expect("run");
+    let s = run_bundled(
+        "cell_web",
+        &[
+            "domain.nx=48",
+            "domain.ny=48",
+            "time.t_end=0.2",
+            "output.every=0.1",
+        ],
+    );
     assert_eq!(
         s.status,
         stresslet::model::Status::Completed,
@@ -462,21 +503,15 @@ fn a_free_cell_run_reports_its_anchors_reaction_forces_in_the_summary() {
 #[test]
 fn a_force_balance_that_does_not_converge_stops_the_run_and_says_so() {
     // five iterations cannot reach cell.tol = 1e-8 (about 20 are needed)
-    let dir = tempfile::tempdir().expect("tempdir");
-    let set: Vec<String> = [
-        "domain.nx=48",
-        "domain.ny=48",
-        "time.t_end=0.2",
-        "cell.max_iter=5",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let scene = stresslet::scene::load("cell_free_disk", &set).expect("scene");
-    let s = stresslet::run::prepare(scene, false)
-        .expect("prepare")
-        .execute(stresslet::run::RunOptions::new(dir.path().join("disk")))
-        .expect("run");
+    let s = run_bundled(
+        "cell_free_disk",
+        &[
+            "domain.nx=48",
+            "domain.ny=48",
+            "time.t_end=0.2",
+            "cell.max_iter=5",
+        ],
+    );
     assert_eq!(s.status, stresslet::model::Status::Diverged);
     let reason = s.reason.unwrap_or_default();
     assert!(

@@ -225,22 +225,31 @@ def test_the_example_script_runs(tmp_path):
     assert (tmp_path / "dispersion.png").exists() and (tmp_path / "phase_diagram.png").exists()
 
 
+def _saved_and_cli_files(cli, tmp_path, sim, scene, sets):
+    """`sim` saved, and the CLI's run of the same scene and overrides: their datasets must be
+    the same, bit for bit. Returns the CLI file's datasets and its run directory."""
+    sim.save(tmp_path / "py.h5")
+    out = tmp_path / "cli"
+    toml = {True: "true", False: "false"}
+    args = sum((["--set", f"{k}={toml.get(v, v) if isinstance(v, bool) else v}"] for k, v in sets.items()), [])
+    r = subprocess.run([cli, "run", scene, *args, "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    a, _, _ = _h5(out / "run.h5")
+    b, _, _ = _h5(tmp_path / "py.h5")
+    assert set(a) == set(b)
+    for name in a:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
+    return a, out
+
+
 def test_a_2d_simulation_comes_shaped_ny_by_nx_and_saves_like_the_cli(cli, tmp_path):
     sets = {"domain.nx": 32, "domain.ny": 24, "time.t_end": 0.3, "output.every": 0.1}
     sim = Simulation(Scene.from_toml("cell_anchors_2d", **sets)).run()
     assert sim.shape == (24, 32) and sim.x.shape == (32,) and sim.y.shape == (24,)
     assert sim.fields["phi"].shape == (24, 32)
     assert sim.snapshots("phi").shape == (4, 24, 32)
-    sim.save(tmp_path / "py.h5")
-    out = tmp_path / "cli"
-    args = sum((["--set", f"{k}={v}"] for k, v in sets.items()), [])
-    r = subprocess.run([cli, "run", "cell_anchors_2d", *args, "--out", str(out)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    a, _, _ = _h5(out / "run.h5")
-    b, _, _ = _h5(tmp_path / "py.h5")
+    a, _ = _saved_and_cli_files(cli, tmp_path, sim, "cell_anchors_2d", sets)
     assert a["fields/phi"].shape == (4, 24, 32)
-    for name in a:
-        assert np.array_equal(a[name], b[name], equal_nan=True), name
 
 
 def test_an_adaptive_run_refines_its_working_grid_and_keeps_snapshots_on_the_scene_grid(cli, tmp_path):
@@ -437,16 +446,8 @@ def test_continuation_matches_the_cli_and_starts_at_the_linear_hopf_point(cli, t
 def test_a_free_cell_from_python_is_the_cli_run_with_its_anchors_reactions(cli, tmp_path):
     sets = {"domain.nx": 48, "domain.ny": 48, "time.t_end": 0.2, "output.every": 0.1, "space.parallel": False}
     sim = Simulation(Scene.from_toml("cell_web", **sets)).run()
-    sim.save(tmp_path / "py.h5")
-    out = tmp_path / "cli"
-    args = sum((["--set", f"{k}={str(v).lower() if isinstance(v, bool) else v}"] for k, v in sets.items()), [])
-    r = subprocess.run([cli, "run", "cell_web", *args, "--out", str(out)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    a, _, _ = _h5(out / "run.h5")
-    b, _, _ = _h5(tmp_path / "py.h5")
-    assert set(a) == set(b) and "final/ux" in a and "final/uy" in a
-    for name in a:
-        assert np.array_equal(a[name], b[name], equal_nan=True), name
+    a, out = _saved_and_cli_files(cli, tmp_path, sim, "cell_web", sets)
+    assert "final/ux" in a and "final/uy" in a
     # the summary's cell entry: four anchors whose reactions sum to the substrate's friction
     # (the same state gives the same solve, from the preconditioner's answer: the same bits)
     cell = sim.summary["cell"]

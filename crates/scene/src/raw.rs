@@ -146,6 +146,7 @@ pub(crate) struct RawAnchor {
     pub radius: Option<f64>,
     pub kappa: Option<f64>,
     pub friction: Option<f64>,
+    pub width: Option<f64>,
 }
 
 /// The parameter structs of the mixture and of the models built on it, from one field list.

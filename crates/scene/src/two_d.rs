@@ -139,6 +139,10 @@ pub struct Anchor {
     /// friction (force −Γ v on the spot; free cells only, default 0: a large friction slows
     /// the force balance's solver, ~300 iterations at Γ = 1e3 against ~30 without)
     pub friction: f64,
+    /// the width of the spot's edge, ½(1 − tanh(2(r − a)/width)) (free cells only; `None`:
+    /// the cell's interface width). Fixing it keeps the anchors the same while the cell's
+    /// width is varied.
+    pub width: Option<f64>,
 }
 
 /// One Fourier mode of a 2D initial condition: `{ field, n = [nx, ny], amp, phase }`.
@@ -367,12 +371,23 @@ impl TwoD {
                     ))
                 }
             };
+            let width = match (a.width, free) {
+                (None, _) => None,
+                (Some(_), false) => {
+                    return Err(SceneError::invalid(
+                        key("width"),
+                        "only with cell.boundary = \"free\"",
+                    ))
+                }
+                (Some(v), true) => Some(positive(v, &key("width"))?),
+            };
             spots.push(Anchor {
                 x: req_f64(&key("x"), a.x)?,
                 y: req_f64(&key("y"), a.y)?,
                 radius: positive(req_f64(&key("radius"), a.radius)?, &key("radius"))?,
                 kappa,
                 friction,
+                width,
             });
         }
         if free && !spots.is_empty() && cell.is_none() {
@@ -435,8 +450,8 @@ impl TwoD {
     }
 
     /// A free cell's anchors on the plane `grid`: each spot's profile ½(1 − tanh(2(r − a)/w))
-    /// (a its radius, w the interface width), its tether stiffness and friction. Empty unless
-    /// the boundary is free.
+    /// (a its radius, w the anchor's `width`, by default the interface width), its tether
+    /// stiffness and friction. Empty unless the boundary is free.
     pub fn anchor_spots(&self, grid: &Grid) -> Vec<(Vec<f64>, f64, f64)> {
         let CellBoundary::Free(f) = &self.boundary else {
             return vec![];
@@ -449,7 +464,7 @@ impl TwoD {
                     .map(|i| {
                         let (dx, dy) = delta(i, a.x, a.y);
                         let d = (dx * dx + dy * dy).sqrt() - a.radius;
-                        0.5 * (1.0 - (2.0 * d / f.width).tanh())
+                        0.5 * (1.0 - (2.0 * d / a.width.unwrap_or(f.width)).tanh())
                     })
                     .collect();
                 (profile, a.kappa, a.friction)

@@ -152,9 +152,13 @@ STUDY_GRIDS = ((96, 2.5), (128, 2.5), (128, 1.67), (160, 1.67))
 STUDY_T = 1.2
 
 
-def web_scene(n_anchors, n, w, t_end=STUDY_T, every=0.1, extra=""):
+# the anchors' own edge width in the study: the same spots whatever the cell's width
+STUDY_ANCHOR_WIDTH = 1.67
+
+
+def web_scene(n_anchors, n, w, t_end=STUDY_T, every=0.1, extra="", anchor_width=None):
     """`cell_web` with `n_anchors` anchors evenly on the rim (the first on the +x axis), at n²
-    and interface width w."""
+    and interface width w (the anchors' spots with their own edge width, if given)."""
     import math
     base = (Path(__file__).resolve().parents[4] / "configs" / "scenes" / "cell_web.toml").read_text()
     head, tail = base.split("[[anchors]]")[0], "[time]" + base.split("[time]")[1]
@@ -164,7 +168,8 @@ def web_scene(n_anchors, n, w, t_end=STUDY_T, every=0.1, extra=""):
     head = re.sub(r'name = "[^"]*"', f'name = "web{n_anchors}"', head) + extra
     anchors = "".join(
         f"[[anchors]]\nx = {20 + 15 * math.cos(2 * math.pi * k / n_anchors):.6f}\n"
-        f"y = {20 + 15 * math.sin(2 * math.pi * k / n_anchors):.6f}\nradius = 1.5\nkappa = 200.0\n\n"
+        f"y = {20 + 15 * math.sin(2 * math.pi * k / n_anchors):.6f}\nradius = 1.5\nkappa = 200.0\n"
+        + (f"width = {anchor_width}\n" if anchor_width else "") + "\n"
         for k in range(n_anchors))
     tail = re.sub(r"t_end = [0-9.]+", f"t_end = {t_end}", tail)
     tail = re.sub(r"every = [0-9.]+", f"every = {every}", tail)
@@ -220,7 +225,7 @@ def study(eng, out):
     for na in STUDY_ANCHORS:
         for n, w in STUDY_GRIDS:
             name = f"web{na}_{n}_w{w}"
-            path = eng.scratch(f"{name}.toml", web_scene(na, n, w))
+            path = eng.scratch(f"{name}.toml", web_scene(na, n, w, anchor_width=STUDY_ANCHOR_WIDTH))
             d, s = eng.run(str(path), "space.parallel=false", name=name)
             g = chains(eng, d, f"{name}_chains")
             rows[(na, n, w)] = web_row(s, g)
@@ -262,21 +267,11 @@ def study(eng, out):
         f"changes the mean reaction by up to {num(100 * change('reaction', by_w), '.0f')} %, φ_max by "
         f"{num(100 * change('phi_max', by_w), '.0f')} % and the total chain length by "
         f"{num(100 * change('length', by_w), '.0f')} %")
-    # the anchors are stiff springs, not rigid: the force is κ ∫ χ u over the spot, whose area
-    # grows with w (the profile ½(1 − tanh(2(r − a)/w)) of radius a = 1.5)
-    import math
-
-    def spot_area(w, a=1.5, dr=1e-3):
-        return sum(0.5 * (1 - math.tanh(2 * (r - a) / w)) * 2 * math.pi * r * dr
-                   for r in (dr * (k + 0.5) for k in range(int((a + 6 * w) / dr))))
-
-    ratio = rows[(4, 128, 1.67)]["reaction"] / rows[(4, 128, 2.5)]["reaction"]
+    # the spots hold the mesh nearly still: the tether force κ ∫ χ u is carried by their edge
     held, free = anchor_hold(eng, rows_dirs[(4, 128, 2.5)])
     out.keys["cell.study.spring"] = (
-        f"the reaction at w = 1.67 is {num(ratio, '.3f')} of the one at w = 2.5, and the spot's area "
-        f"∫χ dA at w = 1.67 is {num(spot_area(1.67) / spot_area(2.5), '.3f')} of the one at w = 2.5; at 128² "
-        f"and w = 2.5 (4 anchors) |u| at the anchors' centres is {num(held, '.3f')}, against {num(free, '.3f')} "
-        f"at most in the cell")
+        f"at 128² and w = 2.5 (4 anchors) |u| at the anchors' centres is {num(held, '.3f')}, against "
+        f"{num(free, '.3f')} at most in the cell")
     return rows
 
 
