@@ -27,6 +27,7 @@ class Engine:
                 h.update(block)
         self.build = h.hexdigest()[:16]
         self.names = {}  # cached directory -> the name a user would give it
+        self.composed = {}  # path of a file `scratch` wrote -> the hash of its content
         self.commands = []  # the commands of the recipe being evaluated, as a user types them
         self.seconds = 0.0  # wall time of the commands run (not cached) so far
 
@@ -34,7 +35,11 @@ class Engine:
         """Runs `stresslet ARGS --out OUT` unless OUT holds a finished run of this binary.
 
         With `out_file`, --out names that file inside the cached directory."""
-        key = hashlib.sha256(json.dumps([self.build, args]).encode()).hexdigest()[:12]
+        # a scene or sweep file a recipe composed (`scratch`) is part of the key by its
+        # content: a recipe that changes the file must not get the old file's outputs
+        composed = [self.composed[a] for a in args if a in self.composed]
+        ident = [self.build, args] + ([composed] if composed else [])
+        key = hashlib.sha256(json.dumps(ident).encode()).hexdigest()[:12]
         d = self.cache / f"{out}-{key}"
         # as a user types it: each cached directory by its name, here `out`
         shown = " ".join(shlex.quote(a) for a in args)
@@ -72,6 +77,7 @@ class Engine:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text)
         self.names[str(path)] = name
+        self.composed[str(path)] = hashlib.sha256(text.encode()).hexdigest()
         return path
 
     def run(self, scene, *sets, name=None, force=True, ok=(0, 4, 5, 6), flags=()):
