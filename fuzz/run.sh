@@ -14,7 +14,7 @@ here="$(cd "$(dirname "$0")" && pwd)"
 root="$here/.."
 cd "$root"
 work="$(mktemp -d)"
-trap 'kill $(jobs -p) 2>/dev/null; rm -rf "$work"' EXIT
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
 mkdir -p "$work/scene" "$work/snapshot" "$work/seeds" "$work/overrides" "$work/sweep" \
   "$work/override-seeds"
 # override seeds: one --set per line, as users write them
