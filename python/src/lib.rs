@@ -417,7 +417,7 @@ impl PySim {
         self.driver.flush(&mut self.sink).map_err(run_error)?;
         let cell = self.driver.cell_report();
         let mut s = self.driver.summary(None, self.sink.counts());
-        if let Some((report, _)) = cell {
+        if let Some(report) = cell {
             s.reports.insert("cell".into(), report);
         }
         to_py(py, &serde_json::to_value(&s).map_err(value_error)?)
@@ -428,10 +428,8 @@ impl PySim {
         self.driver.flush(&mut self.sink).map_err(run_error)?;
         let final_fields = self.driver.output_fields().to_vec();
         // a free cell's displacement beside the last state, as the CLI writes it
-        let cell = self.driver.cell_report().map(|(_, u)| u);
-        let extra: Vec<(&str, &[f64])> = cell
-            .as_ref()
-            .map_or_else(Vec::new, |u| vec![("ux", &u[0][..]), ("uy", &u[1][..])]);
+        let extras = self.driver.final_extras();
+        let extra: Vec<(&str, &[f64])> = extras.iter().map(|(n, v)| (*n, v.as_slice())).collect();
         let d = &self.driver;
         let io = |e: stresslet_io::IoError| PyRuntimeError::new_err(e.to_string());
         let mut w =

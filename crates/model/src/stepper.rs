@@ -35,8 +35,6 @@ pub struct CellMechanics {
     pub solves: usize,
     /// iterations of all solves
     pub iterations: usize,
-    /// the displacement (u_x, u_y) on the grid, row-major as the fields
-    pub displacement: [Vec<f64>; 2],
 }
 
 /// Why a step could not be taken. The stepper's state is the last good (finite) one.
@@ -124,6 +122,11 @@ pub trait Stepper: Send {
     /// substrate's friction, its force-balance solver's work); `None` where the stepper has
     /// no free cell.
     fn cell_mechanics(&mut self) -> Option<CellMechanics> {
+        None
+    }
+    /// A free cell's displacement (u_x, u_y) on the grid, row-major as the fields (what its
+    /// run file's `/final` holds beside them); `None` where the stepper has no free cell.
+    fn cell_displacement(&self) -> Option<[Vec<f64>; 2]> {
         None
     }
     /// Everything needed to continue this run bit-for-bit (see [`StepperState`]).

@@ -223,22 +223,28 @@ impl<'a> Driver<'a> {
     }
 
     /// A free cell's mechanics at the current state, as the summary's `cell` entry (anchors'
-    /// reaction forces, their sum against the substrate's friction, the solver's work), with
-    /// its displacement on the grid (written to the run file's `/final` as `ux`, `uy`).
-    pub fn cell_report(&mut self) -> Option<(serde_json::Value, [Vec<f64>; 2])> {
+    /// reaction forces, their sum against the substrate's friction, the solver's work).
+    pub fn cell_report(&mut self) -> Option<serde_json::Value> {
         let m = self.stepper.cell_mechanics()?;
         let sum = m
             .anchor_forces
             .iter()
             .fold([0.0, 0.0], |s, f| [s[0] + f[0], s[1] + f[1]]);
-        let report = serde_json::json!({
+        Some(serde_json::json!({
             "anchor_forces": m.anchor_forces,
             "anchor_force_sum": sum,
             "substrate_friction": m.friction,
             "force_balance_solves": m.solves,
             "force_balance_iterations_mean": m.iterations as f64 / m.solves.max(1) as f64,
-        });
-        Some((report, m.displacement))
+        }))
+    }
+
+    /// What a run file's `/final` holds beside the fields: a free cell's displacement `ux`,
+    /// `uy` (nothing for other steppers).
+    pub fn final_extras(&self) -> Vec<(&'static str, Vec<f64>)> {
+        self.stepper
+            .cell_displacement()
+            .map_or_else(Vec::new, |[ux, uy]| vec![("ux", ux), ("uy", uy)])
     }
 
     /// The fields on the grid after the last step, field-major.

@@ -308,11 +308,11 @@ fn drive_loop(
     driver.flush(writer)?;
     let cell = driver.cell_report();
     let mut summary = driver.summary(status, writer.counts());
-    let mut extra: Vec<(&str, &[f64])> = vec![];
-    if let Some((report, u)) = &cell {
-        summary.reports.insert("cell".into(), report.clone());
-        extra = vec![("ux", &u[0]), ("uy", &u[1])];
+    if let Some(c) = cell {
+        summary.reports.insert("cell".into(), c);
     }
+    let extras = driver.final_extras();
+    let extra: Vec<(&str, &[f64])> = extras.iter().map(|(n, v)| (*n, v.as_slice())).collect();
     let t = driver.stepper().t();
     writer.finish(t, driver.output_fields(), &extra, summary.status)?;
     stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;

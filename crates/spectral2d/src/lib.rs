@@ -1337,14 +1337,17 @@ impl Stepper for Spectral2dStepper {
     fn cell_mechanics(&mut self) -> Option<CellMechanics> {
         let (anchor_forces, friction) = self.anchor_forces()?;
         let (solves, iterations, _) = self.force_balance_stats()?;
-        let (ux, uy) = self.displacement();
         Some(CellMechanics {
             anchor_forces,
             friction,
             solves,
             iterations,
-            displacement: [ux, uy],
         })
+    }
+    fn cell_displacement(&self) -> Option<[Vec<f64>; 2]> {
+        self.inner.disc.free.as_ref()?;
+        let (ux, uy) = self.displacement();
+        Some([ux, uy])
     }
     fn save_state(&self) -> StepperState {
         refined_state(self.level, self.inner.save_state())
