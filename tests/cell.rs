@@ -359,42 +359,37 @@ fn refused(scene: &str, set: &[&str]) -> String {
         .to_string()
 }
 
+/// The error a bundled scene gets with `line` added to its first anchor (after `after`).
+fn anchor_refused(scene: &str, after: &str, line: &str) -> String {
+    let text = stresslet::scene::bundled(scene).expect("bundled").replacen(
+        after,
+        &format!("{after}\n{line}"),
+        1,
+    );
+    stresslet::scene::parse(&text, "test", "test", &[])
+        .expect_err("must be refused")
+        .to_string()
+}
+
 #[test]
 fn free_cell_keys_are_checked_and_name_the_key_the_value_and_the_constraint() {
     let e = refused("cell_web", &["cell.boundary=\"fre\""]);
     assert!(e.contains("cell.boundary") && e.contains("\"free\""), "{e}");
     let e = refused("cell_anchors_2d", &["cell.width=1.0"]);
     assert!(e.contains("cell.width") && e.contains("only with"), "{e}");
-    let masked = stresslet::scene::bundled("cell_anchors_2d")
-        .expect("bundled")
-        .replacen("kappa = 20.0", "kappa = 20.0\nfriction = 1.0", 1);
-    let e = stresslet::scene::parse(&masked, "test", "test", &[])
-        .expect_err("friction on a masked sheet")
-        .to_string();
+    let e = anchor_refused("cell_anchors_2d", "kappa = 20.0", "friction = 1.0");
     assert!(
         e.contains("anchors[0].friction") && e.contains("only with"),
         "{e}"
     );
-    let masked = stresslet::scene::bundled("cell_anchors_2d")
-        .expect("bundled")
-        .replacen("kappa = 20.0", "kappa = 20.0\nwidth = 1.0", 1);
-    let e = stresslet::scene::parse(&masked, "test", "test", &[])
-        .expect_err("an anchor width on a masked sheet")
-        .to_string();
+    let e = anchor_refused("cell_anchors_2d", "kappa = 20.0", "width = 1.0");
     assert!(
         e.contains("anchors[0].width") && e.contains("only with"),
         "{e}"
     );
-    let web = stresslet::scene::bundled("cell_web").expect("bundled");
-    let e = stresslet::scene::parse(
-        &web.replacen("kappa = 200.0", "kappa = 200.0\nwidth = -1.0", 1),
-        "test",
-        "test",
-        &[],
-    )
-    .expect_err("a negative anchor width")
-    .to_string();
+    let e = anchor_refused("cell_web", "kappa = 200.0", "width = -1.0");
     assert!(e.contains("anchors[0].width") && e.contains("> 0"), "{e}");
+    let web = stresslet::scene::bundled("cell_web").expect("bundled");
     // an anchor's own width sets its spot's edge, the cell's width the rest
     let sharp = stresslet::scene::parse(
         &web.replacen("kappa = 200.0", "kappa = 200.0\nwidth = 0.5", 1),
