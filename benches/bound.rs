@@ -1,11 +1,13 @@
 //! How close the steppers run to the hardware: the FFT bound, and what the observers cost.
 //!
-//! **FFT bound** (`fft_bound_1d`, `fft_bound_2d`). A pseudo-spectral right-hand side is a fixed
+//! **FFT bound** (`fft_bound_1d`, `fft_bound_2d`, `fft_bound_3d`). A pseudo-spectral right-hand
+//! side is a fixed
 //! number of real transforms of the product grid plus pointwise work; its bound is that number
 //! times the time of one transform. Each size measures
 //! - `fft_pair`: one forward and one inverse real transform of the product grid (1D: the
 //!   padded grid of 2n points, planned as the stepper plans it; 2D: the nx × ny grid through
-//!   the stepper's own [`Fft2`], rows and column blocks);
+//!   the stepper's own [`Fft2`], rows and column blocks; 3D: the nx × ny × nz grid through the
+//!   3D stepper's own [`Fft3`]);
 //! - `rhs`: one right-hand side F(y) at the S1 state, from the stepper itself;
 //! - `step`: one fixed-size ARK4 step (six stages, five new right-hand sides) of a warm
 //!   stepper (buffers touched, operator factored), reset to its start before it nears the
@@ -14,7 +16,8 @@
 //! The number of transforms is counted by the discretisation (not assumed), and the table
 //! printed at the end divides: RHS / (transforms × pair / 2), step likewise, and for 1D the
 //! step cost per n log₂ n. 1D is single-threaded (a 1D stepper has no inner parallelism);
-//! 2D runs on one and on two threads of a dedicated pool.
+//! 2D (128², 256², 512²) and 3D (chains_3d's values from a smooth strain perturbation at 64³
+//! and 128³) run on one and on two threads of a dedicated pool.
 //!
 //! **Observers** (`observers`). The run driver with the blow-up detector on and off
 //! (`blowup.enabled`), per accepted step: S1 from its modes at n = 128 to t = 3.9 (a peak that
@@ -40,6 +43,7 @@ use stresslet::model::{Mixture, MixtureParams, Model, Observer, StepView, Steppe
 use stresslet::scene::Initial;
 use stresslet::spectral::{Scheme, SpectralConfig, SpectralStepper};
 use stresslet::spectral2d::{Fft2, Spectral2dStepper};
+use stresslet::spectral3d::{Fft3, Spectral3dConfig, Spectral3dStepper};
 
 const ZERO: C = C::new(0.0, 0.0);
 
@@ -389,6 +393,164 @@ fn fft_bound_2d(c: &mut Criterion) {
     g.finish();
 }
 
+const SIZES_3D: [usize; 2] = [64, 128];
+
+/// chains_3d's values (μ = η_s = 1) in a 35³ box from a smooth strain perturbation, fixed
+/// steps of `DT_2D`.
+fn stepper_3d(n: usize) -> Spectral3dStepper {
+    let model = s1();
+    let ss = model.steady_state();
+    let l = 35.0;
+    let k = 2.0 * std::f64::consts::PI / l;
+    let h = l / n as f64;
+    let fields: Vec<Vec<f64>> = (0..3)
+        .map(|f| {
+            (0..n * n * n)
+                .map(|q| {
+                    let (x, y, z) = (
+                        (q % n) as f64 * h,
+                        ((q / n) % n) as f64 * h,
+                        (q / (n * n)) as f64 * h,
+                    );
+                    ss[f]
+                        + if f == 0 {
+                            0.01 * ((k * (x + 2.0 * y)).cos() + (k * (2.0 * z - x)).sin())
+                        } else {
+                            0.0
+                        }
+                })
+                .collect()
+        })
+        .collect();
+    let cfg = Spectral3dConfig {
+        n: [n; 3],
+        l: [l; 3],
+        mu: 1.0,
+        eta_s: 1.0,
+        dealias: true,
+        time: stresslet::imex::TimeConfig {
+            parallel: stresslet::imex::Parallelism::Threads,
+            ..stresslet::imex::TimeConfig::new(Scheme::Ark4, DT_2D, None)
+        },
+    };
+    stresslet::spectral3d::new_stepper(model, &cfg, &fields).expect("3D stepper")
+}
+
+/// One 3D configuration on its own pool (as [`Setup2d`]).
+struct Setup3d {
+    pool: rayon::ThreadPool,
+    fft: Fft3,
+    grid: Vec<f64>,
+    spec: Vec<C>,
+    tmp: Vec<C>,
+    st: Spectral3dStepper,
+    start: stresslet::model::StepperState,
+    out: Vec<C>,
+    per_rhs: usize,
+    per_step: f64,
+}
+
+impl Setup3d {
+    fn new(n: usize, threads: usize) -> Self {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        let mut st = pool.install(|| stepper_3d(n));
+        let mut out = vec![];
+        let per_rhs = pool.install(|| st.evaluate_rhs(&mut out));
+        let start = st.save_state();
+        let per_step = pool.install(|| per_step(&mut st, Spectral3dStepper::transforms, 1));
+        st.load_state(&start).expect("reset");
+        let fft = Fft3::new(n, n, n, true);
+        Setup3d {
+            pool,
+            grid: (0..n * n * n).map(|j| (0.37 * j as f64).sin()).collect(),
+            spec: vec![ZERO; fft.len()],
+            tmp: vec![],
+            fft,
+            st,
+            start,
+            out,
+            per_rhs,
+            per_step,
+        }
+    }
+
+    fn pair(&mut self) {
+        let (fft, grid, spec, tmp) = (&self.fft, &mut self.grid, &mut self.spec, &mut self.tmp);
+        self.pool.install(|| {
+            fft.forward(grid, spec);
+            fft.inverse_from(spec, tmp, grid);
+        });
+    }
+
+    fn rhs(&mut self) {
+        let (st, out) = (&mut self.st, &mut self.out);
+        self.pool.install(|| st.evaluate_rhs(out));
+    }
+
+    fn step(&mut self) {
+        let (st, start) = (&mut self.st, &self.start);
+        self.pool.install(|| warm_steps(st, start, RESET_2D, 1));
+    }
+}
+
+/// The 3D FFT bound on one and two threads: only the alternated table (a 128³ step takes
+/// seconds, too long for criterion's repeated samples on this machine).
+fn fft_bound_3d() {
+    for n in SIZES_3D {
+        let mut setups = [Setup3d::new(n, 1), Setup3d::new(n, 2)];
+        let (per_rhs, per_step) = (setups[0].per_rhs, setups[0].per_step);
+        let times = interleaved(if n <= 64 { 7 } else { 3 }, 1.0, 6, &mut |i| {
+            let s = &mut setups[i / 3];
+            match i % 3 {
+                0 => s.pair(),
+                1 => s.rhs(),
+                _ => s.step(),
+            }
+        });
+        let nf = (n * n * n) as f64;
+        for (k, off) in [(1, 0usize), (2, 3)] {
+            let (pair_t, rhs_t, step_t) = (
+                median_of(&times, |r| r[off]),
+                median_of(&times, |r| r[off + 1]),
+                median_of(&times, |r| r[off + 2]),
+            );
+            let rhs_ratio = median_of(&times, |r| r[off + 1] / (per_rhs as f64 * r[off] / 2.0));
+            let step_ratio = median_of(&times, |r| r[off + 2] / (per_step * r[off] / 2.0));
+            row(
+                "bound",
+                format!(
+                    "| 3D {n}³ on {k} thread{} | {:.1} | {per_rhs} | {:.1} | {rhs_ratio:.2} | {per_step:.0} | {:.1} | {step_ratio:.2} | {:.1} |",
+                    if k > 1 { "s" } else { "" },
+                    pair_t / 1e3,
+                    rhs_t / 1e3,
+                    step_t / 1e3,
+                    step_t / (nf * nf.log2())
+                ),
+            );
+        }
+        let speed = |i: usize| median_of(&times, |r| r[i] / r[i + 3]);
+        let med = |i: usize| median_of(&times, |r| r[i]);
+        row(
+            "threads",
+            format!(
+                "| {n}³ | {:.1} → {:.1} | {:.2} | {:.0} → {:.0} | {:.2} | {:.2} → {:.2} | {:.2} |",
+                med(0) / 1e3,
+                med(3) / 1e3,
+                speed(0),
+                med(1) / 1e3,
+                med(4) / 1e3,
+                speed(1),
+                med(2) / 1e6,
+                med(5) / 1e6,
+                speed(2)
+            ),
+        );
+    }
+}
+
 /// One driver run of a bundled scene with overrides, to `t_end`; returns the accepted steps.
 fn driver_run(scene: &str, set: &[String]) -> usize {
     let sc = stresslet::scene::load(scene, set).expect("scene");
@@ -529,7 +691,7 @@ const TABLES: [(&str, &str); 4] = [
     ),
     (
         "threads",
-        "2D on two threads against one (medians of alternated timings)\n\
+        "2D and 3D on two threads against one (medians of alternated timings)\n\
          | grid | FFT pair 1 → 2 threads µs | speed-up | RHS 1 → 2 µs | speed-up | step 1 → 2 ms | speed-up |\n\
          |---|---|---|---|---|---|---|",
     ),
@@ -587,6 +749,9 @@ fn main() {
     }
     if wanted("fft_bound_2d") {
         fft_bound_2d(&mut c);
+    }
+    if wanted("fft_bound_3d") {
+        fft_bound_3d();
     }
     if wanted("observers") {
         observers(&mut c);

@@ -14,3 +14,4 @@ pub use stresslet_run as run;
 pub use stresslet_scene as scene;
 pub use stresslet_spectral as spectral;
 pub use stresslet_spectral2d as spectral2d;
+pub use stresslet_spectral3d as spectral3d;

@@ -1,4 +1,4 @@
-//! Every bundled scene, shrunk (n = 64, or 16 × 16 in 2D, to a short end time), run through the
+//! Every bundled scene, shrunk (n = 64, or 16 × 16 in 2D and 16³ in 3D, to a short end time), run through the
 //! CLI's path (prepare, execute, run.h5), and the bits of what its run file holds (times,
 //! every snapshot, every diagnostic row) hashed and compared with the hashes recorded in
 //! `tests/golden/checksums.txt`. A refactor that is meant to change nothing must leave them
@@ -35,6 +35,9 @@ fn shrunk(name: &str) -> Vec<String> {
     ];
     if scene.two_d.is_some() {
         set.extend(["domain.nx=16".to_string(), "domain.ny=16".to_string()]);
+        if scene.domain.dim() == 3 {
+            set.push("domain.nz=16".to_string());
+        }
     } else {
         set.push("domain.n=64".to_string());
     }

@@ -18,5 +18,6 @@ mod properties;
 mod restart;
 mod scenes;
 mod soak;
+mod three_d;
 mod turnover;
 mod two_d;

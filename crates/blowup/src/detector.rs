@@ -1,6 +1,6 @@
 //! The online detector: an [`Observer`] that tracks the peak after every accepted step.
 
-use crate::estimate::{estimate_plane, Estimate, Sample};
+use crate::estimate::{estimate_box, Estimate, Sample};
 use crate::profile::{extreme_peak, plane_peak};
 use crate::BlowupConfig;
 use stresslet_model::{Control, Observer, Status, StepError, StepView};
@@ -91,6 +91,12 @@ pub struct Detector {
     period_y: Option<f64>,
     /// on a plane: the principal widths (narrower first) and the narrow axis's angle
     plane: Option<([f64; 2], f64)>,
+    /// in a box: its depth (learnt from the stepper's grid at the first step)
+    #[serde(default)]
+    period_z: Option<f64>,
+    /// in a box: the principal widths (narrowest first) and the narrow axis
+    #[serde(default)]
+    solid: Option<([f64; 3], [f64; 3])>,
     field: Option<usize>,
     eps: Option<usize>,
     samples: Vec<Sample>,
@@ -126,6 +132,8 @@ impl Detector {
             period,
             period_y: None,
             plane: None,
+            period_z: None,
+            solid: None,
             field: None,
             eps: None,
             samples: vec![],
@@ -266,12 +274,11 @@ impl Detector {
             return;
         }
         self.refits += 1;
-        let est = estimate_plane(
+        let est = estimate_box(
             &self.samples,
             self.cfg.window,
             FIT_POINTS,
-            self.period,
-            self.period_y,
+            [self.period, self.period_y, self.period_z],
         );
         let Some(last) = self.samples.last().copied() else {
             return;
@@ -354,11 +361,11 @@ impl Detector {
             e.t0,
             e.t0_err,
             e.x0,
-            if e.y0.is_finite() {
-                format!(", y0 = {:.4}", e.y0)
-            } else {
-                String::new()
-            },
+            [("y0", e.y0), ("z0", e.z0)]
+                .iter()
+                .filter(|(_, v)| v.is_finite())
+                .map(|(k, v)| format!(", {k} = {v:.4}"))
+                .collect::<String>(),
             e.p,
             e.p_err
         );
@@ -410,22 +417,47 @@ impl Observer for Detector {
             }
             self.evidence.n = n_now;
         }
-        // a plane's peak is found in the plane (x0, y0, principal widths), a line's on the line
-        let (pk, y, dx) = match view.stepper.grid().plane() {
-            Some((xs, ys)) => {
+        // a box's peak is found in the box (x0, y0, z0, principal widths), a plane's in the
+        // plane, a line's on the line
+        let grid = view.stepper.grid();
+        let solid = match *grid.domain() {
+            stresslet_model::Domain::Box { .. } => {
+                let a = grid.axes();
+                let Some(bp) = crate::box3::box_peak(crate::box3::BoxField {
+                    u,
+                    axes: [&a[0], &a[1], &a[2]],
+                }) else {
+                    return Control::Continue;
+                };
+                let h = a
+                    .iter()
+                    .map(|ax| ax[1] - ax[0])
+                    .fold(f64::INFINITY, f64::min);
+                self.period = Some((a[0][1] - a[0][0]) * a[0].len() as f64);
+                self.period_y = Some((a[1][1] - a[1][0]) * a[1].len() as f64);
+                self.period_z = Some((a[2][1] - a[2][0]) * a[2].len() as f64);
+                self.solid = Some((bp.widths, bp.axes[0]));
+                Some((bp.peak, bp.y, bp.z, h))
+            }
+            _ => None,
+        };
+        let (pk, y, z, dx) = match (solid, view.stepper.grid().plane()) {
+            (Some(s), _) => s,
+            (None, Some((xs, ys))) => {
                 let Some(pp) = plane_peak(u, xs, ys) else {
                     return Control::Continue;
                 };
                 let (dx, dy) = (xs[1] - xs[0], ys[1] - ys[0]);
                 self.period_y = Some(dy * ys.len() as f64);
                 self.plane = Some((pp.widths, pp.angle));
-                (pp.peak, pp.y, dx.min(dy))
+                (pp.peak, pp.y, f64::NAN, dx.min(dy))
             }
-            None => {
+            (None, None) => {
                 let Some(pk) = extreme_peak(u, view.x, self.period.is_some()) else {
                     return Control::Continue;
                 };
-                (pk, f64::NAN, view.x.get(1).map_or(1.0, |b| b - view.x[0]))
+                let dx = view.x.get(1).map_or(1.0, |b| b - view.x[0]);
+                (pk, f64::NAN, f64::NAN, dx)
             }
         };
         self.samples.push(Sample {
@@ -434,6 +466,7 @@ impl Observer for Detector {
             base: pk.mean,
             x: pk.x,
             y,
+            z,
             width: pk.width,
         });
         if self.samples.len() > MAX_SAMPLES {
@@ -638,6 +671,11 @@ impl Observer for Detector {
             // the shape of the peak on a plane: a line-like ridge has one wide axis
             obj.insert("principal_widths".into(), serde_json::json!(widths));
             obj.insert("narrow_axis_angle".into(), angle.into());
+        }
+        if let Some((widths, axis)) = self.solid {
+            // in a box: a sheet has two wide axes, a line one, a punctum none
+            obj.insert("principal_widths".into(), serde_json::json!(widths));
+            obj.insert("narrow_axis".into(), serde_json::json!(axis));
         }
         obj.insert(
             "field".into(),

@@ -16,6 +16,9 @@ pub struct Sample {
     pub x: f64,
     /// its y on a plane (NaN on a line)
     pub y: f64,
+    /// its z in a box (NaN otherwise; absent from checkpoints written before 3D)
+    #[serde(default = "nan")]
+    pub z: f64,
     /// full width at half maximum (NaN if undefined); on a plane, along the narrower principal
     /// axis
     pub width: f64,
@@ -41,6 +44,12 @@ pub struct Estimate {
     pub y0: f64,
     /// its uncertainty
     pub y0_err: f64,
+    /// its z in a box (NaN otherwise)
+    #[serde(default = "nan")]
+    pub z0: f64,
+    /// its uncertainty
+    #[serde(default = "nan")]
+    pub z0_err: f64,
     /// amplitude exponent
     pub p: f64,
     /// its uncertainty
@@ -65,6 +74,10 @@ pub struct Estimate {
     pub t_last: f64,
     /// growth of the peak over the window
     pub growth: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 impl Sample {
@@ -110,7 +123,7 @@ pub fn estimate(
     max_points: usize,
     period: Option<f64>,
 ) -> Option<Estimate> {
-    estimate_plane(samples, factor, max_points, period, None)
+    estimate_box(samples, factor, max_points, [period, None, None])
 }
 
 /// [`estimate`] of a peak on a plane: `period_y` is the box's height (positions in y are
@@ -122,6 +135,18 @@ pub fn estimate_plane(
     period: Option<f64>,
     period_y: Option<f64>,
 ) -> Option<Estimate> {
+    estimate_box(samples, factor, max_points, [period, period_y, None])
+}
+
+/// [`estimate`] of a peak in a box: `periods` along x, y, z (positions compared modulo each);
+/// y0 and z0 are estimated as x0 is.
+pub fn estimate_box(
+    samples: &[Sample],
+    factor: f64,
+    max_points: usize,
+    periods: [Option<f64>; 3],
+) -> Option<Estimate> {
+    let [period, period_y, period_z] = periods;
     let v: Vec<f64> = samples.iter().map(Sample::height).collect();
     let lo = window_start(&v, factor);
     let fit_from = |lo: usize| {
@@ -209,6 +234,11 @@ pub fn estimate_plane(
     } else {
         f64::NAN
     };
+    let z0_err = if last.z.is_finite() {
+        spread(&|s| s.z, period_z)
+    } else {
+        f64::NAN
+    };
     Some(Estimate {
         t0: full.t0,
         t0_err,
@@ -216,6 +246,8 @@ pub fn estimate_plane(
         x0_err,
         y0: last.y,
         y0_err,
+        z0: last.z,
+        z0_err,
         p: full.p,
         p_err,
         r,

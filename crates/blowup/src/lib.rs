@@ -5,21 +5,25 @@
 //!
 //! - tracks the peak of a field after every accepted step ([`Detector`], an
 //!   [`Observer`](stresslet_model::Observer) any stepper's run loop drives): value, position,
-//!   width (FWHM above the mean), the spectral tail where the stepper has one;
+//!   width (FWHM above the mean), the spectral tail where the stepper has one; on a plane
+//!   and in a box the position in every axis and the principal widths ([`box3`] in 3D);
 //! - estimates `t0`, `x0`, `p`, `r` online with uncertainties ([`estimate()`]), never assuming
 //!   `p = 1/3`, and checks `t0` by the linear extrapolation of `u_max^(−1/p)`;
 //! - stops the run (`status = "blowup"`) by configurable policies ([`BlowupConfig`]) before
 //!   the numbers turn to garbage, after asking for a denser output cadence on the approach;
 //! - re-analyses a finished run: the same estimate plus the self-similar collapse
-//!   `u (t0 − t)^p` against `ξ = (x − x0)/(t0 − t)^r` ([`collapse`]).
+//!   `u (t0 − t)^p` against `ξ = (x − x0)/(t0 − t)^r` ([`collapse`]);
+//! - labels the concentrated structures of a 3D snapshot as sheets, lines or punctae
+//!   ([`box3::structures`]).
 
+pub mod box3;
 mod detector;
 pub mod estimate;
 pub mod fit;
 pub mod profile;
 
 pub use detector::{Detector, Fit};
-pub use estimate::{estimate, estimate_plane, Estimate, Sample};
+pub use estimate::{estimate, estimate_box, estimate_plane, Estimate, Sample};
 
 /// Detector settings: the scene's `[blowup]` section.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -32,6 +32,7 @@ fn series(t0: f64, p: f64, r: f64, noise: f64, seed: u64) -> Vec<Sample> {
             base: 0.0,
             x: 12.0 + 0.01 * noise * g.next(),
             y: f64::NAN,
+            z: f64::NAN,
             width: 0.5 * tau.powf(r) * (noise * g.next()).exp(),
         });
         t += (0.02 * tau).min(0.01);
@@ -95,6 +96,7 @@ fn exponential_growth_is_not_reported_as_a_blowup() {
                 base: 0.0,
                 x: 3.0,
                 y: f64::NAN,
+                z: f64::NAN,
                 width: 2.0,
             }
         })

@@ -182,6 +182,25 @@ enum Cmd {
         #[arg(long, default_value_t = 4)]
         min_cells: usize,
     },
+    /// Label the concentrated structures of a 3D run's snapshots as sheets, lines or punctae:
+    /// the connected regions where the field exceeds mean + LEVEL × (max − mean), each by the
+    /// curvature (Hessian eigenvalues) at its highest point. Writes structures.json (per
+    /// snapshot: counts and volume fractions by kind, and every structure) and structures.png
+    /// (counts against t).
+    Structures {
+        /// The run directory or its run.h5.
+        run: PathBuf,
+        /// The field whose concentrations are labelled.
+        #[arg(long, default_value = "phi")]
+        field: String,
+        /// A point belongs to a structure where the field exceeds mean + LEVEL × (max − mean).
+        #[arg(long, default_value_t = 0.5)]
+        level: f64,
+        /// A curvature counts as large when it is at least RATIO times the largest (a width at
+        /// most 1/sqrt(RATIO) times the narrowest).
+        #[arg(long, default_value_t = 0.25)]
+        ratio: f64,
+    },
     /// Re-analyse a finished run's blow-up: t0, x0, p, r with errors, the self-similar
     /// collapse and the power-law fit (writes blowup.json, blowup.h5 and blowup.png).
     Blowup {
@@ -365,6 +384,12 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             level,
             min_cells,
         } => chains_cmd(&run, t, &field, level, min_cells),
+        Cmd::Structures {
+            run,
+            field,
+            level,
+            ratio,
+        } => structures_cmd(&run, &field, level, ratio),
         Cmd::Plot {
             run,
             kind,
@@ -714,6 +739,109 @@ fn snapshot_index(times: &[f64], t: Option<f64>) -> anyhow::Result<usize> {
     }
 }
 
+/// `stresslet structures`: sheets, lines and punctae of every snapshot of a 3D run, into
+/// structures.json and structures.png beside the run.
+fn structures_cmd(run: &Path, field: &str, level: f64, ratio: f64) -> anyhow::Result<ExitCode> {
+    use stresslet_blowup::box3::{structures, BoxField, Structure};
+    for (key, v) in [("--level", level), ("--ratio", ratio)] {
+        if !(v.is_finite() && v > 0.0 && v < 1.0) {
+            return Err(input(format!("{key} {v}: must be in (0, 1)")));
+        }
+    }
+    let (file, dir, data) = open_run(run)?;
+    if data.z.is_empty() {
+        return Err(input(format!(
+            "{}: the run is not 3D; structures are labelled in a box (2D runs: `stresslet chains`)",
+            file.display()
+        )));
+    }
+    let names: Vec<&str> = data.fields.iter().map(|(n, _)| n.as_str()).collect();
+    let snaps = data.field(field).ok_or_else(|| {
+        input(format!(
+            "--field {field}: the run has fields {}{}",
+            names.join(", "),
+            stresslet_scene::did_you_mean(field, &names)
+        ))
+    })?;
+    if data.t.is_empty() {
+        return Err(input(format!(
+            "{}: the run has no snapshots",
+            file.display()
+        )));
+    }
+    let kinds = [Structure::Sheet, Structure::Line, Structure::Punctum];
+    let mut rows = vec![];
+    let mut counts: Vec<Vec<f64>> = vec![vec![]; 3];
+    let mut table = format!(
+        "{:>10} {:>7} {:>7} {:>8} {:>12} {:>12} {:>12}
+",
+        "t", "sheets", "lines", "punctae", "vol sheets", "vol lines", "vol punctae"
+    );
+    for (t, u) in data.t.iter().zip(snaps) {
+        let found = structures(
+            BoxField {
+                u,
+                axes: [&data.x, &data.y, &data.z],
+            },
+            level,
+            ratio,
+        );
+        let of = |k: Structure| found.iter().filter(move |s| s.kind == k);
+        let n: Vec<usize> = kinds.iter().map(|&k| of(k).count()).collect();
+        let vol: Vec<f64> = kinds
+            .iter()
+            .map(|&k| of(k).map(|s| s.volume_fraction).sum::<f64>() + 0.0)
+            .collect();
+        for (c, v) in counts.iter_mut().zip(&n) {
+            c.push(*v as f64);
+        }
+        table.push_str(&format!(
+            "{:>10} {:>7} {:>7} {:>8} {:>12.3e} {:>12.3e} {:>12.3e}
+",
+            stresslet_io::plot::tick(*t),
+            n[0],
+            n[1],
+            n[2],
+            vol[0],
+            vol[1],
+            vol[2]
+        ));
+        rows.push(serde_json::json!({
+            "t": t,
+            "counts": {"sheet": n[0], "line": n[1], "punctum": n[2]},
+            "volume_fractions": {"sheet": vol[0], "line": vol[1], "punctum": vol[2]},
+            "structures": found,
+        }));
+    }
+    let report = serde_json::json!({
+        "run": file.display().to_string(),
+        "field": field,
+        "level": level,
+        "ratio": ratio,
+        "method": "connected regions (6-neighbour, periodic) of field > mean + level (max - mean); each labelled by the number of Hessian eigenvalues at its highest point that are negative and at least ratio times the most negative: 1 sheet, 2 line, 3 punctum",
+        "snapshots": rows,
+    });
+    stresslet_io::write_json_atomic(&dir.join("structures.json"), &report)?;
+    let columns: Vec<(&str, &[f64])> = ["sheets", "lines", "punctae"]
+        .into_iter()
+        .zip(counts.iter().map(Vec::as_slice))
+        .collect();
+    let png = dir.join("structures.png");
+    stresslet_io::plot::diagnostics(
+        &png,
+        &data.t,
+        &columns,
+        &format!("structures of {field} (level {level}, ratio {ratio})"),
+    )?;
+    print!("{table}");
+    println!(
+        "wrote {}, {}",
+        dir.join("structures.json").display(),
+        png.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
 /// `stresslet chains`: the chain graph of one snapshot, into chains.json beside the run.
 fn chains_cmd(
     run: &Path,
@@ -728,8 +856,13 @@ fn chains_cmd(
     let (file, dir, data) = open_run(run)?;
     if !data.is_plane() {
         return Err(input(format!(
-            "{}: the run lies on a line; chains are found on a plane",
-            file.display()
+            "{}: the run lies {}; chains are found on a plane",
+            file.display(),
+            if data.z.is_empty() {
+                "on a line"
+            } else {
+                "in a box (label its structures with `stresslet structures`)"
+            }
         )));
     }
     if data.t.is_empty() {
@@ -975,15 +1108,18 @@ fn plot_run(
     use stresslet_io::plot;
     let (file, dir, data) = open_run(run)?;
     let plane = data.is_plane();
-    let kind = kind.unwrap_or(if plane {
+    // a box run: slices and projections of its snapshots
+    let solid = !data.z.is_empty();
+    let kind = kind.unwrap_or(if plane || solid {
         PlotKind::Snapshot
     } else {
         PlotKind::Kymograph
     });
-    if kind == PlotKind::Kymograph && plane {
-        return Err(input(
-            "--kind kymograph: the run lies on a plane; use --kind snapshot or movie",
-        ));
+    if kind == PlotKind::Kymograph && (plane || solid) {
+        return Err(input(format!(
+            "--kind kymograph: the run lies {}; use --kind snapshot or movie",
+            if solid { "in a box" } else { "on a plane" }
+        )));
     }
     let names: Vec<&str> = data.fields.iter().map(|(n, _)| n.as_str()).collect();
     let chosen: Vec<&str> = match field {
@@ -1083,6 +1219,48 @@ fn plot_run(
                         )?;
                         p
                     }
+                    PlotKind::Snapshot if solid => {
+                        // mid-plane slices and the maximum-intensity projection, each its
+                        // own PNG
+                        let n = [data.x.len(), data.y.len(), data.z.len()];
+                        let [xy, xz, yz, mip] = plot::box_views(&snaps[k], n);
+                        let (x, y, z) = (&data.x[..], &data.y[..], &data.z[..]);
+                        let mid = |a: &[f64]| plot::tick(a[a.len() / 2]);
+                        let views = [
+                            ("xy", ((x, "x"), (y, "y")), xy, format!("z = {}", mid(z))),
+                            ("xz", ((x, "x"), (z, "z")), xz, format!("y = {}", mid(y))),
+                            ("yz", ((y, "y"), (z, "z")), yz, format!("x = {}", mid(x))),
+                            ("mip", ((x, "x"), (y, "y")), mip, "max over z".to_string()),
+                        ];
+                        let mut last = None;
+                        for (tag, axes, values, what) in views {
+                            // --out FILE.png names the views FILE_xy.png, FILE_xz.png, …
+                            let p = target(format!("{stem}_{tag}"))?;
+                            let p = match out {
+                                Some(o) if !o.is_dir() => {
+                                    let base = o.file_stem().map_or_else(
+                                        || "plot".to_string(),
+                                        |s| s.to_string_lossy().into_owned(),
+                                    );
+                                    p.with_file_name(format!("{base}_{tag}.png"))
+                                }
+                                _ => p,
+                            };
+                            plot::slice_2d(
+                                &p,
+                                axes,
+                                &values,
+                                (&sym, &format!("{sym} at t = {tk}, {what}")),
+                                None,
+                            )?;
+                            if tag != "mip" {
+                                written.push(p);
+                            } else {
+                                last = Some(p);
+                            }
+                        }
+                        last.unwrap_or_default()
+                    }
                     PlotKind::Snapshot if plane => {
                         let p = target(stem)?;
                         plot::snapshot_2d(
@@ -1110,13 +1288,28 @@ fn plot_run(
                     }
                     _ => {
                         let p = target(format!("movie_{name}"))?;
-                        let y: &[f64] = if plane { &data.y } else { &[] };
+                        let y: &[f64] = if plane || solid { &data.y } else { &[] };
+                        // a box run's movie is of its maximum-intensity projections
+                        let n = [data.x.len(), data.y.len(), data.z.len()];
+                        let mips: Vec<Vec<f64>>;
+                        let frames = if solid {
+                            mips = snaps
+                                .iter()
+                                .map(|u| {
+                                    let [_, _, _, mip] = plot::box_views(u, n);
+                                    mip
+                                })
+                                .collect();
+                            &mips[..]
+                        } else {
+                            snaps
+                        };
                         plot::movie(
                             &p,
                             &data.x,
                             y,
                             &data.t,
-                            snaps,
+                            frames,
                             &plot::axis_label(name),
                             300,
                             80,
@@ -1210,7 +1403,8 @@ fn linear_cmd(
     let wp = &report.well_posedness;
     let summary_numbers = model.linear_summary();
     let tau = 2.0 * std::f64::consts::PI;
-    // the box mode of the fastest q: n in 1D, [n_x, n_y] in 2D (the lattice point nearest q)
+    // the box mode of the fastest q: n in 1D, [n_x, n_y(, n_z)] in 2D and 3D (the lattice
+    // point nearest q)
     let n_fastest = match scene.mode_lattice() {
         None => {
             serde_json::json!((report.q_fastest * scene.domain.x_length() / tau).round() as usize)
@@ -1220,8 +1414,8 @@ fn linear_cmd(
             let best = lattice
                 .iter()
                 .min_by(|a, b| d(a.1).total_cmp(&d(b.1)))
-                .map_or((0, 0), |m| m.0);
-            serde_json::json!([best.0, best.1])
+                .map_or(vec![], |m| m.0.clone());
+            serde_json::json!(best)
         }
     };
     if let Some(path) = plot {
@@ -1302,11 +1496,19 @@ fn linear_cmd(
         scene.name,
         scene.model_name()
     ));
-    if let (Some(td), stresslet_scene::ModelSpec::Mixture(p)) = (&scene.two_d, &scene.model) {
+    if let (Some(td), Some((db, deta)), stresslet_scene::ModelSpec::Mixture(p)) =
+        (&scene.two_d, scene.longitudinal_shear(), &scene.model)
+    {
+        let (dim, f) = if scene.domain.dim() == 3 {
+            (3, "4 ")
+        } else {
+            (2, "")
+        };
+        let over = if dim == 3 { "/3" } else { "" };
         s.push_str(&format!(
-            "2D (M5): longitudinal modes grow as the 1D model with B + mu = {} and eta + eta_s = {} at q = |k|; transverse modes decay at -mu k^2/(1 + eta_s k^2) (mu = {}, eta_s = {})\n",
-            p.B + td.mu,
-            p.eta + td.eta_s,
+            "{dim}D (M5): longitudinal modes grow as the 1D model with B + {f}mu{over} = {} and eta + {f}eta_s{over} = {} at q = |k|; transverse modes decay at -mu k^2/(1 + eta_s k^2) (mu = {}, eta_s = {})\n",
+            p.B + db,
+            p.eta + deta,
             td.mu,
             td.eta_s
         ));

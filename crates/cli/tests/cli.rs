@@ -1548,3 +1548,68 @@ fn a_closed_pipe_ends_a_command_quietly_not_with_a_panic() {
         assert_eq!(o.status.signal(), Some(13), "{:?}", o.status);
     }
 }
+
+#[test]
+fn a_3d_run_plots_slices_and_projections_and_labels_its_structures() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("box");
+    let o = run_scene(
+        "chains_3d",
+        &[
+            "domain.nx=16",
+            "domain.ny=16",
+            "domain.nz=16",
+            "initial.n_modes=3",
+            "time.t_end=0.4",
+            "output.every=0.2",
+            // 16³ is coarse for S1's products: the output contract, not the physics
+            "blowup.max_tail=1e-2",
+        ],
+        &out,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("run.xdmf").is_file(), "the sidecar");
+    // a box has no kymograph; its snapshot is three mid-plane slices and a projection
+    let o = stresslet(&["plot", out.to_str().expect("utf8"), "--kind", "kymograph"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("in a box"), "{}", stderr(&o));
+    let o = stresslet(&["plot", out.to_str().expect("utf8"), "--field", "phi"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for v in ["xy", "xz", "yz", "mip"] {
+        let p = out.join(format!("phi_{v}.png"));
+        let bytes = std::fs::read(&p).expect("png");
+        assert_eq!(&bytes[1..4], b"PNG", "{}", p.display());
+    }
+    let o = stresslet(&["structures", out.to_str().expect("utf8")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(out.join("structures.json")).expect("structures.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    let snaps = v["snapshots"].as_array().expect("snapshots");
+    assert_eq!(snaps.len(), 3, "t = 0, 0.2, 0.4");
+    for s in snaps {
+        let found = s["structures"].as_array().expect("structures");
+        let counted: u64 = ["sheet", "line", "punctum"]
+            .iter()
+            .map(|k| s["counts"][k].as_u64().expect("count"))
+            .sum();
+        assert_eq!(counted as usize, found.len());
+        assert!(counted > 0, "noise has maxima above half its peak");
+        for f in found {
+            let c: Vec<f64> = f["curvatures"]
+                .as_array()
+                .expect("curvatures")
+                .iter()
+                .map(|x| x.as_f64().expect("number"))
+                .collect();
+            assert!(c[0] < 0.0 && c[0] <= c[1] && c[1] <= c[2], "{c:?}");
+        }
+    }
+    assert!(out.join("structures.png").is_file());
+    // a 1D run has no structures to label
+    let line = dir.path().join("line");
+    let o = run_scene("s1", &["time.t_end=0.1"], &line);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = stresslet(&["structures", line.to_str().expect("utf8")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not 3D"), "{}", stderr(&o));
+}

@@ -18,8 +18,9 @@ pub struct RunWriter {
     diag_names: Vec<String>,
     nt: usize,
     nd: usize,
-    /// (ny, nx) of a 2D run: snapshots are written as ny × nx planes
-    plane: Option<(usize, usize)>,
+    /// the shape of a snapshot, slowest axis first: `[nx]` on a line, `[ny, nx]` on a plane,
+    /// `[nz, ny, nx]` in a box
+    shape: Vec<usize>,
     /// bytes kept free on the disk for the final state, checkpoint and summary: an append
     /// that would eat into them is refused (see [`RunWriter::set_reserve`])
     reserve: u64,
@@ -106,13 +107,19 @@ fn check_local_heaps(path: &Path) -> Result<(), IoError> {
     Ok(())
 }
 
-/// The dimension scales of a run file's snapshots, in dataset order: t, (y,) x.
-fn axes(plane: bool) -> Vec<&'static str> {
-    if plane {
-        vec!["/t", "/y", "/x"]
-    } else {
-        vec!["/t", "/x"]
-    }
+/// The dimension scales of a run file's snapshots of `dim` space dimensions, in dataset
+/// order: t, (z,) (y,) x.
+fn axes(dim: usize) -> Vec<&'static str> {
+    let mut v = vec!["/t"];
+    v.extend(["/z", "/y", "/x"][3 - dim.clamp(1, 3)..].iter().copied());
+    v
+}
+
+/// The hyperslab of snapshot `n` of a series whose snapshots have `shape`.
+fn snapshot_slab(n: usize, shape: &[usize]) -> hdf5::Hyperslab {
+    let mut sel = vec![hdf5::SliceOrIndex::from(n..n + 1)];
+    sel.extend(shape.iter().map(|&m| hdf5::SliceOrIndex::from(0..m)));
+    hdf5::Hyperslab::from(sel)
 }
 
 pub(crate) fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
@@ -139,9 +146,10 @@ fn write_options() -> hdf5::FileBuilder {
 }
 
 impl RunWriter {
-    /// Creates the run file of a run on `grid`: `/x` (and `/y` on a plane, whose snapshots are
-    /// then ny × nx planes), the `domain` attribute (JSON), the field and diagnostic datasets,
-    /// the scene and the version, status `running`.
+    /// Creates the run file of a run on `grid`: `/x` (and `/y` on a plane, `/y` and `/z` in a
+    /// box, whose snapshots are then ny × nx planes or nz × ny × nx blocks), the `domain`
+    /// attribute (JSON), the field and diagnostic datasets, the scene and the version, status
+    /// `running`.
     ///
     /// # Errors
     /// [`IoError::Hdf5`] if the file cannot be created.
@@ -153,11 +161,8 @@ impl RunWriter {
         scene_toml: &str,
         version: &str,
     ) -> Result<Self, IoError> {
-        let (x, y) = match grid.plane() {
-            Some((xs, ys)) => (xs, Some(ys)),
-            None => (grid.axis(0), None),
-        };
-        let w = Self::create_with(path, x, y, field_names, diag_names, scene_toml, version)?;
+        let axes: Vec<&[f64]> = grid.axes().iter().map(Vec::as_slice).collect();
+        let w = Self::create_with(path, &axes, field_names, diag_names, scene_toml, version)?;
         let domain = serde_json::to_string(grid.domain()).unwrap_or_default();
         write_str_attr(w.f()?, "domain", &domain).map_err(h5err(path))?;
         Ok(w)
@@ -196,11 +201,11 @@ impl RunWriter {
         crate::files::ensure_space(dir, bytes.saturating_add(16 * 1024), self.reserve)
     }
 
-    /// `/x` (and `/y` for a 2D run, whose snapshots are then ny × nx planes).
+    /// `/x` (and `/y`, `/z`) from `axes`, x first: the snapshots are arrays with the axes
+    /// in reverse order (x fastest).
     fn create_with(
         path: &Path,
-        x: &[f64],
-        y: Option<&[f64]>,
+        axes: &[&[f64]],
         field_names: &[&str],
         diag_names: &[&str],
         scene_toml: &str,
@@ -208,18 +213,16 @@ impl RunWriter {
     ) -> Result<Self, IoError> {
         let e = h5err(path);
         let file = write_options().create(path).map_err(&e)?;
-        let plane = y.map(|y| (y.len(), x.len()));
+        let shape: Vec<usize> = axes.iter().rev().map(|a| a.len()).collect();
         // values per snapshot
-        let nx = plane.map_or(x.len(), |(py, px)| py * px);
-        for (name, axis) in [("x", Some(x)), ("y", y)] {
-            if let Some(a) = axis {
-                file.new_dataset::<f64>()
-                    .shape(a.len())
-                    .create(name)
-                    .map_err(&e)?
-                    .write(&ArrayView1::from(a))
-                    .map_err(&e)?;
-            }
+        let nx = shape.iter().product();
+        for (name, a) in ["x", "y", "z"].into_iter().zip(axes) {
+            file.new_dataset::<f64>()
+                .shape(a.len())
+                .create(name)
+                .map_err(&e)?
+                .write(&ArrayView1::from(*a))
+                .map_err(&e)?;
         }
         file.new_dataset::<f64>()
             .shape(0..)
@@ -227,24 +230,22 @@ impl RunWriter {
             .create("t")
             .map_err(&e)?;
         let fields = file.create_group("fields").map_err(&e)?;
+        // one chunk per snapshot, resizable along t
+        let extents: Vec<hdf5::Extent> = std::iter::once(hdf5::Extent::from(0..))
+            .chain(shape.iter().map(|&m| hdf5::Extent::from(m)))
+            .collect();
+        let chunk: Vec<usize> = std::iter::once(1).chain(shape.iter().copied()).collect();
         for name in field_names {
-            match plane {
-                None => fields
-                    .new_dataset::<f64>()
-                    .shape((0.., nx))
-                    .chunk((1, nx))
-                    .create(*name)
-                    .map_err(&e)?,
-                Some((py, px)) => fields
-                    .new_dataset::<f64>()
-                    .shape((0.., py, px))
-                    .chunk((1, py, px))
-                    .create(*name)
-                    .map_err(&e)?,
-            };
+            fields
+                .new_dataset::<f64>()
+                .shape(extents.clone())
+                .chunk(chunk.clone())
+                .create(*name)
+                .map_err(&e)?;
         }
-        // t, x (and y) as dimension scales of the fields, so netCDF readers see coordinates
-        let dims = axes(plane.is_some());
+        // t and the axes as dimension scales of the fields, so netCDF readers (and ParaView's
+        // XDMF reader, through the sidecar) see coordinates
+        let dims = self::axes(shape.len());
         let attached: Vec<(String, Vec<&str>)> = field_names
             .iter()
             .map(|name| (format!("/fields/{name}"), dims.clone()))
@@ -268,7 +269,7 @@ impl RunWriter {
         }
         write_str_attr(&file, "scene", scene_toml).map_err(&e)?;
         write_str_attr(&file, "version", version).map_err(&e)?;
-        Self::assemble(file, path, nx, field_names, diag_names, (0, 0), plane)
+        Self::assemble(file, path, nx, field_names, diag_names, (0, 0), shape)
     }
 
     /// Reopens the run file of an interrupted run to continue it: the snapshots and diagnostic
@@ -319,7 +320,7 @@ impl RunWriter {
         }
         t.resize(nt).map_err(&e)?;
         let mut nx = nx;
-        let mut plane = None;
+        let mut spatial = vec![nx];
         for name in field_names {
             let ds = file
                 .dataset(&format!("fields/{name}"))
@@ -329,13 +330,12 @@ impl RunWriter {
             if have < nt {
                 return Err(short(&format!("/fields/{name}"), have, nt));
             }
-            if shape.len() == 3 {
-                plane = Some((shape[1], shape[2]));
-                nx = shape[1] * shape[2];
-                ds.resize((nt, shape[1], shape[2])).map_err(&e)?;
-            } else {
-                ds.resize((nt, nx)).map_err(&e)?;
-            }
+            // (nt, nx), (nt, ny, nx) or (nt, nz, ny, nx)
+            spatial = shape[1..].to_vec();
+            nx = spatial.iter().product();
+            let mut cut = shape.clone();
+            cut[0] = nt;
+            ds.resize(cut).map_err(&e)?;
         }
         for name in diag_names {
             let ds = file
@@ -346,7 +346,7 @@ impl RunWriter {
             }
             ds.resize(nd).map_err(&e)?;
         }
-        Self::assemble(file, path, nx, field_names, diag_names, (nt, nd), plane)
+        Self::assemble(file, path, nx, field_names, diag_names, (nt, nd), spatial)
     }
 
     /// The writer over an open file with `counts = (snapshots, diagnostic rows)` written.
@@ -357,7 +357,7 @@ impl RunWriter {
         field_names: &[&str],
         diag_names: &[&str],
         counts: (usize, usize),
-        plane: Option<(usize, usize)>,
+        shape: Vec<usize>,
     ) -> Result<Self, IoError> {
         // a created or reopened file says it is being written
         let e = h5err(path);
@@ -371,7 +371,7 @@ impl RunWriter {
             diag_names: diag_names.iter().map(|s| s.to_string()).collect(),
             nt: counts.0,
             nd: counts.1,
-            plane,
+            shape,
             reserve: 0,
         })
     }
@@ -393,6 +393,16 @@ impl RunWriter {
         self.nd
     }
 
+    /// The snapshot times written so far (`/t`).
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] on read failure.
+    pub fn times(&self) -> Result<Vec<f64>, IoError> {
+        let e = h5err(&self.path);
+        let t: Vec<f64> = self.f()?.dataset("t").map_err(&e)?.read_raw().map_err(&e)?;
+        Ok(t.into_iter().take(self.nt).collect())
+    }
+
     /// Appends one snapshot (`fields[f]` has nx values).
     ///
     /// # Errors
@@ -406,23 +416,20 @@ impl RunWriter {
         // fields were not written
         for (name, f) in self.names.iter().zip(fields) {
             let ds = self.f()?.dataset(&format!("fields/{name}")).map_err(&e)?;
-            if let Some((py, px)) = self.plane {
-                ds.resize((n + 1, py, px)).map_err(&e)?;
-                let view = ndarray::ArrayView3::from_shape((1, py, px), f).map_err(|err| {
-                    IoError::Format {
-                        path: self.path.display().to_string(),
-                        message: err.to_string(),
-                    }
-                })?;
-                ds.write_slice(view, s![n..n + 1, .., ..]).map_err(&e)?;
-                continue;
-            }
-            ds.resize((n + 1, self.nx)).map_err(&e)?;
-            let view = ArrayView2::from_shape((1, self.nx), f).map_err(|err| IoError::Format {
-                path: self.path.display().to_string(),
-                message: err.to_string(),
+            let rows: Vec<usize> = std::iter::once(n + 1)
+                .chain(self.shape.iter().copied())
+                .collect();
+            ds.resize(rows.clone()).map_err(&e)?;
+            let mut one = rows;
+            one[0] = 1;
+            let view = ndarray::ArrayViewD::from_shape(ndarray::IxDyn(&one), f).map_err(|err| {
+                IoError::Format {
+                    path: self.path.display().to_string(),
+                    message: err.to_string(),
+                }
             })?;
-            ds.write_slice(view, s![n..n + 1, ..]).map_err(&e)?;
+            ds.write_slice(view, snapshot_slab(n, &self.shape))
+                .map_err(&e)?;
         }
         let tds = self.f()?.dataset("t").map_err(&e)?;
         tds.resize(n + 1).map_err(&e)?;
@@ -483,8 +490,8 @@ impl RunWriter {
             Ok(g) => g,
             Err(_) => self.f()?.create_group("final").map_err(&e)?,
         };
-        // on a plane the last state is ny × nx, as the snapshots are
-        let shape: Vec<usize> = self.plane.map_or(vec![self.nx], |(py, px)| vec![py, px]);
+        // the last state has the snapshots' shape (ny × nx on a plane, nz × ny × nx in a box)
+        let shape = self.shape.clone();
         let named: Vec<(&str, &[f64])> = self
             .names
             .iter()
@@ -500,20 +507,17 @@ impl RunWriter {
                     .map_err(&e)?;
             }
             let ds = g.dataset(name).map_err(&e)?;
-            match self.plane {
-                Some((py, px)) => {
-                    let view =
-                        ArrayView2::from_shape((py, px), f).map_err(|err| IoError::Format {
-                            path: self.path.display().to_string(),
-                            message: format!("final/{name}: {err}"),
-                        })?;
-                    ds.write(&view).map_err(&e)?;
-                }
-                None => ds.write(&ArrayView1::from(f)).map_err(&e)?,
-            }
+            let view =
+                ndarray::ArrayViewD::from_shape(ndarray::IxDyn(&shape), f).map_err(|err| {
+                    IoError::Format {
+                        path: self.path.display().to_string(),
+                        message: format!("final/{name}: {err}"),
+                    }
+                })?;
+            ds.write(&view).map_err(&e)?;
         }
         // the last state's dimensions are the snapshots' without t
-        let dims = axes(self.plane.is_some());
+        let dims = axes(self.shape.len());
         let attached: Vec<(String, Vec<&str>)> = self
             .names
             .iter()
@@ -641,8 +645,10 @@ pub struct RunData {
     pub scene: String,
     /// the status attribute
     pub status: String,
-    /// `/y` of a 2D run (empty in 1D); snapshots are then row-major ny × nx
+    /// `/y` of a 2D or 3D run (empty in 1D); snapshots are then row-major ny × nx
     pub y: Vec<f64>,
+    /// `/z` of a 3D run (empty otherwise); snapshots are then row-major nz × ny × nx
+    pub z: Vec<f64>,
     /// The run's domain (`None` in files written before it was recorded).
     pub domain: Option<stresslet_model::Domain>,
 }
@@ -727,13 +733,16 @@ pub fn read_run(path: &Path) -> Result<RunData, IoError> {
     for name in group.member_names().map_err(&e)? {
         let ds = group.dataset(&name).map_err(&e)?;
         let shape = ds.shape();
-        // 2D runs: nt × ny × nx, returned flattened row-major per snapshot
+        // 2D runs: nt × ny × nx, 3D runs nt × nz × ny × nx, returned flattened row-major per
+        // snapshot
         let plane = match shape.as_slice() {
             [_, nx] if *nx == x.len() => *nx,
             [_, ny, nx] if *nx == x.len() => ny * nx,
+            [_, nz, ny, nx] if *nx == x.len() => nz * ny * nx,
             _ => {
                 return Err(fmt(format!(
-                    "/fields/{name} has shape {shape:?}, expected (nt, {}) or (nt, ny, {})",
+                    "/fields/{name} has shape {shape:?}, expected (nt, {}), (nt, ny, {}) or (nt, nz, ny, {})",
+                    x.len(),
                     x.len(),
                     x.len()
                 )))
@@ -775,13 +784,18 @@ pub fn read_run(path: &Path) -> Result<RunData, IoError> {
         scene: read_str_attr(&file, "scene").unwrap_or_default(),
         status: read_str_attr(&file, "status").unwrap_or_default(),
         domain: read_str_attr(&file, "domain").and_then(|d| serde_json::from_str(&d).ok()),
-        y: file
-            .dataset("y")
-            .ok()
-            .filter(|d| check_numeric(d, file_len(path)).is_ok())
-            .and_then(|d| d.read_raw().ok())
-            .unwrap_or_default(),
+        y: read_axis(&file, "y", path),
+        z: read_axis(&file, "z", path),
     })
+}
+
+/// An optional coordinate axis (`/y`, `/z`), empty where the file has none.
+fn read_axis(file: &hdf5::File, name: &str, path: &Path) -> Vec<f64> {
+    file.dataset(name)
+        .ok()
+        .filter(|d| check_numeric(d, file_len(path)).is_ok())
+        .and_then(|d| d.read_raw().ok())
+        .unwrap_or_default()
 }
 
 /// Writes a small HDF5 file of named 1D and 2D datasets plus scalar attributes on `/`

@@ -11,7 +11,11 @@
 //! | `/diagnostics/<name>` | nd | per accepted step: `t`, `dt`, `phi_max`, `phi_min`, `eps_min`, `mass_rho`, `mass_phi`, … |
 //! | `/final/<name>` | nx | the last good state (attribute `t`), also after an early stop; a free cell adds its displacement `ux`, `uy` |
 //! | `/run_id` | bytes | the run's identity (its checkpoint carries the same; a resume checks it) |
+//! | `/y`, `/z` | ny, nz | the other axes of a 2D or 3D run, whose snapshots are nt × ny × nx or nt × nz × ny × nx (x fastest) |
 //! | attributes on `/` | | `scene` (TOML after overrides), `version`, `status` (`running`, `completed`, `blowup`, `diverged`, `ill_posed`, `interrupted`, `failed`) |
+//!
+//! `/t`, `/z`, `/y`, `/x` are HDF5 dimension scales of the fields. A 3D run also gets
+//! `run.xdmf`, an XDMF sidecar ParaView and VisIt open directly, with its time series.
 //!
 //! Every append is followed by an HDF5 flush, so a run that stops early (or is killed) leaves
 //! a file h5py can read up to its last complete snapshot. Appends are written with no raw-data
@@ -24,11 +28,13 @@ mod h5;
 pub mod plot;
 mod scales;
 mod summary;
+mod xdmf;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, CHECKPOINT_FORMAT};
 pub use files::{DirLock, LOCK_FILE};
 pub use h5::{read_run, read_snapshot, write_tables, LastState, RunData, RunWriter, Snapshot};
 pub use summary::{write_json_atomic, Summary};
+pub use xdmf::{write_xdmf, xdmf_document};
 
 /// Errors of the I/O layer.
 #[derive(Debug, thiserror::Error)]

@@ -321,7 +321,18 @@ pub fn kymograph(
     title: &str,
 ) -> Result<ColourScale, IoError> {
     let scale = ColourScale::of(field.iter().map(Vec::as_slice));
-    heatmap(path, x, t, field, name, title, "t", scale, None, None)?;
+    heatmap(
+        path,
+        x,
+        t,
+        field,
+        name,
+        title,
+        ("x", "t"),
+        scale,
+        None,
+        None,
+    )?;
     Ok(scale)
 }
 
@@ -352,6 +363,60 @@ fn map_2d(
     scale: Option<ColourScale>,
     overlay: Option<&Overlay>,
 ) -> Result<ColourScale, IoError> {
+    map_2d_on(
+        path,
+        ((x, "x"), (y, "y")),
+        field,
+        (name, title),
+        scale,
+        overlay,
+    )
+}
+
+/// An axis of a map and its name (`"x"`, `"y"`, `"z"`).
+pub type NamedAxis<'a> = (&'a [f64], &'a str);
+
+/// Views of a 3D snapshot (row-major nz × ny × nx): the mid-planes z = Lz/2 (over x, y),
+/// y = Ly/2 (over x, z) and x = Lx/2 (over y, z), and the maximum-intensity projection along z
+/// (over x, y), each row-major over its two axes.
+pub fn box_views(u: &[f64], [nx, ny, nz]: [usize; 3]) -> [Vec<f64>; 4] {
+    let at = |i: usize, j: usize, k: usize| u[(k * ny + j) * nx + i];
+    let xy = (0..ny * nx).map(|q| at(q % nx, q / nx, nz / 2)).collect();
+    let xz = (0..nz * nx).map(|q| at(q % nx, ny / 2, q / nx)).collect();
+    let yz = (0..nz * ny).map(|q| at(nx / 2, q % ny, q / ny)).collect();
+    let mip = (0..ny * nx)
+        .map(|q| {
+            (0..nz)
+                .map(|k| at(q % nx, q / nx, k))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .collect();
+    [xy, xz, yz, mip]
+}
+
+/// A slice or projection of a 3D run at equal aspect: `field` row-major over the horizontal
+/// axis `a` and the vertical axis `b`, each with its name (`"x"`, `"y"` or `"z"`).
+///
+/// # Errors
+/// [`IoError::Plot`] if drawing or encoding fails.
+pub fn slice_2d(
+    path: &Path,
+    axes: (NamedAxis<'_>, NamedAxis<'_>),
+    field: &[f64],
+    (name, title): (&str, &str),
+    scale: Option<ColourScale>,
+) -> Result<ColourScale, IoError> {
+    map_2d_on(path, axes, field, (name, title), scale, None)
+}
+
+fn map_2d_on(
+    path: &Path,
+    ((x, xn), (y, yn)): (NamedAxis<'_>, NamedAxis<'_>),
+    field: &[f64],
+    (name, title): (&str, &str),
+    scale: Option<ColourScale>,
+    overlay: Option<&Overlay>,
+) -> Result<ColourScale, IoError> {
     let rows: Vec<Vec<f64>> = field.chunks(x.len().max(1)).map(<[f64]>::to_vec).collect();
     let scale = scale.unwrap_or_else(|| ColourScale::of(rows.iter().map(Vec::as_slice)));
     let (lx, ly) = (span(x), span(y));
@@ -362,7 +427,7 @@ fn map_2d(
         &rows,
         name,
         title,
-        "y",
+        (xn, yn),
         scale,
         Some(lx / ly),
         overlay,
@@ -476,7 +541,7 @@ fn heatmap(
     field: &[Vec<f64>],
     name: &str,
     title: &str,
-    t_desc: &str,
+    descs: (&str, &str),
     scale: ColourScale,
     aspect: Option<f64>,
     overlay: Option<&Overlay>,
@@ -485,7 +550,7 @@ fn heatmap(
     let layout = map_layout(aspect);
     let root = BitMapBackend::new(path, (layout.w, layout.h)).into_drawing_area();
     draw_map(
-        &root, layout, x, t, field, name, title, t_desc, scale, overlay,
+        &root, layout, x, t, field, name, title, descs, scale, overlay,
     )
     .map_err(|e| perr(path, e))?;
     root.present().map_err(|e| perr(path, e))
@@ -501,10 +566,12 @@ fn draw_map<DB: DrawingBackend>(
     field: &[Vec<f64>],
     name: &str,
     title: &str,
-    t_desc: &str,
+    (x_desc, t_desc): (&str, &str),
     scale: ColourScale,
     overlay: Option<&Overlay>,
 ) -> Result<(), String> {
+    // a spatial vertical axis (a map) spans its cells; time spans its samples
+    let spatial = t_desc != "t";
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let MapLayout { bw, bh, .. } = layout;
     let (left, bottom, top, right) = (MAP_LEFT, MAP_BOTTOM, MAP_TOP, MAP_RIGHT);
@@ -513,7 +580,7 @@ fn draw_map<DB: DrawingBackend>(
     let x0 = x.first().copied().unwrap_or(0.0).min(0.0);
     let xmax = span(x);
     let tmin = t.first().copied().unwrap_or(0.0);
-    let tmax = if t_desc == "y" {
+    let tmax = if spatial {
         span(t)
     } else {
         t.last().copied().unwrap_or(1.0).max(tmin + 1e-12)
@@ -531,7 +598,7 @@ fn draw_map<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc("x")
+        .x_desc(x_desc)
         .y_desc(t_desc)
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
@@ -542,7 +609,7 @@ fn draw_map<DB: DrawingBackend>(
     let dx = (xmax - x0) / x.len().max(1) as f64;
     let nt = t.len();
     let edge = |i: usize| -> (f64, f64) {
-        if t_desc == "y" {
+        if spatial {
             let dy = (tmax - tmin) / nt.max(1) as f64;
             return (t[i], t[i] + dy);
         }
@@ -775,7 +842,7 @@ pub fn movie(
             &rows,
             name,
             &format!("{name}(x, y) at t = {}", tick(t[k])),
-            "y",
+            ("x", "y"),
             scale,
             None,
         )

@@ -49,6 +49,22 @@ pub enum Domain {
         /// grid values along y
         ny: usize,
     },
+    /// A periodic `lx × ly × lz` box with `nx × ny × nz` grid values (row-major: z slowest,
+    /// x fastest).
+    Box {
+        /// Lx
+        lx: f64,
+        /// Ly
+        ly: f64,
+        /// Lz
+        lz: f64,
+        /// grid values along x
+        nx: usize,
+        /// grid values along y
+        ny: usize,
+        /// grid values along z
+        nz: usize,
+    },
 }
 
 impl Domain {
@@ -110,6 +126,14 @@ impl Domain {
                 nx: counts[0],
                 ny: counts[1],
             },
+            Domain::Box { lx, ly, lz, .. } => Domain::Box {
+                lx,
+                ly,
+                lz,
+                nx: counts[0],
+                ny: counts[1],
+                nz: counts[2],
+            },
         }
     }
 
@@ -118,6 +142,7 @@ impl Domain {
         match self {
             Domain::Line { .. } => 1,
             Domain::Plane { .. } => 2,
+            Domain::Box { .. } => 3,
         }
     }
 
@@ -126,6 +151,7 @@ impl Domain {
         match *self {
             Domain::Line { n, .. } => vec![n],
             Domain::Plane { nx, ny, .. } => vec![ny, nx],
+            Domain::Box { nx, ny, nz, .. } => vec![nz, ny, nx],
         }
     }
 
@@ -139,6 +165,7 @@ impl Domain {
         match *self {
             Domain::Line { length, .. } => vec![length],
             Domain::Plane { lx, ly, .. } => vec![lx, ly],
+            Domain::Box { lx, ly, lz, .. } => vec![lx, ly, lz],
         }
     }
 
@@ -147,6 +174,7 @@ impl Domain {
         match *self {
             Domain::Line { n, .. } => vec![n],
             Domain::Plane { nx, ny, .. } => vec![nx, ny],
+            Domain::Box { nx, ny, nz, .. } => vec![nx, ny, nz],
         }
     }
 
@@ -160,20 +188,21 @@ impl Domain {
         self.counts()[0]
     }
 
-    /// Length, or area: what an integral over the domain is a mean times (no allocation: it
+    /// Length, area or volume: what an integral over the domain is a mean times (no allocation: it
     /// is read every step).
     pub fn measure(&self) -> f64 {
         match *self {
             Domain::Line { length, .. } => length,
             Domain::Plane { lx, ly, .. } => lx * ly,
+            Domain::Box { lx, ly, lz, .. } => lx * ly * lz,
         }
     }
 
-    /// The line's boundary (a plane is periodic).
+    /// The line's boundary (a plane and a box are periodic).
     pub fn boundary(&self) -> Boundary {
         match *self {
             Domain::Line { boundary, .. } => boundary,
-            Domain::Plane { .. } => Boundary::Periodic,
+            Domain::Plane { .. } | Domain::Box { .. } => Boundary::Periodic,
         }
     }
 
@@ -191,7 +220,8 @@ impl Domain {
             .collect()
     }
 
-    /// One line a user reads: `line L = 40, n = 256 (periodic)`, `plane 64 × 32, 128 × 64`.
+    /// One line a user reads: `line L = 40, n = 256 (periodic)`, `plane 64 × 32, 128 × 64`,
+    /// `box 32 × 32 × 32, 64 × 64 × 64`.
     pub fn describe(&self) -> String {
         match *self {
             Domain::Line {
@@ -202,6 +232,16 @@ impl Domain {
             Domain::Plane { lx, ly, nx, ny } => {
                 format!("plane Lx × Ly = {lx} × {ly}, nx × ny = {nx} × {ny} (periodic)")
             }
+            Domain::Box {
+                lx,
+                ly,
+                lz,
+                nx,
+                ny,
+                nz,
+            } => format!(
+                "box Lx × Ly × Lz = {lx} × {ly} × {lz}, nx × ny × nz = {nx} × {ny} × {nz} (periodic)"
+            ),
         }
     }
 }
@@ -289,12 +329,17 @@ impl Grid {
         }
     }
 
-    /// Point `j` for a message, `x = 1.5` on a line or `(x, y) = (1.5, 2)` on a plane, and its
+    /// Point `j` for a message, `x = 1.5` on a line, `(x, y) = (1.5, 2)` on a plane or
+    /// `(x, y, z) = (1.5, 2, 0)` in a box, and its
     /// coordinates by name for a JSON record.
     pub fn place(&self, j: usize) -> (String, Vec<(&'static str, f64)>) {
         let p = self.point(j);
         let short = |v: f64| crate::short_time(v);
         match p.as_slice() {
+            [x, y, z] => (
+                format!("(x, y, z) = ({}, {}, {})", short(*x), short(*y), short(*z)),
+                vec![("x", *x), ("y", *y), ("z", *z)],
+            ),
             [x, y] => (
                 format!("(x, y) = ({}, {})", short(*x), short(*y)),
                 vec![("x", *x), ("y", *y)],
@@ -339,6 +384,32 @@ mod tests {
         assert_eq!(g.plane().map(|p| p.1.to_vec()), Some(vec![0.0, 1.0]));
         let json = serde_json::to_string(&d).expect("serialises");
         assert_eq!(json, r#"{"shape":"plane","lx":4.0,"ly":2.0,"nx":4,"ny":2}"#);
+        assert_eq!(serde_json::from_str::<Domain>(&json).ok(), Some(d));
+    }
+
+    #[test]
+    fn a_box_is_row_major_with_z_slowest() {
+        let d = Domain::Box {
+            lx: 4.0,
+            ly: 2.0,
+            lz: 3.0,
+            nx: 4,
+            ny: 2,
+            nz: 3,
+        };
+        let g = Grid::nodes(d);
+        assert_eq!(d.shape(), vec![3, 2, 4]);
+        assert_eq!(d.counts(), vec![4, 2, 3]);
+        assert_eq!(d.measure(), 24.0);
+        assert_eq!(d.dim(), 3);
+        assert_eq!(g.len(), 24);
+        // j = (iz ny + iy) nx + ix
+        assert_eq!(g.point(2 * 8 + 4 + 3), vec![3.0, 1.0, 2.0]);
+        assert_eq!(g.place(2 * 8 + 4 + 3).0, "(x, y, z) = (3, 1, 2)");
+        assert!(g.plane().is_none());
+        assert_eq!(d.with_counts(&[8, 4, 6]).counts(), vec![8, 4, 6]);
+        let json = serde_json::to_string(&d).expect("serialises");
+        assert!(json.starts_with(r#"{"shape":"box","#), "{json}");
         assert_eq!(serde_json::from_str::<Domain>(&json).ok(), Some(d));
     }
 

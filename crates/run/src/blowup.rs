@@ -99,6 +99,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
                 base: mass.map_or(0.0, |m| m[i] / l),
                 x: xs.map_or(f64::NAN, |xs| xs[i]),
                 y: f64::NAN,
+                z: f64::NAN,
                 width: f64::NAN,
             });
         }
@@ -111,6 +112,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
                 base: pk.mean,
                 x: pk.x,
                 y: f64::NAN,
+                z: f64::NAN,
                 width: pk.width,
             });
         }

@@ -315,6 +315,16 @@ fn drive_loop(
     let extra: Vec<(&str, &[f64])> = extras.iter().map(|(n, v)| (*n, v.as_slice())).collect();
     let t = driver.stepper().t();
     writer.finish(t, driver.output_fields(), &extra, summary.status)?;
+    // a box run opens in ParaView and VisIt through its XDMF sidecar
+    let names = driver.stepper().model().field_names();
+    let domain = *driver.stepper().output_grid().domain();
+    stresslet_io::write_xdmf(
+        &dir.join("run.xdmf"),
+        "run.h5",
+        &domain,
+        names,
+        &writer.times()?,
+    )?;
     stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary)?;
     Ok(summary)
 }

@@ -1,4 +1,5 @@
-//! The stepper a scene asks for: spectral or finite volumes in 1D, the 2D spectral stepper.
+//! The stepper a scene asks for: spectral or finite volumes in 1D, the 2D and 3D spectral
+//! steppers.
 
 use crate::RunError;
 use std::sync::Arc;
@@ -22,6 +23,32 @@ pub fn build_stepper(
     };
     let line = scene.domain.as_line();
     let td = scene.two_d.as_ref();
+    if let (
+        Some(td),
+        Domain::Box {
+            lx,
+            ly,
+            lz,
+            nx,
+            ny,
+            nz,
+        },
+        stresslet_scene::ModelSpec::Mixture(p),
+    ) = (td, scene.domain, &scene.model)
+    {
+        let mixture = stresslet_model::Mixture::new(p.clone()).map_err(|e| initial_error(&e))?;
+        let cfg = stresslet_spectral3d::Spectral3dConfig {
+            n: [nx, ny, nz],
+            l: [lx, ly, lz],
+            mu: td.mu,
+            eta_s: td.eta_s,
+            dealias: scene.dealias > 1.0,
+            time: scene.time,
+        };
+        let st = stresslet_spectral3d::new_stepper(Arc::new(mixture), &cfg, fields)
+            .map_err(|e| initial_error(&e))?;
+        return Ok(Box::new(st));
+    }
     if let (Some(td), Domain::Plane { lx, ly, nx, ny }) = (td, scene.domain) {
         let stresslet_scene::ModelSpec::Mixture(p) = &scene.model else {
             return Err(RunError::Initial {

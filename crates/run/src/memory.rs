@@ -22,6 +22,7 @@ pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
                 });
                 stresslet_spectral2d::memory_estimate(nx * k, ny * k) + free
             }
+            Domain::Box { nx, ny, nz, .. } => stresslet_spectral3d::memory_estimate(nx, ny, nz),
             _ => f64::INFINITY,
         };
     };

@@ -13,6 +13,9 @@ pub use stresslet_scene::MAX_SNAPSHOTS;
 /// Files a run writes into its directory (besides the PNGs, see [`remove_products`]).
 const PRODUCTS: &[&str] = &[
     "run.h5",
+    // a 3D run's XDMF sidecar
+    "run.xdmf",
+    "run.xdmf.tmp",
     "summary.json",
     "summary.json.tmp",
     crate::CHECKPOINT,
@@ -26,6 +29,10 @@ const PRODUCTS: &[&str] = &[
     "chains.json",
     "chains.json.tmp",
     "chains.png",
+    // `stresslet structures RUN`
+    "structures.json",
+    "structures.json.tmp",
+    "structures.png",
     "cell_stress.png",
     "cell_strain.png",
 ];
@@ -90,7 +97,7 @@ pub(crate) fn check(dir: &Path, force: bool, bytes: f64, what: &str) -> Result<(
 /// # Errors
 /// [`RunError::Output`] naming the path.
 pub(crate) fn check_targets(dir: &Path) -> Result<(), RunError> {
-    for name in ["summary.json", "run.h5", crate::CHECKPOINT] {
+    for name in ["summary.json", "run.h5", "run.xdmf", crate::CHECKPOINT] {
         let p = dir.join(name);
         if let Ok(m) = std::fs::metadata(&p) {
             if !m.is_file() {

@@ -140,7 +140,7 @@ fn check_densities(fields: &[Vec<f64>], model: &dyn Model, x: &[f64]) -> Result<
     Ok(())
 }
 
-/// The initial fields of a 2D scene on its row-major ny × nx grid.
+/// The initial fields of a 2D or 3D scene on its row-major (nz ×) ny × nx grid.
 fn initial_2d(
     scene: &Scene,
     td: &stresslet_scene::TwoD,
@@ -164,7 +164,12 @@ fn initial_2d(
                 let p = grid.point(i);
                 let arg = 2.0
                     * std::f64::consts::PI
-                    * (m.n.0 as f64 * p[0] / l[0] + m.n.1 as f64 * p[1] / l[1]);
+                    * m.n
+                        .iter()
+                        .zip(&p)
+                        .zip(&l)
+                        .map(|((&na, &pa), &la)| na as f64 * pa / la)
+                        .sum::<f64>();
                 *v += m.amp * (arg + m.phase).cos();
             }
         }
@@ -173,11 +178,17 @@ fn initial_2d(
     if matches!(scene.initial, Initial::File { .. }) {
         return Err(RunError::Initial {
             key: "initial.kind".into(),
-            message: "\"file\" is not supported in 2D (use steady, noise or modes)".into(),
+            message: format!(
+                "\"file\" is not supported in {}D (use steady, noise or modes)",
+                scene.domain.dim()
+            ),
         });
     }
     initial_fields(&scene.initial, names, &steady, &grid).ok_or_else(|| RunError::Initial {
         key: "initial".into(),
-        message: "this initial kind does not apply to a 2D scene".into(),
+        message: format!(
+            "this initial kind does not apply to a {}D scene",
+            scene.domain.dim()
+        ),
     })
 }

@@ -24,6 +24,10 @@ const SCENES: &[(&str, &str)] = &[
         include_str!("../../../configs/scenes/chains_2d.toml"),
     ),
     (
+        "chains_3d",
+        include_str!("../../../configs/scenes/chains_3d.toml"),
+    ),
+    (
         "cell_anchors_2d",
         include_str!("../../../configs/scenes/cell_anchors_2d.toml"),
     ),

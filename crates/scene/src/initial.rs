@@ -133,7 +133,7 @@ impl Initial {
                 ))
             }
         };
-        let plane = domain.dim() == 2;
+        let plane = domain.dim() >= 2;
         let initial = match kind.as_str() {
             "steady" => Initial::Steady,
             "noise" | "grid_noise" => {
@@ -266,7 +266,7 @@ impl Initial {
     }
 }
 
-/// One 2D mode `{ field, n = [n_x, n_y], amp, phase }` below both Nyquist modes.
+/// One 2D or 3D mode `{ field, n = [n_x, n_y(, n_z)], amp, phase }` below every Nyquist mode.
 fn mode_2d(
     m: RawMode,
     key: &str,
@@ -277,13 +277,21 @@ fn mode_2d(
     let field = required(&k("field"), m.field)?;
     field_ok(k("field"), &field)?;
     let n = required(&k("n"), m.n)?;
-    let bad = || SceneError::invalid(k("n"), format!("{n}: expected [n_x, n_y] (two integers)"));
-    let (a, b) = match n.as_array().map(Vec::as_slice) {
-        Some([Value::Integer(a), Value::Integer(b)]) => (*a, *b),
+    let counts = domain.counts();
+    let (want, what) = if counts.len() == 3 {
+        ("[n_x, n_y, n_z]", "three integers")
+    } else {
+        ("[n_x, n_y]", "two integers")
+    };
+    let bad = || SceneError::invalid(k("n"), format!("{n}: expected {want} ({what})"));
+    let idx: Vec<i64> = match n.as_array() {
+        Some(a) if a.len() == counts.len() => a
+            .iter()
+            .map(|v| v.as_integer().ok_or_else(bad))
+            .collect::<Result<_, _>>()?,
         _ => return Err(bad()),
     };
-    let counts = domain.counts();
-    for (m, g, axis) in [(a, counts[0], "nx"), (b, counts[1], "ny")] {
+    for ((&m, &g), axis) in idx.iter().zip(&counts).zip(["nx", "ny", "nz"]) {
         if m.unsigned_abs() >= (g / 2) as u64 {
             return Err(SceneError::invalid(
                 k("n"),
@@ -296,7 +304,7 @@ fn mode_2d(
     }
     Ok(Mode2d {
         field,
-        n: (a, b),
+        n: idx,
         amp: req_f64(&k("amp"), m.amp)?,
         phase: finite(&k("phase"), m.phase)?.unwrap_or(0.0),
     })
@@ -316,10 +324,10 @@ fn noise_modes(
 ) -> Result<usize, SceneError> {
     let n_min = domain.counts().into_iter().min().unwrap_or(0);
     let limit = (n_min / 2).saturating_sub(1);
-    let axis = if domain.dim() == 2 {
-        "the smaller of domain.nx, domain.ny"
-    } else {
-        "domain.n"
+    let axis = match domain.dim() {
+        3 => "the smallest of domain.nx, domain.ny, domain.nz",
+        2 => "the smaller of domain.nx, domain.ny",
+        _ => "domain.n",
     };
     match given {
         Some(m) => {
@@ -361,9 +369,10 @@ impl SplitMix64 {
     }
 }
 
-/// The stream of mode `(mx, my)` of field `name`: a SplitMix64 seeded by the seed, the field
-/// and the mode alone, so a mode's draw never depends on the grid or on the cutoff.
-fn mode_stream(seed: u64, name: &str, mx: i64, my: i64) -> SplitMix64 {
+/// The stream of mode `(mx, my, mz)` of field `name`: a SplitMix64 seeded by the seed, the
+/// field and the mode alone, so a mode's draw never depends on the grid or on the cutoff
+/// (a box's modes with mz = 0 draw what the plane's (mx, my) draw).
+fn mode_stream(seed: u64, name: &str, mx: i64, my: i64, mz: i64) -> SplitMix64 {
     // FNV-1a of the name: stable across versions, unlike the standard library's hasher
     let fnv = name.bytes().fold(0xCBF2_9CE4_8422_2325u64, |h, b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01B3)
@@ -371,6 +380,9 @@ fn mode_stream(seed: u64, name: &str, mx: i64, my: i64) -> SplitMix64 {
     let mut key = seed;
     for part in [fnv, mx as u64, my as u64] {
         key = SplitMix64(key ^ part).next_u64();
+    }
+    if mz != 0 {
+        key = SplitMix64(key ^ mz as u64).next_u64();
     }
     SplitMix64(key)
 }
@@ -403,7 +415,7 @@ pub fn band_limited_noise(
             let x = grid.axis(0);
             let walls = boundary == stresslet_model::Boundary::Walls;
             let coef: Vec<(f64, f64)> = (1..=m_max)
-                .map(|m| gaussian_pair(&mut mode_stream(seed, name, m, 0)))
+                .map(|m| gaussian_pair(&mut mode_stream(seed, name, m, 0, 0)))
                 .collect();
             let (mut u, rms2): (Vec<f64>, f64) = if walls {
                 // no-flux cosines cos(π m x/L), amplitude the real part
@@ -453,7 +465,7 @@ pub fn band_limited_noise(
                     if my == 0 && mx <= 0 {
                         continue;
                     }
-                    let (a, b) = gaussian_pair(&mut mode_stream(seed, name, mx, my));
+                    let (a, b) = gaussian_pair(&mut mode_stream(seed, name, mx, my, 0));
                     c[my as usize * width + (mx + m_max) as usize] = C::new(a, b);
                     rms2 += 2.0 * (a * a + b * b);
                 }
@@ -488,6 +500,77 @@ pub fn band_limited_noise(
             }
             u
         }
+        Domain::Box { lx, ly, lz, .. } => {
+            let (xs, ys, zs) = (grid.axis(0), grid.axis(1), grid.axis(2));
+            // modes of the upper half space: mz > 0; mz = 0 and my > 0; or mz = my = 0, mx > 0
+            let w = (2 * m_max + 1) as usize;
+            let at = |mx: i64, my: i64, mz: i64| {
+                (mz as usize * w + (my + m_max) as usize) * w + (mx + m_max) as usize
+            };
+            let mut rms2 = 0.0;
+            let mut c = vec![C::new(0.0, 0.0); w * w * (n_modes + 1)];
+            for mz in 0..=m_max {
+                for my in -m_max..=m_max {
+                    for mx in -m_max..=m_max {
+                        if mz == 0 && (my < 0 || (my == 0 && mx <= 0)) {
+                            continue;
+                        }
+                        let (a, b) = gaussian_pair(&mut mode_stream(seed, name, mx, my, mz));
+                        c[at(mx, my, mz)] = C::new(a, b);
+                        rms2 += 2.0 * (a * a + b * b);
+                    }
+                }
+            }
+            let scale = if rms2 > 0.0 {
+                target / rms2.sqrt()
+            } else {
+                0.0
+            };
+            let phases = |axis: &[f64], l: f64, lo: i64| -> Vec<Vec<C>> {
+                axis.iter()
+                    .map(|&p| {
+                        (lo..=m_max)
+                            .map(|m| C::from_polar(1.0, two_pi * m as f64 * p / l))
+                            .collect()
+                    })
+                    .collect()
+            };
+            let (ex, ey, ez) = (
+                phases(xs, lx, -m_max),
+                phases(ys, ly, -m_max),
+                phases(zs, lz, 0),
+            );
+            let (nx, ny) = (xs.len(), ys.len());
+            // r[mz][my](x) = Σ_mx c e^{i kx x}, then p[mz](x, y) = Σ_my r e^{i ky y}, then
+            // u = Σ_mz 2 Re(p e^{i kz z}): three passes, each linear in the grid
+            let mut rows = vec![C::new(0.0, 0.0); (n_modes + 1) * w * nx];
+            for (q, row) in rows.chunks_mut(nx).enumerate() {
+                let cq = &c[q * w..(q + 1) * w];
+                for (v, e) in row.iter_mut().zip(&ex) {
+                    *v = cq.iter().zip(e).map(|(a, b)| a * b).sum();
+                }
+            }
+            let mut planes = vec![C::new(0.0, 0.0); (n_modes + 1) * ny * nx];
+            for mz in 0..=n_modes {
+                for (j, e) in ey.iter().enumerate() {
+                    for i in 0..nx {
+                        planes[(mz * ny + j) * nx + i] =
+                            (0..w).map(|my| rows[(mz * w + my) * nx + i] * e[my]).sum();
+                    }
+                }
+            }
+            let mut u = Vec::with_capacity(grid.len());
+            for e in &ez {
+                for q in 0..ny * nx {
+                    let v: f64 = (0..=n_modes)
+                        .map(|mz| (planes[mz * ny * nx + q] * e[mz]).re)
+                        .sum();
+                    u.push(2.0 * scale * v);
+                }
+            }
+            u
+        }
+        // a shape this version does not know: no perturbation
         _ => vec![0.0; grid.len()],
     }
 }
@@ -727,6 +810,61 @@ mod noise_tests {
             }
             assert!(re.hypot(im) < 1e-12, "mode {m}: {}", re.hypot(im));
         }
+    }
+
+    #[test]
+    fn band_limited_noise_is_one_function_on_every_box_grid() {
+        let at = |nx: usize, ny: usize, nz: usize| {
+            let d = Domain::Box {
+                lx: 12.0,
+                ly: 9.0,
+                lz: 15.0,
+                nx,
+                ny,
+                nz,
+            };
+            band_limited_noise(&Grid::nodes(d), "phi", 0.2, 4, 5)
+        };
+        let (a, b) = (at(12, 16, 14), at(24, 32, 28));
+        // the fine grid's every other point along each axis, z slowest
+        let mut shared = vec![];
+        for k in (0..28).step_by(2) {
+            for j in (0..32).step_by(2) {
+                for i in (0..24).step_by(2) {
+                    shared.push(b[(k * 32 + j) * 24 + i]);
+                }
+            }
+        }
+        assert!(max_diff(&a, &shared) < 1e-12, "{}", max_diff(&a, &shared));
+        for u in [&a, &b] {
+            assert!((rms(u) - 0.2 / 3f64.sqrt()).abs() < 1e-13, "{}", rms(u));
+            assert!(u.iter().sum::<f64>().abs() < 1e-11 * u.len() as f64);
+        }
+        // a z-independent projection: the mean over z of the box's draw is the plane's draw
+        // of the modes with mz = 0, which the plane draws as well (same streams), up to scale
+        let plane = band_limited_noise(
+            &Grid::nodes(Domain::Plane {
+                lx: 12.0,
+                ly: 9.0,
+                nx: 12,
+                ny: 16,
+            }),
+            "phi",
+            1.0,
+            4,
+            5,
+        );
+        let mean_z: Vec<f64> = (0..12 * 16)
+            .map(|q| (0..14).map(|k| a[k * 192 + q]).sum::<f64>() / 14.0)
+            .collect();
+        let ratio = mean_z[3] / plane[3];
+        assert!(
+            max_diff(
+                &mean_z,
+                &plane.iter().map(|v| v * ratio).collect::<Vec<_>>()
+            ) < 1e-12
+        );
+        assert!(ratio > 0.0 && ratio < 0.2);
     }
 
     #[test]

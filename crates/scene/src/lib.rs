@@ -162,7 +162,8 @@ pub struct Scene {
     /// `allow_ill_posed`
     pub allow_ill_posed: bool,
     /// `[domain]`: a line (`L`, `n`, `boundary`: periodic, or closed walls at x = 0 and x = L
-    /// with v = 0 and no flux) or, with `dim = 2`, a periodic plane (`Lx`, `Ly`, `nx`, `ny`).
+    /// with v = 0 and no flux), with `dim = 2` a periodic plane (`Lx`, `Ly`, `nx`, `ny`), with
+    /// `dim = 3` a periodic box (`Lx`, `Ly`, `Lz`, `nx`, `ny`, `nz`).
     pub domain: Domain,
     /// `space.method`
     pub method: Method,
@@ -188,7 +189,7 @@ pub struct Scene {
     pub toml: String,
     /// Things the user should know about how the scene was read (e.g. ignored keys).
     pub notes: Vec<String>,
-    /// `dim = 2`: the 2D physics (moduli, cell, anchors, 2D modes; M5).
+    /// `dim = 2` or `3`: the physics of M5 (moduli, modes; in 2D also the cell and anchors).
     pub two_d: Option<TwoD>,
     /// `domain.adaptive`: the refinement of an adaptive run (`None`: the grid is fixed)
     pub refine: Option<Refine>,
@@ -460,11 +461,19 @@ fn one_of<T: Copy>(key: &str, v: &str, what: &str, known: &[(&str, T)]) -> Resul
 
 /// The raw scene checked and completed with its defaults: every constraint named with its key.
 fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, SceneError> {
-    let plane = match raw.dim {
-        None | Some(1) => false,
-        Some(2) => true,
-        Some(v) => return Err(SceneError::invalid("dim", format!("{v}: must be 1 or 2"))),
+    let dim = match raw.dim {
+        None | Some(1) => 1,
+        Some(2) => 2,
+        Some(3) => 3,
+        Some(v) => {
+            return Err(SceneError::invalid(
+                "dim",
+                format!("{v}: must be 1, 2 or 3"),
+            ))
+        }
     };
+    // a plane or a box solves M5, the mixture with shear modulus and viscosity
+    let m5 = dim >= 2;
     let name = match raw.name {
         Some(n) => {
             check_name(&n)?;
@@ -473,17 +482,32 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         None => name_from_stem(stem),
     };
     let model_name = required("model", raw.model)?;
-    if plane && model_name != "mixture" {
+    if m5 && model_name != "mixture" {
         return Err(SceneError::invalid(
             "model",
-            "dim = 2 solves the mixture (M5): model must be \"mixture\"",
+            format!("dim = {dim} solves the mixture (M5): model must be \"mixture\""),
         ));
     }
     let params = raw.params.unwrap_or_default();
-    let (mut model, moduli) = model_spec(&model_name, params, plane)?;
+    let (mut model, moduli) = model_spec(&model_name, params, m5)?;
     let rd = raw.domain.unwrap_or_default();
-    let (domain, two_d) = if plane {
-        let d = plane_domain(&rd)?;
+    if dim == 3 && (raw.cell.is_some() || raw.anchors.is_some()) {
+        let key = if raw.cell.is_some() {
+            "cell"
+        } else {
+            "anchors"
+        };
+        return Err(SceneError::invalid(
+            key,
+            "only a 2D scene (dim = 2) has a cell and anchors; a box (dim = 3) is periodic",
+        ));
+    }
+    let (domain, two_d) = if m5 {
+        let d = if dim == 3 {
+            box_domain(&rd)?
+        } else {
+            plane_domain(&rd)?
+        };
         let (mu, eta_s) = moduli;
         let td = TwoD::from_raw(raw.cell, raw.anchors, &d, mu, eta_s)?;
         (d, Some(td))
@@ -516,10 +540,12 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             Method::Spectral
         }
         "fv" => {
-            if plane {
+            if m5 {
                 return Err(SceneError::invalid(
                     "space.method",
-                    "\"fv\": a 2D scene is solved spectrally (space.method = \"spectral\")",
+                    format!(
+                        "\"fv\": a {dim}D scene is solved spectrally (space.method = \"spectral\")"
+                    ),
                 ));
             }
             let limiter = sp.limiter.as_deref().unwrap_or("vanleer");
@@ -619,10 +645,10 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         if !matches!(method, Method::Spectral) {
             return refuse("built for the spectral stepper (space.method = \"fv\")");
         }
-        if plane {
-            return refuse(
-                "built for a line (dim = 1); a plane integrates its turnover explicitly",
-            );
+        if m5 {
+            return refuse(&format!(
+                "built for a line (dim = 1); dim = {dim} integrates its turnover explicitly"
+            ));
         }
         if !model.has_turnover() {
             notes.push(
@@ -804,6 +830,12 @@ fn refinement(
     }
     // on a plane both axes double together: n_max bounds nx (ny follows)
     let n = domain.nx();
+    if domain.dim() == 3 {
+        return Err(SceneError::invalid(
+            "domain.adaptive",
+            "true: a box (dim = 3) runs on a fixed grid (set domain.nx, ny, nz)",
+        ));
+    }
     if let Method::Fv { .. } = method {
         return Err(SceneError::invalid(
             "domain.adaptive",
@@ -844,31 +876,32 @@ fn refinement(
 }
 
 /// Refuses keys of `[domain]` that belong to the other shape, naming the ones allowed.
-fn domain_keys(rd: &RawDomain, plane: bool) -> Result<(), SceneError> {
+fn domain_keys(rd: &RawDomain, dim: usize) -> Result<(), SceneError> {
     let given = [
         ("L", rd.L.is_some()),
         ("n", rd.n.is_some()),
         ("boundary", rd.boundary.is_some()),
         ("Lx", rd.Lx.is_some()),
         ("Ly", rd.Ly.is_some()),
+        ("Lz", rd.Lz.is_some()),
         ("nx", rd.nx.is_some()),
         ("ny", rd.ny.is_some()),
+        ("nz", rd.nz.is_some()),
         ("adaptive", rd.adaptive.is_some()),
         ("n_max", rd.n_max.is_some()),
         ("refine_tail", rd.refine_tail.is_some()),
     ];
-    let allowed: &[&str] = if plane {
-        &["Lx", "Ly", "nx", "ny", "adaptive", "n_max", "refine_tail"]
-    } else {
-        &["L", "n", "boundary", "adaptive", "n_max", "refine_tail"]
+    let allowed: &[&str] = match dim {
+        3 => &["Lx", "Ly", "Lz", "nx", "ny", "nz"],
+        2 => &["Lx", "Ly", "nx", "ny", "adaptive", "n_max", "refine_tail"],
+        _ => &["L", "n", "boundary", "adaptive", "n_max", "refine_tail"],
     };
     for (k, set) in given {
         if set && !allowed.contains(&k) {
             return Err(SceneError::invalid(
                 format!("domain.{k}"),
                 format!(
-                    "unknown key for a {} scene (allowed here: {}){}",
-                    if plane { "2D" } else { "1D" },
+                    "unknown key for a {dim}D scene (allowed here: {}){}",
                     allowed.join(", "),
                     did_you_mean(k, allowed)
                 ),
@@ -890,17 +923,54 @@ fn points(key: &str, v: Option<i64>) -> Result<usize, SceneError> {
     Ok(n)
 }
 
+/// A required length of `[domain]`: finite and > 0.
+fn positive_length(key: &str, v: Option<f64>) -> Result<f64, SceneError> {
+    let v = req_f64(key, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(SceneError::invalid(key, format!("{v}: must be > 0")))
+    }
+}
+
+/// `[domain]` of a 3D scene: a periodic box.
+fn box_domain(rd: &RawDomain) -> Result<Domain, SceneError> {
+    domain_keys(rd, 3)?;
+    let lx = positive_length("domain.Lx", rd.Lx)?;
+    let ly = positive_length("domain.Ly", rd.Ly)?;
+    let lz = positive_length("domain.Lz", rd.Lz)?;
+    let nx = points("domain.nx", rd.nx)?;
+    let ny = points("domain.ny", rd.ny)?;
+    let nz = points("domain.nz", rd.nz)?;
+    check_wavenumbers("domain.Lx", lx, nx)?;
+    check_wavenumbers("domain.Ly", ly, ny)?;
+    check_wavenumbers("domain.Lz", lz, nz)?;
+    // every later size is a product of these: refuse what the address space cannot hold
+    // (the memory check refuses what the machine cannot)
+    if nx
+        .checked_mul(ny)
+        .and_then(|p| p.checked_mul(nz))
+        .is_none_or(|p| p > 1 << 40)
+    {
+        return Err(SceneError::invalid(
+            "domain.nx",
+            format!("{nx} x domain.ny = {ny} x domain.nz = {nz}: more than 2^40 grid points"),
+        ));
+    }
+    Ok(Domain::Box {
+        lx,
+        ly,
+        lz,
+        nx,
+        ny,
+        nz,
+    })
+}
+
 /// `[domain]` of a 2D scene: a periodic plane.
 fn plane_domain(rd: &RawDomain) -> Result<Domain, SceneError> {
-    domain_keys(rd, true)?;
-    let positive = |key: &str, v: Option<f64>| -> Result<f64, SceneError> {
-        let v = req_f64(key, v)?;
-        if v > 0.0 {
-            Ok(v)
-        } else {
-            Err(SceneError::invalid(key, format!("{v}: must be > 0")))
-        }
-    };
+    domain_keys(rd, 2)?;
+    let positive = positive_length;
     let lx = positive("domain.Lx", rd.Lx)?;
     let ly = positive("domain.Ly", rd.Ly)?;
     let nx = points("domain.nx", rd.nx)?;
@@ -921,7 +991,7 @@ fn plane_domain(rd: &RawDomain) -> Result<Domain, SceneError> {
 /// `[domain]` of a 1D scene: `L`, `n`, `boundary` (walls by default for the wetting model, whose
 /// length it sets).
 fn line_domain(rd: &RawDomain, model: &mut ModelSpec) -> Result<Domain, SceneError> {
-    domain_keys(rd, false)?;
+    domain_keys(rd, 1)?;
     let l = req_f64("domain.L", rd.L)?;
     if l <= 0.0 {
         return Err(SceneError::invalid("domain.L", format!("{l}: must be > 0")));
@@ -1039,14 +1109,14 @@ fn active_stress(
     })
 }
 
-/// The model `name` with its `[params]`, and (2D) the shear modulus and viscosity.
+/// The model `name` with its `[params]`, and (M5: 2D or 3D) the shear modulus and viscosity.
 fn model_spec(
     name: &str,
     params: toml::Table,
-    plane: bool,
+    m5: bool,
 ) -> Result<(ModelSpec, (f64, f64)), SceneError> {
     let spec = match name {
-        "mixture" if plane => {
+        "mixture" if m5 => {
             let r: Mixture2dRaw = raw::read(params, "params", Some("mixture"))?;
             let nonneg = |k: &str, v: Option<f64>| -> Result<f64, SceneError> {
                 let v = param(k, v, 0.0)?;
@@ -1188,19 +1258,32 @@ impl Scene {
         self.model.name()
     }
 
-    /// The model whose linear theory is this scene's: the model itself in 1D; in 2D (M5) the
-    /// longitudinal reduction, the 1D mixture with B + μ and η + η_s, which is what a mode of
-    /// wave vector k grows by at q = |k| (the transverse part only decays, at
-    /// −μk²/(1 + η_s k²)).
+    /// What the shear modulus and viscosity add to the longitudinal modulus and viscosity of
+    /// M5: (μ, η_s) on a plane, (4μ/3, 4η_s/3) in a box (the deviator subtracts a third of
+    /// the trace in 3D, a half in 2D); `None` in 1D.
+    pub fn longitudinal_shear(&self) -> Option<(f64, f64)> {
+        let td = self.two_d.as_ref()?;
+        let f = if self.domain.dim() == 3 {
+            4.0 / 3.0
+        } else {
+            1.0
+        };
+        Some((f * td.mu, f * td.eta_s))
+    }
+
+    /// The model whose linear theory is this scene's: the model itself in 1D; in 2D and 3D
+    /// (M5) the longitudinal reduction, the 1D mixture with B + μ and η + η_s (2D) or
+    /// B + 4μ/3 and η + 4η_s/3 (3D), which is what a mode of wave vector k grows by at
+    /// q = |k| (the transverse part only decays, at −μk²/(1 + η_s k²)).
     ///
     /// # Errors
     /// [`SceneError::Invalid`] naming the parameter if the model rejects it.
     pub fn build_linear_model(&self) -> Result<Arc<dyn Model>, SceneError> {
-        match (&self.two_d, &self.model) {
-            (Some(td), ModelSpec::Mixture(p)) => {
+        match (self.longitudinal_shear(), &self.model) {
+            (Some((db, deta)), ModelSpec::Mixture(p)) => {
                 let reduced = MixtureParams {
-                    B: p.B + td.mu,
-                    eta: p.eta + td.eta_s,
+                    B: p.B + db,
+                    eta: p.eta + deta,
                     ..p.clone()
                 };
                 Ok(Arc::new(Mixture::new(reduced).map_err(model_error)?))
@@ -1210,7 +1293,7 @@ impl Scene {
     }
 
     /// The wavenumbers the scene's box holds, ascending and distinct: 2π m/L for m = 1 …
-    /// n/2 in 1D; |k| over the (m_x, m_y) lattice below both Nyquist modes in 2D.
+    /// n/2 in 1D; |k| over the mode lattice below every Nyquist mode in 2D and 3D.
     pub fn linear_modes(&self) -> Vec<f64> {
         let Some(lattice) = self.mode_lattice() else {
             let d = &self.domain;
@@ -1222,24 +1305,43 @@ impl Scene {
         q
     }
 
-    /// A 2D scene's Fourier modes: each `(m_x, m_y)` below both Nyquist modes, one of each ±k
-    /// pair (m_x > 0, or m_x = 0 and m_y > 0), with |k|; `None` in 1D.
-    pub fn mode_lattice(&self) -> Option<Vec<((i64, i64), f64)>> {
-        let Domain::Plane { lx, ly, nx, ny } = self.domain else {
+    /// A 2D or 3D scene's Fourier modes: each `[m_x, m_y(, m_z)]` below every Nyquist mode,
+    /// one of each ±k pair (the first nonzero index positive, x first), with |k|; `None` in 1D.
+    pub fn mode_lattice(&self) -> Option<Vec<(Vec<i64>, f64)>> {
+        if self.domain.dim() < 2 {
             return None;
-        };
+        }
         let tau = 2.0 * std::f64::consts::PI;
-        let (mx, my) = ((nx / 2) as i64, (ny / 2) as i64);
-        Some(
-            (0..mx)
-                .flat_map(|a| (-my + 1..my).map(move |b| (a, b)))
-                .filter(|&(a, b)| a > 0 || b > 0)
-                .map(|(a, b)| {
-                    let (kx, ky) = (tau * a as f64 / lx, tau * b as f64 / ly);
-                    ((a, b), kx.hypot(ky))
-                })
-                .collect(),
-        )
+        let (l, n) = (self.domain.lengths(), self.domain.counts());
+        let mut out = vec![];
+        let mut m = vec![0i64; n.len()];
+        // odometer over the lattice
+        let half: Vec<i64> = n.iter().map(|&c| (c / 2) as i64).collect();
+        m.iter_mut().zip(&half).for_each(|(a, h)| *a = 1 - h);
+        loop {
+            if m.iter().find(|&&a| a != 0).is_some_and(|&a| a > 0) {
+                let q = m
+                    .iter()
+                    .zip(&l)
+                    .map(|(&a, &la)| (tau * a as f64 / la).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                out.push((m.clone(), q));
+            }
+            // the last axis fastest (the order the 2D lattice always had)
+            let mut axis = m.len();
+            loop {
+                if axis == 0 {
+                    return Some(out);
+                }
+                axis -= 1;
+                m[axis] += 1;
+                if m[axis] < half[axis] {
+                    break;
+                }
+                m[axis] = 1 - half[axis];
+            }
+        }
     }
 
     /// The grid of the output: on a line `j L/n` (periodic spectral) or the cell centres

@@ -43,16 +43,19 @@ macro_rules! raw_tables {
 }
 
 raw_tables! {
-    /// `[domain]`: a line (`L`, `n`, `boundary`) or, with `dim = 2`, a plane (`Lx`, `Ly`, `nx`,
-    /// `ny`); `validate` refuses the keys of the other shape.
+    /// `[domain]`: a line (`L`, `n`, `boundary`), with `dim = 2` a plane (`Lx`, `Ly`, `nx`,
+    /// `ny`), with `dim = 3` a box (also `Lz`, `nz`); `validate` refuses the keys of the other
+    /// shapes.
     RawDomain {
         L: f64,
         n: i64,
         boundary: String,
         Lx: f64,
         Ly: f64,
+        Lz: f64,
         nx: i64,
         ny: i64,
+        nz: i64,
         adaptive: bool,
         n_max: i64,
         refine_tail: f64,
@@ -110,7 +113,8 @@ raw_tables! {
     }
 }
 
-/// One entry of `initial.modes`: `n` is a mode number on a line, `[n_x, n_y]` on a plane.
+/// One entry of `initial.modes`: `n` is a mode number on a line, `[n_x, n_y]` on a plane,
+/// `[n_x, n_y, n_z]` in a box.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawMode {
@@ -360,7 +364,7 @@ mod tests {
         let e = err::<RawDomain>("bondary = \"walls\"", "domain");
         assert_eq!(
             e,
-            "domain.bondary: unknown key (allowed here: L, n, boundary, Lx, Ly, nx, ny, adaptive, n_max, refine_tail); did you mean \"boundary\"?"
+            "domain.bondary: unknown key (allowed here: L, n, boundary, Lx, Ly, Lz, nx, ny, nz, adaptive, n_max, refine_tail); did you mean \"boundary\"?"
         );
         let e = err::<RawDomain>("n = 2.5", "domain");
         assert_eq!(

@@ -145,13 +145,13 @@ pub struct Anchor {
     pub width: Option<f64>,
 }
 
-/// One Fourier mode of a 2D initial condition: `{ field, n = [nx, ny], amp, phase }`.
+/// One Fourier mode of a 2D or 3D initial condition: `{ field, n = [nx, ny(, nz)], amp, phase }`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mode2d {
     /// field
     pub field: String,
-    /// wave numbers along x and y
-    pub n: (i64, i64),
+    /// wave numbers along x, y (and z in a box)
+    pub n: Vec<i64>,
     /// amplitude
     pub amp: f64,
     /// phase
@@ -173,7 +173,7 @@ pub struct TwoD {
     pub edge: f64,
     /// `[[anchors]]`
     pub anchors: Vec<Anchor>,
-    /// `initial.modes` with `n = [nx, ny]` (when `initial.kind = "modes"`)
+    /// `initial.modes` with `n = [nx, ny(, nz)]` (when `initial.kind = "modes"`)
     pub modes: Option<Vec<Mode2d>>,
 }
 
