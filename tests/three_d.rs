@@ -592,3 +592,32 @@ fn a_collapsing_3d_peak_is_located_in_x_y_and_z_and_its_run_file_is_a_3d_series(
     let top = last.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     assert!(top > 1.0, "the peak grew: {top}");
 }
+
+#[test]
+fn a_box_too_big_for_the_machine_is_refused_before_anything_is_allocated() {
+    // 1024³: about 1.4 TB by the stepper's own estimate
+    let sets: Vec<String> = ["domain.nx=1024", "domain.ny=1024", "domain.nz=1024"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let scene = stresslet::scene::load("chains_3d", &sets).expect("scene");
+    let est = stresslet::run::memory_estimate(&scene, 3);
+    assert!(est > 1e12, "{est:e} bytes");
+    // the estimate grows with the grid as a 3D grid does
+    let small = stresslet::scene::load(
+        "chains_3d",
+        &[
+            "domain.nx=32".into(),
+            "domain.ny=32".into(),
+            "domain.nz=32".into(),
+        ],
+    )
+    .expect("scene");
+    let ratio = est / stresslet::run::memory_estimate(&small, 3);
+    assert!(ratio > 0.9 * 32768.0 && ratio < 1.1 * 32768.0, "{ratio}");
+    let err = match stresslet::run::prepare(scene, false) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("a 1024³ box must be refused"),
+    };
+    assert!(err.contains("domain.nx") && err.contains("GiB"), "{err}");
+}

@@ -115,15 +115,20 @@ impl PyScene {
         d.set_item("name", &s.name)?;
         d.set_item("model", s.model_name())?;
         d.set_item("fields", s.model.field_names().to_vec())?;
-        // the domain as the scene gives it: n and L on a line; nx, ny, Lx, Ly on a plane
+        // the domain as the scene gives it: n and L on a line; nx, ny, Lx, Ly on a plane; also
+        // nz, Lz in a box
         let dom = &s.domain;
         d.set_item("dim", dom.dim())?;
         match *dom {
-            stresslet_model::Domain::Plane { lx, ly, nx, ny } => {
-                d.set_item("nx", nx)?;
-                d.set_item("ny", ny)?;
-                d.set_item("Lx", lx)?;
-                d.set_item("Ly", ly)?;
+            stresslet_model::Domain::Plane { .. } | stresslet_model::Domain::Box { .. } => {
+                for ((n, l), (kn, kl)) in dom.counts().into_iter().zip(dom.lengths()).zip([
+                    ("nx", "Lx"),
+                    ("ny", "Ly"),
+                    ("nz", "Lz"),
+                ]) {
+                    d.set_item(kn, n)?;
+                    d.set_item(kl, l)?;
+                }
             }
             _ => {
                 d.set_item("n", dom.nx())?;
@@ -193,10 +198,17 @@ where
 }
 
 impl PySim {
-    /// The x and y axes of a plane (`None` on a line).
+    /// The x and y axes of a plane or a box (`None` on a line).
     fn plane(&self) -> Option<(&[f64], &[f64])> {
-        self.driver.stepper().grid().plane()
+        let g = self.driver.stepper().grid();
+        (g.domain().dim() >= 2).then(|| (g.axis(0), g.axis(1)))
     }
+}
+
+/// The array shape of a grid's values, slowest axis first ((ny, nx) on a plane, (nz, ny, nx)
+/// in a box), `None` on a line.
+fn array_shape(g: &stresslet_model::Grid) -> Option<Vec<usize>> {
+    (g.domain().dim() >= 2).then(|| g.axes().iter().rev().map(Vec::len).collect())
 }
 
 #[pymethods]
@@ -320,21 +332,24 @@ impl PySim {
         self.plane().map(|(_, ys)| ys.to_vec().into_pyarray(py))
     }
 
-    /// `(ny, nx)` of a 2D run's working grid, `None` in 1D.
+    /// The 3D grid's z axis (a copy), or `None` in 1D and 2D.
     #[getter]
-    fn shape(&self) -> Option<(usize, usize)> {
-        self.plane().map(|(xs, ys)| (ys.len(), xs.len()))
+    fn z<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        let g = self.driver.stepper().grid();
+        (g.domain().dim() == 3).then(|| g.axis(2).to_vec().into_pyarray(py))
     }
 
-    /// `(ny, nx)` of a 2D run's snapshots (the starting grid, which an adaptive run's working
-    /// grid refines), `None` in 1D.
+    /// `(ny, nx)` of a 2D run's working grid, `(nz, ny, nx)` of a 3D one, `None` in 1D.
     #[getter]
-    fn snapshot_shape(&self) -> Option<(usize, usize)> {
-        self.driver
-            .stepper()
-            .output_grid()
-            .plane()
-            .map(|(xs, ys)| (ys.len(), xs.len()))
+    fn shape(&self) -> Option<Vec<usize>> {
+        array_shape(self.driver.stepper().grid())
+    }
+
+    /// The shape of a run's snapshots (the starting grid, which an adaptive run's working
+    /// grid refines): `(ny, nx)` in 2D, `(nz, ny, nx)` in 3D, `None` in 1D.
+    #[getter]
+    fn snapshot_shape(&self) -> Option<Vec<usize>> {
+        array_shape(self.driver.stepper().output_grid())
     }
 
     /// x of the snapshots' grid (on a plane its x axis).
@@ -690,12 +705,14 @@ fn read_run<'py>(
     Vec<(String, Bound<'py, PyArray1<f64>>)>,
     String,
     String,
+    Option<Bound<'py, PyArray1<f64>>>,
 )> {
     let p = std::path::Path::new(path);
     let data = py
         .allow_threads(|| stresslet_io::read_run(p))
         .map_err(value_error)?;
-    let plane = data.is_plane();
+    let solid = !data.z.is_empty();
+    let plane = data.is_plane() || solid;
     let mut fields = vec![];
     for (name, snaps) in data.fields {
         let width = snaps.first().map_or(0, Vec::len);
@@ -715,6 +732,7 @@ fn read_run<'py>(
             .collect(),
         data.scene,
         data.status,
+        solid.then(|| data.z.into_pyarray(py)),
     ))
 }
 

@@ -227,13 +227,20 @@ class Simulation:
 
     @property
     def y(self) -> Optional[np.ndarray]:
-        """The y axis of a 2D run (ny values, a copy); ``None`` in 1D."""
+        """The y axis of a 2D or 3D run (ny values, a copy); ``None`` in 1D."""
         return self._native.y
 
     @property
+    def z(self) -> Optional[np.ndarray]:
+        """The z axis of a 3D run (nz values, a copy); ``None`` in 1D and 2D."""
+        return self._native.z
+
+    @property
     def shape(self) -> Optional[tuple]:
-        """``(ny, nx)`` of a 2D run; ``None`` in 1D. 2D fields and snapshots come shaped so."""
-        return self._native.shape
+        """``(ny, nx)`` of a 2D run, ``(nz, ny, nx)`` of a 3D one; ``None`` in 1D. Fields and
+        snapshots come shaped so."""
+        s = self._native.shape
+        return None if s is None else tuple(s)
 
     def _shaped(self, a: np.ndarray) -> np.ndarray:
         s = self._native.shape
@@ -255,8 +262,8 @@ class Simulation:
         return self._native.times
 
     def snapshots(self, name: str) -> np.ndarray:
-        """All snapshots of field ``name``, shape (nt, nx), or (nt, ny, nx) in 2D (a copy), on
-        the scene's starting grid."""
+        """All snapshots of field ``name``, shape (nt, nx), (nt, ny, nx) in 2D or
+        (nt, nz, ny, nx) in 3D (a copy), on the scene's starting grid."""
         a = self._native.snapshots(name)
         s = self._native.snapshot_shape
         return a if s is None else a.reshape(a.shape[:-1] + tuple(s))

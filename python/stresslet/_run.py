@@ -18,8 +18,9 @@ __all__ = ["open", "Run"]
 class Run:
     """A run read from its ``run.h5`` (and ``summary.json`` beside it, when there is one).
 
-    ``times`` are the snapshot times, ``x`` (and ``y`` on a plane) the axes, ``snapshots(name)``
-    a field's snapshots shaped ``(nt, nx)`` or ``(nt, ny, nx)``, ``diagnostics`` the per-step
+    ``times`` are the snapshot times, ``x`` (``y`` on a plane, ``y`` and ``z`` in a box) the
+    axes, ``snapshots(name)`` a field's snapshots shaped ``(nt, nx)``, ``(nt, ny, nx)`` or
+    ``(nt, nz, ny, nx)``, ``diagnostics`` the per-step
     columns, ``status`` and ``summary`` how it ended, ``scene`` the scene it ran (a
     :class:`stresslet.Scene`). ``to_xarray()`` gives an ``xarray.Dataset`` with real coordinates.
     Arrays are copies.
@@ -27,9 +28,11 @@ class Run:
 
     def __init__(self, path: str) -> None:
         self.path = path
-        x, y, t, fields, diagnostics, scene_toml, status = _native.read_run(path)
-        self._x, self._y, self._t = x, y, t
+        x, y, t, fields, diagnostics, scene_toml, status, z = _native.read_run(path)
+        self._x, self._y, self._z, self._t = x, y, z, t
         shape = None if y is None else (len(y), len(x))
+        if z is not None:
+            shape = (len(z),) + shape
         self._fields = {
             name: (a if shape is None else a.reshape((a.shape[0],) + shape)) for name, a in fields
         }
@@ -51,6 +54,11 @@ class Run:
     def y(self) -> Optional[np.ndarray]:
         """The y axis of a run on a plane (a copy); ``None`` on a line."""
         return None if self._y is None else self._y.copy()
+
+    @property
+    def z(self) -> Optional[np.ndarray]:
+        """The z axis of a run in a box (a copy); ``None`` on a line or a plane."""
+        return None if self._z is None else self._z.copy()
 
     @property
     def times(self) -> np.ndarray:
@@ -94,9 +102,13 @@ class Run:
         except ImportError:
             raise ImportError("to_xarray() needs xarray (pip install xarray)") from None
         dims = ("t", "x") if self._y is None else ("t", "y", "x")
+        if self._z is not None:
+            dims = ("t", "z", "y", "x")
         coords = {"t": self._t, "x": self._x}
         if self._y is not None:
             coords["y"] = self._y
+        if self._z is not None:
+            coords["z"] = self._z
         data = {name: (dims, a) for name, a in self._fields.items()}
         for k, v in self._diagnostics.items():
             data[f"diagnostics_{k}"] = (("step",), v)
@@ -104,6 +116,8 @@ class Run:
 
     def __repr__(self) -> str:
         grid = f"nx = {len(self._x)}" if self._y is None else f"nx = {len(self._x)}, ny = {len(self._y)}"
+        if self._z is not None:
+            grid += f", nz = {len(self._z)}"
         return f"<stresslet.Run {self.path!r}: {self.status}, {len(self._t)} snapshots, {grid}>"
 
 

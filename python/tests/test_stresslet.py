@@ -252,6 +252,27 @@ def test_a_2d_simulation_comes_shaped_ny_by_nx_and_saves_like_the_cli(cli, tmp_p
     assert a["fields/phi"].shape == (4, 24, 32)
 
 
+def test_a_3d_simulation_comes_shaped_nz_by_ny_by_nx_and_saves_like_the_cli(cli, tmp_path):
+    sets = {"domain.nx": 16, "domain.ny": 12, "domain.nz": 10, "initial.n_modes": 3,
+            "time.t_end": 0.2, "output.every": 0.1, "blowup.max_tail": 1e-2}
+    sim = Simulation(Scene.from_toml("chains_3d", **sets)).run()
+    assert sim.shape == (10, 12, 16)
+    assert sim.x.shape == (16,) and sim.y.shape == (12,) and sim.z.shape == (10,)
+    assert sim.fields["phi"].shape == (10, 12, 16)
+    assert sim.snapshots("phi").shape == (3, 10, 12, 16)
+    # x varies fastest: along the last axis the grid steps by Lx/nx
+    assert np.allclose(np.diff(sim.x), 35.0 / 16) and np.allclose(np.diff(sim.z), 35.0 / 10)
+    a, out = _saved_and_cli_files(cli, tmp_path, sim, "chains_3d", sets)
+    assert a["fields/phi"].shape == (3, 10, 12, 16) and a["final/phi"].shape == (10, 12, 16)
+    run = stresslet.open(out)
+    assert run.z.shape == (10,) and run.snapshots("phi").shape == (3, 10, 12, 16)
+    assert np.array_equal(run.snapshots("phi"), sim.snapshots("phi"))
+    # the axes are dimension scales of the fields, slowest first
+    with h5py.File(out / "run.h5", "r") as f:
+        assert [d[0].name for d in f["fields/phi"].dims] == ["/t", "/z", "/y", "/x"]
+    assert (out / "run.xdmf").is_file()
+
+
 def test_an_adaptive_run_refines_its_working_grid_and_keeps_snapshots_on_the_scene_grid(cli, tmp_path):
     # S1 from its modes, started at n = 128: it refines three times on the way to its
     # singularity (t0 ≈ 4.03) and ends as a confirmed blow-up; Python and the CLI agree
