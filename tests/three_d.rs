@@ -176,11 +176,7 @@ fn a_transverse_displacement_decays_at_mu_k2_over_1_plus_eta_s_k2() {
 fn a_z_independent_3d_run_equals_the_2d_solver_with_b_plus_mu_over_3() {
     // a z-independent box is a sheet whose longitudinal modulus is B + 4μ/3: the 2D solver,
     // which adds μ, gets it from B + μ/3 (and η + η_s/3)
-    // The 2D solver keeps the stress's modes beyond its truncation (here the Nyquist row) in
-    // its velocity; the 3D solver drops them, as the 1D solver does. Until the profile's
-    // cascade reaches that row the two agree to round-off (ny = 32, t = 1.5; by t = 5 they
-    // differ by 7e-7, and by 1e-5 at ny = 16)
-    let (nx, ny, nz, lx, ly) = (32, 32, 8, 35.0, 20.0);
+    let (nx, ny, nz, lx, ly) = (32, 16, 8, 35.0, 20.0);
     let (mu, eta_s) = (1.0, 0.5);
     let p = s1(true);
     let model3 = Arc::new(Mixture::new(p.clone()).expect("params"));
@@ -229,15 +225,12 @@ fn a_z_independent_3d_run_equals_the_2d_solver_with_b_plus_mu_over_3() {
         free: None,
     };
     let mut st2 = Spectral2dStepper::new(model2, c2, &ic2).expect("2d");
-    let a = advance(&mut st2, 1.5);
-    let b = advance(&mut st3, 1.5);
+    // long enough for the cascade to fill every mode up to the Nyquist rows
+    let a = advance(&mut st2, 5.0);
+    let b = advance(&mut st3, 5.0);
     assert_eq!(st2.stats().accepted, st3.stats().accepted, "the same steps");
     let scale = a[2].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let moved = a[2]
-        .iter()
-        .zip(&ic2[2])
-        .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
-    assert!(moved > 1e-2, "the profile has evolved: {moved}");
+    assert!(scale > 0.1, "the profile has grown: {scale}");
     for f in 0..3 {
         for (q, v) in b[f].iter().enumerate() {
             let d = (a[f][q % (nx * ny)] - v).abs();

@@ -407,6 +407,11 @@ impl Discretization for Pseudospectral2d {
             let (read, write) = s.split_at_mut(5);
             let (sig, u_x, u_y, f_x, f_y) = (&read[0], &read[1], &read[2], &read[3], &read[4]);
             let velocity = |m: usize| -> (C, C) {
+                // the truncation holds for the velocity too: a mode the state drops carries no
+                // flow (as in 1D and 3D), so the fluxes' products alias nothing back
+                if m > 0 && !keep[m] {
+                    return (ZERO, ZERO);
+                }
                 let (kx, ky, k2) = k[m];
                 // û as `displacement` forms it
                 let (ux, uy) = if tethers {
