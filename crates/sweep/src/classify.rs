@@ -110,7 +110,7 @@ fn coefficient(u: &[f64], m: usize) -> C {
     s * (2.0 / n as f64)
 }
 
-fn rms_dev(u: &[f64]) -> f64 {
+pub(crate) fn rms_dev(u: &[f64]) -> f64 {
     let n = u.len().max(1) as f64;
     let m = u.iter().sum::<f64>() / n;
     (u.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n).sqrt()
@@ -207,6 +207,20 @@ fn sustained(t: &[f64], c: &[C], k: f64) -> (Class, f64, f64, f64) {
 /// length `l`; `status` is the run's status and `bt0` the linear B̃0.
 pub fn classify(t: &[f64], u: &[Vec<f64>], l: f64, status: Status, bt0: Option<f64>) -> Classified {
     let amp: Vec<f64> = u.iter().map(|s| rms_dev(s)).collect();
+    classify_with_amplitudes(t, u, &amp, l, status, bt0)
+}
+
+/// [`classify`] with the amplitude series given apart from the profiles whose modes and waves
+/// are read: a 2D or 3D run's amplitude is its whole field's RMS deviation, its modes those of
+/// its profile along x.
+pub fn classify_with_amplitudes(
+    t: &[f64],
+    u: &[Vec<f64>],
+    amp: &[f64],
+    l: f64,
+    status: Status,
+    bt0: Option<f64>,
+) -> Classified {
     let a_end = amp.last().copied().unwrap_or(f64::NAN);
     let a0 = amp.first().copied().unwrap_or(f64::NAN);
     let mut out = Classified {

@@ -246,6 +246,20 @@ pub fn run_point_until(
 
 type Computed = (Class, Vec<(String, f64)>, String);
 
+/// The mean over the slower axes of a row-major field whose rows have `nx` points: its profile
+/// along x.
+fn x_profile(u: &[f64], nx: usize) -> Vec<f64> {
+    let rows = (u.len() / nx.max(1)).max(1);
+    let mut p = vec![0.0; nx];
+    for row in u.chunks(nx) {
+        for (a, v) in p.iter_mut().zip(row) {
+            *a += v;
+        }
+    }
+    p.iter_mut().for_each(|a| *a /= rows as f64);
+    p
+}
+
 fn compute(
     spec: &SweepSpec,
     id: usize,
@@ -277,8 +291,15 @@ fn compute(
             Ok((Class::from(r.phase), nums, "linear".into()))
         }
         Kind::Nonlinear => {
-            let bt0 = model.bt0();
+            // in 2D and 3D the contractile threshold is the longitudinal reduction's
+            // (B + mu or B + 4mu/3), as the linear sweep reports it
+            let bt0 = if scene.domain.dim() >= 2 {
+                scene.build_linear_model()?.bt0()
+            } else {
+                model.bt0()
+            };
             let l = scene.domain.x_length();
+            let nx = scene.domain.nx();
             let (t_end, every) = (scene.t_end, scene.every);
             let wp = linear::well_posedness(&*model);
             if !wp.well_posed && !scene.allow_ill_posed {
@@ -320,7 +341,15 @@ fn compute(
                 }
             }
             let t_final = driver.stepper().t();
-            let c: Classified = classify(&times, &snaps, l, status, bt0);
+            // a plane's or a box's snapshots: the amplitude is the whole field's, the modes,
+            // waves and swaps are read from its profile along x (the mean over y and z)
+            let c: Classified = if snaps.first().is_some_and(|s| s.len() > nx) {
+                let amp: Vec<f64> = snaps.iter().map(|u| crate::classify::rms_dev(u)).collect();
+                let profiles: Vec<Vec<f64>> = snaps.iter().map(|u| x_profile(u, nx)).collect();
+                crate::classify::classify_with_amplitudes(&times, &profiles, &amp, l, status, bt0)
+            } else {
+                classify(&times, &snaps, l, status, bt0)
+            };
             let nums = vec![
                 ("amplitude".to_string(), c.amplitude),
                 ("growth".into(), c.growth),

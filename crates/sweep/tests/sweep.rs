@@ -319,3 +319,35 @@ fn a_linear_row_holds_the_model_crates_report() {
     assert_eq!(json["phase"], report.phase.as_str());
     assert_eq!(json["q"].as_array().map(Vec::len), Some(report.q.len()));
 }
+
+#[test]
+fn a_plane_or_a_box_is_contractile_by_its_longitudinal_modulus() {
+    // B = 1: S1's B̃0 is just below zero, the mechanical instability of a line; the shear
+    // modulus adds μ (2D) or 4μ/3 (3D) to the longitudinal modulus, which a sheet or a box
+    // with μ = 1 holds above zero
+    for (scene, grid) in [
+        ("chains_2d", "\"domain.nx\" = 16, \"domain.ny\" = 16"),
+        (
+            "chains_3d",
+            "\"domain.nx\" = 16, \"domain.ny\" = 16, \"domain.nz\" = 16, \"initial.n_modes\" = 3",
+        ),
+    ] {
+        let point = |mu: f64| {
+            point_class(&format!(
+                "scene = \"{scene}\"\nset = {{ {grid}, \"time.t_end\" = 0.2, \"params.B\" = 1.0, \"blowup.max_tail\" = 1e-2, \"params.mu\" = {mu:?} }}\n[[axis]]\nkey = \"params.eta_s\"\nvalues = [1.0]\n"
+            ))
+        };
+        assert_eq!(point(0.0).0, "contractile", "{scene}, mu = 0");
+        let (c, nums) = point(1.0);
+        assert_ne!(c, "contractile", "{scene}, mu = 1: {nums:?}");
+        // the amplitude is the whole field's RMS deviation (band-limited noise: amp/√3 at
+        // t = 0 for chains_3d's amp = 0.2; a plane's grid noise about amp/√3 as well), not
+        // the much smaller one of its mean profile along x
+        let amp = nums
+            .iter()
+            .find(|n| n.0 == "amplitude")
+            .expect("amplitude")
+            .1;
+        assert!(amp > 0.03, "{scene}: amplitude {amp}");
+    }
+}
