@@ -12,8 +12,13 @@ use stresslet::run::{prepare, resume, RunOptions};
 /// Runs `scene` with `set` into `dir`, interrupting it when t first passes each of `stops`
 /// and resuming from the checkpoint each time. Returns the run file and the final summary.
 fn run_with_stops(dir: &Path, set: &[&str], stops: &[f64]) -> (RunData, Summary) {
+    run_scene_with_stops("s1_modes", dir, set, stops)
+}
+
+/// [`run_with_stops`] of any bundled scene.
+fn run_scene_with_stops(name: &str, dir: &Path, set: &[&str], stops: &[f64]) -> (RunData, Summary) {
     let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
-    let scene = stresslet::scene::load("s1_modes", &set).expect("scene");
+    let scene = stresslet::scene::load(name, &set).expect("scene");
     let prepared = prepare(scene, false).expect("prepare");
     let mut remaining = stops.to_vec();
     let mut first = true;
@@ -194,4 +199,30 @@ fn a_stalled_run_resumed_inside_its_pace_blocks_stalls_at_the_same_step() {
         2 * stresslet::run::PACE_BLOCK as usize + 1
     );
     assert_identical(&straight, &resumed);
+}
+
+#[test]
+fn a_3d_run_resumed_twice_is_bit_identical_and_its_sidecar_names_every_snapshot() {
+    let set = [
+        "domain.nx=16",
+        "domain.ny=16",
+        "domain.nz=16",
+        "initial.n_modes=3",
+        "time.t_end=0.8",
+        "output.every=0.05",
+        "blowup.max_tail=1e-2",
+    ];
+    let dir = tempfile::tempdir().expect("tempdir");
+    let straight = run_scene_with_stops("chains_3d", &dir.path().join("straight"), &set, &[]);
+    let resumed =
+        run_scene_with_stops("chains_3d", &dir.path().join("resumed"), &set, &[0.2, 0.55]);
+    assert!(straight.0.t.len() > 10 && !straight.0.z.is_empty());
+    assert_identical(&straight, &resumed);
+    let sidecar =
+        |d: &str| std::fs::read_to_string(dir.path().join(d).join("run.xdmf")).expect("run.xdmf");
+    assert_eq!(sidecar("straight"), sidecar("resumed"));
+    assert_eq!(
+        sidecar("resumed").matches("GridType=\"Uniform\"").count(),
+        resumed.0.t.len()
+    );
 }
