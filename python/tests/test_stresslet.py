@@ -270,7 +270,25 @@ def test_a_3d_simulation_comes_shaped_nz_by_ny_by_nx_and_saves_like_the_cli(cli,
     # the axes are dimension scales of the fields, slowest first
     with h5py.File(out / "run.h5", "r") as f:
         assert [d[0].name for d in f["fields/phi"].dims] == ["/t", "/z", "/y", "/x"]
-    assert (out / "run.xdmf").is_file()
+    # the XDMF sidecar: per snapshot a 3D grid (z, y, x spacings) whose hyperslab of the
+    # HDF5 series is that snapshot
+    import xml.etree.ElementTree as ET
+
+    grids = ET.parse(out / "run.xdmf").getroot().findall("./Domain/Grid/Grid")
+    assert len(grids) == len(run.times)
+    for k, g in enumerate(grids):
+        assert float(g.find("Time").get("Value")) == run.times[k]
+        assert g.find("Topology").get("Dimensions") == "10 12 16"
+        spacing = [float(v) for v in g.findall("Geometry/DataItem")[1].text.split()]
+        assert np.allclose(spacing, [35.0 / 10, 35.0 / 12, 35.0 / 16])
+        attr = next(a for a in g.findall("Attribute") if a.get("Name") == "phi")
+        sel, src = attr.find("DataItem").findall("DataItem")
+        start, stride, count = np.array(sel.text.split(), dtype=int).reshape(3, 4)
+        file, path = src.text.split(":")
+        with h5py.File(out / file, "r") as f:
+            ds = f[path]
+            slab = ds[tuple(slice(b, b + c * s, s) for b, s, c in zip(start, stride, count))]
+        assert np.array_equal(slab.reshape(10, 12, 16), run.snapshots("phi")[k])
 
 
 def test_an_adaptive_run_refines_its_working_grid_and_keeps_snapshots_on_the_scene_grid(cli, tmp_path):
