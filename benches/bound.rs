@@ -351,43 +351,13 @@ fn fft_bound_2d(c: &mut Criterion) {
                 }
             },
         );
-        let nf = (n * n) as f64;
-        for (k, off) in [(1, 0usize), (2, 3)] {
-            let (pair_t, rhs_t, step_t) = (
-                median_of(&times, |r| r[off]),
-                median_of(&times, |r| r[off + 1]),
-                median_of(&times, |r| r[off + 2]),
-            );
-            let rhs_ratio = median_of(&times, |r| r[off + 1] / (per_rhs as f64 * r[off] / 2.0));
-            let step_ratio = median_of(&times, |r| r[off + 2] / (per_step * r[off] / 2.0));
-            row(
-                "bound",
-                format!(
-                    "| 2D {n}² on {k} thread{} | {:.1} | {per_rhs} | {:.1} | {rhs_ratio:.2} | {per_step:.0} | {:.1} | {step_ratio:.2} | {:.1} |",
-                    if k > 1 { "s" } else { "" },
-                    pair_t / 1e3,
-                    rhs_t / 1e3,
-                    step_t / 1e3,
-                    step_t / (nf * nf.log2())
-                ),
-            );
-        }
-        let speed = |i: usize| median_of(&times, |r| r[i] / r[i + 3]);
-        let med = |i: usize| median_of(&times, |r| r[i]);
-        row(
-            "threads",
-            format!(
-                "| {n}² | {:.1} → {:.1} | {:.2} | {:.0} → {:.0} | {:.2} | {:.2} → {:.2} | {:.2} |",
-                med(0) / 1e3,
-                med(3) / 1e3,
-                speed(0),
-                med(1) / 1e3,
-                med(4) / 1e3,
-                speed(1),
-                med(2) / 1e6,
-                med(5) / 1e6,
-                speed(2)
-            ),
+        thread_rows(
+            &format!("{n}²"),
+            "2D",
+            (n * n) as f64,
+            &times,
+            per_rhs,
+            per_step,
         );
     }
     g.finish();
@@ -510,45 +480,65 @@ fn fft_bound_3d() {
                 _ => s.step(),
             }
         });
-        let nf = (n * n * n) as f64;
-        for (k, off) in [(1, 0usize), (2, 3)] {
-            let (pair_t, rhs_t, step_t) = (
-                median_of(&times, |r| r[off]),
-                median_of(&times, |r| r[off + 1]),
-                median_of(&times, |r| r[off + 2]),
-            );
-            let rhs_ratio = median_of(&times, |r| r[off + 1] / (per_rhs as f64 * r[off] / 2.0));
-            let step_ratio = median_of(&times, |r| r[off + 2] / (per_step * r[off] / 2.0));
-            row(
-                "bound",
-                format!(
-                    "| 3D {n}³ on {k} thread{} | {:.1} | {per_rhs} | {:.1} | {rhs_ratio:.2} | {per_step:.0} | {:.1} | {step_ratio:.2} | {:.1} |",
-                    if k > 1 { "s" } else { "" },
-                    pair_t / 1e3,
-                    rhs_t / 1e3,
-                    step_t / 1e3,
-                    step_t / (nf * nf.log2())
-                ),
-            );
-        }
-        let speed = |i: usize| median_of(&times, |r| r[i] / r[i + 3]);
-        let med = |i: usize| median_of(&times, |r| r[i]);
+        thread_rows(
+            &format!("{n}³"),
+            "3D",
+            (n * n * n) as f64,
+            &times,
+            per_rhs,
+            per_step,
+        );
+    }
+}
+
+/// The "bound" rows (one and two threads) and the "threads" row of one grid, from alternated
+/// timings whose rounds hold (pair, RHS, step) on one thread, then on two; `points` is the
+/// grid's size (for the step per n log₂ n).
+fn thread_rows(
+    grid: &str,
+    dim: &str,
+    points: f64,
+    times: &[Vec<f64>],
+    per_rhs: usize,
+    per_step: f64,
+) {
+    for (k, off) in [(1, 0usize), (2, 3)] {
+        let (pair_t, rhs_t, step_t) = (
+            median_of(times, |r| r[off]),
+            median_of(times, |r| r[off + 1]),
+            median_of(times, |r| r[off + 2]),
+        );
+        let rhs_ratio = median_of(times, |r| r[off + 1] / (per_rhs as f64 * r[off] / 2.0));
+        let step_ratio = median_of(times, |r| r[off + 2] / (per_step * r[off] / 2.0));
         row(
-            "threads",
+            "bound",
             format!(
-                "| {n}³ | {:.1} → {:.1} | {:.2} | {:.0} → {:.0} | {:.2} | {:.2} → {:.2} | {:.2} |",
-                med(0) / 1e3,
-                med(3) / 1e3,
-                speed(0),
-                med(1) / 1e3,
-                med(4) / 1e3,
-                speed(1),
-                med(2) / 1e6,
-                med(5) / 1e6,
-                speed(2)
+                "| {dim} {grid} on {k} thread{} | {:.1} | {per_rhs} | {:.1} | {rhs_ratio:.2} | {per_step:.0} | {:.1} | {step_ratio:.2} | {:.1} |",
+                if k > 1 { "s" } else { "" },
+                pair_t / 1e3,
+                rhs_t / 1e3,
+                step_t / 1e3,
+                step_t / (points * points.log2())
             ),
         );
     }
+    let speed = |i: usize| median_of(times, |r| r[i] / r[i + 3]);
+    let med = |i: usize| median_of(times, |r| r[i]);
+    row(
+        "threads",
+        format!(
+            "| {grid} | {:.1} → {:.1} | {:.2} | {:.0} → {:.0} | {:.2} | {:.2} → {:.2} | {:.2} |",
+            med(0) / 1e3,
+            med(3) / 1e3,
+            speed(0),
+            med(1) / 1e3,
+            med(4) / 1e3,
+            speed(1),
+            med(2) / 1e6,
+            med(5) / 1e6,
+            speed(2)
+        ),
+    );
 }
 
 /// One driver run of a bundled scene with overrides, to `t_end`; returns the accepted steps.

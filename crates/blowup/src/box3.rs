@@ -171,18 +171,7 @@ pub fn box_peak(field: BoxField<'_>) -> Option<BoxPeak> {
     }
     let h = field.h();
     let l: [f64; 3] = std::array::from_fn(|a| h[a] * n[a] as f64);
-    let mean = u.iter().sum::<f64>() / u.len() as f64;
-    let (lo, hi) = u
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
-    let sign = if mean - lo > hi - mean { -1.0 } else { 1.0 };
-    let (index, _) = u
-        .iter()
-        .map(|v| sign * v)
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    let (index, mean, sign) = crate::profile::furthest_from_mean(u)?;
     let p = field.ijk(index);
     let c = sign * u[index];
     if !c.is_finite() {
@@ -228,23 +217,8 @@ pub fn box_peak(field: BoxField<'_>) -> Option<BoxPeak> {
     let step = 0.25 * h.iter().copied().fold(f64::INFINITY, f64::min);
     let reach = 0.5 * l.iter().copied().fold(f64::INFINITY, f64::min);
     let walk = |e: [f64; 3], dir: f64| -> Option<f64> {
-        let mut prev = top;
-        let mut s = 0.0;
-        while s < reach {
-            let q = std::array::from_fn(|a| x0[a] + dir * (s + step) * e[a]);
-            let v = signed(q);
-            if v <= half {
-                let frac = if prev > v {
-                    (prev - half) / (prev - v)
-                } else {
-                    1.0
-                };
-                return Some(s + frac * step);
-            }
-            prev = v;
-            s += step;
-        }
-        None
+        let along = |s: f64| signed(std::array::from_fn(|a| x0[a] + dir * s * e[a]));
+        crate::profile::half_max_distance(along, top, half, step, reach)
     };
     // the most negative curvature is the narrowest axis
     let widths = vectors.map(|e| match (walk(e, 1.0), walk(e, -1.0)) {

@@ -183,14 +183,9 @@ pub struct PlanePeak {
     pub angle: f64,
 }
 
-/// See [`PlanePeak`].
-pub fn plane_peak(u: &[f64], xs: &[f64], ys: &[f64]) -> Option<PlanePeak> {
-    let (nx, ny) = (xs.len(), ys.len());
-    if nx < 3 || ny < 3 || u.len() != nx * ny {
-        return None;
-    }
-    let (dx, dy) = (xs[1] - xs[0], ys[1] - ys[0]);
-    let (lx, ly) = (dx * nx as f64, dy * ny as f64);
+/// The point of a field that stands furthest from its mean (of either sign), as
+/// `(index, mean, sign)`: `sign · u` has its maximum there.
+pub(crate) fn furthest_from_mean(u: &[f64]) -> Option<(usize, f64, f64)> {
     let mean = u.iter().sum::<f64>() / u.len() as f64;
     let (lo, hi) = u
         .iter()
@@ -199,6 +194,51 @@ pub fn plane_peak(u: &[f64], xs: &[f64], ys: &[f64]) -> Option<PlanePeak> {
         });
     // work on the deviation that stands furthest from the mean, as a maximum
     let sign = if mean - lo > hi - mean { -1.0 } else { 1.0 };
+    let (index, _) = u
+        .iter()
+        .map(|v| sign * v)
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    Some((index, mean, sign))
+}
+
+/// The distance at which a profile `value(s)` that starts at `top` (s = 0) first falls to
+/// `half`, walked in steps of `step` and interpolated linearly within the last; `None` if it
+/// does not within `reach`.
+pub(crate) fn half_max_distance(
+    value: impl Fn(f64) -> f64,
+    top: f64,
+    half: f64,
+    step: f64,
+    reach: f64,
+) -> Option<f64> {
+    let mut prev = top;
+    let mut s = 0.0;
+    while s < reach {
+        let v = value(s + step);
+        if v <= half {
+            let frac = if prev > v {
+                (prev - half) / (prev - v)
+            } else {
+                1.0
+            };
+            return Some(s + frac * step);
+        }
+        prev = v;
+        s += step;
+    }
+    None
+}
+
+/// See [`PlanePeak`].
+pub fn plane_peak(u: &[f64], xs: &[f64], ys: &[f64]) -> Option<PlanePeak> {
+    let (nx, ny) = (xs.len(), ys.len());
+    if nx < 3 || ny < 3 || u.len() != nx * ny {
+        return None;
+    }
+    let (dx, dy) = (xs[1] - xs[0], ys[1] - ys[0]);
+    let (lx, ly) = (dx * nx as f64, dy * ny as f64);
+    let (index, mean, sign) = furthest_from_mean(u)?;
     let at = |i: isize, j: isize| -> f64 {
         let (i, j) = (
             i.rem_euclid(nx as isize) as usize,
@@ -206,11 +246,6 @@ pub fn plane_peak(u: &[f64], xs: &[f64], ys: &[f64]) -> Option<PlanePeak> {
         );
         sign * u[j * nx + i]
     };
-    let (index, _) = u
-        .iter()
-        .map(|v| sign * v)
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(&b.1))?;
     let (i, j) = ((index % nx) as isize, (index / nx) as isize);
     let c = at(i, j);
     if !c.is_finite() {
@@ -274,22 +309,7 @@ pub fn plane_peak(u: &[f64], xs: &[f64], ys: &[f64]) -> Option<PlanePeak> {
     let reach = 0.5 * lx.min(ly);
     let walk = |a: f64, dir: f64| -> Option<f64> {
         let (ex, ey) = (dir * a.cos(), dir * a.sin());
-        let mut prev = top;
-        let mut s = 0.0;
-        while s < reach {
-            let v = value_at(x0 + (s + h) * ex, y0 + (s + h) * ey);
-            if v <= half {
-                let frac = if prev > v {
-                    (prev - half) / (prev - v)
-                } else {
-                    1.0
-                };
-                return Some(s + frac * h);
-            }
-            prev = v;
-            s += h;
-        }
-        None
+        half_max_distance(|s| value_at(x0 + s * ex, y0 + s * ey), top, half, h, reach)
     };
     let width = |a: f64| match (walk(a, 1.0), walk(a, -1.0)) {
         (Some(l), Some(r)) => l + r,

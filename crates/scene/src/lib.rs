@@ -491,7 +491,7 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
     let params = raw.params.unwrap_or_default();
     let (mut model, moduli) = model_spec(&model_name, params, m5)?;
     let rd = raw.domain.unwrap_or_default();
-    if dim == 3 && (raw.cell.is_some() || raw.anchors.is_some()) {
+    if dim != 2 && (raw.cell.is_some() || raw.anchors.is_some()) {
         let key = if raw.cell.is_some() {
             "cell"
         } else {
@@ -499,7 +499,11 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         };
         return Err(SceneError::invalid(
             key,
-            "only a 2D scene (dim = 2) has a cell and anchors; a box (dim = 3) is periodic",
+            if dim == 3 {
+                "only a 2D scene (dim = 2) has a cell and anchors; a box (dim = 3) is periodic"
+            } else {
+                "only a 2D scene (dim = 2) has a cell and anchors"
+            },
         ));
     }
     let (domain, two_d) = if m5 {
@@ -512,17 +516,6 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         let td = TwoD::from_raw(raw.cell, raw.anchors, &d, mu, eta_s)?;
         (d, Some(td))
     } else {
-        if raw.cell.is_some() || raw.anchors.is_some() {
-            let key = if raw.cell.is_some() {
-                "cell"
-            } else {
-                "anchors"
-            };
-            return Err(SceneError::invalid(
-                key,
-                "only a 2D scene (dim = 2) has a cell and anchors",
-            ));
-        }
         (line_domain(&rd, &mut model)?, None)
     };
     let mut notes = vec![];
