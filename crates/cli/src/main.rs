@@ -713,6 +713,13 @@ fn blowup_cmd(
 /// `stresslet plot`: re-plots an existing run.
 /// A run's file (DIR/run.h5 or the file itself), its directory and its data.
 fn open_run(run: &Path) -> anyhow::Result<(PathBuf, PathBuf, stresslet_io::RunData)> {
+    let (file, dir) = run_file(run)?;
+    let data = stresslet_io::read_run(&file).map_err(input)?;
+    Ok((file, dir, data))
+}
+
+/// A run's file (DIR/run.h5 or the file named) and its directory.
+fn run_file(run: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
     let file = if run.is_dir() {
         run.join("run.h5")
     } else {
@@ -724,8 +731,7 @@ fn open_run(run: &Path) -> anyhow::Result<(PathBuf, PathBuf, stresslet_io::RunDa
     let dir = file
         .parent()
         .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-    let data = stresslet_io::read_run(&file).map_err(input)?;
-    Ok((file, dir, data))
+    Ok((file, dir))
 }
 
 /// The snapshot nearest `t` (the last without), refusing a non-finite `--t`.
@@ -748,21 +754,23 @@ fn structures_cmd(run: &Path, field: &str, level: f64, ratio: f64) -> anyhow::Re
             return Err(input(format!("{key} {v}: must be in (0, 1)")));
         }
     }
-    let (file, dir, data) = open_run(run)?;
+    // one snapshot at a time: a 3D run's series need not fit in memory
+    let (file, dir) = run_file(run)?;
+    let data = stresslet_io::RunFrames::open(&file).map_err(input)?;
     if data.z.is_empty() {
         return Err(input(format!(
             "{}: the run is not 3D; structures are labelled in a box (2D runs: `stresslet chains`)",
             file.display()
         )));
     }
-    let names: Vec<&str> = data.fields.iter().map(|(n, _)| n.as_str()).collect();
-    let snaps = data.field(field).ok_or_else(|| {
-        input(format!(
+    let names: Vec<&str> = data.names.iter().map(String::as_str).collect();
+    if !names.contains(&field) {
+        return Err(input(format!(
             "--field {field}: the run has fields {}{}",
             names.join(", "),
             stresslet_scene::did_you_mean(field, &names)
-        ))
-    })?;
+        )));
+    }
     if data.t.is_empty() {
         return Err(input(format!(
             "{}: the run has no snapshots",
@@ -773,14 +781,16 @@ fn structures_cmd(run: &Path, field: &str, level: f64, ratio: f64) -> anyhow::Re
     let mut rows = vec![];
     let mut counts: Vec<Vec<f64>> = vec![vec![]; 3];
     let mut table = format!(
-        "{:>10} {:>7} {:>7} {:>8} {:>12} {:>12} {:>12}
-",
+        "{:>10} {:>7} {:>7} {:>8} {:>12} {:>12} {:>12}\n",
         "t", "sheets", "lines", "punctae", "vol sheets", "vol lines", "vol punctae"
     );
-    for (t, u) in data.t.iter().zip(snaps) {
+    let mut bar = Progress::new(data.t.len() as u64, "structures {pos}/{len}", "structures");
+    for (k, t) in data.t.iter().enumerate() {
+        let u = data.frame(field, k).map_err(input)?;
+        bar.inc(data.t.len());
         let found = structures(
             BoxField {
-                u,
+                u: &u,
                 axes: [&data.x, &data.y, &data.z],
             },
             level,
@@ -796,8 +806,7 @@ fn structures_cmd(run: &Path, field: &str, level: f64, ratio: f64) -> anyhow::Re
             c.push(*v as f64);
         }
         table.push_str(&format!(
-            "{:>10} {:>7} {:>7} {:>8} {:>12.3e} {:>12.3e} {:>12.3e}
-",
+            "{:>10} {:>7} {:>7} {:>8} {:>12.3e} {:>12.3e} {:>12.3e}\n",
             stresslet_io::plot::tick(*t),
             n[0],
             n[1],
@@ -821,6 +830,7 @@ fn structures_cmd(run: &Path, field: &str, level: f64, ratio: f64) -> anyhow::Re
         "method": "connected regions (6-neighbour, periodic) of field > mean + level (max - mean); each labelled by the number of Hessian eigenvalues at its highest point that are negative and at least ratio times the most negative: 1 sheet, 2 line, 3 punctum",
         "snapshots": rows,
     });
+    bar.finish();
     stresslet_io::write_json_atomic(&dir.join("structures.json"), &report)?;
     let columns: Vec<(&str, &[f64])> = ["sheets", "lines", "punctae"]
         .into_iter()

@@ -54,57 +54,87 @@ pub(crate) fn open_checked(
 /// holds (version 0, 8-byte lengths and addresses: what this engine writes) must have a free
 /// list that stays inside its data segment and ends within as many links as the segment has
 /// room for.
+///
+/// The file is scanned in blocks (a 3D run's file may be larger than the memory), and the
+/// free lists are followed by positioned reads.
 fn check_local_heaps(path: &Path) -> Result<(), IoError> {
-    let bytes = std::fs::read(path).map_err(|source| IoError::Os {
+    scan_local_heaps(path, 1 << 22)
+}
+
+/// [`check_local_heaps`] reading blocks of `block` bytes.
+fn scan_local_heaps(path: &Path, block: usize) -> Result<(), IoError> {
+    use std::os::unix::fs::FileExt;
+    let os = |source| IoError::Os {
         path: path.display().to_string(),
         source,
-    })?;
-    let corrupt = |at: usize, why: &str| IoError::Format {
+    };
+    let file = std::fs::File::open(path).map_err(os)?;
+    let len = file.metadata().map_err(os)?.len();
+    let corrupt = |at: u64, why: &str| IoError::Format {
         path: path.display().to_string(),
         message: format!("corrupt HDF5 local heap at byte {at}: {why}"),
     };
-    let u64_at = |i: usize| -> Option<u64> {
-        bytes
-            .get(i..i + 8)
-            .map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
+    // `buf.len()` bytes at `at`, or as many as the file has there
+    let read_at = |at: u64, buf: &mut [u8]| -> Result<usize, IoError> {
+        let mut got = 0;
+        while got < buf.len() {
+            match file.read_at(&mut buf[got..], at + got as u64) {
+                Ok(0) => break,
+                Ok(n) => got += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(os(e)),
+            }
+        }
+        Ok(got)
+    };
+    let u64_at = |at: u64| -> Result<Option<u64>, IoError> {
+        let mut b = [0u8; 8];
+        Ok((read_at(at, &mut b)? == 8).then(|| u64::from_le_bytes(b)))
     };
     // the free list's end marker (H5HL_FREE_NULL)
     const FREE_NULL: u64 = 1;
-    let mut i = 0;
-    while let Some(off) = bytes[i..].windows(4).position(|w| w == b"HEAP") {
-        let at = i + off;
-        i = at + 4;
-        // signature, version 0, 3 reserved bytes, data size, free-list head, data address
-        if bytes.get(at + 4) != Some(&0) {
-            continue;
-        }
-        let (Some(size), Some(mut free), Some(data)) =
-            (u64_at(at + 8), u64_at(at + 16), u64_at(at + 24))
-        else {
-            continue;
-        };
-        // only a plausible heap header counts (the signature's bytes can occur in raw data)
-        let len = bytes.len() as u64;
-        if size == 0 || data.saturating_add(size) > len || (free != FREE_NULL && free >= size) {
-            continue;
-        }
-        let links = size / 16 + 1;
-        let mut seen = 0u64;
-        while free != FREE_NULL {
-            seen += 1;
-            if seen > links || free.saturating_add(16) > size {
-                return Err(corrupt(at, "its free list loops or leaves the heap"));
+    // a block and the 3 bytes a signature may reach into the next one
+    let mut buf = vec![0u8; block.max(1) + 3];
+    let mut base = 0u64;
+    loop {
+        let n = read_at(base, &mut buf)?;
+        let mut i = 0;
+        while let Some(off) = buf[i..n.max(i)].windows(4).position(|w| w == b"HEAP") {
+            let at = base + (i + off) as u64;
+            i += off + 4;
+            // signature, version 0, 3 reserved bytes, data size, free-list head, data address
+            let mut version = [1u8];
+            if read_at(at + 4, &mut version)? != 1 || version[0] != 0 {
+                continue;
             }
-            let Some(next) = usize::try_from(data.saturating_add(free))
-                .ok()
-                .and_then(u64_at)
+            let (Some(size), Some(mut free), Some(data)) =
+                (u64_at(at + 8)?, u64_at(at + 16)?, u64_at(at + 24)?)
             else {
-                return Err(corrupt(at, "its free list points past the end of the file"));
+                continue;
             };
-            free = next;
+            // only a plausible heap header counts (the signature's bytes can occur in raw data)
+            if size == 0 || data.saturating_add(size) > len || (free != FREE_NULL && free >= size) {
+                continue;
+            }
+            let links = size / 16 + 1;
+            let mut seen = 0u64;
+            while free != FREE_NULL {
+                seen += 1;
+                if seen > links || free.saturating_add(16) > size {
+                    return Err(corrupt(at, "its free list loops or leaves the heap"));
+                }
+                let Some(next) = u64_at(data.saturating_add(free))? else {
+                    return Err(corrupt(at, "its free list points past the end of the file"));
+                };
+                free = next;
+            }
         }
+        if n < buf.len() {
+            return Ok(());
+        }
+        // the next block starts where a signature could still begin in this one
+        base += (n - 3) as u64;
     }
-    Ok(())
 }
 
 /// The dimension scales of a run file's snapshots of `dim` space dimensions, in dataset
@@ -789,6 +819,90 @@ pub fn read_run(path: &Path) -> Result<RunData, IoError> {
     })
 }
 
+/// A run file opened to read one snapshot of one field at a time: a 3D run's whole series
+/// need not fit in memory ([`read_run`] reads everything).
+pub struct RunFrames {
+    file: hdf5::File,
+    path: PathBuf,
+    /// `/x`
+    pub x: Vec<f64>,
+    /// `/y` (empty on a line)
+    pub y: Vec<f64>,
+    /// `/z` (empty on a line or a plane)
+    pub z: Vec<f64>,
+    /// the snapshot times (`/t`)
+    pub t: Vec<f64>,
+    /// the fields, in file order
+    pub names: Vec<String>,
+}
+
+impl RunFrames {
+    /// Opens a run file (checked as [`read_run`] checks it) and reads its axes and times.
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] if the file cannot be opened, [`IoError::Format`] if it is not a run
+    /// file.
+    pub fn open(path: &Path) -> Result<Self, IoError> {
+        let e = h5err(path);
+        let (file, fmt) = open_checked(path)?;
+        let len = file_len(path);
+        let read1 = |name: &str| -> Result<Vec<f64>, IoError> {
+            let ds = file
+                .dataset(name)
+                .map_err(|_| fmt(format!("not a stresslet run file: no /{name} dataset")))?;
+            check_numeric(&ds, len).map_err(|m| fmt(format!("/{name} {m}")))?;
+            ds.read_raw().map_err(&e)
+        };
+        let (x, t) = (read1("x")?, read1("t")?);
+        let names = file
+            .group("fields")
+            .map_err(|_| fmt("not a stresslet run file: no /fields group".into()))?
+            .member_names()
+            .map_err(&e)?;
+        Ok(RunFrames {
+            y: read_axis(&file, "y", path),
+            z: read_axis(&file, "z", path),
+            x,
+            t,
+            names,
+            path: path.to_path_buf(),
+            file,
+        })
+    }
+
+    /// Snapshot `k` of field `name`, flattened row-major (x fastest).
+    ///
+    /// # Errors
+    /// [`IoError::Format`] if there is no such field or snapshot, or its shape does not match
+    /// the axes.
+    pub fn frame(&self, name: &str, k: usize) -> Result<Vec<f64>, IoError> {
+        let fmt = |message: String| IoError::Format {
+            path: self.path.display().to_string(),
+            message,
+        };
+        let ds = self
+            .file
+            .dataset(&format!("fields/{name}"))
+            .map_err(|_| fmt(format!("no /fields/{name} dataset")))?;
+        check_numeric(&ds, file_len(&self.path)).map_err(|m| fmt(format!("/fields/{name} {m}")))?;
+        let shape = ds.shape();
+        let want: Vec<usize> = [&self.z, &self.y, &self.x]
+            .iter()
+            .filter(|a| !a.is_empty())
+            .map(|a| a.len())
+            .collect();
+        if shape.len() != want.len() + 1 || shape[1..] != want[..] || shape[0] <= k {
+            return Err(fmt(format!(
+                "/fields/{name} has shape {shape:?}, expected (nt > {k}, {want:?})"
+            )));
+        }
+        let v: ndarray::ArrayD<f64> = ds
+            .read_slice(snapshot_slab(k, &want))
+            .map_err(h5err(&self.path))?;
+        Ok(v.into_iter().collect())
+    }
+}
+
 /// An optional coordinate axis (`/y`, `/z`), empty where the file has none.
 fn read_axis(file: &hdf5::File, name: &str, path: &Path) -> Vec<f64> {
     file.dataset(name)
@@ -934,6 +1048,16 @@ mod tests {
         std::fs::write(&bad, &bytes).expect("write");
         let e = check_local_heaps(&bad).expect_err("a looping free list");
         assert!(e.to_string().contains("free list loops"), "{e}");
+        // read in blocks of any size, signatures across the blocks' edges included, the scan
+        // finds the same
+        for block in [1, 5, 64, 1000, 4093] {
+            scan_local_heaps(&good, block).expect("the good file passes");
+            let e = scan_local_heaps(&bad, block).expect_err("the bad one does not");
+            assert!(
+                e.to_string().contains("free list loops"),
+                "block {block}: {e}"
+            );
+        }
         // and the readers refuse it with that message instead of reading
         let e = read_snapshot(&bad, -1, &["phi"]).expect_err("refused");
         assert!(e.to_string().contains("corrupt HDF5 local heap"), "{e}");
