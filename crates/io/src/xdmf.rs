@@ -16,19 +16,13 @@ pub fn xdmf_document(
     names: &[&str],
     times: &[f64],
 ) -> Option<String> {
-    let Domain::Box {
-        lx,
-        ly,
-        lz,
-        nx,
-        ny,
-        nz,
-    } = *domain
-    else {
+    if !matches!(domain, Domain::Box { .. }) {
         return None;
-    };
+    }
+    // x first; the document lists axes slowest (z) first
+    let (n, l) = (domain.counts(), domain.lengths());
     let nt = times.len();
-    let dims = format!("{nz} {ny} {nx}");
+    let dims = format!("{} {} {}", n[2], n[1], n[0]);
     let mut s = String::new();
     s.push_str("<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n");
     s.push_str("  <Grid Name=\"run\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
@@ -43,9 +37,9 @@ pub fn xdmf_document(
         let _ = writeln!(
             s,
             "    <Geometry GeometryType=\"ORIGIN_DXDYDZ\">\n     <DataItem Dimensions=\"3\" Format=\"XML\">0 0 0</DataItem>\n     <DataItem Dimensions=\"3\" Format=\"XML\">{:?} {:?} {:?}</DataItem>\n    </Geometry>",
-            lz / nz as f64,
-            ly / ny as f64,
-            lx / nx as f64
+            l[2] / n[2] as f64,
+            l[1] / n[1] as f64,
+            l[0] / n[0] as f64
         );
         for name in names {
             let _ = writeln!(

@@ -23,23 +23,14 @@ pub fn build_stepper(
     };
     let line = scene.domain.as_line();
     let td = scene.two_d.as_ref();
-    if let (
-        Some(td),
-        Domain::Box {
-            lx,
-            ly,
-            lz,
-            nx,
-            ny,
-            nz,
-        },
-        stresslet_scene::ModelSpec::Mixture(p),
-    ) = (td, scene.domain, &scene.model)
+    if let (Some(td), Domain::Box { .. }, stresslet_scene::ModelSpec::Mixture(p)) =
+        (td, scene.domain, &scene.model)
     {
         let mixture = stresslet_model::Mixture::new(p.clone()).map_err(|e| initial_error(&e))?;
+        let (c, l) = (scene.domain.counts(), scene.domain.lengths());
         let cfg = stresslet_spectral3d::Spectral3dConfig {
-            n: [nx, ny, nz],
-            l: [lx, ly, lz],
+            n: [c[0], c[1], c[2]],
+            l: [l[0], l[1], l[2]],
             mu: td.mu,
             eta_s: td.eta_s,
             dealias: scene.dealias > 1.0,
