@@ -584,6 +584,23 @@ fn a_collapsing_3d_peak_is_located_in_x_y_and_z_and_its_run_file_is_a_3d_series(
     let last = phi.last().expect("a snapshot");
     let top = last.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     assert!(top > 1.0, "the peak grew: {top}");
+    // what reads a box run a snapshot at a time (plots, structures) reads the same numbers
+    let file = dir.path().join("run.h5");
+    let head = stresslet::io::read_run_header(&file).expect("header");
+    assert_eq!(
+        (&head.x, &head.y, &head.z, &head.t),
+        (&data.x, &data.y, &data.z, &data.t)
+    );
+    assert_eq!(head.diagnostics, data.diagnostics);
+    assert!(head.fields.iter().all(|(_, snaps)| snaps.is_empty()));
+    let frames = stresslet::io::RunFrames::open(&file).expect("frames");
+    for (k, snap) in phi.iter().enumerate() {
+        assert_eq!(
+            &frames.frame("phi", k).expect("frame"),
+            snap,
+            "snapshot {k}"
+        );
+    }
 }
 
 #[test]

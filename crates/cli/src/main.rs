@@ -1116,10 +1116,18 @@ fn plot_run(
     out: Option<&Path>,
 ) -> anyhow::Result<Vec<PathBuf>> {
     use stresslet_io::plot;
-    let (file, dir, data) = open_run(run)?;
+    let (file, dir) = run_file(run)?;
+    let frames = stresslet_io::RunFrames::open(&file).map_err(input)?;
+    // a box run: slices and projections of its snapshots, read one at a time (its series need
+    // not fit in memory); a line's or a plane's series is read whole
+    let solid = !frames.z.is_empty();
+    let data = if solid {
+        stresslet_io::read_run_header(&file)
+    } else {
+        stresslet_io::read_run(&file)
+    }
+    .map_err(input)?;
     let plane = data.is_plane();
-    // a box run: slices and projections of its snapshots
-    let solid = !data.z.is_empty();
     let kind = kind.unwrap_or(if plane || solid {
         PlotKind::Snapshot
     } else {
@@ -1233,7 +1241,8 @@ fn plot_run(
                         // mid-plane slices and the maximum-intensity projection, each its
                         // own PNG
                         let n = [data.x.len(), data.y.len(), data.z.len()];
-                        let [xy, xz, yz, mip] = plot::box_views(&snaps[k], n);
+                        let u = frames.frame(name, k).map_err(input)?;
+                        let [xy, xz, yz, mip] = plot::box_views(&u, n);
                         let (x, y, z) = (&data.x[..], &data.y[..], &data.z[..]);
                         let mid = |a: &[f64]| plot::tick(a[a.len() / 2]);
                         let views = [
@@ -1302,14 +1311,15 @@ fn plot_run(
                         // a box run's movie is of its maximum-intensity projections
                         let n = [data.x.len(), data.y.len(), data.z.len()];
                         let mips: Vec<Vec<f64>>;
-                        let frames = if solid {
-                            mips = snaps
-                                .iter()
-                                .map(|u| {
-                                    let [_, _, _, mip] = plot::box_views(u, n);
-                                    mip
+                        let shown = if solid {
+                            mips = (0..data.t.len())
+                                .map(|j| {
+                                    let [_, _, _, mip] =
+                                        plot::box_views(&frames.frame(name, j)?, n);
+                                    Ok(mip)
                                 })
-                                .collect();
+                                .collect::<Result<_, stresslet_io::IoError>>()
+                                .map_err(input)?;
                             &mips[..]
                         } else {
                             snaps
@@ -1319,7 +1329,7 @@ fn plot_run(
                             &data.x,
                             y,
                             &data.t,
-                            frames,
+                            shown,
                             &plot::axis_label(name),
                             300,
                             80,
@@ -1342,7 +1352,13 @@ fn kymographs(dir: &Path, frames: bool) -> anyhow::Result<()> {
     if !frames {
         return Ok(());
     }
-    let data = stresslet_io::read_run(&dir.join("run.h5"))?;
+    // frames are drawn of a plane only: a box run's file is not read whole to find that out
+    let file = dir.join("run.h5");
+    let axes = stresslet_io::RunFrames::open(&file)?;
+    if axes.y.is_empty() || !axes.z.is_empty() {
+        return Ok(());
+    }
+    let data = stresslet_io::read_run(&file)?;
     if !data.is_plane() {
         return Ok(());
     }

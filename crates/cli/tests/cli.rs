@@ -1580,6 +1580,27 @@ fn a_3d_run_plots_slices_and_projections_and_labels_its_structures() {
         let bytes = std::fs::read(&p).expect("png");
         assert_eq!(&bytes[1..4], b"PNG", "{}", p.display());
     }
+    // its snapshots are read one at a time: an earlier one by --t, and the movie of every
+    // projection
+    let o = stresslet(&[
+        "plot",
+        out.to_str().expect("utf8"),
+        "--field",
+        "eps",
+        "--t",
+        "0.2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let named = std::fs::read_dir(&out)
+        .expect("dir")
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.starts_with("eps_t0.2") && n.ends_with("_mip.png"))
+        .count();
+    assert_eq!(named, 1, "eps at t = 0.2, projected");
+    let o = stresslet(&["plot", out.to_str().expect("utf8"), "--kind", "movie"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let gif = std::fs::read(out.join("movie_phi.gif")).expect("gif");
+    assert_eq!(&gif[..3], b"GIF");
     let o = stresslet(&["structures", out.to_str().expect("utf8")]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(out.join("structures.json")).expect("structures.json");

@@ -746,6 +746,20 @@ pub(crate) fn read_str_attr(loc: &hdf5::Location, name: &str) -> Option<String> 
 /// # Errors
 /// [`IoError::Hdf5`] if the file cannot be opened, [`IoError::Format`] if it is not a run file.
 pub fn read_run(path: &Path) -> Result<RunData, IoError> {
+    read_run_with(path, true)
+}
+
+/// [`read_run`] without the snapshots: the axes, times, diagnostics, final state and
+/// attributes, and each field by name with no snapshots. A box run's series need not fit in
+/// memory: read its snapshots one at a time with [`RunFrames`].
+///
+/// # Errors
+/// As [`read_run`].
+pub fn read_run_header(path: &Path) -> Result<RunData, IoError> {
+    read_run_with(path, false)
+}
+
+fn read_run_with(path: &Path, snapshots: bool) -> Result<RunData, IoError> {
     let e = h5err(path);
     let (file, fmt) = open_checked(path)?;
     let read1 = |name: &str| -> Result<Vec<f64>, IoError> {
@@ -778,9 +792,13 @@ pub fn read_run(path: &Path) -> Result<RunData, IoError> {
                 )))
             }
         };
-        let nt = shape[0].min(t.len());
-        let raw: Vec<f64> = ds.read_raw().map_err(&e)?;
-        let snaps = raw.chunks(plane).take(nt).map(<[f64]>::to_vec).collect();
+        let snaps = if snapshots {
+            let nt = shape[0].min(t.len());
+            let raw: Vec<f64> = ds.read_raw().map_err(&e)?;
+            raw.chunks(plane).take(nt).map(<[f64]>::to_vec).collect()
+        } else {
+            vec![]
+        };
         fields.push((name, snaps));
     }
     let mut diagnostics = vec![];

@@ -33,7 +33,8 @@ mod xdmf;
 pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, CHECKPOINT_FORMAT};
 pub use files::{DirLock, LOCK_FILE};
 pub use h5::{
-    read_run, read_snapshot, write_tables, LastState, RunData, RunFrames, RunWriter, Snapshot,
+    read_run, read_run_header, read_snapshot, write_tables, LastState, RunData, RunFrames,
+    RunWriter, Snapshot,
 };
 pub use summary::{write_json_atomic, Summary};
 pub use xdmf::{write_xdmf, xdmf_document};
