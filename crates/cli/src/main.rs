@@ -666,9 +666,9 @@ fn blowup_cmd(
     window: Option<f64>,
     out: Option<PathBuf>,
 ) -> anyhow::Result<ExitCode> {
-    if !run.is_file() {
-        return Err(input(format!("{}: no such run file", run.display())));
-    }
+    // a run's directory or its run.h5, as the other commands take it
+    let (run_h5, _) = run_file(run)?;
+    let run = run_h5.as_path();
     let range = match range.as_deref() {
         None => None,
         Some(&[lo, hi]) if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi => {

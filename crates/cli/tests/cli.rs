@@ -427,7 +427,27 @@ fn blowup_run_exits_4_and_the_reanalysis_writes_its_products() {
     assert!(stderr(&o).contains("--range"), "{}", stderr(&o));
     let o = stresslet(&["blowup", "/nonexistent/run.h5"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("no such run file"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no run.h5 there"), "{}", stderr(&o));
+    // the run's directory names its file, as for the other commands
+    let o = stresslet(&["blowup", out.to_str().expect("utf8"), "--range", "1,6"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("t0 = 4.0"));
+    // a plane's run is refused, not read as one long line (its fit is the run's own)
+    let plane = dir.path().join("plane");
+    let o = run_scene(
+        "chains_2d",
+        &["domain.nx=32", "domain.ny=32", "time.t_end=0.2"],
+        &plane,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = stresslet(&["blowup", plane.to_str().expect("utf8")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("the run lies on a plane"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!plane.join("blowup.json").exists(), "nothing written");
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! `stresslet blowup RUN/run.h5`: re-analysis of a finished run with the blow-up detector's
+//! `stresslet blowup RUN`: re-analysis of a finished run on a line with the blow-up detector's
 //! estimator, the self-similar collapse, and its picture.
 
 use crate::RunError;
@@ -51,6 +51,24 @@ fn err(path: &Path, message: impl Into<String>) -> RunError {
 /// divergence.
 pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis, RunError> {
     let data = read_run(run)?;
+    if !data.y.is_empty() || !data.z.is_empty() {
+        // the re-analysis reads profiles along a line; a plane's or a box's peak (x0, y0, z0,
+        // principal widths) is fitted by the online detector as the run goes
+        return Err(err(
+            run,
+            format!(
+                "the run lies {}: `stresslet blowup` re-analyses runs on a line; the run's own \
+                 detector wrote its fit (t0, p, x0, y0{}, principal widths) into summary.json \
+                 under \"blowup\"",
+                if data.z.is_empty() {
+                    "on a plane"
+                } else {
+                    "in a box"
+                },
+                if data.z.is_empty() { "" } else { ", z0" }
+            ),
+        ));
+    }
     let scene = stresslet_scene::parse(&data.scene, &run.display().to_string(), "run", &[]).ok();
     let cfg = scene.as_ref().map(|s| s.blowup.clone()).unwrap_or_default();
     let period = scene.as_ref().and_then(|s| s.domain.periods()[0]);
