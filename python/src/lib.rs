@@ -691,12 +691,16 @@ fn sweep_dir(
 }
 
 /// A run file's contents: `(x, y or None, t, [(name, nt × n snapshots)], [(column, values)],
-/// scene TOML, status)`; 2D snapshots are flattened row-major (ny × nx) per snapshot.
+/// scene TOML, status, z or None)`; 2D and 3D snapshots are flattened row-major per snapshot.
+/// With `snapshots = False` every field comes with no snapshots (0 × 0): read them with
+/// `read_frames`.
 #[pyfunction]
+#[pyo3(signature = (path, snapshots = true))]
 #[allow(clippy::type_complexity)]
 fn read_run<'py>(
     py: Python<'py>,
     path: &str,
+    snapshots: bool,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
     Option<Bound<'py, PyArray1<f64>>>,
@@ -709,7 +713,13 @@ fn read_run<'py>(
 )> {
     let p = std::path::Path::new(path);
     let data = py
-        .allow_threads(|| stresslet_io::read_run(p))
+        .allow_threads(|| {
+            if snapshots {
+                stresslet_io::read_run(p)
+            } else {
+                stresslet_io::read_run_header(p)
+            }
+        })
         .map_err(value_error)?;
     let solid = !data.z.is_empty();
     let plane = data.is_plane() || solid;
@@ -734,6 +744,33 @@ fn read_run<'py>(
         data.status,
         solid.then(|| data.z.into_pyarray(py)),
     ))
+}
+
+/// Snapshots `ks` (all, without) of one field of a run file, one read each: `(len(ks), n)`,
+/// flattened row-major per snapshot. A box run's series need not fit in memory.
+#[pyfunction]
+#[pyo3(signature = (path, name, ks = None))]
+fn read_frames<'py>(
+    py: Python<'py>,
+    path: &str,
+    name: &str,
+    ks: Option<Vec<usize>>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let p = std::path::Path::new(path);
+    let (flat, rows) = py
+        .allow_threads(|| {
+            let frames = stresslet_io::RunFrames::open(p)?;
+            let ks = ks.unwrap_or_else(|| (0..frames.t.len()).collect());
+            let mut flat = vec![];
+            for &k in &ks {
+                flat.extend(frames.frame(name, k)?);
+            }
+            Ok::<_, stresslet_io::IoError>((flat, ks.len()))
+        })
+        .map_err(value_error)?;
+    let width = flat.len().checked_div(rows).unwrap_or(0);
+    let arr = numpy::ndarray::Array2::from_shape_vec((rows, width), flat).map_err(value_error)?;
+    Ok(arr.into_pyarray(py))
 }
 
 /// A branch of travelling waves or periodic orbits (`stresslet continue`): a dict of its
@@ -901,6 +938,7 @@ fn _stresslet(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(continuation, m)?)?;
     m.add_function(wrap_pyfunction!(read_run, m)?)?;
+    m.add_function(wrap_pyfunction!(read_frames, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_dir, m)?)?;
     Ok(())
 }

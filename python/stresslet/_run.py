@@ -20,22 +20,26 @@ class Run:
 
     ``times`` are the snapshot times, ``x`` (``y`` on a plane, ``y`` and ``z`` in a box) the
     axes, ``snapshots(name)`` a field's snapshots shaped ``(nt, nx)``, ``(nt, ny, nx)`` or
-    ``(nt, nz, ny, nx)``, ``diagnostics`` the per-step
+    ``(nt, nz, ny, nx)``, ``snapshot(name, k)`` one of them, ``diagnostics`` the per-step
     columns, ``status`` and ``summary`` how it ended, ``scene`` the scene it ran (a
     :class:`stresslet.Scene`). ``to_xarray()`` gives an ``xarray.Dataset`` with real coordinates.
     Arrays are copies.
+
+    Opening reads the axes, times and diagnostics only. A field's snapshots are read when they
+    are first asked for (``snapshots`` keeps them; ``snapshot`` and ``fields`` read one each),
+    so a box run whose series does not fit in memory can be opened and read a snapshot at a time.
     """
 
     def __init__(self, path: str) -> None:
         self.path = path
-        x, y, t, fields, diagnostics, scene_toml, status, z = _native.read_run(path)
+        x, y, t, fields, diagnostics, scene_toml, status, z = _native.read_run(path, snapshots=False)
         self._x, self._y, self._z, self._t = x, y, z, t
         shape = None if y is None else (len(y), len(x))
         if z is not None:
             shape = (len(z),) + shape
-        self._fields = {
-            name: (a if shape is None else a.reshape((a.shape[0],) + shape)) for name, a in fields
-        }
+        self._shape = (len(x),) if shape is None else shape
+        self._names = [name for name, _ in fields]
+        self._fields: Dict[str, np.ndarray] = {}  # the fields whose snapshots were read
         self._diagnostics = dict(diagnostics)
         self._scene_toml = scene_toml
         self.status: str = status
@@ -44,6 +48,18 @@ class Run:
         if os.path.isfile(summary_path):
             with builtins.open(summary_path, encoding="utf-8") as f:
                 self.summary = json.load(f)
+
+    def _check(self, name: str) -> None:
+        if name not in self._names:
+            raise KeyError(f"{name!r}: the run has fields {', '.join(self._names)}")
+
+    def _series(self, name: str) -> np.ndarray:
+        """Every snapshot of a field, read once."""
+        self._check(name)
+        if name not in self._fields:
+            a = _native.read_frames(self.path, name)
+            self._fields[name] = a.reshape((a.shape[0],) + self._shape)
+        return self._fields[name]
 
     @property
     def x(self) -> np.ndarray:
@@ -68,18 +84,28 @@ class Run:
     @property
     def names(self) -> list:
         """Field names."""
-        return list(self._fields)
+        return list(self._names)
 
     def snapshots(self, name: str) -> np.ndarray:
-        """A field's snapshots, ``(nt, nx)`` or ``(nt, ny, nx)`` (a copy)."""
-        if name not in self._fields:
-            raise KeyError(f"{name!r}: the run has fields {', '.join(self._fields)}")
-        return self._fields[name].copy()
+        """A field's snapshots, ``(nt, nx)``, ``(nt, ny, nx)`` or ``(nt, nz, ny, nx)`` (a copy)."""
+        return self._series(name).copy()
+
+    def snapshot(self, name: str, k: int = -1) -> np.ndarray:
+        """Snapshot ``k`` of a field (negative counts from the last), shaped as one of
+        ``snapshots(name)``; read alone unless the field's series was read."""
+        self._check(name)
+        nt = len(self._t)
+        if not -nt <= k < nt:
+            raise IndexError(f"snapshot {k}: the run has {nt} snapshots")
+        k %= nt
+        if name in self._fields:
+            return self._fields[name][k].copy()
+        return _native.read_frames(self.path, name, [k]).reshape(self._shape)
 
     @property
     def fields(self) -> Dict[str, np.ndarray]:
         """The last snapshot of every field (copies)."""
-        return {n: a[-1].copy() for n, a in self._fields.items() if len(a)}
+        return {n: self.snapshot(n) for n in self._names} if len(self._t) else {}
 
     @property
     def diagnostics(self) -> Dict[str, np.ndarray]:
@@ -109,7 +135,7 @@ class Run:
             coords["y"] = self._y
         if self._z is not None:
             coords["z"] = self._z
-        data = {name: (dims, a) for name, a in self._fields.items()}
+        data = {name: (dims, self._series(name)) for name in self._names}
         for k, v in self._diagnostics.items():
             data[f"diagnostics_{k}"] = (("step",), v)
         return xr.Dataset(data, coords=coords, attrs={"status": self.status, "scene": self._scene_toml})

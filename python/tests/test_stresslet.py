@@ -265,8 +265,15 @@ def test_a_3d_simulation_comes_shaped_nz_by_ny_by_nx_and_saves_like_the_cli(cli,
     a, out = _saved_and_cli_files(cli, tmp_path, sim, "chains_3d", sets)
     assert a["fields/phi"].shape == (3, 10, 12, 16) and a["final/phi"].shape == (10, 12, 16)
     run = stresslet.open(out)
+    # opening reads no snapshot; one snapshot is read alone, as its series would give it
+    assert run._fields == {}
+    assert np.array_equal(run.snapshot("phi", 1), sim.snapshots("phi")[1]) and run._fields == {}
+    assert np.array_equal(run.fields["eps"], sim.fields["eps"]) and run._fields == {}
     assert run.z.shape == (10,) and run.snapshots("phi").shape == (3, 10, 12, 16)
     assert np.array_equal(run.snapshots("phi"), sim.snapshots("phi"))
+    assert np.array_equal(run.snapshot("phi", -3), sim.snapshots("phi")[0])
+    with pytest.raises(IndexError, match="3 snapshots"):
+        run.snapshot("phi", 3)
     # the axes are dimension scales of the fields, slowest first
     with h5py.File(out / "run.h5", "r") as f:
         assert [d[0].name for d in f["fields/phi"].dims] == ["/t", "/z", "/y", "/x"]
@@ -390,6 +397,9 @@ def test_open_reads_a_cli_run_with_its_coordinates(cli, tmp_path):
     assert "completed" in repr(run)
     with pytest.raises(KeyError, match="phi"):
         run.snapshots("psi")
+    with pytest.raises(KeyError, match="phi"):
+        run.snapshot("psi", 0)
+    assert np.array_equal(run.snapshot("rho", 0), f["fields/rho"][0])
     with pytest.raises(FileNotFoundError):
         stresslet.open(tmp_path / "nothing")
     xr = pytest.importorskip("xarray")
