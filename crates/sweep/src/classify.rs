@@ -5,9 +5,9 @@
 //! 1. `contractile` — the linear theory's mechanical instability (B̃0 ≤ 0).
 //! 2. `blowup` — the run was stopped by the blow-up detector; `failed` — it diverged, became
 //!    ill posed or could not run.
-//! 3. Decay: the pattern's RMS amplitude `A(t)` falls by at least half over the last half of
-//!    the run and still falls over the last quarter; or it keeps falling through the last half
-//!    and ends below a tenth of its maximum; or it ends below 1e-6 of its maximum. Then `damped`
+//! 3. Decay: the envelope of the pattern's RMS amplitude `A(t)` (its maximum over each quarter
+//!    of the last half of the run) falls from quarter to quarter, and by at least half or to
+//!    below a tenth of its maximum; or `A` ends below 1e-6 of its maximum. Then `damped`
 //!    if one of the four strongest Fourier modes (those above 1e-3 of the strongest) oscillates
 //!    while it decays (its phase turns by more than π, or its projection changes sign at least
 //!    three times), otherwise `stable`. The decay is judged from where the amplitude has halved
@@ -265,11 +265,18 @@ pub fn classify_with_amplitudes(
     let k = 2.0 * std::f64::consts::PI * m as f64 / l;
     let c: Vec<C> = u[half..].iter().map(|s| coefficient(s, m)).collect();
     let a_max = amp.iter().copied().fold(0.0, f64::max);
-    let q3 = 3 * nt / 4;
-    // decaying: the amplitude halves (at least) over the last half and still falls at the end
-    let falling = a_end < amp[q3] && amp[q3] < amp[half];
-    if (a_end < 0.5 * amp[half] && a_end < amp[q3])
-        || (falling && a_end < 0.1 * a_max)
+    // decaying: the envelope of the amplitude (its maximum over each quarter of the last half)
+    // falls from quarter to quarter, by half at least over the last half or to below a tenth
+    // of its maximum. Read at single times, a slow burst cycle (the amplitude swinging between
+    // a tenth of its peak and its peak over hundreds of time units) looked like a decay.
+    let envelope: Vec<f64> = (0..4)
+        .map(|q| {
+            let (a, b) = (half + q * (nt - half) / 4, half + (q + 1) * (nt - half) / 4);
+            amp[a..b.max(a + 1)].iter().copied().fold(0.0, f64::max)
+        })
+        .collect();
+    let falling = envelope.windows(2).all(|w| w[1] < w[0]);
+    if (falling && (envelope[3] <= 0.5 * envelope[0] || envelope[3] < 0.1 * a_max))
         || a_end < 1e-6 * a_max
     {
         // decaying: does it oscillate on the way down? Judged from where the amplitude has
@@ -431,6 +438,46 @@ mod tests {
         assert_eq!(
             classify(&t, &seg, l, Status::Completed, Some(-1.0)).class,
             Class::Contractile
+        );
+    }
+
+    /// A standing oscillation whose amplitude swings slowly between a tenth of its peak and its
+    /// peak (a burst cycle, as the exponential law's η = 0.25 runs show) is sustained, not
+    /// damped, wherever its last samples fall; a decaying envelope under the same fast
+    /// oscillation is damped.
+    #[test]
+    fn a_slow_burst_cycle_is_not_a_decay() {
+        let (n, l) = (64, 35.0);
+        let t: Vec<f64> = (0..2001).map(|i| i as f64 * 0.5).collect();
+        let k = 2.0 * std::f64::consts::PI * 8.0 / l;
+        // the fast swap (period 2.5) puts every sample of the old rule (t = 500, 750, 1000) at
+        // a crest, so with phase π they read 0.1, 0.055 and 0.01 of the envelope: "halved
+        // over the last half and still falling", which the old rule called a decay
+        let w = 2.0 * std::f64::consts::PI / 2.5;
+        for phase in [std::f64::consts::PI, 0.0, 1.0, 2.0] {
+            let burst = field(
+                |x, t| {
+                    let env =
+                        0.055 + 0.045 * (2.0 * std::f64::consts::PI * t / 200.0 + phase).cos();
+                    env * (k * x).cos() * (w * t).cos()
+                },
+                n,
+                l,
+                &t,
+            );
+            let c = classify(&t, &burst, l, Status::Completed, Some(1.0));
+            assert_eq!(c.class, Class::Swap, "phase {phase}: {c:?}");
+            assert_eq!(c.mode, 8);
+        }
+        let decay = field(
+            |x, t| 0.1 * (-0.004 * t).exp() * (k * x).cos() * (w * t).cos(),
+            n,
+            l,
+            &t,
+        );
+        assert_eq!(
+            classify(&t, &decay, l, Status::Completed, Some(1.0)).class,
+            Class::Damped
         );
     }
 
