@@ -41,7 +41,7 @@ run() {
   if [ "$target" = snapshot ]; then leaks=0; fi
   cargo +nightly fuzz run -O "$target" "$corpus" "$seeds" -- -max_total_time="$secs" \
     -timeout=10 -max_len=200000 -rss_limit_mb=4096 -malloc_limit_mb=1000000 \
-    -detect_leaks="$leaks" -print_final_stats=1 2>&1 | tee "$work/$target.log" | grep -E "^Done|ERROR|panicked|crash-|timeout-" || true
+    -detect_leaks="$leaks" -print_final_stats=1 2>&1 | tee "$work/$target.log" | grep -E "^Done|ERROR|panicked|crash-|timeout-" | sed "s/^/$target: /" || true
   grep -q "^Done" "$work/$target.log" || { echo "fuzz target $target failed"; tail -40 "$work/$target.log"; exit 1; }
 }
 # every target built once, then fuzzed two at a time (each fuzzer uses one core)

@@ -4,9 +4,8 @@
 //! every step, the blow-up detector): 10^6 steps, t = 10^4. Asserts that the exact invariant
 //! ∫ε = 0 holds to round-off, that the masses (set by turnover, not invariants) stay within 1 %
 //! over the last half, and that the resident memory does not grow by 2 MiB after the first
-//! tenth. Measured (2 cores): 15 µs/step, ∫ε = 0 exactly, ranges 2e-5 (ρ) and 1.1e-3 (φ),
-//! RSS 11.6 → 12.4 MiB over 9·10^5 steps (0.23 MiB over the last 7·10^5; before the run file
-//! was reopened every 2^18 rows, HDF5's chunk index grew it by 6 MiB per 10^6 steps). (S3 itself is damped at η = 1, and with turnover off it collapses
+//! tenth. What it measured last is in docs/reliability.md (regenerated from this test's report
+//! line by the docs recipe `reliability.soak_run`). (S3 itself is damped at η = 1, and with turnover off it collapses
 //! near t ≈ 49: neither runs 10^6 interesting steps.) `STRESSLET_SOAK_STEPS` sets the length.
 
 use std::cell::RefCell;

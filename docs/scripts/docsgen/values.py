@@ -48,6 +48,12 @@ def wall(value, fmt=".3g"):
     return f"{_OPEN}nan{_MID}{text}{_CLOSE}"
 
 
+def timings(text):
+    """`text` as printed, each of its numbers marked as a timing (a bench's table, whose sizes
+    are labels of its rows): written, never compared."""
+    return NUMBER.sub(lambda m: f"{_OPEN}nan{_MID}{m.group()}{_CLOSE}", text)
+
+
 def has_timing(raws):
     """Whether a decoded text holds a timing (a number `wall` printed)."""
     return any(r is not None and math.isnan(r) for r in raws)

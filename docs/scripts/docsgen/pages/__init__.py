@@ -1,3 +1,3 @@
 """One module per page of docs/; importing this package registers every recipe."""
 
-from . import accuracy, adaptive, blowup, cell, continuation, notes, phases, readme, threed, twod  # noqa: F401
+from . import accuracy, adaptive, blowup, cell, continuation, notes, performance, phases, readme, reliability, threed, twod  # noqa: F401

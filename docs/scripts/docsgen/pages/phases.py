@@ -219,21 +219,28 @@ def travelling_resolution(eng, out):
     )
 
 
-@recipe()
-def verify_linear(eng, out):
-    """Every other Fig. 1c point from the same fields on finer grids (n = 256 → 2048)."""
-    _, base = eng.sweep("configs/sweeps/fig1c_converged_linear.toml")
-    _, fine = eng.sweep("configs/sweeps/fig1c_verify_linear.toml")
-    axes = ["params.B", "params.zeta_avg"]
+def verify_pairs(eng, law, sweep="fig1c", axes=("params.B", "params.zeta_avg")):
+    """Every other point of SWEEP_converged_LAW from the same fields on finer grids (n = 256 →
+    2048, SWEEP_verify_LAW): the (coarse, fine) row pairs and the text of the comparison."""
+    _, base = eng.sweep(f"configs/sweeps/{sweep}_converged_{law}.toml")
+    _, fine = eng.sweep(f"configs/sweeps/{sweep}_verify_{law}.toml")
     by_key = {key(r, axes): r for r in base["points"]}
     pairs = [(by_key[key(r, axes)], r) for r in fine["points"] if key(r, axes) in by_key]
     same = sum(a["class"] == b["class"] for a, b in pairs)
     c = Counter(b["class"] for _, b in pairs)
-    later = sorted(float(b["t_final"]) - float(a["t_final"]) for a, b in pairs if a["class"] == b["class"] == "blowup")
-    out.keys["phases.verify.linear"] = (
+    text = (
         f"{num(same, 'd')} of the {num(len(pairs), 'd')} runs get the same class "
         "(" + ", ".join(f"{k} {num(v, 'd')}" for k, v in c.most_common()) + f"; {cpu(fine['points'])} s of CPU)"
     )
+    return pairs, text
+
+
+@recipe()
+def verify_linear(eng, out):
+    """Every other Fig. 1c point from the same fields on finer grids (n = 256 → 2048)."""
+    pairs, text = verify_pairs(eng, "linear")
+    out.keys["phases.verify.linear"] = text
+    later = sorted(float(b["t_final"]) - float(a["t_final"]) for a, b in pairs if a["class"] == b["class"] == "blowup")
     if later:
         out.keys["phases.verify.later"] = (
             f"a median {num(later[len(later) // 2], '.3f')} (at most {num(later[-1], '.3f')}) later"
@@ -241,11 +248,79 @@ def verify_linear(eng, out):
 
 
 @recipe(hours=True)
+def verify_exponential(eng, out):
+    """The same check under the exponential law: classes, swap periods, and where the classes
+    differ, what each grid called the run."""
+    pairs, text = verify_pairs(eng, "exponential")
+    out.keys["phases.verify.exponential"] = "; ".join([text, *moved_classes(pairs)])
+
+
+verify_exponential.keys = ("phases.verify.exponential",)
+
+
+@recipe()
+def verify_eta_linear(eng, out):
+    """Every other ζ_avg point of the η sweep, linear law, on finer grids."""
+    pairs, text = verify_pairs(eng, "linear", "oscillatory", ("params.eta", "params.zeta_avg"))
+    out.keys["phases.verify.eta.linear"] = text
+    out.keys["phases.verify.eta.linear.moved"] = moved_classes(pairs)[-1]
+
+
+@recipe(hours=True)
+def verify_eta_exponential(eng, out):
+    """Every other ζ_avg point of the η sweep, exponential law, on finer grids."""
+    pairs, text = verify_pairs(eng, "exponential", "oscillatory", ("params.eta", "params.zeta_avg"))
+    out.keys["phases.verify.eta.exponential"] = "; ".join([text, *moved_classes(pairs)])
+
+
+verify_eta_exponential.keys = ("phases.verify.eta.exponential",)
+
+
+def moved_classes(pairs):
+    """Texts: how well the swaps' periods agree (when both grids swap somewhere), then the
+    runs whose class the finer grid changed and the grids the stalled and unresolved fine runs
+    reached."""
+    out = []
+    swaps = [abs(float(b["period"]) / float(a["period"]) - 1.0) for a, b in pairs
+             if a["class"] == b["class"] == "swap"]
+    if swaps:
+        out.append(f"the {num(len(swaps), 'd')} swaps' periods agree to {num(max(swaps), '.1e')} "
+                   "(largest relative difference)")
+    moved = Counter((a["class"], b["class"]) for a, b in pairs if a["class"] != b["class"])
+    moves = "; ".join(f"{a} → {b} ×{num(v, 'd')}" for (a, b), v in sorted(moved.items(), key=lambda kv: -kv[1]))
+    fine_n = sorted({int(b["n_reached"]) for _, b in pairs if b["class"] in ("stalled", "unresolved")})
+    out.append(
+        (f"the runs whose class moved (n = 1024 → 2048): {moves}" if moves else "no run changed its class")
+        + (f"; every stalled or unresolved fine run had reached n = {fine_n[0]}" if len(fine_n) == 1
+           else (f"; the stalled or unresolved fine runs reached n = {', '.join(map(str, fine_n))}" if fine_n else ""))
+    )
+    return out
+
+
+@recipe(hours=True)
 def eta_exponential(eng, out):
     res, text, _ = diagram(eng, out, "oscillatory_converged_exponential", "phases.eta.exponential",
                            "eta_converged_exponential")
-    out.keys["phases.eta.exponential.runs"] = f"Runs: {text}"
+    n = sorted({r["n_reached"] for r in res["points"] if r["class"] in ("stalled", "unresolved")})
+    out.keys["phases.eta.exponential.runs"] = f"{text}" + (
+        f" (every stalled and unresolved one at n_max = {n[0]})" if len(n) == 1 else "")
     out.keys["phases.eta.exponential.cpu"] = f"{num(len(res['points']), 'd')} runs, {cpu(res['points'])} s of CPU"
+    for eta in (2.0, 1.0, 0.5, 0.25):
+        rows = [r for r in res["points"] if abs(float(r["params.eta"]) - eta) < 1e-9]
+        out.keys[f"phases.eta.exponential.{eta:g}"] = line_summary(rows)
+    # modulated runs whose strongest sideband carries about as much as the carrier: two modes
+    # of equal weight rather than a carrier with sidebands
+    mod = [float(r["sideband_ratio"]) for r in res["points"] if r["class"] == "modulated"]
+    two = [v for v in mod if v >= TWO_MODE]
+    out.keys["phases.eta.exponential.two_mode"] = (
+        f"{num(len(two), 'd')} of the {num(len(mod), 'd')} modulated runs have a sideband of at least "
+        f"{num(TWO_MODE, '.1f')} of the carrier" + (f" (ratios {span(two, '.2f')})" if two else "")
+    )
+
+
+# a modulated wave whose strongest sideband reaches this fraction of its carrier is a two-mode
+# state (docs/phases.md)
+TWO_MODE = 0.9
 
 
 # the one stalled Fig. 1c run the split carries to t = 1000: B = 5, ζ_avg = 4.0, seed 3

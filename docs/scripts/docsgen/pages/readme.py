@@ -84,3 +84,27 @@ def speed(eng, out):
         f"and our SBDF2 at Dedalus' own settings is {wall(sb_ms / sb_steps, '.2g')} ms/step "
         f"(~{wall(0.76 / (sb_ms / sb_steps), '.2g')}× per step)"
     )
+
+
+@recipe()
+def dask(eng, out):
+    """python/benchmarks/dask_sweep.py (in the Python that runs this, with the wheel and
+    distributed installed): the 153-point Fig. 1c grid locally and on a 2-worker cluster."""
+    import subprocess
+    import sys
+
+    from ..engine import EngineError
+
+    eng.commands.append("python python/benchmarks/dask_sweep.py")
+    p = subprocess.run([sys.executable, "python/benchmarks/dask_sweep.py"], cwd=eng.root, capture_output=True,
+                       text=True)
+    m = re.search(r"(\d+) points: local ([\d.]+) s; Dask, one point per task ([\d.]+) s .*32 batches ([\d.]+) s",
+                  p.stdout)
+    if p.returncode != 0 or not m:
+        raise EngineError(f"dask_sweep.py failed:\n{p.stdout[-1500:]}{p.stderr[-1500:]}")
+    n, local, one, batched = int(m.group(1)), *(float(g) for g in m.groups()[1:])
+    out.keys["readme.dask"] = (
+        f"on a warm 2-worker Dask local cluster the {num(n, 'd')}-point Fig. 1c grid (n = 64, t = 100) took "
+        f"{wall(batched, '.2f')} s in batches, {wall(one, '.2f')} s one point per task, and "
+        f"{wall(local, '.2f')} s locally"
+    )
