@@ -794,8 +794,26 @@ fn read_run_with(path: &Path, snapshots: bool) -> Result<RunData, IoError> {
         };
         let snaps = if snapshots {
             let nt = shape[0].min(t.len());
-            let raw: Vec<f64> = ds.read_raw().map_err(&e)?;
-            raw.chunks(plane).take(nt).map(<[f64]>::to_vec).collect()
+            match ds.read_raw::<f64>() {
+                Ok(raw) => raw.chunks(plane).take(nt).map(<[f64]>::to_vec).collect(),
+                // a run killed during an append: its newest snapshot's chunk can lie beyond
+                // the end of the file that the last flush recorded, so the whole series does
+                // not read; every snapshot before it does, one at a time
+                Err(whole) => {
+                    let mut snaps = vec![];
+                    for k in 0..nt {
+                        match ds.read_slice::<f64, _, ndarray::IxDyn>(snapshot_slab(k, &shape[1..]))
+                        {
+                            Ok(v) => snaps.push(v.into_iter().collect()),
+                            Err(_) => break,
+                        }
+                    }
+                    if snaps.is_empty() {
+                        return Err(e(whole));
+                    }
+                    snaps
+                }
+            }
         } else {
             vec![]
         };
