@@ -124,6 +124,16 @@ class Engine:
         return self._call(list(args), name, ok=ok, out_flag=out_flag)
 
 
+def command_output(eng, args, env=None, shown=None):
+    """The standard output of ARGS run in the workspace (recorded as `shown`, default the
+    command itself); an EngineError with its output's tail when it fails."""
+    eng.commands.append(shown or " ".join(args))
+    p = subprocess.run(args, cwd=eng.root, capture_output=True, text=True, env=env)
+    if p.returncode != 0:
+        raise EngineError(f"`{' '.join(args)}` failed:\n{p.stdout[-1500:]}{p.stderr[-1500:]}")
+    return p
+
+
 def cargo_output(eng, args, stderr=False):
     """The standard output (and with `stderr`, the standard error after it) of `cargo ARGS`
     in the workspace."""

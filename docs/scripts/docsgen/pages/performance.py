@@ -2,9 +2,8 @@
 sweep's parallel efficiency. Every number here is a timing (written, never compared)."""
 
 import re
-import subprocess
 
-from ..engine import EngineError, cargo_output
+from ..engine import EngineError, cargo_output, command_output
 from ..recipes import recipe
 from ..values import timings, wall
 
@@ -34,11 +33,7 @@ def tables(stdout):
 
 
 def script(eng, args):
-    eng.commands.append(" ".join(args))
-    p = subprocess.run(args, cwd=eng.root, capture_output=True, text=True)
-    if p.returncode != 0:
-        raise EngineError(f"`{' '.join(args)}` failed:\n{p.stdout[-1500:]}{p.stderr[-1500:]}")
-    return p.stdout
+    return command_output(eng, args).stdout
 
 
 @recipe()

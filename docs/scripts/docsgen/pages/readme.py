@@ -90,17 +90,15 @@ def speed(eng, out):
 def dask(eng, out):
     """python/benchmarks/dask_sweep.py (in the Python that runs this, with the wheel and
     distributed installed): the 153-point Fig. 1c grid locally and on a 2-worker cluster."""
-    import subprocess
     import sys
 
-    from ..engine import EngineError
+    from ..engine import EngineError, command_output
 
-    eng.commands.append("python python/benchmarks/dask_sweep.py")
-    p = subprocess.run([sys.executable, "python/benchmarks/dask_sweep.py"], cwd=eng.root, capture_output=True,
-                       text=True)
+    p = command_output(eng, [sys.executable, "python/benchmarks/dask_sweep.py"],
+                       shown="python python/benchmarks/dask_sweep.py")
     m = re.search(r"(\d+) points: local ([\d.]+) s; Dask, one point per task ([\d.]+) s .*32 batches ([\d.]+) s",
                   p.stdout)
-    if p.returncode != 0 or not m:
+    if not m:
         raise EngineError(f"dask_sweep.py failed:\n{p.stdout[-1500:]}{p.stderr[-1500:]}")
     n, local, one, batched = int(m.group(1)), *(float(g) for g in m.groups()[1:])
     out.keys["readme.dask"] = (

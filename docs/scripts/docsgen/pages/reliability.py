@@ -3,9 +3,8 @@ oscillating run) and the fuzzers' rates."""
 
 import os
 import re
-import subprocess
 
-from ..engine import EngineError
+from ..engine import EngineError, command_output
 from ..recipes import recipe
 from ..values import num, sci, wall
 
@@ -24,10 +23,7 @@ def soak(eng, steps=None, extra=""):
     if extra:
         env["STRESSLET_SOAK_SET"] = extra
         shown.append(f"STRESSLET_SOAK_SET='{extra}'")
-    eng.commands.append(" ".join(shown + ["cargo", *SOAK]))
-    p = subprocess.run(["cargo", *SOAK], cwd=eng.root, capture_output=True, text=True, env=env)
-    if p.returncode != 0:
-        raise EngineError(f"the soak failed:\n{p.stdout[-1500:]}{p.stderr[-1500:]}")
+    p = command_output(eng, ["cargo", *SOAK], env=env, shown=" ".join(shown + ["cargo", *SOAK]))
     m = re.search(
         r"soak: (\d+) steps in ([\d.]+) s \(([\d.]+) us/step\); max \|∫ε\| ([-\d.e+]+); relative range of "
         r"\(∫ρ, ∫φ\) over the last half \[([-\d.e+]+), ([-\d.e+]+)\]; RSS after the first tenth "
@@ -58,10 +54,7 @@ def soak_run(eng, out):
 def fuzz_rates(eng, out):
     """`fuzz/run.sh 60`: each target's executions per minute (two targets at a time)."""
     secs = 60
-    eng.commands.append(f"fuzz/run.sh {secs}")
-    p = subprocess.run(["bash", "fuzz/run.sh", str(secs)], cwd=eng.root, capture_output=True, text=True)
-    if p.returncode != 0:
-        raise EngineError(f"fuzz/run.sh failed:\n{p.stdout[-2000:]}{p.stderr[-1500:]}")
+    p = command_output(eng, ["bash", "fuzz/run.sh", str(secs)], shown=f"fuzz/run.sh {secs}")
     rates = {}
     for t, runs, s in re.findall(r"(?m)^(\w+): Done (\d+) runs in (\d+) second", p.stdout):
         rates[t] = int(runs) * 60.0 / int(s)
