@@ -1121,12 +1121,7 @@ fn plot_run(
     // a box run: slices and projections of its snapshots, read one at a time (its series need
     // not fit in memory); a line's or a plane's series is read whole
     let solid = !frames.z.is_empty();
-    let data = if solid {
-        stresslet_io::read_run_header(&file)
-    } else {
-        stresslet_io::read_run(&file)
-    }
-    .map_err(input)?;
+    let data = frames.read(!solid).map_err(input)?;
     let plane = data.is_plane();
     let kind = kind.unwrap_or(if plane || solid {
         PlotKind::Snapshot
@@ -1358,7 +1353,7 @@ fn kymographs(dir: &Path, frames: bool) -> anyhow::Result<()> {
     if axes.y.is_empty() || !axes.z.is_empty() {
         return Ok(());
     }
-    let data = stresslet_io::read_run(&file)?;
+    let data = axes.read(true)?;
     if !data.is_plane() {
         return Ok(());
     }

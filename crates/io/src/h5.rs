@@ -760,8 +760,17 @@ pub fn read_run_header(path: &Path) -> Result<RunData, IoError> {
 }
 
 fn read_run_with(path: &Path, snapshots: bool) -> Result<RunData, IoError> {
+    let (file, _) = open_checked(path)?;
+    read_opened(&file, path, snapshots)
+}
+
+/// [`read_run`] (or [`read_run_header`]) of a file opened and checked by [`open_checked`].
+fn read_opened(file: &hdf5::File, path: &Path, snapshots: bool) -> Result<RunData, IoError> {
     let e = h5err(path);
-    let (file, fmt) = open_checked(path)?;
+    let fmt = |message: String| IoError::Format {
+        path: path.display().to_string(),
+        message,
+    };
     let read1 = |name: &str| -> Result<Vec<f64>, IoError> {
         file.dataset(name)
             .map_err(|_| fmt(format!("not a stresslet run file: no /{name} dataset")))?
@@ -802,9 +811,8 @@ fn read_run_with(path: &Path, snapshots: bool) -> Result<RunData, IoError> {
                 Err(whole) => {
                     let mut snaps = vec![];
                     for k in 0..nt {
-                        match ds.read_slice::<f64, _, ndarray::IxDyn>(snapshot_slab(k, &shape[1..]))
-                        {
-                            Ok(v) => snaps.push(v.into_iter().collect()),
+                        match read_frame(&ds, k, &shape[1..]) {
+                            Ok(v) => snaps.push(v),
                             Err(_) => break,
                         }
                     }
@@ -818,6 +826,15 @@ fn read_run_with(path: &Path, snapshots: bool) -> Result<RunData, IoError> {
             vec![]
         };
         fields.push((name, snaps));
+    }
+    let mut t = t;
+    if snapshots {
+        // a series cut short by an unreadable chunk: every field and /t end with it
+        let n = fields.iter().map(|(_, s)| s.len()).min().unwrap_or(t.len());
+        t.truncate(n);
+        for (_, s) in fields.iter_mut() {
+            s.truncate(n);
+        }
     }
     let mut diagnostics = vec![];
     if let Ok(g) = file.group("diagnostics") {
@@ -847,11 +864,11 @@ fn read_run_with(path: &Path, snapshots: bool) -> Result<RunData, IoError> {
         fields,
         diagnostics,
         last,
-        scene: read_str_attr(&file, "scene").unwrap_or_default(),
-        status: read_str_attr(&file, "status").unwrap_or_default(),
-        domain: read_str_attr(&file, "domain").and_then(|d| serde_json::from_str(&d).ok()),
-        y: read_axis(&file, "y", path),
-        z: read_axis(&file, "z", path),
+        scene: read_str_attr(file, "scene").unwrap_or_default(),
+        status: read_str_attr(file, "status").unwrap_or_default(),
+        domain: read_str_attr(file, "domain").and_then(|d| serde_json::from_str(&d).ok()),
+        y: read_axis(file, "y", path),
+        z: read_axis(file, "z", path),
     })
 }
 
@@ -906,6 +923,15 @@ impl RunFrames {
         })
     }
 
+    /// What [`read_run`] reads (`snapshots`), or [`read_run_header`] (not), from this open
+    /// file: a caller that needs the axes first opens and checks the file once.
+    ///
+    /// # Errors
+    /// As [`read_run`].
+    pub fn read(&self, snapshots: bool) -> Result<RunData, IoError> {
+        read_opened(&self.file, &self.path, snapshots)
+    }
+
     /// Snapshot `k` of field `name`, flattened row-major (x fastest).
     ///
     /// # Errors
@@ -932,11 +958,14 @@ impl RunFrames {
                 "/fields/{name} has shape {shape:?}, expected (nt > {k}, {want:?})"
             )));
         }
-        let v: ndarray::ArrayD<f64> = ds
-            .read_slice(snapshot_slab(k, &want))
-            .map_err(h5err(&self.path))?;
-        Ok(v.into_iter().collect())
+        read_frame(&ds, k, &want).map_err(h5err(&self.path))
     }
+}
+
+/// Snapshot `k` of a field's series whose snapshots have `shape`, flattened row-major.
+fn read_frame(ds: &hdf5::Dataset, k: usize, shape: &[usize]) -> hdf5::Result<Vec<f64>> {
+    let v: ndarray::ArrayD<f64> = ds.read_slice(snapshot_slab(k, shape))?;
+    Ok(v.into_iter().collect())
 }
 
 /// An optional coordinate axis (`/y`, `/z`), empty where the file has none.
@@ -1052,6 +1081,60 @@ mod tests {
             .expect("dataset")
             .write(&ArrayView1::from(&[1.0, 2.0, 3.0, 4.0][..]))
             .expect("write");
+    }
+
+    /// A run killed by SIGKILL during an append can leave a field's newest chunk beyond the
+    /// end of allocation that the last flush recorded in the superblock (seen once in CI:
+    /// "H5Dread(): addr overflow, addr = 8607144, size = 2048, eoa = 8607144"). The file is
+    /// made so on purpose: a finished run's stored end of allocation is moved back to where
+    /// its newest snapshot begins. The whole series then does not read; `read_run` keeps every
+    /// snapshot before that one, bit for bit.
+    #[test]
+    fn a_newest_chunk_beyond_the_recorded_end_of_file_loses_that_snapshot_only() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("run.h5");
+        let x: Vec<f64> = (0..256).map(|i| f64::from(i) / 256.0).collect();
+        let snap = |k: usize| -> Vec<f64> {
+            (0..256)
+                .map(|i| 1000.0 * (k + 1) as f64 + f64::from(i) * 0.125)
+                .collect()
+        };
+        {
+            let mut w =
+                RunWriter::create_with(&path, &[&x], &["phi"], &[], "", "test").expect("create");
+            for k in 0..3 {
+                w.append_snapshot(k as f64, &[snap(k)]).expect("append");
+            }
+        }
+        assert_eq!(read_run(&path).expect("intact").fields[0].1.len(), 3);
+        let mut bytes = std::fs::read(&path).expect("read");
+        // the newest snapshot's chunk: its values, raw (the chunks are not filtered)
+        let head: Vec<u8> = snap(2)[..4].iter().flat_map(|v| v.to_le_bytes()).collect();
+        let at = bytes
+            .windows(head.len())
+            .position(|w| w == head.as_slice())
+            .expect("the newest chunk's bytes");
+        // superblock version 0: the end-of-file address is the 8 bytes at offset 40
+        assert_eq!(bytes[8], 0, "superblock version");
+        let eoa = u64::from_le_bytes(bytes[40..48].try_into().expect("8 bytes"));
+        assert!((at as u64) < eoa, "the chunk lies inside the recorded file");
+        bytes[40..48].copy_from_slice(&(at as u64).to_le_bytes());
+        std::fs::write(&path, &bytes).expect("write");
+        // the race it stands for: the whole series does not read
+        let whole = hdf5::File::open(&path)
+            .and_then(|f| f.dataset("fields/phi"))
+            .and_then(|d| d.read_raw::<f64>());
+        assert!(
+            whole.is_err(),
+            "the patched file reads whole: the test makes no race"
+        );
+        let run = read_run(&path).expect("read_run keeps the readable snapshots");
+        let phi = run.field("phi").expect("phi");
+        assert_eq!(phi.len(), 2);
+        for (k, s) in phi.iter().enumerate() {
+            assert_eq!(s, &snap(k), "snapshot {k}");
+        }
+        assert_eq!(run.t, [0.0, 1.0], "/t ends with the readable snapshots");
     }
 
     #[test]
