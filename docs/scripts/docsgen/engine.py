@@ -3,6 +3,7 @@
 import hashlib
 import json
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -49,9 +50,17 @@ class Engine:
         flag = f" --out {out}{'/' + out_file if out_file else ''}" if out_flag else ""
         self.commands.append(f"stresslet {shown}{flag}")
         done = d / ".done"
+        inputs = self.inputs(args)
         if done.is_file():
-            self.last = json.loads(done.read_text())
-            return d, self.last
+            meta = json.loads(done.read_text())
+            # a scene or sweep file of the repository edited since: the outputs are stale (an
+            # output cached before inputs were recorded is taken as it is)
+            if meta.get("inputs", inputs) == inputs:
+                self.last = meta
+                return d, self.last
+            if not self.quiet:
+                print(f"  stale (an input file changed): {self.commands[-1]}", file=sys.stderr, flush=True)
+            shutil.rmtree(d)
         d.mkdir(parents=True, exist_ok=True)
         t = time.time()
         if not self.quiet:
@@ -65,7 +74,7 @@ class Engine:
             raise EngineError(
                 f"`{self.commands[-1]}` exited {p.returncode} (expected {ok}):\n{p.stderr[-2000:]}"
             )
-        meta = {"rc": p.returncode, "wall": wall, "stdout": p.stdout, "stderr": p.stderr}
+        meta = {"rc": p.returncode, "wall": wall, "stdout": p.stdout, "stderr": p.stderr, "inputs": inputs}
         done.write_text(json.dumps(meta))
         self.last = meta
         return d, meta
@@ -79,6 +88,17 @@ class Engine:
         self.names[str(path)] = name
         self.composed[str(path)] = hashlib.sha256(text.encode()).hexdigest()
         return path
+
+    def inputs(self, args):
+        """The content hashes of the arguments that name files of the repository (a scene or
+        sweep file under configs/): the cache key holds their paths, and an edited file must not
+        get its old outputs."""
+        out = {}
+        for a in args:
+            f = self.root / a
+            if a.startswith("configs/") and f.is_file():
+                out[a] = hashlib.sha256(f.read_bytes()).hexdigest()[:16]
+        return out
 
     def run(self, scene, *sets, name=None, force=True, ok=(0, 4, 5, 6), flags=()):
         """`stresslet run SCENE --set K=V ...`; returns (directory, summary.json).
