@@ -219,27 +219,38 @@ def travelling_resolution(eng, out):
     )
 
 
+# the sweeps that rerun every point of a converged sweep on finer grids: SWEEP_verify_LAW (every
+# other point along each axis) and SWEEP_verify_LAW_REST (the points it leaves out)
+VERIFY_REST = {"fig1c": ("odd_b", "odd_zeta"), "oscillatory": ("odd_zeta",)}
+
+
 def verify_pairs(eng, law, sweep="fig1c", axes=("params.B", "params.zeta_avg")):
-    """Every other point of SWEEP_converged_LAW from the same fields on finer grids (n = 256 →
-    2048, SWEEP_verify_LAW): the (coarse, fine) row pairs and the text of the comparison."""
+    """Every point of SWEEP_converged_LAW from the same fields on finer grids (n = 256 → 2048:
+    SWEEP_verify_LAW and its rest): the (coarse, fine) row pairs and the text of the
+    comparison."""
     _, base = eng.sweep(f"configs/sweeps/{sweep}_converged_{law}.toml")
-    _, fine = eng.sweep(f"configs/sweeps/{sweep}_verify_{law}.toml")
+    fine = []
+    for rest in ("", *(f"_{r}" for r in VERIFY_REST[sweep])):
+        fine += eng.sweep(f"configs/sweeps/{sweep}_verify_{law}{rest}.toml")[1]["points"]
     by_key = {key(r, axes): r for r in base["points"]}
-    pairs = [(by_key[key(r, axes)], r) for r in fine["points"] if key(r, axes) in by_key]
+    pairs = [(by_key[key(r, axes)], r) for r in fine if key(r, axes) in by_key]
+    left = len(by_key) - len({key(b, axes) for _, b in pairs})
     same = sum(a["class"] == b["class"] for a, b in pairs)
     c = Counter(b["class"] for _, b in pairs)
     text = (
         f"{num(same, 'd')} of the {num(len(pairs), 'd')} runs get the same class "
-        "(" + ", ".join(f"{k} {num(v, 'd')}" for k, v in c.most_common()) + f"; {cpu(fine['points'])} s of CPU)"
+        "(" + ", ".join(f"{k} {num(v, 'd')}" for k, v in c.most_common()) + f"; {cpu(fine)} s of CPU)"
+        + (f"; {num(left, 'd')} runs of the sweep have no rerun" if left else "")
     )
     return pairs, text
 
 
 @recipe()
 def verify_linear(eng, out):
-    """Every other Fig. 1c point from the same fields on finer grids (n = 256 → 2048)."""
+    """Every Fig. 1c point from the same fields on finer grids (n = 256 → 2048)."""
     pairs, text = verify_pairs(eng, "linear")
     out.keys["phases.verify.linear"] = text
+    out.keys["phases.verify.linear.moved"] = moved_classes(pairs)
     later = sorted(float(b["t_final"]) - float(a["t_final"]) for a, b in pairs if a["class"] == b["class"] == "blowup")
     if later:
         out.keys["phases.verify.later"] = (
@@ -249,52 +260,69 @@ def verify_linear(eng, out):
 
 @recipe(hours=True)
 def verify_exponential(eng, out):
-    """The same check under the exponential law: classes, swap periods, and where the classes
-    differ, what each grid called the run."""
+    """The same check under the exponential law: classes, periods and speeds, and where the
+    classes differ, what each grid called the run."""
     pairs, text = verify_pairs(eng, "exponential")
-    out.keys["phases.verify.exponential"] = "; ".join([text, *moved_classes(pairs)])
+    out.keys["phases.verify.exponential"] = text
+    out.keys["phases.verify.exponential.moved"] = moved_classes(pairs)
 
 
-verify_exponential.keys = ("phases.verify.exponential",)
+verify_exponential.keys = ("phases.verify.exponential", "phases.verify.exponential.moved")
 
 
 @recipe()
 def verify_eta_linear(eng, out):
-    """Every other ζ_avg point of the η sweep, linear law, on finer grids."""
+    """Every point of the η sweep, linear law, on finer grids."""
     pairs, text = verify_pairs(eng, "linear", "oscillatory", ("params.eta", "params.zeta_avg"))
     out.keys["phases.verify.eta.linear"] = text
-    out.keys["phases.verify.eta.linear.moved"] = moved_classes(pairs)[-1]
+    out.keys["phases.verify.eta.linear.moved"] = moved_classes(pairs)
 
 
 @recipe(hours=True)
 def verify_eta_exponential(eng, out):
-    """Every other ζ_avg point of the η sweep, exponential law, on finer grids."""
+    """Every point of the η sweep, exponential law, on finer grids."""
     pairs, text = verify_pairs(eng, "exponential", "oscillatory", ("params.eta", "params.zeta_avg"))
-    out.keys["phases.verify.eta.exponential"] = "; ".join([text, *moved_classes(pairs)])
+    out.keys["phases.verify.eta.exponential"] = text
+    out.keys["phases.verify.eta.exponential.moved"] = moved_classes(pairs)
 
 
-verify_eta_exponential.keys = ("phases.verify.eta.exponential",)
+verify_eta_exponential.keys = ("phases.verify.eta.exponential", "phases.verify.eta.exponential.moved")
+
+# what each class's runs are compared by when both grids give it: (class, column, its name)
+# (a swap's period is twice the window over its count of sign changes: equal counts give equal
+# periods, so its amplitude is the finer comparison)
+AGREE = (("modulated", "speed", "modulated waves' speeds"), ("travelling", "speed", "travelling waves' speeds"),
+         ("swap", "amplitude", "swaps' amplitudes"), ("damped", "period", "damped oscillations' periods"))
 
 
 def moved_classes(pairs):
-    """Texts: how well the swaps' periods agree (when both grids swap somewhere), then the
-    runs whose class the finer grid changed and the grids the stalled and unresolved fine runs
-    reached."""
-    out = []
-    swaps = [abs(float(b["period"]) / float(a["period"]) - 1.0) for a, b in pairs
-             if a["class"] == b["class"] == "swap"]
-    if swaps:
-        out.append(f"the {num(len(swaps), 'd')} swaps' periods agree to {num(max(swaps), '.1e')} "
-                   "(largest relative difference)")
+    """The text: how closely the runs that keep their class agree (the largest relative
+    difference of each class's speed or period), the runs whose class the finer grid changed,
+    and the grids the stalled and unresolved fine runs reached."""
+    agree = []
+    for cls, col, what in AGREE:
+        d = []
+        for a, b in pairs:
+            if a["class"] == b["class"] == cls:
+                try:
+                    va, vb = float(a[col]), float(b[col])
+                except ValueError:
+                    continue
+                if va != 0.0 and va == va and vb == vb:
+                    d.append(abs(vb / va - 1.0))
+        if d:
+            d.sort()
+            agree.append(f"the {num(len(d), 'd')} {what} to {num(max(d), '.1e')} (median {num(d[len(d) // 2], '.1e')})")
+    out = ["the runs that keep their class agree (largest relative difference): " + ", ".join(agree)] if agree else []
     moved = Counter((a["class"], b["class"]) for a, b in pairs if a["class"] != b["class"])
     moves = "; ".join(f"{a} → {b} ×{num(v, 'd')}" for (a, b), v in sorted(moved.items(), key=lambda kv: -kv[1]))
     fine_n = sorted({int(b["n_reached"]) for _, b in pairs if b["class"] in ("stalled", "unresolved")})
     out.append(
-        (f"the runs whose class moved (n = 1024 → 2048): {moves}" if moves else "no run changed its class")
+        (f"the runs whose class moved (n_max = 1024 → 2048): {moves}" if moves else "no run changed its class")
         + (f"; every stalled or unresolved fine run had reached n = {fine_n[0]}" if len(fine_n) == 1
            else (f"; the stalled or unresolved fine runs reached n = {', '.join(map(str, fine_n))}" if fine_n else ""))
     )
-    return out
+    return "; ".join(out)
 
 
 @recipe(hours=True)
