@@ -265,9 +265,19 @@ def verify_exponential(eng, out):
     pairs, text = verify_pairs(eng, "exponential")
     out.keys["phases.verify.exponential"] = text
     out.keys["phases.verify.exponential.moved"] = moved_classes(pairs)
+    # when the two grids' runs of a point stall: the turnover sets it, not the grid
+    d = sorted(abs(float(b["t_final"]) - float(a["t_final"])) for a, b in pairs
+               if a["class"] == b["class"] == "stalled")
+    if d:
+        close = sum(v < 1e-3 for v in d)
+        out.keys["phases.verify.exponential.stalled"] = (
+            f"{num(close, 'd')} of the {num(len(d), 'd')} runs that stall on both grids stall within 10⁻³ of the same "
+            f"time (median difference {num(d[len(d) // 2], '.1e')}; largest {num(d[-1], '.0f')})"
+        )
 
 
-verify_exponential.keys = ("phases.verify.exponential", "phases.verify.exponential.moved")
+verify_exponential.keys = ("phases.verify.exponential", "phases.verify.exponential.moved",
+                           "phases.verify.exponential.stalled")
 
 
 @recipe()
@@ -290,9 +300,10 @@ verify_eta_exponential.keys = ("phases.verify.eta.exponential", "phases.verify.e
 
 # what each class's runs are compared by when both grids give it: (class, column, its name)
 # (a swap's period is twice the window over its count of sign changes: equal counts give equal
-# periods, so its amplitude is the finer comparison)
+# periods, so its amplitude is the finer comparison; a damped run has decayed to round-off by
+# t = 1000, and its period too is a count)
 AGREE = (("modulated", "speed", "modulated waves' speeds"), ("travelling", "speed", "travelling waves' speeds"),
-         ("swap", "amplitude", "swaps' amplitudes"), ("damped", "period", "damped oscillations' periods"))
+         ("swap", "amplitude", "swaps' amplitudes"))
 
 
 def moved_classes(pairs):
