@@ -33,6 +33,14 @@ pub(crate) fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> IoError + '_ {
     }
 }
 
+/// The error maker for a file that is HDF5 but not what was expected.
+fn format_err(path: &Path) -> impl Fn(String) -> IoError + '_ {
+    move |message| IoError::Format {
+        path: path.display().to_string(),
+        message,
+    }
+}
+
 /// Opens an HDF5 file for reading after checking it is a regular file, with the error maker
 /// for a file that is HDF5 but not what was expected.
 pub(crate) fn open_checked(
@@ -41,10 +49,7 @@ pub(crate) fn open_checked(
     crate::files::regular_file(path)?;
     check_local_heaps(path)?;
     let file = hdf5::File::open(path).map_err(h5err(path))?;
-    let fmt = move |message: String| IoError::Format {
-        path: path.display().to_string(),
-        message,
-    };
+    let fmt = format_err(path);
     Ok((file, fmt))
 }
 
@@ -317,10 +322,7 @@ impl RunWriter {
         run_id: &str,
     ) -> Result<Self, IoError> {
         let e = h5err(path);
-        let fmt = |message: String| IoError::Format {
-            path: path.display().to_string(),
-            message,
-        };
+        let fmt = format_err(path);
         crate::files::regular_file(path)?;
         let file = write_options().open_rw(path).map_err(&e)?;
         let nx = file
@@ -592,10 +594,7 @@ pub struct Snapshot {
 /// lacks a field, or has no such snapshot.
 pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot, IoError> {
     let e = h5err(path);
-    let fmt = |message: String| IoError::Format {
-        path: path.display().to_string(),
-        message,
-    };
+    let fmt = format_err(path);
     crate::files::regular_file(path)?;
     check_local_heaps(path)?;
     let file = hdf5::File::open(path).map_err(&e)?;
@@ -767,10 +766,7 @@ fn read_run_with(path: &Path, snapshots: bool) -> Result<RunData, IoError> {
 /// [`read_run`] (or [`read_run_header`]) of a file opened and checked by [`open_checked`].
 fn read_opened(file: &hdf5::File, path: &Path, snapshots: bool) -> Result<RunData, IoError> {
     let e = h5err(path);
-    let fmt = |message: String| IoError::Format {
-        path: path.display().to_string(),
-        message,
-    };
+    let fmt = format_err(path);
     let read1 = |name: &str| -> Result<Vec<f64>, IoError> {
         file.dataset(name)
             .map_err(|_| fmt(format!("not a stresslet run file: no /{name} dataset")))?
@@ -938,10 +934,7 @@ impl RunFrames {
     /// [`IoError::Format`] if there is no such field or snapshot, or its shape does not match
     /// the axes.
     pub fn frame(&self, name: &str, k: usize) -> Result<Vec<f64>, IoError> {
-        let fmt = |message: String| IoError::Format {
-            path: self.path.display().to_string(),
-            message,
-        };
+        let fmt = format_err(&self.path);
         let ds = self
             .file
             .dataset(&format!("fields/{name}"))

@@ -1,5 +1,6 @@
 """docs/phases.md: the linear diagrams, the converged nonlinear sweeps, the bundled scenes."""
 
+import math
 import re
 import statistics
 import sys
@@ -307,8 +308,8 @@ AGREE = (("modulated", "speed", "modulated waves' speeds"), ("travelling", "spee
 
 
 def moved_classes(pairs):
-    """The text: how closely the runs that keep their class agree (the largest relative
-    difference of each class's speed or period), the runs whose class the finer grid changed,
+    """The text: how closely the runs that keep their class agree (the largest and median
+    relative difference of the quantity AGREE names for the class), the runs whose class the finer grid changed,
     and the grids the stalled and unresolved fine runs reached."""
     agree = []
     for cls, col, what in AGREE:
@@ -319,11 +320,11 @@ def moved_classes(pairs):
                     va, vb = float(a[col]), float(b[col])
                 except ValueError:
                     continue
-                if va != 0.0 and va == va and vb == vb:
+                if va != 0.0 and math.isfinite(va) and math.isfinite(vb):
                     d.append(abs(vb / va - 1.0))
         if d:
             d.sort()
-            agree.append(f"the {num(len(d), 'd')} {what} to {num(max(d), '.1e')} (median {num(d[len(d) // 2], '.1e')})")
+            agree.append(f"the {num(len(d), 'd')} {what} to {num(d[-1], '.1e')} (median {num(d[len(d) // 2], '.1e')})")
     out = ["the runs that keep their class agree (largest relative difference): " + ", ".join(agree)] if agree else []
     moved = Counter((a["class"], b["class"]) for a, b in pairs if a["class"] != b["class"])
     moves = "; ".join(f"{a} → {b} ×{num(v, 'd')}" for (a, b), v in sorted(moved.items(), key=lambda kv: -kv[1]))
