@@ -200,6 +200,10 @@ pub enum Parallelism {
 /// Modes per parallel task.
 pub const CHUNK: usize = 4096;
 
+/// Modes whose stage combination [`Operator::stage`] forms at once (on the stack: 2 KiB per
+/// component).
+const STAGE_RUN: usize = 128;
+
 /// The operator with its layout: offsets of the components, the blocks, and the inverses of
 /// `(a I − h L)` for the current `(a, h)`.
 #[derive(Debug, Clone)]
@@ -377,40 +381,76 @@ impl Operator {
         }
         for bi in 0..self.blocks.len() {
             match self.blocks[bi].size() {
-                1 => self.stage_n::<1, _>(bi, &combine, ys, ly),
-                2 => self.stage_n::<2, _>(bi, &combine, ys, ly),
-                3 => self.stage_n::<3, _>(bi, &combine, ys, ly),
-                4 => self.stage_n::<4, _>(bi, &combine, ys, ly),
-                5 => self.stage_n::<5, _>(bi, &combine, ys, ly),
-                6 => self.stage_n::<6, _>(bi, &combine, ys, ly),
-                7 => self.stage_n::<7, _>(bi, &combine, ys, ly),
-                _ => self.stage_n::<8, _>(bi, &combine, ys, ly),
+                1 => self.stage_n::<1>(bi, y, terms, ys, ly),
+                2 => self.stage_n::<2>(bi, y, terms, ys, ly),
+                3 => self.stage_n::<3>(bi, y, terms, ys, ly),
+                4 => self.stage_n::<4>(bi, y, terms, ys, ly),
+                5 => self.stage_n::<5>(bi, y, terms, ys, ly),
+                6 => self.stage_n::<6>(bi, y, terms, ys, ly),
+                7 => self.stage_n::<7>(bi, y, terms, ys, ly),
+                _ => self.stage_n::<8>(bi, y, terms, ys, ly),
             }
         }
     }
 
-    /// [`Operator::stage`] over block `bi` of `N` components.
-    fn stage_n<const N: usize, F>(&self, bi: usize, combine: &F, ys: &mut [C], ly: &mut [C])
-    where
-        F: Fn(usize) -> C + Sync,
-    {
+    /// [`Operator::stage`] over block `bi` of `N` components. The combination is formed a
+    /// run of [`STAGE_RUN`] modes at a time, term after term over contiguous slices (loops the
+    /// compiler vectorises, without a bounds check per term and coefficient), then each mode
+    /// is solved and multiplied by L from the run's values. Every coefficient still sees
+    /// `y`, then the terms in order, each as `n ae + l ai` added to it: the same bits as
+    /// combining one coefficient at a time.
+    fn stage_n<const N: usize>(
+        &self,
+        bi: usize,
+        y: &[C],
+        terms: &[StageTerm<'_>],
+        ys: &mut [C],
+        ly: &mut [C],
+    ) {
         let b = &self.blocks[bi];
         let (inv, mats) = (&self.inverses[bi], &b.matrices);
         let off: [usize; N] = std::array::from_fn(|g| self.offsets[b.components[g]]);
         let ysp = views_n::<N>(ys, &self.offsets, &b.components, b.modes);
         let lyp = views_n::<N>(ly, &self.offsets, &b.components, b.modes);
         let run = |base: usize, ysp: &mut [&mut [C]; N], lyp: &mut [&mut [C]; N]| {
-            for k in 0..ysp[0].len() {
-                let m = base + k;
-                let x: [C; N] = std::array::from_fn(|g| combine(off[g] + m));
-                let mut xs = [ZERO; N];
-                mat_vec_from_zero(&inv[m * N * N..(m + 1) * N * N], &x, &mut xs);
-                let mut lx = [ZERO; N];
-                mat_vec(&mats[m * N * N..(m + 1) * N * N], &xs, &mut lx);
-                for g in 0..N {
-                    ysp[g][k] = xs[g];
-                    lyp[g][k] = lx[g];
+            let len = ysp[0].len();
+            let mut v = [[ZERO; STAGE_RUN]; N];
+            let mut k0 = 0;
+            while k0 < len {
+                let w = STAGE_RUN.min(len - k0);
+                let m0 = base + k0;
+                for (vg, &o) in v.iter_mut().zip(&off) {
+                    let (q0, vg) = (o + m0, &mut vg[..w]);
+                    let yq = &y[q0..q0 + w];
+                    // the first term starts from y (`y + t` is `v = y; v += t`)
+                    let Some((first, rest)) = terms.split_first() else {
+                        vg.copy_from_slice(yq);
+                        continue;
+                    };
+                    let (n, l) = (&first.n[q0..q0 + w], &first.l[q0..q0 + w]);
+                    for (((v, y), n), l) in vg.iter_mut().zip(yq).zip(n).zip(l) {
+                        *v = *y + (*n * first.ae + *l * first.ai);
+                    }
+                    for t in rest {
+                        let (n, l) = (&t.n[q0..q0 + w], &t.l[q0..q0 + w]);
+                        for ((v, n), l) in vg.iter_mut().zip(n).zip(l) {
+                            *v += *n * t.ae + *l * t.ai;
+                        }
+                    }
                 }
+                for k in 0..w {
+                    let m = m0 + k;
+                    let x: [C; N] = std::array::from_fn(|g| v[g][k]);
+                    let mut xs = [ZERO; N];
+                    mat_vec_from_zero(&inv[m * N * N..(m + 1) * N * N], &x, &mut xs);
+                    let mut lx = [ZERO; N];
+                    mat_vec(&mats[m * N * N..(m + 1) * N * N], &xs, &mut lx);
+                    for g in 0..N {
+                        ysp[g][k0 + k] = xs[g];
+                        lyp[g][k0 + k] = lx[g];
+                    }
+                }
+                k0 += w;
             }
         };
         if self.threaded(b.modes) {

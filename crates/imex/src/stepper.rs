@@ -222,6 +222,53 @@ pub struct ImexStepper<D: Discretization> {
     y_big: Vec<C>,
 }
 
+/// Chunk `off..off + yn.len()` of an ARK step's result: `yn = y + Σ_j (h b_j) f_j` and, when
+/// asked, `ye = 0 + Σ_j (h (b_j − b̂_j)) f_j`, with `f_j = n_j + l_j` and the terms added in
+/// stage order: the same bits as starting from a copy of `y` (and from zero) and adding stage
+/// by stage, in one pass less.
+fn combine_chunk(
+    off: usize,
+    h: f64,
+    y: &[C],
+    nst: &[Vec<C>],
+    lst: &[Vec<C>],
+    yn: &mut [C],
+    mut ye: Option<&mut [C]>,
+) {
+    let len = yn.len();
+    let y = &y[off..off + len];
+    for j in 0..S {
+        let (b, e) = (h * B[j], h * (B[j] - BHAT[j]));
+        let (nj, lj) = (&nst[j][off..off + len], &lst[j][off..off + len]);
+        match (j, ye.as_deref_mut()) {
+            (0, Some(ye)) => {
+                for k in 0..len {
+                    let f = nj[k] + lj[k];
+                    yn[k] = y[k] + f * b;
+                    ye[k] = ZERO + f * e;
+                }
+            }
+            (0, None) => {
+                for k in 0..len {
+                    yn[k] = y[k] + (nj[k] + lj[k]) * b;
+                }
+            }
+            (_, Some(ye)) => {
+                for k in 0..len {
+                    let f = nj[k] + lj[k];
+                    yn[k] += f * b;
+                    ye[k] += f * e;
+                }
+            }
+            (_, None) => {
+                for k in 0..len {
+                    yn[k] += (nj[k] + lj[k]) * b;
+                }
+            }
+        }
+    }
+}
+
 impl<D: Discretization> ImexStepper<D> {
     /// A stepper at time 0 from the state `y0` (the discretisation's components, one after
     /// another).
@@ -395,7 +442,6 @@ impl<D: Discretization> ImexStepper<D> {
     fn attempt_ark(&mut self, h: f64) -> f64 {
         self.ensure_inv(1.0, h * GAMMA);
         self.ensure_first_stage();
-        let size = self.y.len();
         for i in 1..S {
             let mut ys = std::mem::take(&mut self.ystage);
             let mut li = std::mem::take(&mut self.lst[i]);
@@ -415,36 +461,25 @@ impl<D: Discretization> ImexStepper<D> {
             self.nst[i] = ni;
             self.ystage = ys;
         }
-        self.ynew.copy_from_slice(&self.y);
-        self.yerr.fill(ZERO);
-        if self.threaded() {
-            let (nst, lst) = (&self.nst, &self.lst);
+        // ynew = y + Σ_j h b_j (n_j + l_j), and the embedded error Σ_j h (b_j − b̂_j)(n_j + l_j)
+        // only when a tolerance reads it
+        let (with_err, threaded) = (self.cfg.tol.is_some(), self.threaded());
+        let (nst, lst, y) = (&self.nst, &self.lst, &self.y);
+        let run = |(c, (yn, ye)): (usize, (&mut [C], &mut [C]))| {
+            combine_chunk(c * CHUNK, h, y, nst, lst, yn, with_err.then_some(ye));
+        };
+        if threaded {
             self.ynew
                 .par_chunks_mut(CHUNK)
                 .zip(self.yerr.par_chunks_mut(CHUNK))
                 .enumerate()
-                .for_each(|(c, (yn, ye))| {
-                    let off = c * CHUNK;
-                    for j in 0..S {
-                        let (b, e) = (h * B[j], h * (B[j] - BHAT[j]));
-                        let (nj, lj) = (&nst[j][off..], &lst[j][off..]);
-                        for k in 0..yn.len() {
-                            let f = nj[k] + lj[k];
-                            yn[k] += f * b;
-                            ye[k] += f * e;
-                        }
-                    }
-                });
+                .for_each(run);
         } else {
-            for j in 0..S {
-                let (b, e) = (h * B[j], h * (B[j] - BHAT[j]));
-                let (nj, lj) = (&self.nst[j], &self.lst[j]);
-                for q in 0..size {
-                    let f = nj[q] + lj[q];
-                    self.ynew[q] += f * b;
-                    self.yerr[q] += f * e;
-                }
-            }
+            self.ynew
+                .chunks_mut(CHUNK)
+                .zip(self.yerr.chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(run);
         }
         match self.cfg.tol {
             Some(tol) => self.error_norm(tol),
