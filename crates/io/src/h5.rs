@@ -831,6 +831,10 @@ fn read_opened(file: &hdf5::File, path: &Path, snapshots: bool) -> Result<RunDat
         for (_, s) in fields.iter_mut() {
             s.truncate(n);
         }
+    } else {
+        // the header lists the snapshots a later read can give
+        let names: Vec<String> = fields.iter().map(|(n, _)| n.clone()).collect();
+        t.truncate(readable_snapshots(&group, &names, t.len()));
     }
     let mut diagnostics = vec![];
     if let Ok(g) = file.group("diagnostics") {
@@ -902,12 +906,12 @@ impl RunFrames {
             check_numeric(&ds, len).map_err(|m| fmt(format!("/{name} {m}")))?;
             ds.read_raw().map_err(&e)
         };
-        let (x, t) = (read1("x")?, read1("t")?);
-        let names = file
+        let (x, mut t) = (read1("x")?, read1("t")?);
+        let group = file
             .group("fields")
-            .map_err(|_| fmt("not a stresslet run file: no /fields group".into()))?
-            .member_names()
-            .map_err(&e)?;
+            .map_err(|_| fmt("not a stresslet run file: no /fields group".into()))?;
+        let names = group.member_names().map_err(&e)?;
+        t.truncate(readable_snapshots(&group, &names, t.len()));
         Ok(RunFrames {
             y: read_axis(&file, "y", path),
             z: read_axis(&file, "z", path),
@@ -953,6 +957,33 @@ impl RunFrames {
         }
         read_frame(&ds, k, &want).map_err(h5err(&self.path))
     }
+}
+
+/// How many of the first `nt` snapshots every field of `group` can give. A run killed during
+/// an append can leave its newest chunk beyond the end of the file that the last flush
+/// recorded (see `read_opened`): one value of the newest snapshot of each field is read to
+/// find out, and the count steps back while it does not read.
+fn readable_snapshots(group: &hdf5::Group, names: &[String], mut nt: usize) -> usize {
+    for name in names {
+        let Ok(ds) = group.dataset(name) else {
+            continue;
+        };
+        let shape = ds.shape();
+        nt = nt.min(shape.first().copied().unwrap_or(0));
+        while nt > 0 && !readable(&ds, nt - 1, &shape[1..]) {
+            nt -= 1;
+        }
+    }
+    nt
+}
+
+/// Whether the first value of snapshot `k` of a series of snapshots of `shape` reads (the
+/// chunk that holds it lies inside the file).
+fn readable(ds: &hdf5::Dataset, k: usize, shape: &[usize]) -> bool {
+    let mut sel = vec![hdf5::SliceOrIndex::from(k..k + 1)];
+    sel.extend(shape.iter().map(|_| hdf5::SliceOrIndex::from(0..1)));
+    ds.read_slice::<f64, _, ndarray::IxDyn>(hdf5::Hyperslab::from(sel))
+        .is_ok()
 }
 
 /// Snapshot `k` of a field's series whose snapshots have `shape`, flattened row-major.
@@ -1128,6 +1159,22 @@ mod tests {
             assert_eq!(s, &snap(k), "snapshot {k}");
         }
         assert_eq!(run.t, [0.0, 1.0], "/t ends with the readable snapshots");
+        // frame by frame (Python's read_frames, `stresslet plot`): the same two snapshots
+        let frames = RunFrames::open(&path).expect("open");
+        assert_eq!(
+            frames.t,
+            [0.0, 1.0],
+            "RunFrames lists the readable snapshots only"
+        );
+        let header = read_run_header(&path).expect("header");
+        assert_eq!(
+            header.t,
+            [0.0, 1.0],
+            "the header lists the readable snapshots only"
+        );
+        for k in 0..2 {
+            assert_eq!(frames.frame("phi", k).expect("frame"), snap(k), "frame {k}");
+        }
     }
 
     #[test]
