@@ -638,6 +638,70 @@ mod tests {
         assert_eq!(results[0], results[1]);
     }
 
+    /// [`Operator::stage`] forms the combination a run of modes at a time; it must give the
+    /// same bits as combining coefficient by coefficient, then [`Operator::solve`], then
+    /// [`Operator::apply`]: with 0 to 5 earlier stages, blocks of 3 and 1 components and an
+    /// uncovered one, over a number of modes that ends inside a run and crosses a parallel
+    /// chunk, on one thread and on the pool.
+    #[test]
+    fn a_stage_is_the_same_bits_as_combining_then_solving_then_applying() {
+        let mut s = 11u64;
+        let modes = CHUNK + 2 * STAGE_RUN + 7;
+        let comps: Vec<Component> = ["e", "r", "p", "t", "mean"]
+            .iter()
+            .map(|n| Component {
+                name: n,
+                len: if *n == "mean" { 2 } else { modes },
+            })
+            .collect();
+        let size = 4 * modes + 2;
+        let block = |comps: Vec<usize>, s: &mut u64| {
+            let b = comps.len();
+            Block {
+                components: comps,
+                modes,
+                matrices: (0..modes * b * b).map(|_| lcg(s)).collect(),
+            }
+        };
+        let blocks = vec![block(vec![0, 1, 2], &mut s), block(vec![3], &mut s)];
+        let vec_of =
+            |s: &mut u64| -> Vec<C> { (0..size).map(|_| C::new(lcg(s), lcg(s))).collect() };
+        let y = vec_of(&mut s);
+        let (ns, ls): (Vec<Vec<C>>, Vec<Vec<C>>) =
+            (0..5).map(|_| (vec_of(&mut s), vec_of(&mut s))).unzip();
+        let coef: Vec<(f64, f64)> = (0..5).map(|_| (lcg(&mut s), lcg(&mut s))).collect();
+        for par in [Parallelism::Serial, Parallelism::Threads] {
+            let mut op = Operator::new(&comps, blocks.clone(), par);
+            op.prepare(1.0, 0.27);
+            for i in 0..=5 {
+                let terms: Vec<StageTerm<'_>> = (0..i)
+                    .map(|j| StageTerm {
+                        n: &ns[j],
+                        l: &ls[j],
+                        ae: coef[j].0,
+                        ai: coef[j].1,
+                    })
+                    .collect();
+                let mut want: Vec<C> = (0..size)
+                    .map(|q| {
+                        let mut v = y[q];
+                        for t in &terms {
+                            v += t.n[q] * t.ae + t.l[q] * t.ai;
+                        }
+                        v
+                    })
+                    .collect();
+                op.solve(&mut want);
+                let mut want_l = vec![ZERO; size];
+                op.apply(&want, &mut want_l);
+                let (mut ys, mut ly) = (vec![ZERO; size], vec![ZERO; size]);
+                op.stage(&y, &terms, &mut ys, &mut ly);
+                assert_eq!(ys, want, "{par:?}, {i} terms: the stage");
+                assert_eq!(ly, want_l, "{par:?}, {i} terms: L times the stage");
+            }
+        }
+    }
+
     #[test]
     fn a_three_block_over_separated_components_leaves_the_others_alone() {
         let comps: Vec<Component> = ["e", "t", "r", "p"]

@@ -1053,3 +1053,61 @@ macro_rules! delegate_stepper {
         }
     };
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The step's result and its error, formed in one pass by [`combine_chunk`], are the same
+    /// bits as a copy of `y` (and zeros) with the stages added one after another.
+    #[test]
+    fn the_one_pass_step_result_is_the_same_bits_as_adding_stage_by_stage() {
+        let mut s = 3u64;
+        let mut r = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let len = 1000;
+        let mut v = || -> Vec<C> { (0..len).map(|_| C::new(r(), r())).collect() };
+        let y = v();
+        let mut nst: Vec<Vec<C>> = (0..S).map(|_| v()).collect();
+        let mut lst: Vec<Vec<C>> = (0..S).map(|_| v()).collect();
+        let h = 0.013;
+        // at one coefficient every error term is a negative zero: added to a zeroed error it
+        // stays +0, and an error started from its first term instead would be −0
+        for j in 0..S {
+            let z = if h * (B[j] - BHAT[j]) < 0.0 {
+                0.0
+            } else {
+                -0.0
+            };
+            nst[j][7] = C::new(z, z);
+            lst[j][7] = C::new(z, z);
+        }
+        let (mut yn, mut ye) = (y.clone(), vec![ZERO; len]);
+        for j in 0..S {
+            let (b, e) = (h * B[j], h * (B[j] - BHAT[j]));
+            for q in 0..len {
+                let f = nst[j][q] + lst[j][q];
+                yn[q] += f * b;
+                ye[q] += f * e;
+            }
+        }
+        let (mut got, mut err) = (vec![ZERO; len], vec![ZERO; len]);
+        for (c, (g, e)) in got.chunks_mut(300).zip(err.chunks_mut(300)).enumerate() {
+            combine_chunk(c * 300, h, &y, &nst, &lst, g, Some(e));
+        }
+        let same = |a: &[C], b: &[C]| {
+            a.iter()
+                .zip(b)
+                .all(|(x, y)| x.re.to_bits() == y.re.to_bits() && x.im.to_bits() == y.im.to_bits())
+        };
+        assert!(same(&got, &yn), "the step's result");
+        assert!(same(&err, &ye), "its error");
+        let mut alone = vec![ZERO; len];
+        combine_chunk(0, h, &y, &nst, &lst, &mut alone, None);
+        assert!(same(&alone, &yn), "the result without the error");
+    }
+}
