@@ -185,6 +185,29 @@ fn mat_vec_from_zero(a: &[f64], x: &[C], out: &mut [C]) {
     }
 }
 
+/// `v[k] = y[q0 + k] + Σ_j (n_j ae_j + l_j ai_j)[q0 + k]` for a run of coefficients, term after
+/// term over contiguous slices (loops the compiler vectorises). Each coefficient sees `y`, then
+/// each term `n ae + l ai` added in order (`y + t` for the first is `v = y; v += t`): the same
+/// bits as combining one coefficient at a time.
+fn combine_run(y: &[C], terms: &[StageTerm<'_>], q0: usize, v: &mut [C]) {
+    let w = v.len();
+    let yq = &y[q0..q0 + w];
+    let Some((first, rest)) = terms.split_first() else {
+        v.copy_from_slice(yq);
+        return;
+    };
+    let (n, l) = (&first.n[q0..q0 + w], &first.l[q0..q0 + w]);
+    for (((v, y), n), l) in v.iter_mut().zip(yq).zip(n).zip(l) {
+        *v = *y + (*n * first.ae + *l * first.ai);
+    }
+    for t in rest {
+        let (n, l) = (&t.n[q0..q0 + w], &t.l[q0..q0 + w]);
+        for ((v, n), l) in v.iter_mut().zip(n).zip(l) {
+            *v += *n * t.ae + *l * t.ai;
+        }
+    }
+}
+
 /// How per-mode loops run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Parallelism {
@@ -362,22 +385,15 @@ impl Operator {
     /// of four passes.
     pub fn stage(&self, y: &[C], terms: &[StageTerm<'_>], ys: &mut [C], ly: &mut [C]) {
         let a = self.key.0;
-        let combine = |q: usize| {
-            let mut v = y[q];
-            for t in terms {
-                v += t.n[q] * t.ae + t.l[q] * t.ai;
-            }
-            v
-        };
         for &(start, end) in &self.uncovered {
-            for q in start..end {
-                let mut v = combine(q);
-                if a != 1.0 {
-                    v /= a;
+            let v = &mut ys[start..end];
+            combine_run(y, terms, start, v);
+            if a != 1.0 {
+                for z in v.iter_mut() {
+                    *z /= a;
                 }
-                ys[q] = v;
-                ly[q] = ZERO;
             }
+            ly[start..end].fill(ZERO);
         }
         for bi in 0..self.blocks.len() {
             match self.blocks[bi].size() {
@@ -420,23 +436,7 @@ impl Operator {
                 let w = STAGE_RUN.min(len - k0);
                 let m0 = base + k0;
                 for (vg, &o) in v.iter_mut().zip(&off) {
-                    let (q0, vg) = (o + m0, &mut vg[..w]);
-                    let yq = &y[q0..q0 + w];
-                    // the first term starts from y (`y + t` is `v = y; v += t`)
-                    let Some((first, rest)) = terms.split_first() else {
-                        vg.copy_from_slice(yq);
-                        continue;
-                    };
-                    let (n, l) = (&first.n[q0..q0 + w], &first.l[q0..q0 + w]);
-                    for (((v, y), n), l) in vg.iter_mut().zip(yq).zip(n).zip(l) {
-                        *v = *y + (*n * first.ae + *l * first.ai);
-                    }
-                    for t in rest {
-                        let (n, l) = (&t.n[q0..q0 + w], &t.l[q0..q0 + w]);
-                        for ((v, n), l) in vg.iter_mut().zip(n).zip(l) {
-                            *v += *n * t.ae + *l * t.ai;
-                        }
-                    }
+                    combine_run(y, terms, o + m0, &mut vg[..w]);
                 }
                 for k in 0..w {
                     let m = m0 + k;
@@ -589,10 +589,11 @@ fn invert_shifted(m: &[f64], n: usize, a: f64, h: f64, out: &mut [f64]) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn lcg(s: &mut u64) -> f64 {
+    /// A deterministic value in [−0.5, 0.5) (the crate's tests share it).
+    pub(crate) fn lcg(s: &mut u64) -> f64 {
         *s = s
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);

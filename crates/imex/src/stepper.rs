@@ -1063,12 +1063,7 @@ mod tests {
     #[test]
     fn the_one_pass_step_result_is_the_same_bits_as_adding_stage_by_stage() {
         let mut s = 3u64;
-        let mut r = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut r = || crate::operator::tests::lcg(&mut s);
         let len = 1000;
         let mut v = || -> Vec<C> { (0..len).map(|_| C::new(r(), r())).collect() };
         let y = v();
