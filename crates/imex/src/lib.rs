@@ -23,7 +23,7 @@ pub mod mirror;
 mod operator;
 mod stepper;
 
-pub use mirror::{initial_field, InitialError, Mirror};
+pub use mirror::{initial_field, GridError, InitialError, Mirror};
 pub use operator::{Block, Component, Operator, Parallelism, StageTerm, MAX_BLOCK};
 pub use stepper::{
     levels, memory_bytes, refined_state, split_refined, Discretization, ImexStepper, Scheme,

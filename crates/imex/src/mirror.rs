@@ -62,6 +62,32 @@ pub enum InitialError {
     },
 }
 
+/// Why a grid of a plane or a box cannot be built: an unusable size or parameter, or initial
+/// fields that do not fit it (the 2D and 3D steppers' error, `Spectral2dError` and
+/// `Spectral3dError`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GridError {
+    /// A size or parameter is not usable.
+    #[error("{key} = {value}: {message}")]
+    Invalid {
+        /// key
+        key: &'static str,
+        /// value
+        value: String,
+        /// constraint
+        message: &'static str,
+    },
+    /// The initial fields do not fit the grid or are not finite.
+    #[error("initial field `{field}`: {message}")]
+    Initial {
+        /// field
+        field: &'static str,
+        /// message
+        message: String,
+    },
+}
+
 /// Field `f` (named `name`) of `initial`, checked to hold one finite value per point of `x`.
 ///
 /// # Errors

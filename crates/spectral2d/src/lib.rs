@@ -154,29 +154,8 @@ where
     }
 }
 
-/// Errors building a 2D stepper.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum Spectral2dError {
-    /// A size is not usable.
-    #[error("{key} = {value}: {message}")]
-    Invalid {
-        /// key
-        key: &'static str,
-        /// value
-        value: String,
-        /// constraint
-        message: &'static str,
-    },
-    /// The initial fields do not fit the grid or are not finite.
-    #[error("initial field `{field}`: {message}")]
-    Initial {
-        /// field
-        field: &'static str,
-        /// message
-        message: String,
-    },
-}
+/// Errors building a 2D stepper: an unusable size or parameter, or initial fields that do not fit.
+pub type Spectral2dError = stresslet_imex::GridError;
 
 /// Settings of the 2D stepper.
 #[derive(Debug, Clone, PartialEq)]

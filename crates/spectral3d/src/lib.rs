@@ -68,29 +68,8 @@ pub fn memory_estimate(nx: usize, ny: usize, nz: usize) -> f64 {
     state + operator + scratch + per_mode + grid + transforms
 }
 
-/// Errors building a 3D stepper.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum Spectral3dError {
-    /// A size or parameter is not usable.
-    #[error("{key} = {value}: {message}")]
-    Invalid {
-        /// key
-        key: &'static str,
-        /// value
-        value: String,
-        /// constraint
-        message: &'static str,
-    },
-    /// The initial fields do not fit the grid or are not finite.
-    #[error("initial field `{field}`: {message}")]
-    Initial {
-        /// field
-        field: &'static str,
-        /// message
-        message: String,
-    },
-}
+/// Errors building a 3D stepper: an unusable size or parameter, or initial fields that do not fit.
+pub type Spectral3dError = stresslet_imex::GridError;
 
 /// Settings of the 3D stepper.
 #[derive(Debug, Clone, PartialEq)]
