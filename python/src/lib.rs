@@ -65,8 +65,8 @@ impl PyScene {
     fn load(path_or_name: &str, overrides: Vec<String>) -> PyResult<Self> {
         let p = std::path::Path::new(path_or_name);
         let (text, origin, stem) = if p.exists() {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| value_error(format!("{}: {e}", p.display())))?;
+            // a FIFO or a device is refused, not read (it would block forever)
+            let text = stresslet_scene::read_text_file(p).map_err(value_error)?;
             let stem = p
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -259,11 +259,18 @@ impl PySim {
                 every.unwrap_or(me.driver.scene.every),
             );
             if !(te.is_finite() && te > 0.0) {
-                return Err(value_error(format!("t_end = {te}: must be finite and > 0")));
+                return Err(value_error(format!(
+                    "t_end = {}: must be finite and > 0",
+                    stresslet_model::show(te)
+                )));
             }
             if !(ev.is_finite() && ev > 0.0) {
-                return Err(value_error(format!("every = {ev}: must be finite and > 0")));
+                return Err(value_error(format!(
+                    "every = {}: must be finite and > 0",
+                    stresslet_model::show(ev)
+                )));
             }
+            check_schedule(&me.driver, te, ev)?;
             if (te, ev) != me.driver.schedule() {
                 me.driver.set_schedule(te, ev);
             }
@@ -554,6 +561,12 @@ fn json_to_toml(json: &str) -> PyResult<String> {
     toml::to_string(&t).map_err(value_error)
 }
 
+/// A text file's contents, refusing what is not a regular file (a FIFO would block forever).
+#[pyfunction]
+fn read_text(path: &str) -> PyResult<String> {
+    stresslet_scene::read_text_file(std::path::Path::new(path)).map_err(value_error)
+}
+
 /// A sweep's shape: (points, axis keys, kind, result columns).
 #[pyfunction]
 fn sweep_info(text: &str) -> PyResult<(usize, Vec<String>, String, Vec<String>)> {
@@ -773,12 +786,53 @@ fn read_frames<'py>(
     Ok(arr.into_pyarray(py))
 }
 
+/// The CLI's bounds on a run's output and work, for a schedule set from Python: at most
+/// `MAX_SNAPSHOTS` regular snapshots from now to `t_end`, at least `t_end / time.dt_max` steps
+/// within `MAX_STEPS`, and the snapshots a `Simulation` holds in memory within half of what
+/// the process can allocate (`1e300` and `1e-300` were accepted, and the snapshots piled up
+/// until the process aborted).
+fn check_schedule(driver: &Driver, te: f64, ev: f64) -> PyResult<()> {
+    use stresslet_model::show;
+    let left = (te - driver.stepper().t()).max(0.0);
+    let snaps = left / ev;
+    if snaps > stresslet_scene::MAX_SNAPSHOTS {
+        return Err(value_error(format!(
+            "every = {}: (t_end - t) / every = {snaps:.3e} snapshots, more than {:e} (raise every)",
+            show(ev),
+            stresslet_scene::MAX_SNAPSHOTS
+        )));
+    }
+    let dt_max = driver.scene.time.dt_max;
+    if left / dt_max > stresslet_scene::MAX_STEPS {
+        return Err(value_error(format!(
+            "t_end = {}: (t_end - t) / time.dt_max = {:.3e} steps at least, more than {:e}",
+            show(te),
+            left / dt_max,
+            stresslet_scene::MAX_STEPS
+        )));
+    }
+    let st = driver.stepper();
+    let per = (st.output_grid().len() * st.model().n_fields() * 8) as f64;
+    let bytes = (snaps + 1.0) * per;
+    let room = stresslet_io::memory::available_memory().unwrap_or(f64::INFINITY);
+    if bytes > 0.5 * room {
+        return Err(value_error(format!(
+            "every = {}: {:.3e} snapshots held in memory need about {:.1} GiB, more than half the {:.1} GiB this process can allocate (raise every, or run it to a file with `stresslet run`)",
+            show(ev),
+            snaps,
+            bytes / 2f64.powi(30),
+            room / 2f64.powi(30)
+        )));
+    }
+    Ok(())
+}
+
 /// A branch of travelling waves or periodic orbits (`stresslet continue`): a dict of its
 /// columns, states and spectra; with `out`, the CLI's branch files are written there too.
 #[pyfunction]
 #[pyo3(signature = (scene, param, to, hopf = None, file = None, point = -1, orbit = false,
                     period = None, dt = 0.01, ds = 0.01, ds_max = 0.1, max_points = 200, out = None,
-                    steady = false))]
+                    steady = false, force = false))]
 #[allow(clippy::too_many_arguments)] // the keyword arguments of `stresslet.continuation`
 fn continuation(
     py: Python<'_>,
@@ -796,6 +850,7 @@ fn continuation(
     max_points: usize,
     out: Option<String>,
     steady: bool,
+    force: bool,
 ) -> PyResult<PyObject> {
     use stresslet_continuation::front::{self, Begin, FrontError, Request};
     let begin = match (hopf, file) {
@@ -838,13 +893,23 @@ fn continuation(
     let outcome = py
         .allow_threads(|| front::compute(load, &label, &req, &mut |_, _| {}))
         .map_err(|e| match e {
-            FrontError::Input(m) => PyValueError::new_err(m),
+            FrontError::Input(m) => PyValueError::new_err(front::python_names(&m)),
             e @ FrontError::Write(_) => PyRuntimeError::new_err(e.to_string()),
         })?;
     if let Some(dir) = out {
         let dir = std::path::PathBuf::from(dir);
         std::fs::create_dir_all(&dir)
             .map_err(|e| PyValueError::new_err(format!("out {}: {e}", dir.display())))?;
+        let _lock = stresslet_io::DirLock::acquire(&dir)
+            .map_err(|e| PyValueError::new_err(format!("out {}: {e}", dir.display())))?;
+        let old = front::existing_branch(&dir);
+        if !force && !old.is_empty() {
+            return Err(PyValueError::new_err(format!(
+                "out {}: holds a branch ({}); pass force=True to replace it, or choose another directory",
+                dir.display(),
+                old.join(", ")
+            )));
+        }
         front::write(&dir, &outcome).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     }
     let o = &outcome;
@@ -934,6 +999,7 @@ fn _stresslet(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(linear_phase, m)?)?;
     m.add_function(wrap_pyfunction!(json_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_info, m)?)?;
+    m.add_function(wrap_pyfunction!(read_text, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_points, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(continuation, m)?)?;

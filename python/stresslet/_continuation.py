@@ -27,6 +27,7 @@ def continuation(
     ds_max: float = 0.1,
     max_points: int = 200,
     out: Optional[Union[str, os.PathLike]] = None,
+    force: bool = False,
 ) -> Dict[str, Any]:
     """Continue a branch in the scene parameter ``param`` (a key under ``params.``) to ``to``.
 
@@ -41,7 +42,8 @@ def continuation(
     ``stable``, ``bifurcation`` (names, "" where none), ``mode``, ``unstable``, the leading
     ``eigenvalues`` (waves) or ``multipliers`` (orbits) per point as (re, im) pairs, ``x`` and
     ``fields`` (name -> points x n states), ``hopf``, ``stop`` and ``stop_reason``, and
-    ``report`` (the CLI's summary). With ``out`` the CLI's branch files are written there.
+    ``report`` (the CLI's summary). With ``out`` the CLI's branch files are written there, all
+    or none; a directory that holds a branch is refused unless ``force=True``.
     """
     from . import Scene
 
@@ -78,4 +80,5 @@ def continuation(
         int(max_points),
         None if out is None else os.fspath(out),
         bool(starts[1]),
+        bool(force),
     )

@@ -6,6 +6,8 @@ from __future__ import annotations
 import builtins
 import json
 import os
+import stat
+import warnings
 from typing import Any, Dict, Optional
 
 import numpy as np
@@ -46,8 +48,16 @@ class Run:
         summary_path = os.path.join(os.path.dirname(os.path.abspath(path)), "summary.json")
         self.summary: Optional[Dict[str, Any]] = None
         if os.path.isfile(summary_path):
-            with builtins.open(summary_path, encoding="utf-8") as f:
-                self.summary = json.load(f)
+            # a damaged summary.json does not hide a readable run.h5: the run opens, with a
+            # warning naming the file
+            try:
+                with builtins.open(summary_path, encoding="utf-8") as f:
+                    self.summary = json.load(f)
+            except (OSError, ValueError) as e:
+                warnings.warn(
+                    f"{summary_path}: not readable as JSON ({e}); the run is opened without its summary",
+                    stacklevel=3,
+                )
 
     def _check(self, name: str) -> None:
         if name not in self._names:
@@ -152,6 +162,10 @@ def open(path: Any) -> Run:
     p = os.fspath(path)
     if os.path.isdir(p):
         p = os.path.join(p, "run.h5")
-    if not os.path.isfile(p):
+    if not os.path.exists(p):
         raise FileNotFoundError(f"{os.fspath(path)}: no run.h5 there")
+    if not os.path.isfile(p):
+        mode = os.stat(p).st_mode
+        what = "a FIFO (named pipe)" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else "a device" if (stat.S_ISCHR(mode) or stat.S_ISBLK(mode)) else "not a regular file"
+        raise ValueError(f"{p}: is {what}, not a run file")
     return Run(p)

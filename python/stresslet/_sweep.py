@@ -28,8 +28,8 @@ def _text(spec: Any) -> str:
     if isinstance(spec, (str, os.PathLike)):
         path = os.fspath(spec)
         if os.path.exists(path):
-            with open(path, encoding="utf-8") as f:
-                return f.read()
+            # read by the engine: a FIFO or a device is refused instead of blocking forever
+            return _native.read_text(path)
         if "\n" in path or "=" in path:
             return path  # sweep text itself
         raise ValueError(f"{path}: no such sweep file")

@@ -546,8 +546,9 @@ impl Observer for Detector {
                 return Control::Stop {
                     status: Status::Unresolved,
                     reason: format!(
-                        "lost resolution: the {name} peak is {:.2} grid cells wide and no finite-time singularity is in sight; raise domain.n",
-                        at.width_cells
+                        "lost resolution: the {name} peak is {:.2} grid cells wide and no finite-time singularity is in sight; {}",
+                        at.width_cells,
+                        raise_hint(view)
                     ),
                 };
             }
@@ -558,8 +559,9 @@ impl Observer for Detector {
                     return Control::Stop {
                         status: Status::Unresolved,
                         reason: format!(
-                            "lost resolution: {tail:.2e} of the {name} spectrum is in the top third of the modes (blowup.max_tail = {:.1e}) and no finite-time singularity is in sight; raise domain.n",
-                            self.cfg.max_tail
+                            "lost resolution: {tail:.2e} of the {name} spectrum is in the top third of the modes (blowup.max_tail = {:.1e}) and no finite-time singularity is in sight; {}",
+                            self.cfg.max_tail,
+                            raise_hint(view)
                         ),
                     };
                 }
@@ -824,5 +826,25 @@ mod cost_tests {
             (50..=400).contains(&grow),
             "{grow} refits of a growing peak"
         );
+    }
+}
+
+/// How to give a run that lost resolution more of it, in the keys its scene has: `domain.n` on
+/// a line, `domain.nx` and `domain.ny` on a plane, with `nz` in a box (or the adaptive grid
+/// where the run has none yet, or a larger `domain.n_max` where it has).
+pub fn raise_hint(view: &StepView) -> String {
+    let dim = view.stepper.output_grid().domain().dim();
+    let keys = match dim {
+        1 => "domain.n",
+        2 => "domain.nx and domain.ny",
+        _ => "domain.nx, domain.ny and domain.nz",
+    };
+    let working = view.stepper.grid().domain().nx();
+    if working > view.stepper.output_grid().domain().nx() {
+        format!("raise domain.n_max (the adaptive grid is at {working} points per axis), or {keys}")
+    } else if dim < 3 {
+        format!("raise {keys}, or set domain.adaptive = true")
+    } else {
+        format!("raise {keys}")
     }
 }

@@ -3,6 +3,7 @@
 //! `stresslet_continuation::front`, which the Python wheel shares).
 
 use crate::{input, utf8_path, Progress};
+use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -20,8 +21,8 @@ pub struct Args {
     /// The parameter to move (a key under params., e.g. params.zeta_avg).
     #[arg(long)]
     pub param: String,
-    /// Where to move it.
-    #[arg(long)]
+    /// Where to move it (negative values as they are: --to -5).
+    #[arg(long, allow_negative_numbers = true)]
     pub to: f64,
     /// Start from the Hopf point of the homogeneous state of box mode N (without N: the
     /// first met as the parameter moves towards --to).
@@ -47,6 +48,9 @@ pub struct Args {
     /// Output directory [default: out/<scene name>-continue].
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace the branch the output directory holds (its branch.csv, .h5, .json and .png).
+    #[arg(long)]
+    pub force: bool,
     /// First arclength step (from a Hopf point: the first wave's amplitude).
     #[arg(long, default_value_t = 0.01)]
     pub ds: f64,
@@ -116,6 +120,19 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             out.display()
         )));
     }
+    // an earlier branch is replaced only when asked (checked again under the lock)
+    let refuse_existing = |out: &std::path::Path| -> anyhow::Result<()> {
+        let old = front::existing_branch(out);
+        if !a.force && !old.is_empty() {
+            return Err(input(format!(
+                "--out {}: holds a branch ({}); pass --force to replace it, or choose another directory",
+                out.display(),
+                old.join(", ")
+            )));
+        }
+        Ok(())
+    };
+    refuse_existing(&out)?;
     let req = Request {
         param: a.param.clone(),
         to: a.to,
@@ -130,16 +147,48 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             ..Default::default()
         },
     };
+    if !a.orbit {
+        if let Some((_, n, _)) = base.domain.as_line() {
+            let nf = base.build_model().map_err(input)?.n_fields();
+            let cost = front::dense_cost(n, nf);
+            if cost.seconds > 30.0 {
+                eprintln!(
+                    "note: each point factors and decomposes a dense Jacobian of {} unknowns (domain.n = {n}): roughly {} a point, up to {} for --max-points {}; a smaller domain.n is much faster (the cost grows as n³)",
+                    cost.unknowns,
+                    front::duration(cost.seconds),
+                    front::duration(cost.seconds * a.max_points as f64),
+                    a.max_points
+                );
+            }
+        }
+    }
     let what = if a.orbit { "orbits" } else { "points" };
     let mut bar = Progress::new(a.max_points as u64, "{pos}/{len}", what);
     // the branch is computed before the directory is made: bad input writes nothing
     let outcome = front::compute(load, &a.scene, &req, &mut |i, n| bar.count(i, n, None))
         .map_err(classified)?;
     bar.finish();
-    std::fs::create_dir_all(&out).map_err(|e| input(format!("--out {}: {e}", out.display())))?;
-    let _lock = stresslet_io::DirLock::acquire(&out)
-        .map_err(|e| input(format!("--out {}: {e}", out.display())))?;
-    front::write(&out, &outcome).map_err(classified)?;
+    // from here the branch is computed: a full disk is a failure (exit 1), not the input's
+    let not_written =
+        "the branch was computed but not written; free space and run the command again";
+    std::fs::create_dir_all(&out).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::StorageFull {
+            anyhow::Error::new(e).context(not_written)
+        } else {
+            input(format!("--out {}: {e}", out.display()))
+        }
+    })?;
+    let _lock = stresslet_io::DirLock::acquire(&out).map_err(|e| {
+        if e.is_disk_full() {
+            anyhow::Error::new(e).context(not_written)
+        } else {
+            input(format!("--out {}: {e}", out.display()))
+        }
+    })?;
+    refuse_existing(&out)?;
+    front::write(&out, &outcome)
+        .map_err(classified)
+        .context(not_written)?;
     print!("{}", outcome.report);
     println!("wrote {}/branch.{{csv,h5,json,png}}", out.display());
     Ok(ExitCode::SUCCESS)

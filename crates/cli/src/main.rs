@@ -7,7 +7,11 @@
 #![allow(clippy::print_stdout)] // the CLI prints its results
 
 mod continuation;
+mod oom;
 mod progress;
+
+#[global_allocator]
+static ALLOCATOR: oom::Guarded = oom::Guarded;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -699,7 +703,7 @@ fn blowup_cmd(
         window,
         out_dir: out,
     };
-    let a = stresslet_run::analyse_blowup(run, &opts).map_err(input)?;
+    let a = stresslet_run::analyse_blowup(run, &opts).map_err(classified)?;
     let e = &a.estimate;
     println!(
         "{}: {} peak diverges at t0 = {:.5} ± {:.1e} (linear check {:.5}), x0 = {:.4} ± {:.1e}; p = {:.3} ± {:.3}, r = {:.3} ± {:.3} ({} points, t in [{:.4}, {:.4}], growth ×{:.1})",

@@ -140,7 +140,7 @@ impl std::fmt::Display for Stop {
             ),
             Stop::LostResolution { p, tail } => write!(
                 f,
-                "the pattern outgrew the grid at {p} (spectral tail {tail:.2e}); raise domain.n"
+                "the pattern outgrew the grid at {p} (spectral tail {tail:.2e}); raise domain.n (with --set domain.n=N)"
             ),
             Stop::Homogeneous { p } => write!(f, "the branch returned to the homogeneous state at {p}"),
             Stop::RigidWave { p, modulation, at } => write!(
@@ -417,7 +417,14 @@ pub fn continue_branch(
     let n = sys.len();
     let (mut z, mut tau, hopf, first) = match start {
         Start::State { x, c, p } => {
+            let before = pattern_size(sys, &x);
             let (x, c, iters, res) = solve(sys, &x, c, p, s)?;
+            let after = pattern_size(sys, &x);
+            if after <= 1e-6 * before || after < 1e-10 {
+                return Err(format!(
+                    "the start is not near a travelling wave: Newton from it converged onto the homogeneous state (pattern size {after:.1e}, against {before:.1e} in the snapshot); start from a run that settled on a rigid wave (class travelling), or from a Hopf point (--hopf)"
+                ));
+            }
             let mut z = x;
             z.extend([c, p]);
             let tau = tangent(sys, &z, None, (to - p).signum())?;
@@ -542,4 +549,13 @@ pub fn continue_branch(
         }
     };
     Ok(Branch { points, stop, hopf })
+}
+
+/// The size of a packed state's pattern: the largest Fourier coefficient of any field, the
+/// means aside (0 on the homogeneous state).
+fn pattern_size(sys: &System, x: &[f64]) -> f64 {
+    (0..sys.nf)
+        .flat_map(|f| (1..sys.nact).map(move |m| (f, m)))
+        .map(|(f, m)| sys.coef(x, f, m).norm())
+        .fold(0.0, f64::max)
 }

@@ -7,6 +7,7 @@ use crate::{self as cont, Branch, HopfPoint, Settings, Start, Stop, System};
 use num_complex::Complex64 as C;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use stresslet_model::show;
 use stresslet_scene::{Scene, SceneError};
 
 /// A scene with overrides (the CLI loads a file or a bundled name, Python parses its text).
@@ -415,8 +416,13 @@ fn orbit_rows(sys: &System, b: &cont::orbit::OrbitBranch) -> Vec<Row> {
         .collect()
 }
 
+/// The files a branch directory holds.
+pub const BRANCH_FILES: [&str; 4] = ["branch.csv", "branch.h5", "branch.json", "branch.png"];
+
 /// Writes branch.csv, branch.h5, branch.json and branch.png into `out` (an existing
-/// directory), each to a temporary name renamed into place.
+/// directory) all or none: each is staged under a temporary name, and only when all four are
+/// complete are they renamed into place. A failure (a full disk) leaves the directory as it was:
+/// the earlier branch's four files, or none.
 ///
 /// # Errors
 /// [`FrontError::Write`] naming the file.
@@ -448,7 +454,11 @@ pub fn write(out: &Path, o: &Outcome) -> Result<(), FrontError> {
             r.tail
         ));
     }
-    atomic_write(&out.join("branch.csv"), csv.as_bytes())?;
+    let w = |e: stresslet_io::IoError| FrontError::Write(e.to_string());
+    let mut staged = stresslet_io::Staged::new();
+    staged
+        .bytes(&out.join("branch.csv"), csv.as_bytes())
+        .map_err(w)?;
     // branch.h5: a run-file layout (x, t, fields/<name>) so that `initial.kind = "file"` starts
     // a run from any point (index = the point), plus the branch's columns and spectra
     let xg: Vec<f64> = (0..sys.n)
@@ -490,7 +500,7 @@ pub fn write(out: &Path, o: &Outcome) -> Result<(), FrontError> {
     matrices.push((&name_re, &ere));
     matrices.push((&name_im, &eim));
     let hopf = meta.hopf.as_ref();
-    stresslet_io::write_tables(
+    let image = stresslet_io::tables_image(
         &out.join("branch.h5"),
         &[
             ("L", sys.l),
@@ -515,7 +525,8 @@ pub fn write(out: &Path, o: &Outcome) -> Result<(), FrontError> {
         ],
         &matrices,
     )
-    .map_err(|e| FrontError::Write(e.to_string()))?;
+    .map_err(w)?;
+    staged.bytes(&out.join("branch.h5"), &image).map_err(w)?;
     let bifs: Vec<serde_json::Value> = rows
         .iter()
         .enumerate()
@@ -533,8 +544,10 @@ pub fn write(out: &Path, o: &Outcome) -> Result<(), FrontError> {
         "bifurcations": bifs,
         "n": sys.n,
     });
-    stresslet_io::write_json_atomic(&out.join("branch.json"), &json)
-        .map_err(|e| FrontError::Write(e.to_string()))?;
+    let text = serde_json::to_string_pretty(&json).map_err(|e| FrontError::Write(e.to_string()))?;
+    staged
+        .bytes(&out.join("branch.json"), (text + "\n").as_bytes())
+        .map_err(w)?;
     let curve = stresslet_io::plot::BranchCurve {
         name: meta.what.into(),
         points: rows.iter().map(|r| (r.p, r.amplitude, r.stable)).collect(),
@@ -554,22 +567,110 @@ pub fn write(out: &Path, o: &Outcome) -> Result<(), FrontError> {
             })
             .collect(),
     };
-    stresslet_io::plot::bifurcation(
-        &out.join("branch.png"),
-        &[curve],
-        (key, "amplitude (max − min of the last density)"),
-        "branch (solid: stable, dashed: unstable)",
-    )
-    .map_err(|e| FrontError::Write(e.to_string()))?;
-    Ok(())
+    staged
+        .with(&out.join("branch.png"), |p| {
+            stresslet_io::plot::bifurcation(
+                p,
+                &[curve],
+                (key, "amplitude (max − min of the last density)"),
+                "branch (solid: stable, dashed: unstable)",
+            )
+        })
+        .map_err(w)?;
+    staged.commit().map_err(w)
 }
 
-fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), FrontError> {
-    let tmp = path.with_extension("tmp");
-    let w = |e: std::io::Error| FrontError::Write(format!("{}: {e}", tmp.display()));
-    std::fs::write(&tmp, bytes).map_err(w)?;
-    std::fs::rename(&tmp, path).map_err(w)?;
-    Ok(())
+/// The branch files `dir` already holds.
+pub fn existing_branch(dir: &Path) -> Vec<&'static str> {
+    BRANCH_FILES
+        .into_iter()
+        .filter(|f| dir.join(f).exists())
+        .collect()
+}
+
+/// What a point of a travelling-wave branch costs on `n` grid points of `nf` fields: each
+/// Newton step and each stability test builds and factors (or decomposes) a dense Jacobian of
+/// the packed unknowns and the speed. Measured peak memory is about 7–8 of its copies (the
+/// Jacobian, its transpose while built, the reduced stability matrix, faer's factors and the
+/// complex eigenvectors): 8 are counted. The time is ~1e-9 s × unknowns³ a point on this
+/// project's machine (n = 512: 3.4 s a point).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DenseCost {
+    /// The Jacobian's order.
+    pub unknowns: usize,
+    /// Bytes at the peak.
+    pub bytes: f64,
+    /// Seconds a point, roughly.
+    pub seconds: f64,
+}
+
+/// [`DenseCost`] of a wave branch on `n` points of `nf` fields.
+pub fn dense_cost(n: usize, nf: usize) -> DenseCost {
+    let unknowns = nf * n.saturating_sub(1) + 1;
+    let m = unknowns as f64;
+    DenseCost {
+        unknowns,
+        bytes: 8.0 * 8.0 * m * m,
+        seconds: 1e-9 * m * m * m,
+    }
+}
+
+/// A duration in words (`3 min`, `1.2 h`).
+pub fn duration(s: f64) -> String {
+    if s < 90.0 {
+        format!("{s:.0} s")
+    } else if s < 5400.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+/// The CLI's flags in a message, as the Python keywords of `stresslet.continuation` name them
+/// (`--ds-max 0.2` → `ds_max = 0.2`): one set of messages for both interfaces.
+pub fn python_names(message: &str) -> String {
+    const FLAGS: [(&str, &str); 15] = [
+        ("--max-points", "max_points ="),
+        ("--ds-max", "ds_max ="),
+        ("--ds", "ds ="),
+        ("--to", "to ="),
+        ("--param", "param ="),
+        ("--dt", "dt ="),
+        ("--period", "period ="),
+        ("--hopf", "hopf ="),
+        ("--steady", "steady = True"),
+        ("--orbit", "orbit = True"),
+        ("--from", "from_run ="),
+        ("--file", "file ="),
+        ("--force", "force = True"),
+        ("--point", "point ="),
+        ("--set", "Scene overrides:"),
+    ];
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    'scan: while let Some(i) = rest.find("--") {
+        out.push_str(&rest[..i]);
+        let tail = &rest[i..];
+        for (flag, kw) in FLAGS {
+            let boundary = tail[flag.len().min(tail.len())..]
+                .chars()
+                .next()
+                .is_none_or(|c| !(c.is_ascii_alphanumeric() || c == '-'));
+            if tail.starts_with(flag) && boundary {
+                out.push_str(kw);
+                rest = &tail[flag.len()..];
+                if kw.ends_with('=') && rest.starts_with(' ') {
+                    rest = &rest[1..];
+                    out.push(' ');
+                }
+                continue 'scan;
+            }
+        }
+        out.push_str("--");
+        rest = &tail[2..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Checks `req` against the scene `load(&[])`, computes the branch, and returns it with its
@@ -604,8 +705,9 @@ pub fn compute(
     };
     if !req.to.is_finite() || req.to == p0 {
         return Err(bad(format!(
-            "--to {}: must be finite and differ from the starting {key} = {p0}",
-            req.to
+            "--to {}: must be finite and differ from the starting {key} = {}",
+            show(req.to),
+            show(p0)
         )));
     }
     let s = &req.settings;
@@ -620,7 +722,8 @@ pub fn compute(
     ] {
         if !ok {
             return Err(bad(format!(
-                "{name} {v}: must be finite and > 0 (and --ds <= --ds-max)"
+                "{name} {}: must be finite and > 0 (and --ds <= --ds-max)",
+                show(v)
             )));
         }
     }
@@ -637,7 +740,24 @@ pub fn compute(
             .and_then(|s| s.build_model())
             .map_err(|e| e.to_string())
     });
-    model_at(req.to).map_err(|e| bad(format!("--to {}: {e}", req.to)))?;
+    model_at(req.to).map_err(|e| bad(format!("--to {}: {e}", show(req.to))))?;
+    if !req.orbit {
+        let nf = base.build_model().map_err(bad)?.n_fields();
+        let cost = dense_cost(n, nf);
+        let limits = stresslet_io::memory::MemoryLimits::now();
+        let room = limits.available().unwrap_or(f64::INFINITY);
+        if cost.bytes > 0.8 * room {
+            return Err(bad(format!(
+                "domain.n = {n}: a wave branch on this grid holds dense Jacobians of {} unknowns, about {:.1} GiB, more than {:.1} GiB ({} {:.1} GiB free); each point would also take roughly {}. Continuation resolves waves with a few hundred points: use a smaller domain.n",
+                cost.unknowns,
+                cost.bytes / 2f64.powi(30),
+                0.8 * room / 2f64.powi(30),
+                limits.binding(),
+                room / 2f64.powi(30),
+                duration(cost.seconds)
+            )));
+        }
+    }
     let mut sys = System::new(n, l, base.dealias, p0, model_at).map_err(bad)?;
     let started = std::time::Instant::now();
     let most = s.max_points;
@@ -651,7 +771,12 @@ pub fn compute(
                 let (x, _) = state_from_file(&sys, path, *index)?;
                 let (period, shift, guess) = match req.period {
                     Some(t) if t > 0.0 && t.is_finite() => (t, 0.0, format!("guess {t:.6}")),
-                    Some(t) => return Err(bad(format!("--period {t}: must be finite and > 0"))),
+                    Some(t) => {
+                        return Err(bad(format!(
+                            "--period {}: must be finite and > 0",
+                            show(t)
+                        )))
+                    }
                     None => match orbit_from_run(&sys, path)? {
                         RunOrbit::Swap(t) => (t, 0.0, format!("guess {t:.6}")),
                         // the run's modulation period may be a multiple of the orbit's own,

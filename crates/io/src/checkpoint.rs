@@ -21,7 +21,7 @@ use crate::h5::{check_numeric, file_len, h5err};
 use crate::IoError;
 use hdf5::types::{IntSize, TypeDescriptor};
 use ndarray::ArrayView1;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The `format` attribute of a checkpoint file.
 pub const CHECKPOINT_FORMAT: &str = "stresslet-checkpoint";
@@ -46,13 +46,6 @@ pub struct Checkpoint {
     pub driver: Vec<u8>,
     /// Observer states, by observer index.
     pub observers: Vec<Option<Vec<u8>>>,
-}
-
-fn os(path: &Path) -> impl Fn(std::io::Error) -> IoError + '_ {
-    move |source| IoError::Os {
-        path: path.display().to_string(),
-        source,
-    }
 }
 
 pub(crate) fn write_bytes(g: &hdf5::Group, name: &str, text: &str) -> hdf5::Result<()> {
@@ -85,41 +78,24 @@ fn write_raw(g: &hdf5::Group, name: &str, bytes: &[u8]) -> hdf5::Result<()> {
     Ok(())
 }
 
-/// Writes `ck` to `path` atomically: into `path.tmp`, synced, then renamed over `path`.
+/// Writes `ck` to `path` atomically: the file is built in memory, written to `path.tmp`,
+/// synced, then renamed over `path` ([`crate::files::write_atomic`]; libhdf5 never writes to
+/// the disk, so a full one fails the call cleanly).
 ///
 /// # Errors
 /// [`IoError`] on any failure; `path` is then untouched.
 pub fn write_checkpoint(path: &Path, ck: &Checkpoint) -> Result<(), IoError> {
-    let mut tmp = PathBuf::from(path);
-    tmp.set_extension("h5.tmp");
-    if let Err(err) = write_checkpoint_to(&tmp, ck) {
-        // nothing half-written stays behind; the previous checkpoint is untouched
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err);
-    }
-    std::fs::rename(&tmp, path).map_err(os(path))?;
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        // make the rename itself durable
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-    }
-    Ok(())
-}
-
-fn write_checkpoint_to(tmp: &Path, ck: &Checkpoint) -> Result<(), IoError> {
-    {
-        let e = h5err(tmp);
-        let file = hdf5::File::create(tmp).map_err(&e)?;
-        write_bytes(&file, "format", CHECKPOINT_FORMAT).map_err(&e)?;
-        write_bytes(&file, "layout", CHECKPOINT_LAYOUT).map_err(&e)?;
-        write_bytes(&file, "version", &ck.version).map_err(&e)?;
-        write_bytes(&file, "scene", &ck.scene).map_err(&e)?;
-        write_bytes(&file, "run_id", &ck.run_id).map_err(&e)?;
+    let image = crate::h5::h5_image(path, |file| {
+        let e = h5err(path);
+        write_bytes(file, "format", CHECKPOINT_FORMAT).map_err(&e)?;
+        write_bytes(file, "layout", CHECKPOINT_LAYOUT).map_err(&e)?;
+        write_bytes(file, "version", &ck.version).map_err(&e)?;
+        write_bytes(file, "scene", &ck.scene).map_err(&e)?;
+        write_bytes(file, "run_id", &ck.run_id).map_err(&e)?;
         let st = file.create_group("stepper").map_err(&e)?;
         write_bytes(&st, "kind", &ck.stepper_kind).map_err(&e)?;
         write_raw(&st, "state", &ck.stepper).map_err(&e)?;
-        write_raw(&file, "driver", &ck.driver).map_err(&e)?;
+        write_raw(file, "driver", &ck.driver).map_err(&e)?;
         let ob = file.create_group("observers").map_err(&e)?;
         ob.new_attr::<u64>()
             .shape(())
@@ -132,11 +108,9 @@ fn write_checkpoint_to(tmp: &Path, ck: &Checkpoint) -> Result<(), IoError> {
                 write_raw(&ob, i.to_string().as_str(), b).map_err(&e)?;
             }
         }
-        file.flush().map_err(&e)?;
-    }
-    std::fs::File::open(tmp)
-        .and_then(|f| f.sync_all())
-        .map_err(os(tmp))
+        Ok(())
+    })?;
+    crate::files::write_atomic(path, &image)
 }
 
 /// Reads a checkpoint written by [`write_checkpoint`].

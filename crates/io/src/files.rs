@@ -76,7 +76,7 @@ impl DirLock {
                 });
             }
         }
-        let mut file = std::fs::OpenOptions::new()
+        let file = std::fs::OpenOptions::new()
             .read(true)
             .write(true)
             .create(true)
@@ -86,22 +86,256 @@ impl DirLock {
         match file.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
-                let holder = std::fs::read_to_string(&path).unwrap_or_default();
                 return Err(IoError::Locked {
                     path: dir.display().to_string(),
-                    holder: holder.trim().to_string(),
+                    holder: lock_holder(dir).unwrap_or_else(|| "pid unknown".into()),
                 });
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(os(e)),
         }
-        file.set_len(0).map_err(os)?;
-        writeln!(file, "pid {}", std::process::id()).map_err(os)?;
+        // the pid is written over the old one, then the file cut to it: never empty, so a
+        // process refused a moment after the lock was taken reads a pid (truncating first
+        // left a window where it read an empty holder)
+        use std::os::unix::fs::FileExt;
+        let line = format!("pid {}\n", std::process::id());
+        file.write_all_at(line.as_bytes(), 0).map_err(os)?;
+        file.set_len(line.len() as u64).map_err(os)?;
         Ok(DirLock { _file: file, path })
     }
 
     /// The lock file.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+}
+
+/// Who holds `dir`'s lock, as its lock file says (`pid 1234`), if a process holds it now.
+pub fn lock_holder(dir: &Path) -> Option<String> {
+    let path = dir.join(LOCK_FILE);
+    let file = File::open(&path).ok()?;
+    if file.try_lock_shared().is_ok() {
+        // nobody holds it: the pid in the file is a past writer's
+        return None;
+    }
+    // the holder writes its pid right after it takes the lock: wait a moment for it
+    for _ in 0..50 {
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        let first = text.lines().next().unwrap_or("").trim().to_string();
+        if !first.is_empty() {
+            return Some(first);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    None
+}
+
+/// The name of the space a run holds on its disk for its last words (see [`Reserve`]).
+pub const RESERVE_FILE: &str = ".stresslet.reserve";
+
+/// Disk space held by a run for what it must write when it stops: the last good state, a
+/// checkpoint, the run file's status and `summary.json`. A check of the free space before each
+/// append is not enough: another process can fill the disk to 0 B between two appends, and the
+/// run was then left saying `running` with no summary. The space is a real file
+/// (`DIR/.stresslet.reserve`, its blocks allocated), removed when the run stops, which gives its
+/// blocks back for those last writes.
+#[derive(Debug)]
+pub struct Reserve {
+    path: Option<PathBuf>,
+}
+
+impl Reserve {
+    /// Holds `bytes` in `dir`. `None` when the space cannot be had (the disk is already too
+    /// full: the run's own free-space checks then refuse its appends instead).
+    pub fn hold(dir: &Path, bytes: u64) -> Option<Reserve> {
+        use std::os::unix::io::AsRawFd;
+        let path = dir.join(RESERVE_FILE);
+        let file = File::create(&path).ok()?;
+        let len = libc::off_t::try_from(bytes).ok()?;
+        // SAFETY: a valid open descriptor and a non-negative range.
+        let rc = unsafe { libc::posix_fallocate(file.as_raw_fd(), 0, len) };
+        let held = rc == 0 || {
+            // file systems without fallocate: write the bytes
+            let zeros = vec![0u8; 1 << 16];
+            let mut f = &file;
+            let mut left = bytes;
+            let mut ok = true;
+            while left > 0 && ok {
+                let n = left.min(zeros.len() as u64) as usize;
+                ok = f.write_all(&zeros[..n]).is_ok();
+                left -= n as u64;
+            }
+            ok && file.sync_all().is_ok()
+        };
+        if !held {
+            drop(file);
+            let _ = std::fs::remove_file(&path);
+            return None;
+        }
+        Some(Reserve { path: Some(path) })
+    }
+
+    /// Gives the space back (before the last writes).
+    pub fn release(&mut self) {
+        if let Some(p) = self.path.take() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+
+    /// Whether the space is still held.
+    pub fn held(&self) -> bool {
+        self.path.is_some()
+    }
+}
+
+impl Drop for Reserve {
+    fn drop(&mut self) {
+        self.release();
+    }
+}
+
+/// The temporary name a product is written under before it is renamed into place:
+/// `name.ext` → `name.ext.tmp` (beside it, so the rename stays on one file system).
+pub fn tmp_name(path: &Path) -> PathBuf {
+    let mut name = path
+        .file_name()
+        .map(std::ffi::OsStr::to_os_string)
+        .unwrap_or_default();
+    name.push(".tmp");
+    path.with_file_name(name)
+}
+
+/// Writes `bytes` to `path` all or nothing: into [`tmp_name`], synced, renamed over `path`, and
+/// the directory synced. On any failure (a full disk among them) the temporary file is
+/// removed and `path` keeps what it held before.
+///
+/// # Errors
+/// [`IoError::Os`] naming `path` and the operating system's reason.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    let tmp = tmp_name(path);
+    let written = (|| -> std::io::Result<()> {
+        let mut f = File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })()
+    .and_then(|()| std::fs::rename(&tmp, path));
+    if let Err(source) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(IoError::Os {
+            path: path.display().to_string(),
+            source,
+        });
+    }
+    sync_dir(path);
+    Ok(())
+}
+
+/// Several products written all or none: each is staged under its temporary name (synced),
+/// and only when every one is complete are they renamed into place. A failure removes every
+/// staged file and leaves the products as they were (the old set, or none).
+#[derive(Debug, Default)]
+pub struct Staged {
+    files: Vec<(PathBuf, PathBuf)>,
+}
+
+impl Staged {
+    /// Nothing staged yet.
+    pub fn new() -> Self {
+        Staged::default()
+    }
+
+    /// Stages `bytes` for `path` (written to [`tmp_name`] and synced).
+    ///
+    /// # Errors
+    /// [`IoError::Os`] naming `path`; what was staged before is removed.
+    pub fn bytes(&mut self, path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+        let tmp = tmp_name(path);
+        let written = (|| -> std::io::Result<()> {
+            let mut f = File::create(&tmp)?;
+            f.write_all(bytes)?;
+            f.sync_all()
+        })();
+        self.files.push((tmp, path.to_path_buf()));
+        written.map_err(|source| {
+            self.abandon();
+            IoError::Os {
+                path: path.display().to_string(),
+                source,
+            }
+        })
+    }
+
+    /// Stages a file that `write` writes to the name it is given (a picture drawn by
+    /// [`crate::plot`], which picks its format from the extension: `branch.png` is drawn as
+    /// `branch.staged.png`).
+    ///
+    /// # Errors
+    /// `write`'s error; what was staged before is removed.
+    pub fn with(
+        &mut self,
+        path: &Path,
+        write: impl FnOnce(&Path) -> Result<(), IoError>,
+    ) -> Result<(), IoError> {
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let ext = path
+            .extension()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = path.with_file_name(format!("{stem}.staged.{ext}"));
+        self.files.push((tmp.clone(), path.to_path_buf()));
+        write(&tmp).map_err(|e| {
+            self.abandon();
+            // the product's own name in the message, not its staged one
+            match e {
+                IoError::Plot { message, .. } => IoError::Plot {
+                    path: path.display().to_string(),
+                    message,
+                },
+                other => other,
+            }
+        })
+    }
+
+    /// Renames every staged file into place.
+    ///
+    /// # Errors
+    /// [`IoError::Os`] if a rename fails (the staged files left are removed).
+    pub fn commit(mut self) -> Result<(), IoError> {
+        for (tmp, path) in std::mem::take(&mut self.files) {
+            if let Err(source) = std::fs::rename(&tmp, &path) {
+                self.abandon();
+                let _ = std::fs::remove_file(&tmp);
+                return Err(IoError::Os {
+                    path: path.display().to_string(),
+                    source,
+                });
+            }
+            sync_dir(&path);
+        }
+        Ok(())
+    }
+
+    fn abandon(&mut self) {
+        for (tmp, _) in self.files.drain(..) {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        self.abandon();
+    }
+}
+
+/// Makes a rename into `path`'s directory durable (best effort).
+pub(crate) fn sync_dir(path: &Path) {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
     }
 }
 

@@ -48,9 +48,31 @@ pub(crate) fn open_checked(
 ) -> Result<(hdf5::File, impl Fn(String) -> IoError + '_), IoError> {
     crate::files::regular_file(path)?;
     check_local_heaps(path)?;
-    let file = hdf5::File::open(path).map_err(h5err(path))?;
+    let file = open_read(path)?;
     let fmt = format_err(path);
     Ok((file, fmt))
+}
+
+/// Opens an HDF5 file for reading. A file a running process writes is locked by libhdf5
+/// (`unable to lock file, errno = 11`): that is said in words, with the writer's pid from its
+/// directory's lock.
+pub(crate) fn open_read(path: &Path) -> Result<hdf5::File, IoError> {
+    hdf5::File::open(path).map_err(|error| {
+        if error.to_string().contains("unable to lock file") {
+            let dir = path
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            let holder = crate::files::lock_holder(dir)
+                .map(|h| format!("{h}, holding {}", dir.join(crate::LOCK_FILE).display()))
+                .unwrap_or_else(|| "another process holds its HDF5 lock".into());
+            return IoError::Writing {
+                path: path.display().to_string(),
+                holder,
+            };
+        }
+        h5err(path)(error)
+    })
 }
 
 /// Refuses a file with a corrupt local heap before libhdf5 reads it: libhdf5 (1.14.6) follows a
@@ -597,7 +619,7 @@ pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot
     let fmt = format_err(path);
     crate::files::regular_file(path)?;
     check_local_heaps(path)?;
-    let file = hdf5::File::open(path).map_err(&e)?;
+    let file = open_read(path)?;
     let len = file_len(path);
     let checked = |name: &str, missing: String| -> Result<hdf5::Dataset, IoError> {
         let ds = file.dataset(name).map_err(|_| fmt(missing))?;
@@ -625,6 +647,13 @@ pub fn read_snapshot(path: &Path, index: i64, names: &[&str]) -> Result<Snapshot
             format!("no /fields/{name} dataset"),
         )?;
         let shape = ds.shape();
+        if shape.len() == 3 || shape.len() == 4 {
+            return Err(fmt(format!(
+                "/fields/{name} holds {} snapshots ({}); a snapshot on a line (nt, nx) is needed here",
+                if shape.len() == 3 { "a plane's" } else { "a box's" },
+                if shape.len() == 3 { "nt, ny, nx" } else { "nt, nz, ny, nx" }
+            )));
+        }
         if shape.len() != 2 || shape[1] != x.len() || shape[0] <= i {
             return Err(fmt(format!(
                 "/fields/{name} has shape {shape:?}, expected (nt >= {}, {})",
@@ -775,6 +804,7 @@ fn read_opened(file: &hdf5::File, path: &Path, snapshots: bool) -> Result<RunDat
     };
     let x = read1("x")?;
     let t = read1("t")?;
+    let (y, z) = (read_axis(file, "y", path)?, read_axis(file, "z", path)?);
     let mut fields = vec![];
     let group = file
         .group("fields")
@@ -782,6 +812,9 @@ fn read_opened(file: &hdf5::File, path: &Path, snapshots: bool) -> Result<RunDat
     for name in group.member_names().map_err(&e)? {
         let ds = group.dataset(&name).map_err(&e)?;
         let shape = ds.shape();
+        if let Some(snap) = shape.get(1..) {
+            check_axes(path, &name, snap, &y, &z)?;
+        }
         // 2D runs: nt × ny × nx, 3D runs nt × nz × ny × nx, returned flattened row-major per
         // snapshot
         let plane = match shape.as_slice() {
@@ -867,8 +900,8 @@ fn read_opened(file: &hdf5::File, path: &Path, snapshots: bool) -> Result<RunDat
         scene: read_str_attr(file, "scene").unwrap_or_default(),
         status: read_str_attr(file, "status").unwrap_or_default(),
         domain: read_str_attr(file, "domain").and_then(|d| serde_json::from_str(&d).ok()),
-        y: read_axis(file, "y", path),
-        z: read_axis(file, "z", path),
+        y,
+        z,
     })
 }
 
@@ -911,10 +944,17 @@ impl RunFrames {
             .group("fields")
             .map_err(|_| fmt("not a stresslet run file: no /fields group".into()))?;
         let names = group.member_names().map_err(&e)?;
+        let (y, z) = (read_axis(&file, "y", path)?, read_axis(&file, "z", path)?);
+        for name in &names {
+            let shape = group.dataset(name).map_err(&e)?.shape();
+            if let Some(snap) = shape.get(1..) {
+                check_axes(path, name, snap, &y, &z)?;
+            }
+        }
         t.truncate(readable_snapshots(&group, &names, t.len()));
         Ok(RunFrames {
-            y: read_axis(&file, "y", path),
-            z: read_axis(&file, "z", path),
+            y,
+            z,
             x,
             t,
             names,
@@ -992,17 +1032,105 @@ fn read_frame(ds: &hdf5::Dataset, k: usize, shape: &[usize]) -> hdf5::Result<Vec
     Ok(v.into_iter().collect())
 }
 
-/// An optional coordinate axis (`/y`, `/z`), empty where the file has none.
-fn read_axis(file: &hdf5::File, name: &str, path: &Path) -> Vec<f64> {
-    file.dataset(name)
-        .ok()
-        .filter(|d| check_numeric(d, file_len(path)).is_ok())
-        .and_then(|d| d.read_raw().ok())
-        .unwrap_or_default()
+/// An optional coordinate axis (`/y`, `/z`), empty where the file has none. One that exists and
+/// does not read is corruption, reported as such: read as absent, a box run's file with a
+/// damaged `/z` passed for a plane's or a line's.
+fn read_axis(file: &hdf5::File, name: &str, path: &Path) -> Result<Vec<f64>, IoError> {
+    if !file.link_exists(name) {
+        return Ok(vec![]);
+    }
+    let corrupt = |why: String| IoError::Format {
+        path: path.display().to_string(),
+        message: format!("corrupt run file: its /{name} axis exists but does not read ({why})"),
+    };
+    let ds = file
+        .dataset(name)
+        .map_err(|e| corrupt(crate::hdf5_message(&e)))?;
+    check_numeric(&ds, file_len(path)).map_err(corrupt)?;
+    let v: Vec<f64> = ds
+        .read_raw()
+        .map_err(|e| corrupt(crate::hdf5_message(&e)))?;
+    if v.is_empty() || v.iter().any(|a| !a.is_finite()) {
+        return Err(corrupt("empty, or not finite".into()));
+    }
+    Ok(v)
+}
+
+/// A field's snapshot shape (`[nx]`, `[ny, nx]` or `[nz, ny, nx]`) must be the file's axes:
+/// a plane's snapshots need `/y` of length ny and no `/z`, a box's `/y` and `/z`.
+fn check_axes(
+    path: &Path,
+    name: &str,
+    snap: &[usize],
+    y: &[f64],
+    z: &[f64],
+) -> Result<(), IoError> {
+    let fits = match snap {
+        [_] => y.is_empty() && z.is_empty(),
+        [ny, _] => y.len() == *ny && z.is_empty(),
+        [nz, ny, _] => y.len() == *ny && z.len() == *nz,
+        _ => false,
+    };
+    if fits {
+        return Ok(());
+    }
+    Err(IoError::Format {
+        path: path.display().to_string(),
+        message: format!(
+            "corrupt run file: /fields/{name} has snapshots of shape {snap:?}, but the file's axes are /y of {} and /z of {} points",
+            y.len(),
+            z.len()
+        ),
+    })
+}
+
+/// Builds an HDF5 file in memory (libhdf5's core driver with no backing store) and returns its
+/// bytes: libhdf5 never writes to a disk, so a disk that fills cannot reach it (it crashed in
+/// `H5Fflush` on ENOSPC while a small table file was written into the last kilobytes of a
+/// disk). The caller writes the bytes with [`crate::files::write_atomic`].
+///
+/// # Errors
+/// [`IoError`] naming `path` (the file the image is for).
+pub(crate) fn h5_image(
+    path: &Path,
+    build: impl FnOnce(&hdf5::File) -> Result<(), IoError>,
+) -> Result<Vec<u8>, IoError> {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    // an in-memory file still has a name libhdf5 keys its open files by: one per image
+    let name = format!(
+        "stresslet-image-{}-{}.h5",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    );
+    let e = h5err(path);
+    let file = hdf5::File::with_options()
+        .with_fapl(|p| p.core_options(1 << 16, false))
+        .create(&name)
+        .map_err(&e)?;
+    build(&file)?;
+    file.flush().map_err(&e)?;
+    let id = file.id();
+    let image = hdf5::sync::sync(|| {
+        // SAFETY: `id` is an open file; a null buffer asks for the image's size only, and the
+        // second call fills a buffer of exactly that size.
+        let len = unsafe { hdf5_sys::h5f::H5Fget_file_image(id, std::ptr::null_mut(), 0) };
+        let len = usize::try_from(len).ok()?;
+        let mut buf = vec![0u8; len];
+        let got = unsafe { hdf5_sys::h5f::H5Fget_file_image(id, buf.as_mut_ptr().cast(), len) };
+        (usize::try_from(got).ok() == Some(len)).then_some(buf)
+    });
+    drop(file);
+    image.ok_or_else(|| IoError::Format {
+        path: path.display().to_string(),
+        message: "libhdf5 did not give the in-memory file's image".into(),
+    })
 }
 
 /// Writes a small HDF5 file of named 1D and 2D datasets plus scalar attributes on `/`
-/// (used for analysis products such as `blowup.h5`). Written to a temporary name and renamed.
+/// (analysis products: `blowup.h5`, `branch.h5`, `sweep.h5`). The file is built in memory and
+/// written all or nothing ([`crate::files::write_atomic`]): on a full disk the call fails with
+/// the operating system's reason and `path` keeps what it held.
 ///
 /// # Errors
 /// [`IoError`] on any failure.
@@ -1013,82 +1141,77 @@ pub fn write_tables(
     vectors: &[(&str, &[f64])],
     matrices: &[(&str, &[Vec<f64>])],
 ) -> Result<(), IoError> {
-    let tmp = path.with_extension("h5.tmp");
-    let write = || -> Result<(), IoError> {
-        let e = h5err(&tmp);
-        {
-            let file = hdf5::File::create(&tmp).map_err(&e)?;
-            for (name, v) in attrs {
-                file.new_attr::<f64>()
-                    .shape(())
-                    .create(*name)
-                    .map_err(&e)?
-                    .write_scalar(v)
-                    .map_err(&e)?;
-            }
-            for (name, v) in text_attrs {
-                write_str_attr(&file, name, v).map_err(&e)?;
-            }
-            let names = vectors
-                .iter()
-                .map(|v| v.0)
-                .chain(matrices.iter().map(|m| m.0));
-            for name in names {
-                if let Some((dir, _)) = name.rsplit_once('/') {
-                    let mut at = String::new();
-                    for part in dir.split('/') {
-                        at = if at.is_empty() {
-                            part.to_string()
-                        } else {
-                            format!("{at}/{part}")
-                        };
-                        if file.group(&at).is_err() {
-                            file.create_group(&at).map_err(&e)?;
-                        }
+    let image = tables_image(path, attrs, text_attrs, vectors, matrices)?;
+    crate::files::write_atomic(path, &image)
+}
+
+/// The bytes of the file [`write_tables`] writes, built in memory (to be written with other
+/// products all or none, [`crate::files::Staged`]).
+///
+/// # Errors
+/// [`IoError`] naming `path`.
+pub fn tables_image(
+    path: &Path,
+    attrs: &[(&str, f64)],
+    text_attrs: &[(&str, &str)],
+    vectors: &[(&str, &[f64])],
+    matrices: &[(&str, &[Vec<f64>])],
+) -> Result<Vec<u8>, IoError> {
+    h5_image(path, |file| {
+        let e = h5err(path);
+        for (name, v) in attrs {
+            file.new_attr::<f64>()
+                .shape(())
+                .create(*name)
+                .map_err(&e)?
+                .write_scalar(v)
+                .map_err(&e)?;
+        }
+        for (name, v) in text_attrs {
+            write_str_attr(file, name, v).map_err(&e)?;
+        }
+        let names = vectors
+            .iter()
+            .map(|v| v.0)
+            .chain(matrices.iter().map(|m| m.0));
+        for name in names {
+            if let Some((dir, _)) = name.rsplit_once('/') {
+                let mut at = String::new();
+                for part in dir.split('/') {
+                    at = if at.is_empty() {
+                        part.to_string()
+                    } else {
+                        format!("{at}/{part}")
+                    };
+                    if file.group(&at).is_err() {
+                        file.create_group(&at).map_err(&e)?;
                     }
                 }
             }
-            for (name, v) in vectors {
-                file.new_dataset_builder()
-                    .with_data(&ArrayView1::from(*v))
-                    .create(*name)
-                    .map_err(&e)?;
+        }
+        for (name, v) in vectors {
+            file.new_dataset_builder()
+                .with_data(&ArrayView1::from(*v))
+                .create(*name)
+                .map_err(&e)?;
+        }
+        for (name, rows) in matrices {
+            let nr = rows.len();
+            let nc = rows.first().map_or(0, Vec::len);
+            let fmt = format_err(path);
+            if rows.iter().any(|r| r.len() != nc) {
+                return Err(fmt(format!("{name}: rows of unequal length")));
             }
-            for (name, rows) in matrices {
-                let nr = rows.len();
-                let nc = rows.first().map_or(0, Vec::len);
-                if rows.iter().any(|r| r.len() != nc) {
-                    return Err(IoError::Format {
-                        path: path.display().to_string(),
-                        message: format!("{name}: rows of unequal length"),
-                    });
-                }
-                let flat: Vec<f64> = rows.iter().flatten().copied().collect();
-                let view =
-                    ArrayView2::from_shape((nr, nc), &flat).map_err(|err| IoError::Format {
-                        path: path.display().to_string(),
-                        message: err.to_string(),
-                    })?;
-                file.new_dataset_builder()
-                    .with_data(&view)
-                    .create(*name)
-                    .map_err(&e)?;
-            }
-            file.flush().map_err(&e)?;
+            let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+            let view =
+                ArrayView2::from_shape((nr, nc), &flat).map_err(|err| fmt(err.to_string()))?;
+            file.new_dataset_builder()
+                .with_data(&view)
+                .create(*name)
+                .map_err(&e)?;
         }
         Ok(())
-    };
-    let written = write().and_then(|()| {
-        std::fs::rename(&tmp, path).map_err(|source| IoError::Os {
-            path: path.display().to_string(),
-            source,
-        })
-    });
-    if written.is_err() {
-        // nothing half-written stays behind
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
+    })
 }
 
 #[cfg(test)]

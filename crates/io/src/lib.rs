@@ -25,16 +25,17 @@
 mod checkpoint;
 pub mod files;
 mod h5;
+pub mod memory;
 pub mod plot;
 mod scales;
 mod summary;
 mod xdmf;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, CHECKPOINT_FORMAT};
-pub use files::{DirLock, LOCK_FILE};
+pub use files::{lock_holder, write_atomic, DirLock, Staged, LOCK_FILE};
 pub use h5::{
-    read_run, read_run_header, read_snapshot, write_tables, LastState, RunData, RunFrames,
-    RunWriter, Snapshot,
+    read_run, read_run_header, read_snapshot, tables_image, write_tables, LastState, RunData,
+    RunFrames, RunWriter, Snapshot,
 };
 pub use summary::{write_json_atomic, Summary};
 pub use xdmf::{write_xdmf, xdmf_document};
@@ -57,6 +58,14 @@ pub enum IoError {
         /// directory
         path: String,
         /// what the lock file says (`pid N`)
+        holder: String,
+    },
+    /// A run file another process is writing now (libhdf5's lock refused the reader).
+    #[error("{path}: a run is writing this file now ({holder}); read it when that run ends, or stop it (Ctrl-C keeps its state)")]
+    Writing {
+        /// file
+        path: String,
+        /// who holds the run directory's lock (`pid N`), or how the file is held
         holder: String,
     },
     /// The file system is (nearly) full: the write was not attempted.
@@ -93,6 +102,26 @@ pub enum IoError {
         /// message
         message: String,
     },
+}
+
+impl IoError {
+    /// Whether the disk (or the user's quota) was full: a failure of the machine, not of the
+    /// input (exit code 1, where a refusal before any work is 2).
+    pub fn is_disk_full(&self) -> bool {
+        const FULL: &str = "No space left on device";
+        match self {
+            IoError::DiskFull { .. } => true,
+            IoError::Os { source, .. } => {
+                source.kind() == std::io::ErrorKind::StorageFull
+                    || source.kind() == std::io::ErrorKind::QuotaExceeded
+                    || source.raw_os_error() == Some(libc::ENOSPC)
+                    || source.to_string().contains(FULL)
+            }
+            IoError::Hdf5 { error, .. } => error.to_string().contains(FULL),
+            IoError::Plot { message, .. } => message.contains(FULL),
+            _ => false,
+        }
+    }
 }
 
 /// libhdf5's message without its stack dump: the description, and the operating system's

@@ -19,7 +19,69 @@ fn ensure_font() {
 fn perr(path: &Path, e: impl std::fmt::Display) -> IoError {
     IoError::Plot {
         path: path.display().to_string(),
-        message: e.to_string(),
+        message: plain_reason(&e.to_string()),
+    }
+}
+
+/// The operating system's reason inside plotters' and image's debug text
+/// (`Drawing backend error: ImageError(IoError(Os { code: 28, kind: StorageFull, message: "No
+/// space left on device" }))` → `cannot write the image: No space left on device`); other
+/// messages as they are.
+fn plain_reason(raw: &str) -> String {
+    let quoted = |key: &str| {
+        raw.split(key)
+            .nth(1)
+            .and_then(|r| r.split('"').next())
+            .map(str::to_string)
+    };
+    match quoted("message: \"").or_else(|| quoted("error: \"")) {
+        Some(os) => format!("cannot write the image: {os}"),
+        None => raw.to_string(),
+    }
+}
+
+/// The name a picture is drawn under before it is renamed into place (`phi.png` →
+/// `phi.tmp.png`: the encoder picks the format from the extension). The file is removed when
+/// this is dropped, unless it was renamed: declared before the backend, it is dropped after it,
+/// so a drawing that fails half-way (the backend writes what it has when dropped) leaves
+/// nothing behind.
+struct Staged(std::path::PathBuf);
+
+impl AsRef<Path> for Staged {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+fn staged(path: &Path) -> Staged {
+    let part = |s: Option<&std::ffi::OsStr>| s.map(|s| s.to_string_lossy().into_owned());
+    let (stem, ext) = (part(path.file_stem()), part(path.extension()));
+    Staged(path.with_file_name(format!(
+        "{}.tmp.{}",
+        stem.unwrap_or_default(),
+        ext.unwrap_or_default()
+    )))
+}
+
+/// Renames the staged picture over `path` once it is complete; on a failed drawing, encoding
+/// or rename the staged file goes (when `tmp` is dropped) and `path` keeps what it held (no
+/// truncated PNG).
+fn commit(
+    path: &Path,
+    tmp: &Staged,
+    drawn: Result<(), impl std::fmt::Display>,
+) -> Result<(), IoError> {
+    match drawn {
+        Ok(()) => {
+            std::fs::rename(&tmp.0, path).map_err(|e| perr(path, format!("message: \"{e}\"")))
+        }
+        Err(e) => Err(perr(path, e)),
     }
 }
 
@@ -37,7 +99,8 @@ pub fn dispersion(
     title: &str,
 ) -> Result<(), IoError> {
     ensure_font();
-    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
+    let tmp = staged(path);
+    let root = BitMapBackend::new(&tmp, (900, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
     let finite = |v: &&f64| v.is_finite();
     let lo = re
@@ -104,7 +167,10 @@ pub fn dispersion(
             .legend(|(x, y)| Circle::new((x + 10, y), 4, BLUE.filled()));
     }
     draw_key(&mut chart, SeriesLabelPosition::MiddleRight, path)?;
-    root.present().map_err(|e| perr(path, e))
+    let drawn = root.present();
+    // (a backend dropped unsaved presents again: dropped before the staged file is judged)
+    drop(root);
+    commit(path, &tmp, drawn)
 }
 
 /// The series key of a chart at `pos`, in the one style every picture uses.
@@ -548,12 +614,16 @@ fn heatmap(
 ) -> Result<(), IoError> {
     ensure_font();
     let layout = map_layout(aspect);
-    let root = BitMapBackend::new(path, (layout.w, layout.h)).into_drawing_area();
+    let tmp = staged(path);
+    let root = BitMapBackend::new(&tmp, (layout.w, layout.h)).into_drawing_area();
     draw_map(
         &root, layout, x, t, field, name, title, descs, scale, overlay,
     )
     .map_err(|e| perr(path, e))?;
-    root.present().map_err(|e| perr(path, e))
+    let drawn = root.present();
+    // (a backend dropped unsaved presents again: dropped before the staged file is judged)
+    drop(root);
+    commit(path, &tmp, drawn)
 }
 
 /// Draws a map (see [`heatmap`]) onto `root`.
@@ -797,6 +867,32 @@ pub fn movie(
     max_frames: usize,
     delay_ms: u32,
 ) -> Result<ColourScale, IoError> {
+    // a GIF is written frame by frame: into its staged name, renamed when complete
+    let tmp = staged(path);
+    let drawn = movie_frames(&tmp.0, x, y, t, frames, name, max_frames, delay_ms);
+    match drawn {
+        Ok(scale) => commit(path, &tmp, Ok::<(), IoError>(())).map(|()| scale),
+        Err(e) => Err(match e {
+            IoError::Plot { message, .. } => IoError::Plot {
+                path: path.display().to_string(),
+                message,
+            },
+            other => other,
+        }),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn movie_frames(
+    path: &Path,
+    x: &[f64],
+    y: &[f64],
+    t: &[f64],
+    frames: &[Vec<f64>],
+    name: &str,
+    max_frames: usize,
+    delay_ms: u32,
+) -> Result<ColourScale, IoError> {
     ensure_font();
     let scale = ColourScale::of(frames.iter().map(Vec::as_slice));
     let n = frames.len().min(t.len());
@@ -866,9 +962,13 @@ pub fn profile(
     range: Option<(f64, f64)>,
 ) -> Result<(), IoError> {
     ensure_font();
-    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
+    let tmp = staged(path);
+    let root = BitMapBackend::new(&tmp, (900, 560)).into_drawing_area();
     draw_profile(&root, x, u, name, title, range).map_err(|e| perr(path, e))?;
-    root.present().map_err(|e| perr(path, e))
+    let drawn = root.present();
+    // (a backend dropped unsaved presents again: dropped before the staged file is judged)
+    drop(root);
+    commit(path, &tmp, drawn)
 }
 
 fn draw_profile<DB: DrawingBackend>(
@@ -938,7 +1038,8 @@ pub fn diagnostics(
 ) -> Result<(), IoError> {
     ensure_font();
     let n = columns.len().max(1) as u32;
-    let root = BitMapBackend::new(path, (900, 60 + 220 * n)).into_drawing_area();
+    let tmp = staged(path);
+    let root = BitMapBackend::new(&tmp, (900, 60 + 220 * n)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
     let root = root
         .titled(title, ("sans-serif", 22))
@@ -997,7 +1098,10 @@ pub fn diagnostics(
                 .map_err(|e| perr(path, e))?;
         }
     }
-    root.present().map_err(|e| perr(path, e))
+    let drawn = root.present();
+    // (a backend dropped unsaved presents again: dropped before the staged file is judged)
+    drop(root);
+    commit(path, &tmp, drawn)
 }
 
 /// One curve of a collapse plot: ξ, rescaled field, and the snapshot time (for its colour).
@@ -1029,7 +1133,8 @@ pub fn blowup(
     title: &str,
 ) -> Result<(), IoError> {
     ensure_font();
-    let root = BitMapBackend::new(path, (1300, 560)).into_drawing_area();
+    let tmp = staged(path);
+    let root = BitMapBackend::new(&tmp, (1300, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
     let root = root
         .titled(title, ("sans-serif", 22))
@@ -1154,7 +1259,10 @@ pub fn blowup(
         .label(format!("fit A (t0 − t)^(−p), p = {p:.3}"))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(2)));
     draw_key(&mut cr, SeriesLabelPosition::LowerLeft, path)?;
-    root.present().map_err(|e| perr(path, e))
+    let drawn = root.present();
+    // (a backend dropped unsaved presents again: dropped before the staged file is judged)
+    drop(root);
+    commit(path, &tmp, drawn)
 }
 
 /// Named point series on log–log axes with a legend; each series' Pareto front (the best
@@ -1169,7 +1277,8 @@ pub fn scatter_loglog(
     title: &str,
 ) -> Result<(), IoError> {
     ensure_font();
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    let tmp = staged(path);
+    let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
     let pts = series
         .iter()
@@ -1225,7 +1334,10 @@ pub fn scatter_loglog(
             .legend(move |(x, y)| Circle::new((x, y), 4, col.filled()));
     }
     draw_key(&mut ch, SeriesLabelPosition::UpperRight, path)?;
-    root.present().map_err(|e| perr(path, e))
+    let drawn = root.present();
+    // (a backend dropped unsaved presents again: dropped before the staged file is judged)
+    drop(root);
+    commit(path, &tmp, drawn)
 }
 
 /// The colours of the series of a line plot, in order.
@@ -1297,7 +1409,8 @@ pub fn phase_diagram(
     } else {
         720
     };
-    let root = BitMapBackend::new(path, (1060, height)).into_drawing_area();
+    let tmp = staged(path);
+    let root = BitMapBackend::new(&tmp, (1060, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
     let (main, legend) = root.split_horizontally(800);
     let edges = |v: &[f64]| -> Vec<f64> {
@@ -1404,7 +1517,10 @@ pub fn phase_diagram(
             ))
             .map_err(|e| perr(path, e))?;
     }
-    root.present().map_err(|e| perr(path, e))
+    let drawn = root.present();
+    // (a backend dropped unsaved presents again: dropped before the staged file is judged)
+    drop(root);
+    commit(path, &tmp, drawn)
 }
 
 #[cfg(test)]
@@ -1529,7 +1645,8 @@ pub fn bifurcation(
     title: &str,
 ) -> Result<(), IoError> {
     ensure_font();
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    let tmp = staged(path);
+    let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(path, e))?;
     let all = || {
         branches
@@ -1608,5 +1725,8 @@ pub fn bifurcation(
         }
     }
     draw_key(&mut ch, SeriesLabelPosition::UpperLeft, path)?;
-    root.present().map_err(|e| perr(path, e))
+    let drawn = root.present();
+    // (a backend dropped unsaved presents again: dropped before the staged file is judged)
+    drop(root);
+    commit(path, &tmp, drawn)
 }

@@ -52,11 +52,5 @@ pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), IoE
         source,
     };
     let text = serde_json::to_string_pretty(value).map_err(|e| os(std::io::Error::other(e)))?;
-    let tmp = path.with_extension("json.tmp");
-    if let Err(e) = std::fs::write(&tmp, text + "\n").and_then(|()| std::fs::rename(&tmp, path)) {
-        // nothing half-written stays behind
-        let _ = std::fs::remove_file(&tmp);
-        return Err(os(e));
-    }
-    Ok(())
+    crate::files::write_atomic(path, (text + "\n").as_bytes())
 }

@@ -68,16 +68,7 @@ pub fn write_xdmf(
     let Some(doc) = xdmf_document(h5_name, domain, names, times) else {
         return Ok(());
     };
-    let os = |source| IoError::Os {
-        path: path.display().to_string(),
-        source,
-    };
-    let tmp = path.with_extension("xdmf.tmp");
-    if let Err(e) = std::fs::write(&tmp, doc).and_then(|()| std::fs::rename(&tmp, path)) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(os(e));
-    }
-    Ok(())
+    crate::files::write_atomic(path, doc.as_bytes())
 }
 
 #[cfg(test)]

@@ -57,3 +57,15 @@ pub enum ModelError {
         constraint: &'static str,
     },
 }
+
+/// A number as a message prints it: the shortest form that reads back to the same value, in
+/// plain notation from 1e-4 to 1e6 and in exponent form outside (`1e300`, not 301 digits;
+/// `1e-300`, not 300 zeros).
+pub fn show(v: f64) -> String {
+    let a = v.abs();
+    if v.is_finite() && a != 0.0 && !(1e-4..1e6).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}

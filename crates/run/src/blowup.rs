@@ -38,7 +38,7 @@ pub struct BlowupAnalysis {
 }
 
 fn err(path: &Path, message: impl Into<String>) -> RunError {
-    RunError::Io(IoError::Format {
+    RunError::InputFile(IoError::Format {
         path: path.display().to_string(),
         message: message.into(),
     })
@@ -50,7 +50,7 @@ fn err(path: &Path, message: impl Into<String>) -> RunError {
 /// [`RunError`] when the file cannot be read, lacks the field, or shows no finite-time
 /// divergence.
 pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis, RunError> {
-    let data = read_run(run)?;
+    let data = read_run(run).map_err(RunError::InputFile)?;
     if !data.y.is_empty() || !data.z.is_empty() {
         // the re-analysis reads profiles along a line; a plane's or a box's peak (x0, y0, z0,
         // principal widths) is fitted by the online detector as the run goes
@@ -166,12 +166,9 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
         run.parent()
             .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
     });
-    std::fs::create_dir_all(&dir).map_err(|source| {
-        RunError::Io(IoError::Os {
-            path: dir.display().to_string(),
-            source,
-        })
-    })?;
+    // a directory that cannot be made is a bad output path (the user's: exit 2); a write
+    // that fails in it (a full disk) is a failure (exit 1)
+    std::fs::create_dir_all(&dir).map_err(|e| RunError::output(&dir, e))?;
     // the collapse uses the snapshots inside the fitted window
     let in_fit: Vec<usize> = (0..data.t.len())
         .filter(|&k| data.t[k] <= e.t_last * (1.0 + 1e-12))

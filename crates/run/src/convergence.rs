@@ -318,7 +318,7 @@ impl Convergence {
         std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
         let w = |name: &str, text: &str| -> Result<(), RunError> {
             let p = dir.join(name);
-            std::fs::write(&p, text).map_err(|e| io_err(&p, e))
+            Ok(stresslet_io::write_atomic(&p, text.as_bytes())?)
         };
         w("convergence.csv", &self.csv())?;
         w("convergence.md", &self.markdown())?;

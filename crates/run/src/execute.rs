@@ -9,6 +9,7 @@ use crate::{build_stepper, Driver, Pause, Prepared, RunError, RunOptions, Sink, 
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
+use stresslet_io::files::Reserve;
 use stresslet_io::{DirLock, RunWriter, Summary};
 use stresslet_model::{Status, Stepper};
 use stresslet_scene::Scene;
@@ -245,11 +246,16 @@ fn drive(
     progress: Option<&mut dyn FnMut(f64, f64)>,
     interrupt: Option<Arc<AtomicBool>>,
 ) -> Result<Summary, RunError> {
-    writer.set_reserve(reserve_bytes(driver.stepper()));
-    match drive_loop(driver, writer, dir, progress, interrupt) {
+    let bytes = reserve_bytes(driver.stepper());
+    // the reserve as real blocks on the disk (another process may fill the disk to 0 B
+    // between two appends); where it cannot be had, appends keep it free instead
+    let mut reserve = Reserve::hold(dir, bytes);
+    writer.set_reserve(if reserve.is_some() { 0 } else { bytes });
+    match drive_loop(driver, writer, dir, progress, interrupt, &mut reserve) {
         Ok(s) => Ok(s),
         Err(e) => {
             // the reserve is for exactly this: the last good state and how the run stopped
+            drop(reserve);
             writer.set_reserve(0);
             let message = e.to_string();
             let _ = write_checkpoint(driver, writer, dir);
@@ -269,6 +275,7 @@ fn drive_loop(
     dir: &Path,
     mut progress: Option<&mut dyn FnMut(f64, f64)>,
     interrupt: Option<Arc<AtomicBool>>,
+    reserve: &mut Option<Reserve>,
 ) -> Result<Summary, RunError> {
     let every_ck = driver.scene.checkpoint_every;
     let mut next_ck = every_ck.map(|c| next_multiple(driver.stepper().t(), c));
@@ -292,6 +299,10 @@ fn drive_loop(
             (p, _) => break p,
         }
     };
+    // the run has stopped: its last writes get the space it held
+    if let Some(r) = reserve.as_mut() {
+        r.release();
+    }
     let status = match pause {
         Pause::Interrupted => {
             write_checkpoint(driver, writer, dir)?;

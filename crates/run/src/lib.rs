@@ -83,9 +83,13 @@ pub enum RunError {
     /// A run cannot be resumed (no or foreign checkpoint, mismatched run file).
     #[error("cannot resume: {0}")]
     Resume(String),
-    /// I/O failure while running.
+    /// I/O failure while running (writing a product: exit 1).
     #[error(transparent)]
     Io(#[from] stresslet_io::IoError),
+    /// A file given as input cannot be used: not a run file, no such field, nothing to fit
+    /// (the user's input: exit 2).
+    #[error(transparent)]
+    InputFile(stresslet_io::IoError),
 }
 
 impl RunError {
@@ -105,7 +109,7 @@ impl RunError {
         !matches!(self, RunError::Io(_))
     }
 
-    fn output(dir: &Path, message: impl std::fmt::Display) -> Self {
+    pub(crate) fn output(dir: &Path, message: impl std::fmt::Display) -> Self {
         RunError::Output {
             path: dir.display().to_string(),
             message: message.to_string(),

@@ -46,17 +46,17 @@ pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
     }
 }
 
-/// Memory the machine can give (`MemAvailable` of /proc/meminfo), if known.
+/// Memory this process can still allocate: the least of the machine's `MemAvailable`, the
+/// room under the address-space limit (`ulimit -v`) and under the cgroup's limit (a Slurm job's
+/// or a container's), if any is known.
 pub fn available_memory() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024.0)
+    stresslet_io::memory::available_memory()
 }
 
 pub(crate) fn check_memory(scene: &Scene, n_fields: usize) -> Result<(), RunError> {
     let need = memory_estimate(scene, n_fields);
-    let limit = available_memory().unwrap_or(f64::INFINITY).min(1e15);
+    let limits = stresslet_io::memory::MemoryLimits::now();
+    let limit = limits.available().unwrap_or(f64::INFINITY).min(1e15);
     if need > 0.8 * limit {
         return Err(RunError::Scene(SceneError::Invalid {
             key: match (scene.domain.dim(), scene.refine) {
@@ -66,9 +66,11 @@ pub(crate) fn check_memory(scene: &Scene, n_fields: usize) -> Result<(), RunErro
             }
             .into(),
             message: format!(
-                "{}: a stepper this size needs about {:.1} GiB, more than the {:.1} GiB this machine has free",
+                "{}: a stepper this size needs about {:.2} GiB, more than {:.2} GiB ({} {:.2} GiB free)",
                 scene.refine.map_or(scene.domain.nx(), |r| r.n_max),
                 need / 2f64.powi(30),
+                0.8 * limit / 2f64.powi(30),
+                limits.binding(),
                 limit / 2f64.powi(30)
             ),
         }));
@@ -82,7 +84,8 @@ pub(crate) fn check_memory(scene: &Scene, n_fields: usize) -> Result<(), RunErro
 /// # Errors
 /// [`RunError::Scene`] naming `domain.n` (or `--nq`) with the sizes.
 pub fn check_linear(scene: &Scene, nq: usize) -> Result<(), RunError> {
-    let limit = available_memory().unwrap_or(f64::INFINITY).min(1e15);
+    let limits = stresslet_io::memory::MemoryLimits::now();
+    let limit = limits.available().unwrap_or(f64::INFINITY).min(1e15);
     // per point: q, the eigenvalues and their copies in the report (≈ 16 numbers)
     let per = 16.0 * 8.0;
     let modes = scene.domain.points() as f64 / 2.0;
@@ -91,9 +94,10 @@ pub fn check_linear(scene: &Scene, nq: usize) -> Result<(), RunError> {
             return Err(RunError::Scene(SceneError::Invalid {
                 key: key.into(),
                 message: format!(
-                    "{count:e} points of the dispersion curve need about {:.1} GiB, more than half the {:.1} GiB this machine has free",
+                    "{count:e} points of the dispersion curve need about {:.1} GiB, more than half the {:.1} GiB free ({})",
                     count * per / 2f64.powi(30),
-                    limit / 2f64.powi(30)
+                    limit / 2f64.powi(30),
+                    limits.binding()
                 ),
             }));
         }

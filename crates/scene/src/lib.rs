@@ -506,6 +506,7 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             },
         ));
     }
+    let mut notes = vec![];
     let (domain, two_d) = if m5 {
         let d = if dim == 3 {
             box_domain(&rd)?
@@ -513,12 +514,11 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             plane_domain(&rd)?
         };
         let (mu, eta_s) = moduli;
-        let td = TwoD::from_raw(raw.cell, raw.anchors, &d, mu, eta_s)?;
+        let td = TwoD::from_raw(raw.cell, raw.anchors, &d, mu, eta_s, &mut notes)?;
         (d, Some(td))
     } else {
         (line_domain(&rd, &mut model)?, None)
     };
-    let mut notes = vec![];
     let sp = raw.space.unwrap_or_default();
     let parallel = sp.parallel.unwrap_or(domain.dim() > 1);
     let method = match sp.method.as_deref().unwrap_or("spectral") {

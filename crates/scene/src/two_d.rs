@@ -119,6 +119,9 @@ pub struct FreeSettings {
     pub max_iter: usize,
 }
 
+/// The smallest `cell.residual` a free cell takes (below it the force balance stalls).
+pub const MIN_RESIDUAL: f64 = 1e-6;
+
 /// Default `cell.residual` of a free cell.
 pub const FREE_RESIDUAL: f64 = 1e-2;
 /// Default anchor stiffness `anchors[i].kappa` of a free cell.
@@ -205,6 +208,7 @@ impl TwoD {
         domain: &Domain,
         mu: f64,
         eta_s: f64,
+        notes: &mut Vec<String>,
     ) -> Result<TwoD, SceneError> {
         let (l, n) = (domain.lengths(), domain.counts());
         let h = (l[0] / n[0] as f64).max(l[1] / n[1] as f64);
@@ -297,11 +301,37 @@ impl TwoD {
                     }
                     "free" => {
                         let width = positive(c.width.unwrap_or(4.0 * h), "cell.width")?;
+                        if width < h {
+                            return Err(SceneError::invalid(
+                                "cell.width",
+                                format!(
+                                    "{}: below the grid spacing {} the interface is not resolved (must be at least one grid cell; the default is 4)",
+                                    stresslet_model::show(width),
+                                    stresslet_model::show(h)
+                                ),
+                            ));
+                        }
+                        if width < 2.0 * h {
+                            notes.push(format!(
+                                "cell.width = {} spans fewer than 2 grid cells ({}): the interface is barely resolved (the default is 4 cells)",
+                                stresslet_model::show(width),
+                                stresslet_model::show(h)
+                            ));
+                        }
                         let residual = c.residual.unwrap_or(FREE_RESIDUAL);
-                        if !(residual > 0.0 && residual <= 1.0) {
+                        if !(MIN_RESIDUAL..=1.0).contains(&residual) {
                             return Err(SceneError::invalid(
                                 "cell.residual",
-                                format!("{residual}: must be in (0, 1]"),
+                                format!(
+                                    "{}: must be in [1e-6, 1] (the force balance's conditioning grows as 1/δ: below 1e-6 its conjugate gradients stall, at 0 steps/s, while the error δ costs is first order and already below the interface's at the default 1e-2)",
+                                    stresslet_model::show(residual)
+                                ),
+                            ));
+                        }
+                        if residual < 1e-3 {
+                            notes.push(format!(
+                                "cell.residual = {}: each step's force balance takes more iterations as δ falls (δ = 1e-4 ran about 6× slower than the default 1e-2 on cell_free_disk), for an error first order in δ",
+                                stresslet_model::show(residual)
                             ));
                         }
                         let tol = c.tol.unwrap_or(1e-8);
@@ -381,9 +411,22 @@ impl TwoD {
                 }
                 (Some(v), true) => Some(positive(v, &key("width"))?),
             };
+            let (x, y) = (req_f64(&key("x"), a.x)?, req_f64(&key("y"), a.y)?);
+            for (k, v, len) in [("x", x, l[0]), ("y", y, l[1])] {
+                if !(0.0..len).contains(&v) {
+                    return Err(SceneError::invalid(
+                        key(k),
+                        format!(
+                            "{}: must lie in the box, [0, {}) (an anchor beyond it would act at its periodic image)",
+                            stresslet_model::show(v),
+                            stresslet_model::show(len)
+                        ),
+                    ));
+                }
+            }
             spots.push(Anchor {
-                x: req_f64(&key("x"), a.x)?,
-                y: req_f64(&key("y"), a.y)?,
+                x,
+                y,
                 radius: positive(req_f64(&key("radius"), a.radius)?, &key("radius"))?,
                 kappa,
                 friction,
@@ -405,7 +448,62 @@ impl TwoD {
         if let CellBoundary::Free(f) = td.boundary {
             td.check_inside(domain, f.width)?;
         }
+        td.check_anchors(domain, notes)?;
         Ok(td)
+    }
+
+    /// What cannot work is refused, what is merely odd is noted: a free cell thinner than its
+    /// own interface (no point of it is inside, ψ ≥ ½(1 + tanh 2) ≈ 0.98: a disk whose radius
+    /// is below the interface width); an anchor outside the cell (it tethers the soft exterior)
+    /// or wider than a quarter of the box (it tethers most of the cell).
+    fn check_anchors(&self, domain: &Domain, notes: &mut Vec<String>) -> Result<(), SceneError> {
+        let grid = Grid::nodes(*domain);
+        let psi = self.indicator(&grid);
+        if let (Some(psi), CellBoundary::Free(f)) = (&psi, &self.boundary) {
+            let top = psi.iter().copied().fold(0.0, f64::max);
+            if top < 0.5 * (1.0 + 2f64.tanh()) {
+                return Err(SceneError::invalid(
+                    "cell",
+                    format!(
+                        "the cell is thinner than its interface (cell.width = {}): no grid point lies a width inside it (the largest indicator is {top:.3}); make the cell larger or cell.width smaller",
+                        stresslet_model::show(f.width)
+                    ),
+                ));
+            }
+        }
+        let l = domain.lengths();
+        let (xs, ys) = (grid.axis(0), grid.axis(1));
+        for (i, a) in self.anchors.iter().enumerate() {
+            if a.radius > 0.25 * l[0].min(l[1]) {
+                notes.push(format!(
+                    "anchors[{i}].radius = {}: wider than a quarter of the box, the spot tethers most of the sheet",
+                    stresslet_model::show(a.radius)
+                ));
+            }
+            let inside = match (&psi, &self.cell) {
+                (Some(psi), _) => {
+                    // the indicator at the grid point nearest the anchor
+                    let near = |axis: &[f64], v: f64| {
+                        let h = axis.get(1).copied().unwrap_or(1.0) - axis[0];
+                        ((v / h).round() as usize).min(axis.len() - 1)
+                    };
+                    psi[near(ys, a.y) * xs.len() + near(xs, a.x)] >= 0.5
+                }
+                (None, Some(cell)) => {
+                    let c = cell.center();
+                    cell.distance((a.x - c.0, a.y - c.1), (a.x, a.y)) <= 0.0
+                }
+                (None, None) => true,
+            };
+            if !inside {
+                notes.push(format!(
+                    "anchors[{i}] at ({}, {}) lies outside the cell: it tethers the soft material around it, not the cell",
+                    stresslet_model::show(a.x),
+                    stresslet_model::show(a.y)
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// A free cell and its interface (two widths beyond the boundary) must lie inside the box:

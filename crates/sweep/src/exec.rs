@@ -414,6 +414,13 @@ fn io(path: &Path, e: std::io::Error) -> SweepError {
     }
 }
 
+/// Writes a small file of the sweep's directory all or nothing (a full disk leaves the old
+/// one, never a cut one).
+fn put(path: &Path, text: &str) -> Result<(), SweepError> {
+    // (the I/O error names the file)
+    stresslet_io::write_atomic(path, text.as_bytes()).map_err(|e| SweepError::Run(e.to_string()))
+}
+
 /// The file in a sweep's directory holding its [`SweepSpec::identity`].
 pub const IDENTITY: &str = "sweep.identity";
 
@@ -492,18 +499,30 @@ fn check_dir(dir: &Path, identity: &str, resume: bool) -> Result<(), SweepError>
 }
 
 /// An output directory that cannot be created is the user's to fix (exit code 2).
+/// A directory that cannot be made: a bad output path (the input's, exit 2), or a full disk
+/// (a failure, exit 1).
 fn bad_out(dir: &Path, e: std::io::Error) -> SweepError {
+    if e.kind() == std::io::ErrorKind::StorageFull {
+        return io(dir, e);
+    }
     SweepError::Invalid {
         key: "--out".into(),
         message: format!("{}: {e}", dir.display()),
     }
 }
 
-/// The exclusive lock of a sweep directory (a second sweep or merge into it is refused).
+/// The exclusive lock of a sweep directory (a second sweep or merge into it is refused; a
+/// disk too full for the lock file is a failure, not the input's).
 fn lock(dir: &Path) -> Result<stresslet_io::DirLock, SweepError> {
-    stresslet_io::DirLock::acquire(dir).map_err(|e| SweepError::Invalid {
-        key: "--out".into(),
-        message: e.to_string(),
+    stresslet_io::DirLock::acquire(dir).map_err(|e| {
+        if e.is_disk_full() {
+            SweepError::Run(e.to_string())
+        } else {
+            SweepError::Invalid {
+                key: "--out".into(),
+                message: e.to_string(),
+            }
+        }
     })
 }
 
@@ -575,28 +594,27 @@ pub fn run_sweep(spec: &SweepSpec, dir: &Path, opts: &SweepOptions) -> Result<us
         if let Ok(text) = read_text(&csv) {
             if !text.is_empty() && !text.ends_with('\n') {
                 let keep = text.rfind('\n').map_or(0, |i| i + 1);
-                std::fs::write(&csv, &text[..keep]).map_err(|e| io(&csv, e))?;
+                put(&csv, &text[..keep])?;
             }
         }
         finished_ids(&csv, &header)?
     } else {
         vec![]
     };
-    std::fs::write(dir.join("sweep.toml"), &spec.text).map_err(|e| io(dir, e))?;
-    std::fs::write(dir.join(IDENTITY), format!("{identity}\n")).map_err(|e| io(dir, e))?;
+    put(&dir.join("sweep.toml"), &spec.text)?;
+    put(&dir.join(IDENTITY), &format!("{identity}\n"))?;
     match opts.shard {
-        Some((i, n)) => std::fs::write(dir.join(SHARD), format!("{i}/{n}\n")),
+        Some((i, n)) => put(&dir.join(SHARD), &format!("{i}/{n}\n"))?,
         None => match std::fs::remove_file(dir.join(SHARD)) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
-            _ => Ok(()),
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io(dir, e)),
+            _ => {}
         },
     }
-    .map_err(|e| io(dir, e))?;
     if !csv.exists() || done.is_empty() {
         // (a resumed file keeps its lines; a fresh or empty one gets the header)
         let keep = read_text(&csv).unwrap_or_default();
         if keep.lines().count() <= 1 {
-            std::fs::write(&csv, format!("{header}\n")).map_err(|e| io(&csv, e))?;
+            put(&csv, &format!("{header}\n"))?;
         }
     }
     let done: std::collections::HashSet<usize> = done.into_iter().collect();
@@ -682,18 +700,22 @@ pub fn read_points(path: &Path) -> Result<(String, BTreeMap<usize, Vec<String>>)
     Ok((header, rows))
 }
 
-/// Writes `points.csv` sorted by id, `sweep.h5` and `phase_diagram.png` from the rows found.
+/// Writes `points.csv` sorted by id, `sweep.h5`, `phase_diagram.png` (and `majority.csv` with
+/// repeats) from the rows found, all or none: each is staged under a temporary name, and they
+/// are renamed into place together once all are complete. On a failure (a full disk) the
+/// directory keeps its unsorted `points.csv`, which `--resume` finishes from, and no product of
+/// the failed finish.
 ///
 /// # Errors
 /// [`SweepError`] on file-system or plotting failures.
 pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
     let csv = dir.join("points.csv");
     let (header, rows) = read_points(&csv)?;
-    // rewrite sorted through a temporary file and a rename
+    let w = |e: stresslet_io::IoError| SweepError::Run(e.to_string());
+    let mut staged = stresslet_io::Staged::new();
+    // sorted by id
     let text = format!("{header}\n{}", csv_text(rows.values().map(Vec::as_slice))?);
-    let tmp = dir.join("points.csv.tmp");
-    std::fs::write(&tmp, text).map_err(|e| io(&tmp, e))?;
-    std::fs::rename(&tmp, &csv).map_err(|e| io(&csv, e))?;
+    staged.bytes(&csv, text.as_bytes()).map_err(w)?;
     let names: Vec<&str> = header.split(',').collect();
     let class_col = names.iter().position(|&n| n == "class").unwrap_or(0);
     let mut classes: Vec<String> = vec![];
@@ -726,7 +748,7 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
         .collect();
     vec_refs.push(("class_index", &class_index));
     let class_list = classes.join(",");
-    stresslet_io::write_tables(
+    let image = stresslet_io::tables_image(
         &dir.join("sweep.h5"),
         &[],
         &[
@@ -737,7 +759,8 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
         &vec_refs,
         &[],
     )
-    .map_err(|e| SweepError::Run(e.to_string()))?;
+    .map_err(w)?;
+    staged.bytes(&dir.join("sweep.h5"), &image).map_err(w)?;
     // the picture: first two axes
     if let Some(a0) = spec.axes.first() {
         let (xkey, xs) = (a0.key.as_str(), &a0.values);
@@ -749,44 +772,51 @@ pub fn finish(spec: &SweepSpec, dir: &Path) -> Result<(), SweepError> {
         let axis_cols: Vec<Option<usize>> = spec.axes.iter().map(|a| col(&a.key)).collect();
         let points = majority(&rows, &axis_cols, class_col);
         if spec.repeats > 1 {
-            write_majority(dir, spec, &points)?;
+            let text = majority_text(spec, &points)?;
+            staged
+                .bytes(&dir.join("majority.csv"), text.as_bytes())
+                .map_err(w)?;
         }
         let cells: Vec<stresslet_io::plot::PhaseCell> = points.into_iter().map(|p| p.1).collect();
-        stresslet_io::plot::phase_diagram(
-            &dir.join("phase_diagram.png"),
-            xs,
-            &ys,
-            &cells,
-            (
-                &stresslet_io::plot::axis_label(xkey),
-                &stresslet_io::plot::axis_label(ykey),
-            ),
-            &format!(
-                "{}{}: {} sweep of {}{}",
-                spec.scene,
-                // the model law the sweep sets, which the scene's name does not say
-                spec.set
-                    .iter()
-                    .find_map(|kv| kv.strip_prefix("params.unbinding="))
-                    .map_or_else(String::new, |v| format!(
-                        ", {} unbinding",
-                        v.trim_matches('"')
-                    )),
-                match spec.kind {
-                    Kind::Linear => "linear",
-                    Kind::Nonlinear => "nonlinear",
-                },
-                rows.len(),
-                if spec.repeats > 1 {
-                    format!(" runs ({} seeds a point)", spec.repeats)
-                } else {
-                    String::new()
-                }
-            ),
-        )
-        .map_err(|e| SweepError::Run(e.to_string()))?;
+        let title = format!(
+            "{}{}: {} sweep of {}{}",
+            spec.scene,
+            // the model law the sweep sets, which the scene's name does not say
+            spec.set
+                .iter()
+                .find_map(|kv| kv.strip_prefix("params.unbinding="))
+                .map_or_else(String::new, |v| format!(
+                    ", {} unbinding",
+                    v.trim_matches('"')
+                )),
+            match spec.kind {
+                Kind::Linear => "linear",
+                Kind::Nonlinear => "nonlinear",
+            },
+            rows.len(),
+            if spec.repeats > 1 {
+                format!(" runs ({} seeds a point)", spec.repeats)
+            } else {
+                String::new()
+            }
+        );
+        staged
+            .with(&dir.join("phase_diagram.png"), |p| {
+                stresslet_io::plot::phase_diagram(
+                    p,
+                    xs,
+                    &ys,
+                    &cells,
+                    (
+                        &stresslet_io::plot::axis_label(xkey),
+                        &stresslet_io::plot::axis_label(ykey),
+                    ),
+                    &title,
+                )
+            })
+            .map_err(w)?;
     }
-    Ok(())
+    staged.commit().map_err(w)
 }
 
 /// Each point's class, the majority over its repeats, with the fraction of repeats that agree
@@ -834,11 +864,10 @@ fn majority(
 /// `majority.csv`: per point, its axis values, the majority class over the repeats found, the
 /// fraction of them in it, and how many were found (fewer than `repeats` in an unfinished
 /// sweep).
-fn write_majority(
-    dir: &Path,
+fn majority_text(
     spec: &SweepSpec,
     cells: &[(Vec<f64>, stresslet_io::plot::PhaseCell, usize)],
-) -> Result<(), SweepError> {
+) -> Result<String, SweepError> {
     let mut header: Vec<String> = spec.axes.iter().map(|a| a.key.clone()).collect();
     header.extend(["class".into(), "agreement".into(), "runs".into()]);
     let mut rows = vec![header];
@@ -851,9 +880,7 @@ fn write_majority(
         ]);
         rows.push(r);
     }
-    let path = dir.join("majority.csv");
-    let text = csv_text(rows.iter().map(Vec::as_slice))?;
-    std::fs::write(&path, text).map_err(|e| io(&path, e))
+    csv_text(rows.iter().map(Vec::as_slice))
 }
 
 /// The shard a sweep directory holds (`None`: the whole sweep), from its [`SHARD`] file.
@@ -991,16 +1018,14 @@ pub fn merge(parts: &[&Path], out: &Path, partial: bool) -> Result<usize, SweepE
     }
     std::fs::create_dir_all(out).map_err(|e| bad_out(out, e))?;
     let _lock = lock(out)?;
-    std::fs::write(out.join("sweep.toml"), &text).map_err(|e| io(out, e))?;
-    std::fs::write(out.join(IDENTITY), format!("{identity}\n")).map_err(|e| io(out, e))?;
+    put(&out.join("sweep.toml"), &text)?;
+    put(&out.join(IDENTITY), &format!("{identity}\n"))?;
     match std::fs::remove_file(out.join(SHARD)) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io(out, e)),
         _ => {}
     }
     let csv = format!("{header}\n{}", csv_text(all.values().map(Vec::as_slice))?);
-    let tmp = out.join("points.csv.tmp");
-    std::fs::write(&tmp, csv).map_err(|e| io(&tmp, e))?;
-    std::fs::rename(&tmp, out.join("points.csv")).map_err(|e| io(out, e))?;
+    put(&out.join("points.csv"), &csv)?;
     finish(&spec, out)?;
     Ok(all.len())
 }
