@@ -480,7 +480,7 @@ def test_continuation_matches_the_cli_and_starts_at_the_linear_hopf_point(cli, t
     assert (tmp_path / "py" / "branch.h5").is_file()
     with pytest.raises(ValueError, match="exactly one start"):
         stresslet.continuation(scene, "params.zeta_avg", 3.6)
-    with pytest.raises(ValueError, match="--param domain.L"):
+    with pytest.raises(ValueError, match="param = domain.L"):
         stresslet.continuation(scene, "domain.L", 40.0, hopf=True)
     # steady patterns: the stationary bifurcation of S1's box mode 1, c zero to round-off
     s1 = Scene.from_toml("s1", **{"domain.n": 64, "params.zeta_avg": 0.2})
@@ -506,3 +506,99 @@ def test_a_free_cell_from_python_is_the_cli_run_with_its_anchors_reactions(cli, 
     forces = np.array(cell["anchor_forces"])
     assert forces.shape == (4, 2)
     assert np.allclose(forces.sum(axis=0), cell["substrate_friction"], rtol=1e-6, atol=1e-9 * abs(forces).max())
+
+
+# reliability, round three: the Python side of the adversary's list (crates/cli/tests/adversary3.rs
+# has the rest; docs/reliability.md the table)
+
+
+def _python(code, timeout=120, ulimit_kb=None):
+    """Runs `code` in a fresh interpreter (a hang is caught by the timeout, an abort by the code)."""
+    cmd = [sys.executable, "-c", code]
+    if ulimit_kb is not None:
+        cmd = ["bash", "-c", f"ulimit -v {ulimit_kb} && exec \"$0\" \"$@\"", *cmd]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+def test_round3_item02_a_fifo_is_refused_not_read_forever(tmp_path):
+    fifo = tmp_path / "scene.toml"
+    os.mkfifo(fifo)
+    for call in ("stresslet.Scene.from_toml", "stresslet.sweep"):
+        r = _python(f"import stresslet\ntry:\n    {call}({str(fifo)!r})\nexcept ValueError as e:\n    print('refused:', e)\n", timeout=60)
+        assert r.returncode == 0, r.stderr
+        assert "refused:" in r.stdout and "FIFO" in r.stdout, r.stdout + r.stderr
+
+
+def test_round3_item04_a_simulation_reads_the_address_space_limit():
+    code = (
+        "import stresslet\n"
+        "s = stresslet.Scene.from_toml('chains_3d', **{'domain.nx': 128, 'domain.ny': 128, 'domain.nz': 128})\n"
+        "try:\n    stresslet.Simulation(s)\nexcept ValueError as e:\n    print('refused:', e)\n"
+    )
+    # the interpreter and numpy need their own address space: 3 GB leaves too little for 128³
+    r = _python(code, timeout=120, ulimit_kb=3_000_000)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "refused:" in r.stdout and "domain.nx" in r.stdout and "ulimit -v" in r.stdout, r.stdout
+
+
+def test_round3_item05_run_applies_the_clis_bounds_on_output_and_memory():
+    sim = Simulation(Scene.from_toml("s1", **{"domain.n": 64}))
+    with pytest.raises(ValueError, match=r"every = 1e-300: .*snapshots, more than 1e7"):
+        sim.run(t_end=1e300, every=1e-300)
+    with pytest.raises(ValueError, match=r"t_end = 1e300: .*steps at least"):
+        sim.run(t_end=1e300, every=1e299)
+    # a schedule that fits still runs
+    sim.run(t_end=0.1, every=0.05)
+    assert sim.t == pytest.approx(0.1)
+
+
+def test_round3_item13_a_run_being_written_is_named_with_its_writer(cli, tmp_path):
+    out = tmp_path / "live"
+    p = subprocess.Popen(
+        [cli, "run", "s1", "--set", "domain.n=2048", "--set", "time.t_end=1000",
+         "--set", "blowup.enabled=false", "--set", 'params.unbinding="exponential"', "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.time() + 60
+        while not (out / "run.h5").exists():
+            assert time.time() < deadline
+            time.sleep(0.02)
+        time.sleep(0.3)
+        with pytest.raises(ValueError) as e:
+            stresslet.open(out)
+        assert "a run is writing this file" in str(e.value) and f"pid {p.pid}" in str(e.value), str(e.value)
+        assert "errno = 11" not in str(e.value)
+    finally:
+        p.send_signal(signal.SIGINT)
+        p.wait(timeout=60)
+
+
+def test_round3_item14_a_corrupt_summary_warns_and_a_fifo_is_named(cli, tmp_path):
+    out = tmp_path / "r"
+    subprocess.run([cli, "run", "s1", "--set", "domain.n=64", "--set", "time.t_end=0.2", "--out", str(out)],
+                   check=True, capture_output=True)
+    (out / "summary.json").write_text('{"status": "compl')
+    with pytest.warns(UserWarning, match="summary.json"):
+        run = stresslet.open(out)
+    assert run.summary is None and run.status == "completed" and len(run.times) > 1
+    fifo = tmp_path / "pipe.h5"
+    os.mkfifo(fifo)
+    with pytest.raises(ValueError, match="FIFO"):
+        stresslet.open(fifo)
+
+
+def test_round3_item15_continuation_errors_name_python_keywords_and_short_numbers():
+    scene = Scene.from_toml("travelling", **{"params.zeta_avg": 3.4, "domain.n": 64})
+    with pytest.raises(ValueError) as e:
+        stresslet.continuation(scene, "params.zeta_avg", 1e300, hopf=5, max_points=3)
+    msg = str(e.value)
+    assert "1e300" in msg and len(msg) < 400, msg
+    with pytest.raises(ValueError) as e:
+        stresslet.continuation(scene, "params.zeta_avg", 3.4, hopf=5, max_points=3)
+    msg = str(e.value)
+    assert msg.startswith("to = 3.4: must be finite") and "--to" not in msg, msg
+    with pytest.raises(ValueError) as e:
+        stresslet.continuation(scene, "params.zeta_avg", 3.6, hopf=5, ds_max=1e-300)
+    msg = str(e.value)
+    assert "ds_max = 1e-300" in msg and "--ds" not in msg, msg

@@ -343,7 +343,9 @@ impl Detector {
         }
     }
 
-    fn stop_with(&mut self, reason: String, at: AtStop) -> Control {
+    /// `hint`: how to give the run more resolution (in its own keys), said when the blow-up
+    /// is not claimed.
+    fn stop_with(&mut self, reason: String, at: AtStop, hint: Option<String>) -> Control {
         self.refit();
         let Some(e) = self.est else {
             self.evidence.verdict = Some((false, "no fit of the approach".into()));
@@ -377,7 +379,10 @@ impl Detector {
         } else {
             (
                 Status::Unresolved,
-                format!("{reason}; a blow-up was suspected ({fit}) but is not claimed: {why}"),
+                format!(
+                    "{reason}; a blow-up was suspected ({fit}) but is not claimed: {why}{}",
+                    hint.map_or_else(String::new, |h| format!("; to follow it further, {h}"))
+                ),
             )
         };
         self.evidence.verdict = Some((confirmed, why));
@@ -505,6 +510,7 @@ impl Observer for Detector {
                         pk.value
                     ),
                     at,
+                    Some(raise_hint(view)),
                 );
             }
         }
@@ -576,6 +582,7 @@ impl Observer for Detector {
                     at.width_cells, self.cfg.min_cells
                 ),
                 at,
+                Some(raise_hint(view)),
             );
         }
         if let Some(tail) = at.tail.filter(|&v| v > self.cfg.max_tail) {
@@ -585,6 +592,7 @@ impl Observer for Detector {
                     tail, self.cfg.max_tail
                 ),
                 at,
+                Some(raise_hint(view)),
             );
         }
         if let (Some(margin), Some(e)) = (self.cfg.t0_margin, self.est) {
@@ -595,6 +603,7 @@ impl Observer for Detector {
                         e.t0 - view.t
                     ),
                     at,
+                    Some(raise_hint(view)),
                 );
             }
         }
@@ -611,7 +620,11 @@ impl Observer for Detector {
             return None;
         }
         let at = self.last?;
-        match self.stop_with(format!("{err}, while a blow-up was being tracked"), at) {
+        match self.stop_with(
+            format!("{err}, while a blow-up was being tracked"),
+            at,
+            None,
+        ) {
             Control::Stop { status, reason } => Some((status, reason)),
             Control::Continue => None,
         }

@@ -873,3 +873,38 @@ pub fn compute(
         report,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn python_messages_name_keywords_not_flags() {
+        assert_eq!(
+            python_names("--ds-max 1e-300: must be finite and > 0 (and --ds <= --ds-max)"),
+            "ds_max = 1e-300: must be finite and > 0 (and ds = <= ds_max =)"
+        );
+        assert_eq!(python_names("--to 5: bad"), "to = 5: bad");
+        assert_eq!(
+            python_names("computed the most points asked for (3, --max-points)"),
+            "computed the most points asked for (3, max_points =)"
+        );
+        // a flag the table does not know, and a dash that is no flag, stay as they are
+        assert_eq!(python_names("--unknown x -- y"), "--unknown x -- y");
+        assert_eq!(
+            python_names("use --hopf, --steady"),
+            "use hopf =, steady = True"
+        );
+    }
+
+    #[test]
+    fn a_dense_branch_costs_eight_jacobians_and_n_cubed() {
+        let c = dense_cost(512, 3);
+        assert_eq!(c.unknowns, 3 * 511 + 1);
+        assert_eq!(c.bytes, 64.0 * 1534.0 * 1534.0);
+        assert!((c.seconds - 3.6).abs() < 0.1, "{}", c.seconds);
+        assert_eq!(duration(30.0), "30 s");
+        assert_eq!(duration(1800.0), "30 min");
+        assert_eq!(duration(7200.0), "2.0 h");
+    }
+}

@@ -117,12 +117,15 @@ pub fn find_onset(
             String::new()
         } else {
             format!(
-                " (at {p0} the homogeneous state already grows in mode(s) {}: start on the stable side of the {what})",
+                " (at {} the homogeneous state already grows in mode(s) {}: start on the stable side of the {what})",
+                stresslet_model::show(p0),
                 growing.join(", ")
             )
         };
         return Err(format!(
-            "no {what} of {which} of the homogeneous state between {p0} and {to}{already}"
+            "no {what} of {which} of the homogeneous state between {} and {}{already}",
+            stresslet_model::show(p0),
+            stresslet_model::show(to)
         ));
     };
     let model = sys.model(p)?;

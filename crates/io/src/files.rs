@@ -397,6 +397,73 @@ mod tests {
     use super::*;
 
     #[test]
+    fn staged_products_appear_together_or_not_at_all() {
+        let d = tempfile::tempdir().expect("tempdir");
+        let (a, b) = (d.path().join("a.csv"), d.path().join("b.h5"));
+        std::fs::write(&a, "old a").expect("write");
+        std::fs::write(&b, "old b").expect("write");
+        // a second product that fails: the first is not renamed, nothing staged is left
+        let mut st = Staged::new();
+        st.bytes(&a, b"new a").expect("stage a");
+        let failed = st.with(&b, |_| {
+            Err(IoError::Plot {
+                path: "b".into(),
+                message: "cannot write the image: No space left on device".into(),
+            })
+        });
+        let e = failed.expect_err("b fails");
+        assert!(e.to_string().contains("b.h5"), "the product's name: {e}");
+        assert!(e.is_disk_full());
+        drop(st);
+        assert_eq!(std::fs::read_to_string(&a).expect("a"), "old a");
+        assert_eq!(std::fs::read_to_string(&b).expect("b"), "old b");
+        let names: Vec<String> = std::fs::read_dir(d.path())
+            .expect("dir")
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+        // both complete: both renamed
+        let mut st = Staged::new();
+        st.bytes(&a, b"new a").expect("stage a");
+        st.with(&b, |p| {
+            std::fs::write(p, "new b").map_err(|source| IoError::Os {
+                path: p.display().to_string(),
+                source,
+            })
+        })
+        .expect("stage b");
+        st.commit().expect("commit");
+        assert_eq!(std::fs::read_to_string(&a).expect("a"), "new a");
+        assert_eq!(std::fs::read_to_string(&b).expect("b"), "new b");
+    }
+
+    #[test]
+    fn a_lock_holder_is_never_read_empty_while_locks_come_and_go() {
+        let d = tempfile::tempdir().expect("tempdir");
+        let dir = d.path().to_path_buf();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (dir2, stop2) = (dir.clone(), stop.clone());
+        let taker = std::thread::spawn(move || {
+            while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
+                if let Ok(l) = DirLock::acquire(&dir2) {
+                    drop(l);
+                }
+            }
+        });
+        let mut refused = 0;
+        for _ in 0..3000 {
+            if let Err(IoError::Locked { holder, .. }) = DirLock::acquire(&dir) {
+                refused += 1;
+                assert!(holder.starts_with("pid "), "holder {holder:?}");
+            }
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        taker.join().expect("taker");
+        assert!(refused > 0, "the race was never met");
+    }
+
+    #[test]
     fn a_second_lock_on_one_directory_is_refused_until_the_first_is_dropped() {
         let d = tempfile::tempdir().expect("tempdir");
         let a = DirLock::acquire(d.path()).expect("first lock");

@@ -69,3 +69,19 @@ pub fn show(v: f64) -> String {
         format!("{v}")
     }
 }
+
+#[cfg(test)]
+mod show_tests {
+    #[test]
+    fn numbers_in_messages_are_short_and_read_back_exactly() {
+        assert_eq!(super::show(1e300), "1e300");
+        assert_eq!(super::show(1e-300), "1e-300");
+        assert_eq!(super::show(-5.0), "-5");
+        assert_eq!(super::show(3.6), "3.6");
+        assert_eq!(super::show(0.0), "0");
+        assert_eq!(super::show(f64::NAN), "NaN");
+        for v in [1e300, 1e-300, 3.2800000000000002, 123456.789, 1.5e-5] {
+            assert_eq!(super::show(v).parse::<f64>().expect("reads"), v);
+        }
+    }
+}
