@@ -407,7 +407,10 @@ fn free_cell_keys_are_checked_and_name_the_key_the_value_and_the_constraint() {
     let area = |p: &[f64]| p.iter().sum::<f64>();
     assert!(area(&a[0].0) < area(&b[0].0) && area(&a[1].0) == area(&b[1].0));
     let e = refused("cell_web", &["cell.residual=0.0"]);
-    assert!(e.contains("cell.residual") && e.contains("[1e-6, 1]"), "{e}");
+    assert!(
+        e.contains("cell.residual") && e.contains("[1e-6, 1]"),
+        "{e}"
+    );
     let e = refused("cell_web", &["cell.radius=19.0"]);
     assert!(e.contains("inside the box"), "{e}");
     let e = refused(
