@@ -288,13 +288,7 @@ impl Staged {
         write(&tmp).map_err(|e| {
             self.abandon();
             // the product's own name in the message, not its staged one
-            match e {
-                IoError::Plot { message, .. } => IoError::Plot {
-                    path: path.display().to_string(),
-                    message,
-                },
-                other => other,
-            }
+            e.for_picture(path)
         })
     }
 

@@ -105,6 +105,17 @@ pub enum IoError {
 }
 
 impl IoError {
+    /// A picture's error named after the product, not the staged name it was drawn under.
+    pub(crate) fn for_picture(self, path: &std::path::Path) -> IoError {
+        match self {
+            IoError::Plot { message, .. } => IoError::Plot {
+                path: path.display().to_string(),
+                message,
+            },
+            other => other,
+        }
+    }
+
     /// Whether the disk (or the user's quota) was full: a failure of the machine, not of the
     /// input (exit code 1, where a refusal before any work is 2).
     pub fn is_disk_full(&self) -> bool {

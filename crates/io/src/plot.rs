@@ -872,13 +872,7 @@ pub fn movie(
     let drawn = movie_frames(&tmp.0, x, y, t, frames, name, max_frames, delay_ms);
     match drawn {
         Ok(scale) => commit(path, &tmp, Ok::<(), IoError>(())).map(|()| scale),
-        Err(e) => Err(match e {
-            IoError::Plot { message, .. } => IoError::Plot {
-                path: path.display().to_string(),
-                message,
-            },
-            other => other,
-        }),
+        Err(e) => Err(e.for_picture(path)),
     }
 }
 
