@@ -4,16 +4,16 @@
 //! b (order 4) and the embedded b̂ (order 3).
 
 /// Number of stages.
-pub(crate) const S: usize = 6;
+pub const S: usize = 6;
 /// Diagonal of the ESDIRK table.
-pub(crate) const GAMMA: f64 = 0.25;
+pub const GAMMA: f64 = 0.25;
 
 const fn r(a: f64, b: f64) -> f64 {
     a / b
 }
 
 /// Explicit table a^E (strictly lower triangular).
-pub(crate) const AE: [[f64; S]; S] = [
+pub const AE: [[f64; S]; S] = [
     [0.0; S],
     [0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
     [r(13861.0, 62500.0), r(6889.0, 62500.0), 0.0, 0.0, 0.0, 0.0],
@@ -44,7 +44,7 @@ pub(crate) const AE: [[f64; S]; S] = [
 ];
 
 /// Implicit table a^I (lower triangular, diagonal γ except the explicit first stage).
-pub(crate) const AI: [[f64; S]; S] = [
+pub const AI: [[f64; S]; S] = [
     [0.0; S],
     [0.25, 0.25, 0.0, 0.0, 0.0, 0.0],
     [r(8611.0, 62500.0), r(-1743.0, 31250.0), 0.25, 0.0, 0.0, 0.0],
@@ -68,7 +68,7 @@ pub(crate) const AI: [[f64; S]; S] = [
 ];
 
 /// Weights of the 4th-order solution (both tables).
-pub(crate) const B: [f64; S] = [
+pub const B: [f64; S] = [
     r(82889.0, 524892.0),
     0.0,
     r(15625.0, 83664.0),
@@ -78,7 +78,7 @@ pub(crate) const B: [f64; S] = [
 ];
 
 /// Weights of the embedded 3rd-order solution.
-pub(crate) const BHAT: [f64; S] = [
+pub const BHAT: [f64; S] = [
     r(4586570599.0, 29645900160.0),
     0.0,
     r(178811875.0, 945068544.0),

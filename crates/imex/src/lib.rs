@@ -17,7 +17,7 @@
 //! a vetoed or non-finite step is retried smaller. The state after an error is the last good one.
 #![allow(non_snake_case)]
 
-mod ark;
+pub mod ark;
 pub mod mat;
 pub mod mirror;
 mod operator;

@@ -1,0 +1,150 @@
+//! # stresslet-moving
+//!
+//! The moving-mesh stepper for the 1D models on a periodic line (`space.method = "moving"`):
+//! N nodes whose positions follow the solution, so a collapse whose width shrinks by many
+//! decades is followed with a fixed share of the nodes inside it.
+//!
+//! - [`mesh`]: the semi-discrete equations: fourth-order conservative finite differences in the
+//!   computational coordinate (every field carried as J q, so masses are exact to round-off),
+//!   the force balance as an algebraic equation for the nodal velocity, and the mesh carried
+//!   by the elastomer and relaxed towards equidistribution of a scale-invariant monitor.
+//! - [`stepper`]: ESDIRK4(3)6L[2]SA with a simplified Newton iteration on a banded Jacobian
+//!   (one factorisation per step), error control on the fields.
+//! - [`band`]: banded LU with pivoting, and the periodic systems through a dense border.
+//!
+//! docs/blowup.md says why this design was chosen over an explicit MMPDE or a library solver,
+//! and what it measures.
+
+pub mod band;
+pub mod mesh;
+pub mod stepper;
+
+pub use mesh::{Disc, MeshSettings};
+pub use stepper::{MovingConfig, MovingStepper, MovingWork};
+
+use std::f64::consts::TAU;
+use std::sync::Arc;
+use stresslet_model::{Grid, Model};
+
+/// A periodic function known by its values on `n` uniform points `j L / n`: its trigonometric
+/// interpolant, evaluated anywhere (exact for fields band-limited to the grid, such as a
+/// spectral run's state).
+#[derive(Debug, Clone)]
+pub struct Trig {
+    l: f64,
+    /// (k, re, im) of the modes 0 ..= n/2, with the weights of a real series folded in
+    coef: Vec<(f64, f64, f64)>,
+}
+
+impl Trig {
+    /// The interpolant of `u` on `n = u.len()` uniform points of a period `l`.
+    pub fn new(u: &[f64], l: f64) -> Self {
+        let n = u.len();
+        let half = n / 2;
+        let coef = (0..=half)
+            .map(|m| {
+                let k = TAU * m as f64 / l;
+                let (mut re, mut im) = (0.0, 0.0);
+                for (j, &uj) in u.iter().enumerate() {
+                    let a = TAU * (m * j % n) as f64 / n as f64;
+                    re += uj * a.cos();
+                    im -= uj * a.sin();
+                }
+                // a real series: 2 Re(c_m e^{ikx}) for 0 < m < n/2, the ends once
+                let w = if m == 0 || (n % 2 == 0 && m == half) {
+                    1.0
+                } else {
+                    2.0
+                };
+                (k, w * re / n as f64, w * im / n as f64)
+            })
+            .collect();
+        Trig { l, coef }
+    }
+
+    /// The value at x (the modes' phases by recurrence from e^{i 2π x/L}).
+    pub fn at(&self, x: f64) -> f64 {
+        let x = x.rem_euclid(self.l);
+        let (s1, c1) = (TAU * x / self.l).sin_cos();
+        let (mut c, mut s) = (1.0, 0.0);
+        let mut sum = 0.0;
+        for &(_, re, im) in &self.coef {
+            sum += re * c - im * s;
+            (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
+        }
+        sum
+    }
+}
+
+/// Node positions of `n` nodes on [0, L) that equidistribute the monitor of the fields `u`
+/// (functions of x), by de Boor's iteration: each pass places the nodes at equal shares of
+/// ∫ M dx on the previous mesh, half way (under-relaxed). Returns the nodes and the fields at
+/// them.
+pub fn equidistribute(
+    model: &Arc<dyn Model>,
+    settings: MeshSettings,
+    n: usize,
+    l: f64,
+    u: &[Trig],
+    passes: usize,
+) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let mut x: Vec<f64> = (0..n).map(|j| j as f64 * l / n as f64).collect();
+    let sample = |x: &[f64]| -> Vec<Vec<f64>> {
+        u.iter()
+            .map(|f| x.iter().map(|&xj| f.at(xj)).collect())
+            .collect()
+    };
+    let mut disc = Disc::new(Arc::clone(model), n, l, settings);
+    for _ in 0..passes {
+        let q = sample(&x);
+        let y = disc.pack(&x, &q, &vec![0.0; n]);
+        disc.freeze_monitor(&y);
+        let mon = disc.monitor().to_vec();
+        // cumulative ∫ M dx over the cells [x_j, x_{j+1}] (M at the half points)
+        let mut cum = vec![0.0; n + 1];
+        for j in 0..n {
+            let next = if j + 1 < n { x[j + 1] } else { x[0] + l };
+            cum[j + 1] = cum[j] + mon[j] * (next - x[j]);
+        }
+        let total = cum[n];
+        let mut target = vec![0.0; n];
+        let mut cell = 0;
+        for (j, t) in target.iter_mut().enumerate() {
+            let want = total * j as f64 / n as f64;
+            while cell + 1 < n && cum[cell + 1] < want {
+                cell += 1;
+            }
+            let next = if cell + 1 < n { x[cell + 1] } else { x[0] + l };
+            let frac = (want - cum[cell]) / (cum[cell + 1] - cum[cell]).max(1e-300);
+            *t = x[cell] + frac.clamp(0.0, 1.0) * (next - x[cell]);
+        }
+        if std::env::var("MOVING_DEBUG").is_ok() {
+            let bad = (1..n).filter(|&j| target[j] <= target[j - 1]).count();
+            eprintln!("pass: total {total:e} mon [{:e}, {:e}] nonmonotone {bad} last {}", mon.iter().cloned().fold(f64::MAX, f64::min), mon.iter().cloned().fold(f64::MIN, f64::max), target[n-1]);
+        }
+        // the first node stays at x[0]: no drift of the whole mesh
+        let shift = target[0] - x[0];
+        for (xj, t) in x.iter_mut().zip(&target) {
+            *xj = 0.5 * (*xj + (t - shift));
+        }
+    }
+    let q = sample(&x);
+    (x, q)
+}
+
+/// A moving-mesh stepper started from fields known on the `grid`'s uniform points: the nodes
+/// equidistribute their monitor (20 passes), the fields are their trigonometric interpolants
+/// there, and the force balance is solved for the nodal velocity.
+///
+/// # Errors
+/// As [`MovingStepper::new`].
+pub fn from_uniform(
+    model: Arc<dyn Model>,
+    cfg: MovingConfig,
+    fields: &[Vec<f64>],
+    grid: Grid,
+) -> Result<MovingStepper, String> {
+    let u: Vec<Trig> = fields.iter().map(|f| Trig::new(f, cfg.l)).collect();
+    let (x, q) = equidistribute(&model, cfg.mesh, cfg.n, cfg.l, &u, 20);
+    MovingStepper::new(model, cfg, &x, &q, grid)
+}
