@@ -28,7 +28,10 @@ fn main() {
         dt_min: 1e-14,
         dt_max: 0.05,
         mesh: MeshSettings {
-            tau: std::env::var("TAU").ok().and_then(|s| s.parse().ok()).unwrap_or(MeshSettings::default().tau),
+            tau: std::env::var("TAU")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(MeshSettings::default().tau),
             ..MeshSettings::default()
         },
     };
@@ -46,19 +49,21 @@ fn main() {
             }
         }
         st.fields_into(&mut out);
-        let pmax = out[2].iter().fold(f64::MIN, |a, &b| a.max(b));
-        let emin = out[0].iter().fold(f64::MAX, |a, &b| a.min(b));
         let x = st.x();
+        let pmax = peak(x, &out[2], 1.0, l);
+        let emin = -peak(x, &out[0], -1.0, l);
         let hmin = (0..n - 1).map(|j| x[j + 1] - x[j]).fold(f64::MAX, f64::min);
+        let _ = &x;
         let m = st.integrals();
         let w = st.work();
         println!(
-            "t = {:.6} phi_max = {pmax:.10e} eps_min = {emin:.10e} h_min = {hmin:.3e} steps = {} rej = {} newton = {} fail = {} mass drift = {:.1e} {:.1e} wall = {:.2} s",
+            "t = {:.6} phi_max = {pmax:.10e} eps_min = {emin:.10e} h_min = {hmin:.3e} steps = {} rej = {} newton = {} fail = {} mesh = {} mass drift = {:.1e} {:.1e} wall = {:.2} s",
             st.t(),
             st.stats().accepted,
             st.stats().rejected,
             w.newton_iterations,
             w.newton_failures,
+            w.mesh_limited,
             m[1] - m0[1],
             m[2] - m0[2],
             start.elapsed().as_secs_f64()
@@ -68,4 +73,45 @@ fn main() {
         }
         next += every;
     }
+}
+
+/// The extreme of `sign · u` between the nodes: the quartic through the five nodes around the
+/// largest node value, maximised on a fine sampling.
+fn peak(x: &[f64], u: &[f64], sign: f64, l: f64) -> f64 {
+    let n = u.len();
+    let k = (0..n)
+        .max_by(|&a, &b| (sign * u[a]).total_cmp(&(sign * u[b])))
+        .unwrap_or(0);
+
+    let pts: Vec<(f64, f64)> = (-2..=2_isize)
+        .map(|d| {
+            let j = (k as isize + d).rem_euclid(n as isize) as usize;
+            let mut xj = x[j];
+            let raw = k as isize + d;
+            if raw < 0 {
+                xj -= l;
+            } else if raw >= n as isize {
+                xj += l;
+            }
+            (xj, sign * u[j])
+        })
+        .collect();
+    let lag = |t: f64| -> f64 {
+        (0..5)
+            .map(|i| {
+                let mut w = pts[i].1;
+                for j in 0..5 {
+                    if i != j {
+                        w *= (t - pts[j].0) / (pts[i].0 - pts[j].0);
+                    }
+                }
+                w
+            })
+            .sum()
+    };
+    let (a, b) = (pts[1].0, pts[3].0);
+    let best = (0..=2000)
+        .map(|i| lag(a + (b - a) * i as f64 / 2000.0))
+        .fold(f64::MIN, f64::max);
+    sign * best
 }

@@ -94,12 +94,11 @@ pub fn equidistribute(
             .map(|f| x.iter().map(|&xj| f.at(xj)).collect())
             .collect()
     };
-    let mut disc = Disc::new(Arc::clone(model), n, l, settings);
+    let disc = Disc::new(Arc::clone(model), n, l, settings);
     for _ in 0..passes {
         let q = sample(&x);
-        let y = disc.pack(&x, &q, &vec![0.0; n]);
-        disc.freeze_monitor(&y);
-        let mon = disc.monitor().to_vec();
+        let z = disc.pack(&x, &q, &vec![0.0; n]);
+        let (mon, _) = disc.monitor(&x, &z);
         // cumulative ∫ M dx over the cells [x_j, x_{j+1}] (M at the half points)
         let mut cum = vec![0.0; n + 1];
         for j in 0..n {
@@ -117,10 +116,6 @@ pub fn equidistribute(
             let next = if cell + 1 < n { x[cell + 1] } else { x[0] + l };
             let frac = (want - cum[cell]) / (cum[cell + 1] - cum[cell]).max(1e-300);
             *t = x[cell] + frac.clamp(0.0, 1.0) * (next - x[cell]);
-        }
-        if std::env::var("MOVING_DEBUG").is_ok() {
-            let bad = (1..n).filter(|&j| target[j] <= target[j - 1]).count();
-            eprintln!("pass: total {total:e} mon [{:e}, {:e}] nonmonotone {bad} last {}", mon.iter().cloned().fold(f64::MAX, f64::min), mon.iter().cloned().fold(f64::MIN, f64::max), target[n-1]);
         }
         // the first node stays at x[0]: no drift of the whole mesh
         let shift = target[0] - x[0];

@@ -44,12 +44,15 @@ pub struct MovingWork {
     pub newton_iterations: usize,
     /// Attempts whose Newton iteration did not converge.
     pub newton_failures: usize,
+    /// Attempts refused because the mesh step would have shrunk a cell by more than half.
+    pub mesh_limited: usize,
 }
 
 /// The saved state: everything a resumed run needs to continue bit for bit.
 #[derive(Serialize, Deserialize)]
 struct Saved {
-    y: Vec<f64>,
+    x: Vec<f64>,
+    z: Vec<f64>,
     t: f64,
     h: f64,
     accepted: usize,
@@ -63,7 +66,10 @@ struct Saved {
 pub struct MovingStepper {
     disc: Disc,
     cfg: MovingConfig,
-    y: Vec<f64>,
+    /// node positions (increasing; the first in [0, L))
+    x: Vec<f64>,
+    /// the fields' unknowns, interleaved per node: Q_0 … Q_{nf−1}, v
+    z: Vec<f64>,
     t: f64,
     h: f64,
     stats: StepStats,
@@ -71,11 +77,25 @@ pub struct MovingStepper {
     /// each field's absolute tolerance (in node values)
     atol: Vec<f64>,
     grid: Grid,
-    /// node positions (increasing; the first in [0, L))
-    xs: Vec<f64>,
     sys: Periodic,
-    /// scratch: ∂F/∂y entries of the last Jacobian, (row, column, value)
+    /// ∂F/∂z of the last Jacobian, (row, column, value)
     jac: Vec<(usize, usize, f64)>,
+}
+
+/// The nodes of a step and their velocity (constant through the step).
+struct MeshPath {
+    x0: Vec<f64>,
+    xdot: Vec<f64>,
+}
+
+impl MeshPath {
+    fn at(&self, c: f64, h: f64) -> Vec<f64> {
+        self.x0
+            .iter()
+            .zip(&self.xdot)
+            .map(|(x, v)| x + c * h * v)
+            .collect()
+    }
 }
 
 impl MovingStepper {
@@ -103,19 +123,19 @@ impl MovingStepper {
             .iter()
             .map(|f| cfg.tol * f.iter().fold(0.1_f64, |a, v| a.max(v.abs())))
             .collect();
-        let y = disc.pack(x, q, &vec![0.0; n]);
+        let z = disc.pack(x, q, &vec![0.0; n]);
         let m = disc.m;
         let mut st = MovingStepper {
             disc,
             cfg,
-            y,
+            x: x.to_vec(),
+            z,
             t: 0.0,
             h: cfg.dt,
             stats: StepStats::default(),
             work: MovingWork::default(),
             atol,
             grid,
-            xs: x.to_vec(),
             sys: Periodic::zeros(n, m, REACH),
             jac: vec![],
         };
@@ -123,21 +143,23 @@ impl MovingStepper {
         Ok(st)
     }
 
-    /// Solves the force balance for v with x and the fields held (the DAE's consistent start).
+    /// Solves the force balance for v with the mesh and the fields held (the DAE's consistent
+    /// start; the balance is linear in v, a second pass polishes).
     fn consistent_v(&mut self) -> Result<(), String> {
         let m = self.disc.m;
+        let still = vec![0.0; self.disc.n];
+        let x = self.x.clone();
         for _ in 0..2 {
-            self.disc.freeze_monitor(&self.y);
-            let mut f0 = vec![0.0; self.y.len()];
-            self.disc.rhs(&self.y, &mut f0);
-            self.form_jacobian(&f0);
+            let mut f0 = vec![0.0; self.z.len()];
+            self.disc.rhs(&x, &still, &self.z, &mut f0);
+            self.form_jacobian(&x, &still, &f0);
             self.sys.clear();
             for &(r, c, v) in &self.jac {
                 if r % m == m - 1 {
                     self.sys.add(r, c, v);
                 }
             }
-            for r in 0..self.y.len() {
+            for r in 0..self.z.len() {
                 if r % m != m - 1 {
                     self.sys.add(r, r, 1.0);
                 }
@@ -145,22 +167,24 @@ impl MovingStepper {
             self.sys
                 .factor()
                 .map_err(|k| format!("the force balance is singular at unknown {k}"))?;
-            let mut rhs: Vec<f64> = (0..self.y.len())
+            let mut rhs: Vec<f64> = (0..self.z.len())
                 .map(|r| if r % m == m - 1 { -f0[r] } else { 0.0 })
                 .collect();
             self.sys.solve(&mut rhs);
-            for (y, d) in self.y.iter_mut().zip(&rhs) {
+            for (y, d) in self.z.iter_mut().zip(&rhs) {
                 *y += d;
             }
         }
         Ok(())
     }
 
-    fn form_jacobian(&mut self, f0: &[f64]) {
+    fn form_jacobian(&mut self, x: &[f64], xdot: &[f64], f0: &[f64]) {
         self.jac.clear();
         let jac = &mut self.jac;
-        let evals = self.disc.jacobian(&self.y, f0, |r, c, v| jac.push((r, c, v)));
-        self.stats.rhs_evals += evals + 1;
+        let evals = self
+            .disc
+            .jacobian(x, xdot, &self.z, f0, |r, c, v| jac.push((r, c, v)));
+        self.stats.rhs_evals += evals;
         self.work.jacobians += 1;
     }
 
@@ -174,44 +198,47 @@ impl MovingStepper {
         self.work
     }
 
-    /// The discretisation (monitor, unpacking).
+    /// The discretisation.
     pub fn disc(&self) -> &Disc {
         &self.disc
     }
 
-    /// The state vector (interleaved per node: x, the conserved fields, v).
-    pub fn state(&self) -> &[f64] {
-        &self.y
-    }
-
     /// The node positions (increasing; the first in [0, L)).
     pub fn nodes(&self) -> &[f64] {
-        &self.xs
+        &self.x
     }
 
-    /// The weighted RMS norm of the step's error at fixed points of the line
-    /// ([`Disc::physical_error`]) against atol + tol |q|.
-    fn error_norm(&self, e: &[f64], y: &[f64]) -> f64 {
-        let (_, q, _) = self.disc.unpack(y);
-        let ep = self.disc.physical_error(y, e);
+    /// The fields' unknowns (interleaved per node: Q_0 … Q_{nf−1}, v).
+    pub fn unknowns(&self) -> &[f64] {
+        &self.z
+    }
+
+    /// Weighted RMS norm of field increments `d` (of Q, compared in node values on the mesh of
+    /// Jacobian `jac` against atol + tol |q|).
+    fn norm(&self, d: &[f64], z: &[f64], jac: &[f64]) -> f64 {
+        let (n, m, nf) = (self.disc.n, self.disc.m, self.disc.nf);
         let mut sum = 0.0;
-        let mut count = 0usize;
-        for (f, (ef, qf)) in ep.iter().zip(&q).enumerate() {
-            for (a, b) in ef.iter().zip(qf) {
-                let w = self.atol[f] + self.cfg.tol * b.abs();
-                sum += (a / w) * (a / w);
-                count += 1;
+        for j in 0..n {
+            for f in 0..nf {
+                let i = j * m + f;
+                let w = self.atol[f] + self.cfg.tol * (z[i] / jac[j]).abs();
+                let e = d[i] / jac[j] / w;
+                sum += e * e;
             }
         }
-        (sum / count.max(1) as f64).sqrt()
+        (sum / (n * nf) as f64).sqrt()
     }
 
-    /// One attempt at a step of size `h` from the current state with the Jacobian formed.
-    /// `Ok(Some((y, err)))` with the new state and its error norm; `Ok(None)` when Newton
-    /// did not converge.
-    fn attempt(&mut self, h: f64, k0: &[f64]) -> Option<(Vec<f64>, f64)> {
-        let (len, m) = (self.y.len(), self.disc.m);
+    /// One attempt at a step of size `h` on the mesh `path`. `Some((z, err))` with the new
+    /// unknowns and their error norm; `None` when Newton did not converge.
+    fn attempt(&mut self, h: f64, path: &MeshPath) -> Option<(Vec<f64>, f64)> {
+        let (len, m) = (self.z.len(), self.disc.m);
         let alg = |r: usize| r % m == m - 1;
+        // the Jacobian at the step's start, on the mesh moving with this step's velocity
+        let mut k0 = vec![0.0; len];
+        self.disc.rhs(&path.x0, &path.xdot, &self.z, &mut k0);
+        self.stats.rhs_evals += 1;
+        self.form_jacobian(&path.x0, &path.xdot, &k0);
         self.sys.clear();
         for &(r, c, v) in &self.jac {
             if alg(r) {
@@ -229,27 +256,41 @@ impl MovingStepper {
         if self.sys.factor().is_err() {
             return None;
         }
-        let mut k: Vec<Vec<f64>> = vec![k0.to_vec()];
-        let mut yi = self.y.clone();
+        let mut k: Vec<Vec<f64>> = vec![k0];
+        let mut zi = self.z.clone();
         let mut f = vec![0.0; len];
-        let mut z = vec![0.0; len];
+        let mut base = vec![0.0; len];
+        let (mut jac, mut jh) = (vec![], vec![]);
         for i in 1..S {
-            // z = y_n + h Σ_{j<i} a_ij k_j on the differential rows
+            let c: f64 = AI[i].iter().sum();
+            let xi = path.at(c, h);
+            self.disc.metrics(&xi, &mut jac, &mut jh);
+            // base = z_n + h Σ_{j<i} a_ij k_j on the differential rows
             for r in 0..len {
-                if alg(r) {
-                    z[r] = 0.0;
+                base[r] = if alg(r) {
+                    0.0
                 } else {
-                    let mut s = 0.0;
-                    for (j, kj) in k.iter().enumerate() {
-                        s += AI[i][j] * kj[r];
+                    self.z[r]
+                        + h * k
+                            .iter()
+                            .enumerate()
+                            .map(|(j, kj)| AI[i][j] * kj[r])
+                            .sum::<f64>()
+                };
+            }
+            // predictor: the previous stage extrapolated along its derivative
+            if let Some(last) = k.last() {
+                let dc = c - AI[i - 1].iter().sum::<f64>();
+                for r in 0..len {
+                    if !alg(r) {
+                        zi[r] += dc * h * last[r];
                     }
-                    z[r] = self.y[r] + h * s;
                 }
             }
             let mut converged = false;
             let mut prev = f64::INFINITY;
             for it in 0..10 {
-                self.disc.rhs(&yi, &mut f);
+                self.disc.rhs(&xi, &path.xdot, &zi, &mut f);
                 self.stats.rhs_evals += 1;
                 self.work.newton_iterations += 1;
                 let mut rhs: Vec<f64> = (0..len)
@@ -257,47 +298,25 @@ impl MovingStepper {
                         if alg(r) {
                             -f[r]
                         } else {
-                            -(yi[r] - z[r] - h * GAMMA * f[r])
+                            -(zi[r] - base[r] - h * GAMMA * f[r])
                         }
                     })
                     .collect();
                 if rhs.iter().any(|v| !v.is_finite()) {
                     break;
                 }
-                if std::env::var("MOVING_FULL").is_ok() {
-                    // debugging: the Jacobian at the iterate
-                    self.jac.clear();
-                    let jac = &mut self.jac;
-                    self.disc.jacobian(&yi, &f, |r, c, v| jac.push((r, c, v)));
-                    self.sys.clear();
-                    for &(r, c, v) in &self.jac {
-                        if alg(r) {
-                            self.sys.add(r, c, v);
-                        } else {
-                            self.sys.add(r, c, -h * GAMMA * v);
-                        }
-                    }
-                    for r in 0..len {
-                        if !alg(r) {
-                            self.sys.add(r, r, 1.0);
-                        }
-                    }
-                    let _ = self.sys.factor();
-                }
                 self.sys.solve(&mut rhs);
-                for (y, d) in yi.iter_mut().zip(&rhs) {
+                for (y, d) in zi.iter_mut().zip(&rhs) {
                     *y += d;
                 }
-                // converged when the fields at fixed points move no more (the mesh's own
-                // positions are free)
-                let norm = self.error_norm(&rhs, &yi);
-                if std::env::var("MOVING_DEBUG").is_ok() {
+                let norm = self.norm(&rhs, &zi, &jac);
+                if std::env::var_os("MOVING_DEBUG").is_some() {
                     eprintln!("h {h:.3e} stage {i} it {it} norm {norm:.3e}");
                 }
                 if !norm.is_finite() {
                     break;
                 }
-                if norm <= 0.05 || (it > 0 && norm <= 1e-3) {
+                if norm <= 0.02 {
                     converged = true;
                     break;
                 }
@@ -316,7 +335,7 @@ impl MovingStepper {
                     if alg(r) {
                         0.0
                     } else {
-                        (yi[r] - z[r]) / (h * GAMMA)
+                        (zi[r] - base[r]) / (h * GAMMA)
                     }
                 })
                 .collect();
@@ -326,33 +345,54 @@ impl MovingStepper {
         let mut e = vec![0.0; len];
         for r in 0..len {
             if !alg(r) {
-                let mut s = 0.0;
-                for (j, kj) in k.iter().enumerate() {
-                    s += (B[j] - BHAT[j]) * kj[r];
-                }
-                e[r] = h * s;
+                e[r] = h * k
+                    .iter()
+                    .enumerate()
+                    .map(|(j, kj)| (B[j] - BHAT[j]) * kj[r])
+                    .sum::<f64>();
             }
         }
-        let err = self.error_norm(&e, &yi);
-        if !err.is_finite() || yi.iter().any(|v| !v.is_finite()) {
+        let err = self.norm(&e, &zi, &jac);
+        if !err.is_finite() || zi.iter().any(|v| !v.is_finite()) {
             return None;
         }
-        Some((yi, err))
+        Some((zi, err))
+    }
+
+    /// The mesh of a step of size `h`: one implicit Euler step of the MMPDE with the monitor and
+    /// the velocities of the step's start. `None` when a cell would shrink by more than half
+    /// (the step is then too long for the mesh to follow the material).
+    fn mesh_path(&self, h: f64, mon: &[f64], tau: f64) -> Option<MeshPath> {
+        let v = self.disc.velocities(&self.z);
+        let x1 = self.disc.mesh_step(&self.x, &v, mon, tau, h).ok()?;
+        let n = self.disc.n;
+        let l = self.cfg.l;
+        for j in 0..n {
+            let (a0, a1) = if j + 1 < n {
+                (self.x[j + 1] - self.x[j], x1[j + 1] - x1[j])
+            } else {
+                (self.x[0] + l - self.x[j], x1[0] + l - x1[j])
+            };
+            if !(a1 > 0.5 * a0) {
+                return None;
+            }
+        }
+        let xdot = x1.iter().zip(&self.x).map(|(b, a)| (b - a) / h).collect();
+        Some(MeshPath {
+            x0: self.x.clone(),
+            xdot,
+        })
     }
 
     /// Keeps the first node in [0, L): the mesh is shifted by a period when it drifts out
-    /// (a relabelling of the same nodes; positions stay increasing).
+    /// (the same nodes; positions stay increasing).
     fn wrap(&mut self) {
-        let (n, m, l) = (self.disc.n, self.disc.m, self.cfg.l);
-        let shift = (self.y[0] / l).floor() * l;
+        let l = self.cfg.l;
+        let shift = (self.x[0] / l).floor() * l;
         if shift != 0.0 {
-            for j in 0..n {
-                self.y[j * m] -= shift;
+            for xj in self.x.iter_mut() {
+                *xj -= shift;
             }
-        }
-        self.xs.resize(n, 0.0);
-        for j in 0..n {
-            self.xs[j] = self.y[j * m];
         }
     }
 }
@@ -371,7 +411,7 @@ impl Stepper for MovingStepper {
     }
 
     fn x(&self) -> &[f64] {
-        &self.xs
+        &self.x
     }
 
     fn model(&self) -> &dyn Model {
@@ -381,10 +421,7 @@ impl Stepper for MovingStepper {
     fn step(&mut self, t_stop: f64) -> Result<StepReport, StepError> {
         let mut h = self.h.min(self.cfg.dt_max);
         let mut rejected = 0;
-        self.disc.freeze_monitor(&self.y);
-        let mut k0 = vec![0.0; self.y.len()];
-        self.disc.rhs(&self.y, &mut k0);
-        self.form_jacobian(&k0);
+        let (mon, tau) = self.disc.monitor(&self.x, &self.z);
         loop {
             let left = t_stop - self.t;
             // land on t_stop rather than just short of it
@@ -394,9 +431,15 @@ impl Stepper for MovingStepper {
             if h < self.cfg.dt_min {
                 return Err(StepError::StepSizeTooSmall { t: self.t, dt: h });
             }
-            match self.attempt(h, &k0) {
-                Some((y, err)) if err <= 1.0 => {
-                    self.y = y;
+            let path = self.mesh_path(h, &mon, tau);
+            if path.is_none() {
+                self.work.mesh_limited += 1;
+            }
+            let outcome = path.and_then(|path| self.attempt(h, &path).map(|r| (r, path)));
+            match outcome {
+                Some(((z, err), path)) if err <= 1.0 => {
+                    self.x = path.at(1.0, h);
+                    self.z = z;
                     self.t = if h == left { t_stop } else { self.t + h };
                     self.wrap();
                     self.stats.accepted += 1;
@@ -417,7 +460,7 @@ impl Stepper for MovingStepper {
                         rejected,
                     });
                 }
-                Some((_, err)) => {
+                Some(((_, err), _)) => {
                     rejected += 1;
                     self.stats.rejected += 1;
                     h *= (0.9 * err.powf(-0.25)).clamp(0.1, 0.9);
@@ -432,8 +475,7 @@ impl Stepper for MovingStepper {
     }
 
     fn fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
-        let (_, q, _) = self.disc.unpack(&self.y);
-        *out = q;
+        *out = self.disc.node_values(&self.x, &self.z);
     }
 
     fn stats(&self) -> StepStats {
@@ -441,14 +483,15 @@ impl Stepper for MovingStepper {
     }
 
     fn integrals(&self) -> Vec<f64> {
-        self.disc.integrals(&self.y)
+        self.disc.integrals(&self.z)
     }
 
     fn save_state(&self) -> StepperState {
         StepperState::encode(
             "moving",
             &Saved {
-                y: self.y.clone(),
+                x: self.x.clone(),
+                z: self.z.clone(),
                 t: self.t,
                 h: self.h,
                 accepted: self.stats.accepted,
@@ -462,14 +505,16 @@ impl Stepper for MovingStepper {
 
     fn load_state(&mut self, state: &StepperState) -> Result<(), StateError> {
         let s: Saved = state.decode("moving")?;
-        if s.y.len() != self.y.len() || s.atol.len() != self.atol.len() {
+        if s.z.len() != self.z.len() || s.x.len() != self.x.len() || s.atol.len() != self.atol.len()
+        {
             return Err(StateError(format!(
                 "the moving mesh has {} unknowns, the checkpoint {}",
-                self.y.len(),
-                s.y.len()
+                self.z.len(),
+                s.z.len()
             )));
         }
-        self.y = s.y;
+        self.x = s.x;
+        self.z = s.z;
         self.t = s.t;
         self.h = s.h;
         self.stats = StepStats {
@@ -479,7 +524,6 @@ impl Stepper for MovingStepper {
         };
         self.work = s.work;
         self.atol = s.atol;
-        self.wrap();
         Ok(())
     }
 }
