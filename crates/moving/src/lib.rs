@@ -99,28 +99,9 @@ pub fn equidistribute(
         let q = sample(&x);
         let z = disc.pack(&x, &q, &vec![0.0; n]);
         let (mon, _) = disc.monitor(&x, &z);
-        // cumulative ∫ M dx over the cells [x_j, x_{j+1}] (M at the half points)
-        let mut cum = vec![0.0; n + 1];
-        for j in 0..n {
-            let next = if j + 1 < n { x[j + 1] } else { x[0] + l };
-            cum[j + 1] = cum[j] + mon[j] * (next - x[j]);
-        }
-        let total = cum[n];
-        let mut target = vec![0.0; n];
-        let mut cell = 0;
-        for (j, t) in target.iter_mut().enumerate() {
-            let want = total * j as f64 / n as f64;
-            while cell + 1 < n && cum[cell + 1] < want {
-                cell += 1;
-            }
-            let next = if cell + 1 < n { x[cell + 1] } else { x[0] + l };
-            let frac = (want - cum[cell]) / (cum[cell + 1] - cum[cell]).max(1e-300);
-            *t = x[cell] + frac.clamp(0.0, 1.0) * (next - x[cell]);
-        }
-        // the first node stays at x[0]: no drift of the whole mesh
-        let shift = target[0] - x[0];
+        let target = disc.equidistributed(&x, &mon);
         for (xj, t) in x.iter_mut().zip(&target) {
-            *xj = 0.5 * (*xj + (t - shift));
+            *xj = 0.5 * (*xj + t);
         }
     }
     let q = sample(&x);

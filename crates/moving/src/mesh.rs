@@ -34,7 +34,6 @@
 //! normalisation), M and v taken from the step's start; the fields then move on that mesh, its
 //! velocity constant through the step, which keeps the discrete GCL exact at every stage.
 
-use crate::band::Periodic;
 use std::sync::Arc;
 use stresslet_model::{views, Model};
 
@@ -188,19 +187,22 @@ impl Disc {
         let mut m = vec![0.0; n];
         let mut parts = 0usize;
         for qf in &q {
-            let slope: Vec<f64> = (0..n).map(|j| slope_at(qf, j).abs()).collect();
+            // smooth in the state (no kink where q_x or q_xx changes sign, so the mesh does
+            // not jitter as an inflection point moves): √(q_x² + s²) and (q_xx² + c²)^¼, with
+            // s and c a variation of the field's own size (at least 1) over the line
+            let size = qf.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
+            let (s0, c0) = (size / self.l, size / (self.l * self.l));
+            let slope: Vec<f64> = (0..n).map(|j| slope_at(qf, j).hypot(s0)).collect();
             let curv: Vec<f64> = (0..n)
                 .map(|j| {
                     let (a, c) = (self.w(j as isize - 1), self.w(j as isize + 1));
                     let dx = 0.5 * (jh[a] + 2.0 * jh[j] + jh[c]) * dxi;
-                    ((slope_at(qf, c) - slope_at(qf, a)) / dx).abs().sqrt()
+                    ((slope_at(qf, c) - slope_at(qf, a)) / dx).hypot(c0).sqrt()
                 })
                 .collect();
-            let size = qf.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
-            for (part, floor) in [(slope, size / self.l), (curv, size.sqrt() / self.l)] {
+            for part in [slope, curv] {
                 let mean = part.iter().zip(&jh).map(|(p, h)| p * h * dxi).sum::<f64>() / self.l;
-                let mean = mean.max(floor);
-                if mean.is_finite() {
+                if mean.is_finite() && mean > 0.0 {
                     for (mj, p) in m.iter_mut().zip(&part) {
                         *mj += p / mean;
                     }
@@ -228,47 +230,49 @@ impl Disc {
         (m, self.settings.tau / (1.0 + rate))
     }
 
-    /// The mesh after one implicit Euler step of length `h` of the MMPDE from `x`, with the
-    /// nodal velocities `v` and the monitor `mon`, τ `tau` held:
-    /// (x' − x)/h = v + (1/τ) L_M x', a cyclic tridiagonal solve.
-    ///
-    /// # Errors
-    /// When the solve fails (it does not for positive monitors).
-    pub fn mesh_step(
-        &self,
-        x: &[f64],
-        v: &[f64],
-        mon: &[f64],
-        tau: f64,
-        h: f64,
-    ) -> Result<Vec<f64>, String> {
-        let n = self.n;
-        let nn = n as f64;
-        let mut sys = Periodic::zeros(n, 1, 1);
-        let mut rhs = vec![0.0; n];
-        let c = h / tau * nn * nn;
+    /// The positions that equidistribute the monitor `mon` (piecewise constant on the cells of
+    /// `x`): node j at the share j/N of ∫ M dx, the whole shifted so that it does not drift
+    /// (the mean of the displacement is zero).
+    pub fn equidistributed(&self, x: &[f64], mon: &[f64]) -> Vec<f64> {
+        let (n, l) = (self.n, self.l);
+        let mut cum = vec![0.0; n + 1];
         for j in 0..n {
-            let (mp, mm) = (mon[j], mon[self.w(j as isize - 1)]);
-            let avg = 0.5 * (mp + mm);
-            let (a, b) = (c * mp / avg, c * mm / avg);
-            // x'_j (1 + a + b) − a x'_{j+1} − b x'_{j−1} = x_j + h v_j, the periodic images'
-            // offsets ±L moved to the right side
-            let (jp, jm) = ((j + 1) % n, (j + n - 1) % n);
-            sys.add(j, j, 1.0 + a + b);
-            sys.add(j, jp, -a);
-            sys.add(j, jm, -b);
-            rhs[j] = x[j] + h * v[j];
-            if j + 1 == n {
-                rhs[j] += a * self.l;
-            }
-            if j == 0 {
-                rhs[j] -= b * self.l;
-            }
+            let next = if j + 1 < n { x[j + 1] } else { x[0] + l };
+            cum[j + 1] = cum[j] + mon[j] * (next - x[j]);
         }
-        sys.factor()
-            .map_err(|k| format!("the mesh equation is singular at node {k}"))?;
-        sys.solve(&mut rhs);
-        Ok(rhs)
+        let total = cum[n];
+        let mut target = vec![0.0; n];
+        let mut cell = 0;
+        for (j, t) in target.iter_mut().enumerate() {
+            let want = total * j as f64 / n as f64;
+            while cell + 1 < n && cum[cell + 1] < want {
+                cell += 1;
+            }
+            let next = if cell + 1 < n { x[cell + 1] } else { x[0] + l };
+            let frac = (want - cum[cell]) / (cum[cell + 1] - cum[cell]).max(1e-300);
+            *t = x[cell] + frac.clamp(0.0, 1.0) * (next - x[cell]);
+        }
+        let drift = target.iter().zip(x).map(|(t, x)| t - x).sum::<f64>() / n as f64;
+        for t in target.iter_mut() {
+            *t -= drift;
+        }
+        target
+    }
+
+    /// The mesh after one implicit Euler step of length `h` of ẋ = v + (x_eq − x)/τ from `x`:
+    /// nodes carried by the elastomer (`v`) and relaxed, all at the one rate 1/τ, towards the
+    /// positions x_eq that equidistribute the monitor `mon` (held through the step). A single
+    /// rate for every mesh mode keeps the relaxation in a step proportional to the step: the
+    /// MMPDE5 form relaxes its grid-scale modes at ~N²/τ, so they jumped in every step and the
+    /// fields' error stopped scaling with it.
+    pub fn mesh_step(&self, x: &[f64], v: &[f64], mon: &[f64], tau: f64, h: f64) -> Vec<f64> {
+        let eq = self.equidistributed(x, mon);
+        let r = h / tau;
+        x.iter()
+            .zip(v)
+            .zip(&eq)
+            .map(|((x, v), e)| (x + h * v + r * e) / (1.0 + r))
+            .collect()
     }
 
     /// The time derivative of every conserved field and the force-balance residual (in the v

@@ -364,7 +364,7 @@ impl MovingStepper {
     /// (the step is then too long for the mesh to follow the material).
     fn mesh_path(&self, h: f64, mon: &[f64], tau: f64) -> Option<MeshPath> {
         let v = self.disc.velocities(&self.z);
-        let x1 = self.disc.mesh_step(&self.x, &v, mon, tau, h).ok()?;
+        let x1 = self.disc.mesh_step(&self.x, &v, mon, tau, h);
         let n = self.disc.n;
         let l = self.cfg.l;
         for j in 0..n {
@@ -436,6 +436,11 @@ impl Stepper for MovingStepper {
                 self.work.mesh_limited += 1;
             }
             let outcome = path.and_then(|path| self.attempt(h, &path).map(|r| (r, path)));
+            if std::env::var_os("MOVING_ERR").is_some() {
+                if let Some(((_, err), _)) = &outcome {
+                    eprintln!("t {:.6} h {h:.3e} err {err:.3e}", self.t);
+                }
+            }
             match outcome {
                 Some(((z, err), path)) if err <= 1.0 => {
                     self.x = path.at(1.0, h);
