@@ -39,9 +39,9 @@ fn main() {
     let mut st = from_uniform(model, cfg, &fields, grid).expect("stepper");
     let m0 = st.integrals();
     let mut out = vec![];
-    let mut next = 0.0;
+    let mut next: f64 = 0.0;
     loop {
-        let target = (next as f64).min(t_end);
+        let target = next.min(t_end);
         while st.t() < target {
             if let Err(e) = st.step(target) {
                 println!("stop: {e}");
@@ -53,7 +53,7 @@ fn main() {
         let pmax = peak(x, &out[2], 1.0, l);
         let emin = -peak(x, &out[0], -1.0, l);
         let hmin = (0..n - 1).map(|j| x[j + 1] - x[j]).fold(f64::MAX, f64::min);
-        let _ = &x;
+
         let m = st.integrals();
         let w = st.work();
         println!(

@@ -1,19 +1,24 @@
 //! # stresslet-moving
 //!
-//! The moving-mesh stepper for the 1D models on a periodic line (`space.method = "moving"`):
-//! N nodes whose positions follow the solution, so a collapse whose width shrinks by many
-//! decades is followed with a fixed share of the nodes inside it.
+//! The moving-mesh stepper for the 1D models on a periodic line: N nodes whose positions follow
+//! the solution, so a collapse whose width shrinks by many decades is followed with a fixed
+//! share of the nodes inside it. (Work in progress: not yet reachable from a scene; the
+//! `probe` example runs it on a bundled scene.)
 //!
 //! - [`mesh`]: the semi-discrete equations: fourth-order conservative finite differences in the
 //!   computational coordinate (every field carried as J q, so masses are exact to round-off),
 //!   the force balance as an algebraic equation for the nodal velocity, and the mesh carried
 //!   by the elastomer and relaxed towards equidistribution of a scale-invariant monitor.
-//! - [`stepper`]: ESDIRK4(3)6L[2]SA with a simplified Newton iteration on a banded Jacobian
-//!   (one factorisation per step), error control on the fields.
+//! - [`stepper`]: each step moves the mesh first (one implicit Euler step of the nodes carried
+//!   by the elastomer and relaxed towards equidistribution), then the fields on that mesh by
+//!   ESDIRK4(3)6L\[2\]SA with a simplified Newton iteration on a banded Jacobian (one
+//!   factorisation per attempt), error control on the fields at fixed points.
 //! - [`band`]: banded LU with pivoting, and the periodic systems through a dense border.
 //!
-//! docs/blowup.md says why this design was chosen over an explicit MMPDE or a library solver,
-//! and what it measures.
+//! Measured (tests/moving.rs): without turnover the masses stay exact to 1e-13 while the mesh
+//! moves; a uniform state stays uniform to 1e-12 on a mesh that moves; S1 from its modes at
+//! t = 3 agrees with the spectral stepper's peak and trough to 5.0e-5 at 200 nodes and 4.1e-6
+//! at 400 (fourth order).
 
 pub mod band;
 pub mod mesh;
@@ -51,7 +56,7 @@ impl Trig {
                     im -= uj * a.sin();
                 }
                 // a real series: 2 Re(c_m e^{ikx}) for 0 < m < n/2, the ends once
-                let w = if m == 0 || (n % 2 == 0 && m == half) {
+                let w = if m == 0 || (n.is_multiple_of(2) && m == half) {
                     1.0
                 } else {
                     2.0

@@ -141,7 +141,7 @@ impl Disc {
         }
     }
 
-    /// The node values q[f][j] = Q/J of the unknowns `z` on the mesh `x`.
+    /// The node values `q[f][j]` = Q/J of the unknowns `z` on the mesh `x`.
     pub fn node_values(&self, x: &[f64], z: &[f64]) -> Vec<Vec<f64>> {
         let (mut jac, mut jh) = (vec![], vec![]);
         self.metrics(x, &mut jac, &mut jh);

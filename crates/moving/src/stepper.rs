@@ -1,8 +1,16 @@
-//! The moving mesh in time: ESDIRK4(3)6L[2]SA (the implicit table of the engine's ARK4(3)6L[2]SA:
-//! L-stable, stiffly accurate, an embedded third-order error estimate) on the index-1 DAE of
-//! [`crate::mesh`], each stage solved by a simplified Newton iteration with one banded
-//! factorisation per step. Nothing is explicit, so no stability bound ties the step to the
-//! smallest node spacing or to the turnover rates; the step follows the error alone.
+//! The moving mesh in time. Each step first moves the nodes ([`Disc::mesh_step`]), then
+//! advances the fields on that mesh, moving at a constant velocity through the step, by
+//! ESDIRK4(3)6L\[2\]SA (the implicit table of the engine's ARK4(3)6L\[2\]SA: L-stable, stiffly
+//! accurate, an embedded third-order error estimate) on the index-1 DAE of [`crate::mesh`],
+//! each stage solved by a simplified Newton iteration with one banded factorisation per
+//! attempt. Nothing is explicit, so no stability bound ties the step to the smallest node
+//! spacing or to the turnover rates; the step follows the error alone.
+//!
+//! Why the mesh is decoupled: solved together with the fields in one Newton system, the
+//! mesh's fast relaxation changed the Jacobian within a step and the simplified Newton
+//! converged only linearly (factor ~0.15; a full Newton converged in 1–2 iterations), so S1
+//! took ~180 steps a time unit at 256 nodes. Moved first, the mesh leaves a Newton system of
+//! nf + 1 unknowns a node that converges in 2–3 iterations a stage.
 
 use crate::band::Periodic;
 use crate::mesh::{Disc, MeshSettings, REACH};
@@ -310,9 +318,6 @@ impl MovingStepper {
                     *y += d;
                 }
                 let norm = self.norm(&rhs, &zi, &jac);
-                if std::env::var_os("MOVING_DEBUG").is_some() {
-                    eprintln!("h {h:.3e} stage {i} it {it} norm {norm:.3e}");
-                }
                 if !norm.is_finite() {
                     break;
                 }
@@ -373,7 +378,7 @@ impl MovingStepper {
             } else {
                 (self.x[0] + l - self.x[j], x1[0] + l - x1[j])
             };
-            if !(a1 > 0.5 * a0) {
+            if a1.partial_cmp(&(0.5 * a0)) != Some(std::cmp::Ordering::Greater) {
                 return None;
             }
         }
@@ -436,11 +441,6 @@ impl Stepper for MovingStepper {
                 self.work.mesh_limited += 1;
             }
             let outcome = path.and_then(|path| self.attempt(h, &path).map(|r| (r, path)));
-            if std::env::var_os("MOVING_ERR").is_some() {
-                if let Some(((_, err), _)) = &outcome {
-                    eprintln!("t {:.6} h {h:.3e} err {err:.3e}", self.t);
-                }
-            }
             match outcome {
                 Some(((z, err), path)) if err <= 1.0 => {
                     self.x = path.at(1.0, h);
