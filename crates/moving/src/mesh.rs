@@ -57,7 +57,7 @@ pub struct MeshSettings {
 impl Default for MeshSettings {
     fn default() -> Self {
         MeshSettings {
-            tau: 1e-2,
+            tau: 1.0,
             smoothing: 4,
             weight: 1.0,
         }
