@@ -29,6 +29,16 @@ const BRANCH: [&str; 13] = [
     "--max-points",
 ];
 
+/// The binary under test started with `args`, its output discarded (a run to act on while it
+/// goes).
+fn spawn_quiet(args: &[&str]) -> std::process::Child {
+    cmd(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn")
+}
+
 fn branch(out: &Path, extra: &[&str]) -> Output {
     let mut a: Vec<&str> = BRANCH.to_vec();
     a.push("3");
@@ -511,7 +521,7 @@ fn item12_a_run_whose_disk_is_filled_to_zero_says_failed_in_its_files() {
         return;
     };
     let out = fs.path().join("box");
-    let child = cmd(&[
+    let child = spawn_quiet(&[
         "run",
         "chains_3d",
         "--set",
@@ -526,11 +536,7 @@ fn item12_a_run_whose_disk_is_filled_to_zero_says_failed_in_its_files() {
         "blowup.enabled=false",
         "--out",
         s(&out),
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .spawn()
-    .expect("spawn");
+    ]);
     // once it has written a few snapshots, another process takes every byte that is left
     let start = Instant::now();
     while std::fs::metadata(out.join("run.h5")).map_or(0, |m| m.len()) < (4 << 20) {
@@ -559,7 +565,7 @@ fn item12_a_run_whose_disk_is_filled_to_zero_says_failed_in_its_files() {
 fn item13_reading_a_run_that_is_being_written_names_its_writer() {
     let d = tempfile::tempdir().expect("tempdir");
     let out = d.path().join("live");
-    let child = cmd(&[
+    let child = spawn_quiet(&[
         "run",
         "s1",
         "--set",
@@ -572,11 +578,7 @@ fn item13_reading_a_run_that_is_being_written_names_its_writer() {
         "params.unbinding=\"exponential\"",
         "--out",
         s(&out),
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .spawn()
-    .expect("spawn");
+    ]);
     let pid = child.id();
     let start = Instant::now();
     while !out.join("run.h5").exists() {

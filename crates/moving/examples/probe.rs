@@ -4,7 +4,7 @@
 #![allow(clippy::print_stdout)]
 
 use stresslet_model::{Grid, Stepper};
-use stresslet_moving::{from_uniform, MeshSettings, MovingConfig};
+use stresslet_moving::{extreme_between_nodes, from_uniform, MeshSettings, MovingConfig};
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -50,8 +50,8 @@ fn main() {
         }
         st.fields_into(&mut out);
         let x = st.x();
-        let pmax = peak(x, &out[2], 1.0, l);
-        let emin = -peak(x, &out[0], -1.0, l);
+        let pmax = extreme_between_nodes(x, &out[2], 1.0, l);
+        let emin = extreme_between_nodes(x, &out[0], -1.0, l);
         let hmin = (0..n - 1).map(|j| x[j + 1] - x[j]).fold(f64::MAX, f64::min);
 
         let m = st.integrals();
@@ -73,45 +73,4 @@ fn main() {
         }
         next += every;
     }
-}
-
-/// The extreme of `sign · u` between the nodes: the quartic through the five nodes around the
-/// largest node value, maximised on a fine sampling.
-fn peak(x: &[f64], u: &[f64], sign: f64, l: f64) -> f64 {
-    let n = u.len();
-    let k = (0..n)
-        .max_by(|&a, &b| (sign * u[a]).total_cmp(&(sign * u[b])))
-        .unwrap_or(0);
-
-    let pts: Vec<(f64, f64)> = (-2..=2_isize)
-        .map(|d| {
-            let j = (k as isize + d).rem_euclid(n as isize) as usize;
-            let mut xj = x[j];
-            let raw = k as isize + d;
-            if raw < 0 {
-                xj -= l;
-            } else if raw >= n as isize {
-                xj += l;
-            }
-            (xj, sign * u[j])
-        })
-        .collect();
-    let lag = |t: f64| -> f64 {
-        (0..5)
-            .map(|i| {
-                let mut w = pts[i].1;
-                for j in 0..5 {
-                    if i != j {
-                        w *= (t - pts[j].0) / (pts[i].0 - pts[j].0);
-                    }
-                }
-                w
-            })
-            .sum()
-    };
-    let (a, b) = (pts[1].0, pts[3].0);
-    let best = (0..=2000)
-        .map(|i| lag(a + (b - a) * i as f64 / 2000.0))
-        .fold(f64::MIN, f64::max);
-    sign * best
 }

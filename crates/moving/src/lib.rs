@@ -129,3 +129,45 @@ pub fn from_uniform(
     let (x, q) = equidistribute(&model, cfg.mesh, cfg.n, cfg.l, &u, 20);
     MovingStepper::new(model, cfg, &x, &q, grid)
 }
+
+/// The extreme of `sign · u` (1: the peak, −1: the trough) between the nodes `x` of a periodic
+/// line of length `l`: the quartic through the five nodes around the most extreme node value,
+/// searched on a fine sampling. Node values alone miss a peak between two nodes by about
+/// (h/w)² of it, more than the discretisation's own error.
+pub fn extreme_between_nodes(x: &[f64], u: &[f64], sign: f64, l: f64) -> f64 {
+    let n = u.len();
+    let k = (0..n)
+        .max_by(|&a, &b| (sign * u[a]).total_cmp(&(sign * u[b])))
+        .unwrap_or(0);
+    let pts: Vec<(f64, f64)> = (-2..=2_isize)
+        .map(|d| {
+            let raw = k as isize + d;
+            let j = raw.rem_euclid(n as isize) as usize;
+            let shift = if raw < 0 {
+                -l
+            } else if raw >= n as isize {
+                l
+            } else {
+                0.0
+            };
+            (x[j] + shift, sign * u[j])
+        })
+        .collect();
+    let lag = |t: f64| -> f64 {
+        (0..5)
+            .map(|i| {
+                let mut w = pts[i].1;
+                for (j, pj) in pts.iter().enumerate() {
+                    if i != j {
+                        w *= (t - pj.0) / (pts[i].0 - pj.0);
+                    }
+                }
+                w
+            })
+            .sum()
+    };
+    let (a, b) = (pts[1].0, pts[3].0);
+    sign * (0..=4000)
+        .map(|i| lag(a + (b - a) * i as f64 / 4000.0))
+        .fold(f64::MIN, f64::max)
+}

@@ -4,7 +4,9 @@
 
 use std::sync::Arc;
 use stresslet_model::{Grid, Model, Stepper};
-use stresslet_moving::{from_uniform, MeshSettings, MovingConfig, MovingStepper};
+use stresslet_moving::{
+    extreme_between_nodes, from_uniform, MeshSettings, MovingConfig, MovingStepper,
+};
 
 fn scene(name: &str, set: &[&str]) -> stresslet_scene::Scene {
     let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
@@ -26,7 +28,8 @@ fn config(n: usize, tol: f64) -> MovingConfig {
     }
 }
 
-fn stepper(s: &stresslet_scene::Scene, n: usize, tol: f64) -> MovingStepper {
+/// A scene's model, grid and initial fields on that grid.
+fn start(s: &stresslet_scene::Scene) -> (Arc<dyn Model>, Grid, Vec<Vec<f64>>) {
     let model: Arc<dyn Model> = s.build_model().expect("model");
     let grid: Grid = s.grid();
     let fields = stresslet_scene::initial_fields(
@@ -36,48 +39,12 @@ fn stepper(s: &stresslet_scene::Scene, n: usize, tol: f64) -> MovingStepper {
         &grid,
     )
     .expect("initial");
-    from_uniform(model, config(n, tol), &fields, grid).expect("stepper")
+    (model, grid, fields)
 }
 
-/// The peak of `sign · u` between the nodes: the quartic through the five nodes around the
-/// largest node value, maximised on a fine sampling (node values alone miss a peak between
-/// two nodes by (h/w)² of it).
-fn peak(x: &[f64], u: &[f64], sign: f64, l: f64) -> f64 {
-    let n = u.len();
-    let k = (0..n)
-        .max_by(|&a, &b| (sign * u[a]).total_cmp(&(sign * u[b])))
-        .unwrap_or(0);
-    let pts: Vec<(f64, f64)> = (-2..=2_isize)
-        .map(|d| {
-            let raw = k as isize + d;
-            let j = raw.rem_euclid(n as isize) as usize;
-            let shift = if raw < 0 {
-                -l
-            } else if raw >= n as isize {
-                l
-            } else {
-                0.0
-            };
-            (x[j] + shift, sign * u[j])
-        })
-        .collect();
-    let lag = |t: f64| -> f64 {
-        (0..5)
-            .map(|i| {
-                let mut w = pts[i].1;
-                for j in 0..5 {
-                    if i != j {
-                        w *= (t - pts[j].0) / (pts[i].0 - pts[j].0);
-                    }
-                }
-                w
-            })
-            .sum()
-    };
-    let (a, b) = (pts[1].0, pts[3].0);
-    sign * (0..=4000)
-        .map(|i| lag(a + (b - a) * i as f64 / 4000.0))
-        .fold(f64::MIN, f64::max)
+fn stepper(s: &stresslet_scene::Scene, n: usize, tol: f64) -> MovingStepper {
+    let (model, grid, fields) = start(s);
+    from_uniform(model, config(n, tol), &fields, grid).expect("stepper")
 }
 
 #[test]
@@ -148,15 +115,7 @@ fn s1_from_its_modes_agrees_with_the_spectral_stepper_at_fourth_order() {
     // the reference: the spectral stepper at N = 512 and tol 1e-10 (converged to ~1e-10 at
     // t = 3), its peak and trough Fourier-interpolated
     let s = scene("s1_modes", &["domain.n=512", "time.tol=1e-10"]);
-    let model = s.build_model().expect("model");
-    let grid = s.grid();
-    let fields = stresslet_scene::initial_fields(
-        &s.initial,
-        model.field_names(),
-        &model.steady_state(),
-        &grid,
-    )
-    .expect("initial");
+    let (model, _, fields) = start(&s);
     let mut spec = stresslet_run::build_stepper(&s, model, &fields).expect("spectral");
     while spec.t() < 3.0 {
         spec.step(3.0).expect("spectral step");
@@ -187,7 +146,10 @@ fn s1_from_its_modes_agrees_with_the_spectral_stepper_at_fourth_order() {
         let mut out = vec![];
         st.fields_into(&mut out);
         let x = st.nodes().to_vec();
-        let (phi, eps) = (peak(&x, &out[2], 1.0, 35.0), peak(&x, &out[0], -1.0, 35.0));
+        let (phi, eps) = (
+            extreme_between_nodes(&x, &out[2], 1.0, 35.0),
+            extreme_between_nodes(&x, &out[0], -1.0, 35.0),
+        );
         errors.push(
             ((phi - phi_ref) / phi_ref)
                 .abs()
