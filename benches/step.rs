@@ -11,6 +11,10 @@
 //! nothing in the right-hand side.
 //!
 //! `split_step`: one step with the turnover explicit and split off (`time.turnover = "split"`).
+//!
+//! `moving_step`: one step of the moving-mesh stepper (`space.method = "moving"`) of S1 from
+//! its modes at N = 500, 1000, 2000 nodes: a mesh step, a banded Jacobian by grouped finite
+//! differences, one factorisation and the Newton iterations of six stages.
 
 #[path = "common/mod.rs"]
 mod common;
@@ -204,6 +208,41 @@ fn split_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// One step of the moving mesh at tolerance 1e-8 from S1's modes at t = 0 (the nodes already
+/// equidistributed: the stepper is built in the untimed setup).
+fn moving_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("moving_step");
+    g.sample_size(10);
+    let model: Arc<dyn Model> = Arc::new(Mixture::new(MixtureParams::default()).expect("S1"));
+    for n in [500usize, 1000, 2000] {
+        let l = 35.0;
+        let f = Initial::s1_deterministic_modes()
+            .fields_on_grid(&*model, n, l)
+            .expect("modes");
+        let sc = stresslet::scene::load("s1_modes", &[format!("domain.n={n}")]).expect("scene");
+        let cfg = stresslet::moving::MovingConfig {
+            n,
+            l,
+            tol: 1e-8,
+            dt: 1e-2,
+            dt_min: 1e-12,
+            dt_max: 0.05,
+            mesh: stresslet::moving::MeshSettings::default(),
+        };
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter_batched(
+                || {
+                    stresslet::moving::from_uniform(model.clone(), cfg, &f, sc.grid())
+                        .expect("moving stepper")
+                },
+                |mut st| st.step(f64::INFINITY).expect("step").t,
+                BatchSize::PerIteration,
+            )
+        });
+    }
+    g.finish();
+}
+
 /// One adaptive ARK4 step of the 2D stepper (chains_2d's S1 values, μ = η_s = 1) at 128², 256²
 /// and 512², on one and on two threads (rayon over FFT rows and columns).
 fn step_2d(c: &mut Criterion) {
@@ -238,6 +277,7 @@ mod group {
         benches,
         super::adaptive_run,
         super::one_step,
+        super::moving_step,
         super::unit_time,
         super::model_terms,
         super::split_step,

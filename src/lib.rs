@@ -10,6 +10,7 @@ pub use stresslet_fv as fv;
 pub use stresslet_imex as imex;
 pub use stresslet_io as io;
 pub use stresslet_model as model;
+pub use stresslet_moving as moving;
 pub use stresslet_run as run;
 pub use stresslet_scene as scene;
 pub use stresslet_spectral as spectral;

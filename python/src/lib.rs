@@ -410,6 +410,18 @@ impl PySim {
         PyArray2::from_vec2(py, &rows).map_err(value_error)
     }
 
+    /// On a moving mesh (`space.method = "moving"`), every snapshot's node positions, nt × n
+    /// (a copy: row k holds the nodes of snapshot k); `None` on a fixed grid.
+    #[getter]
+    fn mesh<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        if self.sink.mesh.is_empty() {
+            return Ok(None);
+        }
+        PyArray2::from_vec2(py, &self.sink.mesh)
+            .map(Some)
+            .map_err(value_error)
+    }
+
     /// Per-step diagnostics so far, by column (copies).
     #[getter]
     fn diagnostics<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -456,8 +468,9 @@ impl PySim {
         let io = |e: stresslet_io::IoError| PyRuntimeError::new_err(e.to_string());
         let mut w =
             stresslet_run::create_run_file(std::path::Path::new(path), d).map_err(run_error)?;
-        for (t, s) in self.sink.t.iter().zip(&self.sink.snapshots) {
-            w.append_snapshot(*t, s).map_err(io)?;
+        for (k, (t, s)) in self.sink.t.iter().zip(&self.sink.snapshots).enumerate() {
+            let mesh = self.sink.mesh.get(k).map(Vec::as_slice);
+            w.append_snapshot_on(*t, s, mesh).map_err(io)?;
         }
         w.append_diagnostics(&self.sink.diagnostics).map_err(io)?;
         let status = d.end().map_or(Status::Running, |e| e.status);
@@ -786,6 +799,27 @@ fn read_frames<'py>(
     Ok(arr.into_pyarray(py))
 }
 
+/// The node positions of every snapshot of a moving-mesh run (`/mesh/x`, nt × n), or `None`
+/// for a run on a fixed grid.
+#[pyfunction]
+fn read_nodes<'py>(py: Python<'py>, path: &str) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+    let p = std::path::Path::new(path);
+    let rows = py
+        .allow_threads(|| {
+            let frames = stresslet_io::RunFrames::open(p)?;
+            if !frames.moving {
+                return Ok(None);
+            }
+            (0..frames.t.len())
+                .map(|k| frames.nodes(k))
+                .collect::<Result<Vec<_>, _>>()
+                .map(Some)
+        })
+        .map_err(value_error)?;
+    rows.map(|r| PyArray2::from_vec2(py, &r).map_err(value_error))
+        .transpose()
+}
+
 /// The CLI's bounds on a run's output and work, for a schedule set from Python: at most
 /// `MAX_SNAPSHOTS` regular snapshots from now to `t_end`, at least `t_end / time.dt_max` steps
 /// within `MAX_STEPS`, and the snapshots a `Simulation` holds in memory within half of what
@@ -1005,6 +1039,7 @@ fn _stresslet(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(continuation, m)?)?;
     m.add_function(wrap_pyfunction!(read_run, m)?)?;
     m.add_function(wrap_pyfunction!(read_frames, m)?)?;
+    m.add_function(wrap_pyfunction!(read_nodes, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_dir, m)?)?;
     Ok(())
 }

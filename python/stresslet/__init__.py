@@ -269,6 +269,13 @@ class Simulation:
         return a if s is None else a.reshape(a.shape[:-1] + tuple(s))
 
     @property
+    def mesh(self) -> Optional[np.ndarray]:
+        """On a moving mesh (``space.method = "moving"``), every snapshot's node positions,
+        ``(nt, n)`` (a copy): the values of snapshot k are at ``mesh[k]``. ``None`` on a fixed
+        grid."""
+        return self._native.mesh
+
+    @property
     def snapshot_x(self) -> np.ndarray:
         """x of the snapshots' grid (the scene's starting grid; a 2D run's x axis), a copy."""
         return self._native.snapshot_x

@@ -21,7 +21,8 @@ class Run:
     """A run read from its ``run.h5`` (and ``summary.json`` beside it, when there is one).
 
     ``times`` are the snapshot times, ``x`` (``y`` on a plane, ``y`` and ``z`` in a box) the
-    axes, ``snapshots(name)`` a field's snapshots shaped ``(nt, nx)``, ``(nt, ny, nx)`` or
+    axes (on a moving mesh ``x`` is the nodes' computational coordinate and ``mesh`` holds
+    every snapshot's node positions, ``(nt, n)``: snapshot k's values are at ``mesh[k]``), ``snapshots(name)`` a field's snapshots shaped ``(nt, nx)``, ``(nt, ny, nx)`` or
     ``(nt, nz, ny, nx)``, ``snapshot(name, k)`` one of them, ``diagnostics`` the per-step
     columns, ``status`` and ``summary`` how it ended, ``scene`` the scene it ran (a
     :class:`stresslet.Scene`). ``to_xarray()`` gives an ``xarray.Dataset`` with real coordinates.
@@ -41,6 +42,10 @@ class Run:
             shape = (len(z),) + shape
         self._shape = (len(x),) if shape is None else shape
         self._names = [name for name, _ in fields]
+        # a moving mesh: every snapshot's nodes (None on a fixed grid)
+        self._mesh: Optional[np.ndarray] = _native.read_nodes(path)
+        if self._mesh is not None and len(self._mesh) < len(self._t):
+            self._t = self._t[: len(self._mesh)]
         self._fields: Dict[str, np.ndarray] = {}  # the fields whose snapshots were read
         self._diagnostics = dict(diagnostics)
         self._scene_toml = scene_toml
@@ -75,6 +80,17 @@ class Run:
     def x(self) -> np.ndarray:
         """The x axis (a copy)."""
         return self._x.copy()
+
+    @property
+    def mesh(self) -> Optional[np.ndarray]:
+        """On a moving mesh, every snapshot's node positions ``(nt, n)`` (a copy): the values
+        of snapshot k are at ``mesh[k]``. ``None`` for a run on a fixed grid."""
+        return None if self._mesh is None else self._mesh.copy()
+
+    @property
+    def moving(self) -> bool:
+        """Whether the run is on a moving mesh (``space.method = "moving"``)."""
+        return self._mesh is not None
 
     @property
     def y(self) -> Optional[np.ndarray]:
@@ -131,12 +147,20 @@ class Run:
 
     def to_xarray(self):
         """An ``xarray.Dataset``: each field on ``(t, x)`` or ``(t, y, x)`` with the snapshot
-        times and axes as coordinates; the per-step diagnostics on their own ``step``
+        times and axes as coordinates (on a moving mesh on ``(t, node)``, with ``x`` a
+        coordinate on ``(t, node)``: every snapshot's node positions); the per-step diagnostics on their own ``step``
         dimension; the status and scene TOML as attributes. Needs xarray."""
         try:
             import xarray as xr
         except ImportError:
             raise ImportError("to_xarray() needs xarray (pip install xarray)") from None
+        if self._mesh is not None:
+            # a moving mesh: each snapshot on its own nodes, x a coordinate on (t, node)
+            data = {name: (("t", "node"), self._series(name)) for name in self._names}
+            for k, v in self._diagnostics.items():
+                data[f"diagnostics_{k}"] = (("step",), v)
+            coords = {"t": self._t, "node": np.arange(len(self._x)), "x": (("t", "node"), self._mesh)}
+            return xr.Dataset(data, coords=coords, attrs={"status": self.status, "scene": self._scene_toml, "mesh": "moving"})
         dims = ("t", "x") if self._y is None else ("t", "y", "x")
         if self._z is not None:
             dims = ("t", "z", "y", "x")
@@ -152,6 +176,8 @@ class Run:
 
     def __repr__(self) -> str:
         grid = f"nx = {len(self._x)}" if self._y is None else f"nx = {len(self._x)}, ny = {len(self._y)}"
+        if self._mesh is not None:
+            grid = f"moving mesh of {len(self._x)} nodes"
         if self._z is not None:
             grid += f", nz = {len(self._z)}"
         return f"<stresslet.Run {self.path!r}: {self.status}, {len(self._t)} snapshots, {grid}>"

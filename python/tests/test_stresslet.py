@@ -602,3 +602,33 @@ def test_round3_item15_continuation_errors_name_python_keywords_and_short_number
         stresslet.continuation(scene, "params.zeta_avg", 3.6, hopf=5, ds_max=1e-300)
     msg = str(e.value)
     assert "ds_max = 1e-300" in msg and "--ds" not in msg, msg
+
+
+def test_a_moving_mesh_run_from_python_equals_the_cli_run_and_opens_on_its_nodes(cli, tmp_path):
+    sets = {"space.method": "moving", "domain.n": 64, "time.t_end": 2.0, "output.every": 0.5}
+    out = tmp_path / "cli"
+    args = sum((["--set", f"{k}={v}"] for k, v in sets.items()), [])
+    r = subprocess.run([cli, "run", "s1_modes", *args, "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    sim = Simulation(Scene.from_toml("s1_modes", **sets)).run()
+    mesh = sim.mesh
+    assert mesh.shape == (5, 64) and np.all(np.diff(mesh, axis=1) > 0)
+    assert np.all((mesh >= 0) & (mesh < 35.0))
+    # the nodes moved: the first snapshot's are not the last's
+    assert np.abs(mesh[-1] - mesh[0]).max() > 1e-3
+    sim.save(tmp_path / "py.h5")
+    a, _, _ = _h5(out / "run.h5")
+    b, _, _ = _h5(tmp_path / "py.h5")
+    assert sorted(a) == sorted(b) and "mesh/x" in a
+    for name in a:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
+    run = stresslet.open(out)
+    assert run.moving and np.array_equal(run.mesh, mesh)
+    assert np.array_equal(run.snapshots("phi"), sim.snapshots("phi"))
+    assert "moving mesh of 64 nodes" in repr(run)
+    xr = pytest.importorskip("xarray")
+    ds = run.to_xarray()
+    assert ds["phi"].dims == ("t", "node") and ds["x"].dims == ("t", "node")
+    assert np.array_equal(ds["x"].values, mesh)
+    # a fixed grid has no mesh
+    assert Simulation(Scene.from_toml("s1", **{"domain.n": 32, "time.t_end": 0.1})).run().mesh is None

@@ -1,7 +1,7 @@
 //! The online detector: an [`Observer`] that tracks the peak after every accepted step.
 
 use crate::estimate::{estimate_box, Estimate, Sample};
-use crate::profile::{extreme_peak, plane_peak};
+use crate::profile::{extreme_peak, extreme_peak_on_nodes, plane_peak, spacing_at};
 use crate::BlowupConfig;
 use stresslet_model::{Control, Observer, Status, StepError, StepView};
 
@@ -122,6 +122,13 @@ pub struct Detector {
     /// fits made so far (what the detector costs; not checkpointed)
     #[serde(skip)]
     refits: usize,
+    /// densified output: the time left to t0 (t0 − t) at the last densified snapshot, which
+    /// the next one must fall below by the cadence (checkpointed after the evidence)
+    #[serde(skip)]
+    dense_gap: Option<f64>,
+    /// the densified output time asked for last (checkpointed with `dense_gap`)
+    #[serde(skip)]
+    asked: std::cell::Cell<Option<f64>>,
 }
 
 impl Detector {
@@ -151,6 +158,8 @@ impl Detector {
             n_max: None,
             evidence: Evidence::default(),
             refits: 0,
+            dense_gap: None,
+            asked: std::cell::Cell::new(None),
         }
     }
 
@@ -396,6 +405,13 @@ impl Observer for Detector {
         if !self.cfg.enabled {
             return Control::Continue;
         }
+        // a densified snapshot was reached: the next must come closer to t0
+        if let (Some(at), Some(e)) = (self.asked.get(), self.estimate()) {
+            if view.t >= at {
+                self.dense_gap = Some((e.t0 - view.t).max(0.0));
+                self.asked.set(None);
+            }
+        }
         let fi = *self.field.get_or_insert_with(|| {
             let want = self.cfg.field.as_deref();
             match want {
@@ -458,10 +474,21 @@ impl Observer for Detector {
                 (pp.peak, pp.y, f64::NAN, dx.min(dy))
             }
             (None, None) => {
-                let Some(pk) = extreme_peak(u, view.x, self.period.is_some()) else {
+                let moving = view.stepper.nodes_move();
+                let found = if moving {
+                    extreme_peak_on_nodes(u, view.x, self.period)
+                } else {
+                    extreme_peak(u, view.x, self.period.is_some())
+                };
+                let Some(pk) = found else {
                     return Control::Continue;
                 };
-                let dx = view.x.get(1).map_or(1.0, |b| b - view.x[0]);
+                // the spacing where the peak is: the grid's, or the moving mesh's there
+                let dx = if moving {
+                    spacing_at(view.x, pk.index, self.period)
+                } else {
+                    view.x.get(1).map_or(1.0, |b| b - view.x[0])
+                };
                 (pk, f64::NAN, f64::NAN, dx)
             }
         };
@@ -610,9 +637,24 @@ impl Observer for Detector {
         Control::Continue
     }
 
+    /// The next snapshot comes when the time left to t0 has fallen by the cadence below what
+    /// it was at the last densified snapshot (t + cadence (t0 − t) while t0 stands still). An
+    /// estimate t0 that keeps moving ahead of the run does not pull the snapshots along with
+    /// it: their number is bounded by the decades of t0 − t actually followed (about
+    /// ln 10 / cadence a decade), not by the steps taken; past the estimate, none are asked
+    /// for.
     fn next_output(&self, t: f64) -> Option<f64> {
         let e = self.estimate()?;
-        Some(t + self.cfg.cadence * (e.t0 - t).max(0.0))
+        let now = e.t0 - t;
+        // an estimate the run has passed asks for nothing (before, every step was written
+        // from there on: 13 000 snapshots, 2.6 GB, in one N = 8192 run)
+        if now.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return None;
+        }
+        let gap = self.dense_gap.map_or(now, |g| g.min(now));
+        let at = (e.t0 - (1.0 - self.cfg.cadence) * gap).max(t);
+        self.asked.set(Some(at));
+        Some(at)
     }
 
     fn on_failure(&mut self, err: &StepError) -> Option<(Status, String)> {
@@ -635,6 +677,10 @@ impl Observer for Detector {
         // version, restores with none)
         let mut bytes = stresslet_model::encode_state(self);
         bytes.extend(stresslet_model::encode_state(&self.evidence));
+        bytes.extend(stresslet_model::encode_state(&(
+            self.dense_gap,
+            self.asked.get(),
+        )));
         Some(bytes)
     }
 
@@ -645,6 +691,15 @@ impl Observer for Detector {
         if let Some(rest) = bytes.get(own..).filter(|r| !r.is_empty()) {
             d.evidence = stresslet_model::decode_state(rest)
                 .map_err(|e| format!("blow-up detector evidence: {e}"))?;
+            let ev = stresslet_model::encode_state(&d.evidence).len();
+            // (checkpoints of earlier versions end with the evidence)
+            if let Some(gap) = rest.get(ev..).filter(|r| !r.is_empty()) {
+                let (dense_gap, asked): (Option<f64>, Option<f64>) =
+                    stresslet_model::decode_state(gap)
+                        .map_err(|e| format!("blow-up detector output cadence: {e}"))?;
+                d.dense_gap = dense_gap;
+                d.asked.set(asked);
+            }
         }
         // the settings are the scene's, not the checkpoint's
         d.cfg = self.cfg.clone();
@@ -853,7 +908,9 @@ pub fn raise_hint(view: &StepView) -> String {
         _ => "domain.nx, domain.ny and domain.nz",
     };
     let working = view.stepper.grid().domain().nx();
-    if working > view.stepper.output_grid().domain().nx() {
+    if view.stepper.nodes_move() {
+        "raise domain.n (the moving mesh's nodes), or lower space.mesh_tau so the nodes follow faster".to_string()
+    } else if working > view.stepper.output_grid().domain().nx() {
         format!("raise domain.n_max (the adaptive grid is at {working} points per axis), or {keys}")
     } else if dim < 3 {
         format!("raise {keys}, or set domain.adaptive = true")

@@ -1,4 +1,4 @@
-//! Peak location and width of a profile on a uniform grid.
+//! Peak location and width of a profile on a grid: uniform, or the nodes of a moving mesh.
 
 /// The highest peak of a profile: its value, position (refined by a parabola through the three
 /// highest grid values) and full width at half maximum above the profile's mean.
@@ -89,12 +89,137 @@ pub fn peak(u: &[f64], x: &[f64], periodic: bool) -> Option<Peak> {
     })
 }
 
+/// [`peak`] on nodes `x` that are not equally spaced (a moving mesh), increasing, on a line
+/// of period `period` (`None`: between walls). The mean is the profile's integral (trapezoids)
+/// over the length, the position the vertex of the parabola through the three highest nodes,
+/// the width measured in x between the nodes where the profile falls to half maximum.
+pub fn peak_on_nodes(u: &[f64], x: &[f64], period: Option<f64>) -> Option<Peak> {
+    let n = u.len();
+    if n < 3 || x.len() != n {
+        return None;
+    }
+    let (index, value) = u
+        .iter()
+        .copied()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    if !value.is_finite() {
+        return None;
+    }
+    // position and value of node k, k counted around the period when there is one
+    let node = |k: isize| -> Option<(f64, f64)> {
+        match period {
+            Some(l) => {
+                let j = k.rem_euclid(n as isize) as usize;
+                let wraps = k.div_euclid(n as isize) as f64;
+                Some((x[j] + wraps * l, u[j]))
+            }
+            None if k >= 0 && (k as usize) < n => Some((x[k as usize], u[k as usize])),
+            None => None,
+        }
+    };
+    let span = match period {
+        Some(l) => l,
+        None => x[n - 1] - x[0],
+    };
+    let segments = if period.is_some() { n } else { n - 1 };
+    let integral: f64 = (0..segments as isize)
+        .filter_map(|k| {
+            let (a, b) = (node(k)?, node(k + 1)?);
+            Some(0.5 * (a.1 + b.1) * (b.0 - a.0))
+        })
+        .sum();
+    let mean = integral / span;
+    let i = index as isize;
+    let xpk = match (node(i - 1), node(i + 1)) {
+        (Some((xa, a)), Some((xc, c))) => {
+            let xb = x[index];
+            // the parabola's vertex, kept between the neighbours
+            let (d1, d2) = ((a - value) / (xa - xb), (c - value) / (xc - xb));
+            let curv = (d2 - d1) / (xc - xa);
+            if curv < 0.0 {
+                let slope = d1 - curv * (xa - xb);
+                (xb - 0.5 * slope / curv).clamp(xa, xc)
+            } else {
+                xb
+            }
+        }
+        _ => x[index],
+    };
+    let half = 0.5 * (value + mean);
+    let side = |dir: isize| -> Option<f64> {
+        let (x0, _) = node(i)?;
+        let mut prev = node(i)?;
+        for k in 1..=(n as isize / 2) {
+            let cur = node(i + dir * k)?;
+            if cur.1 <= half {
+                let frac = if prev.1 > cur.1 {
+                    (prev.1 - half) / (prev.1 - cur.1)
+                } else {
+                    1.0
+                };
+                let at = prev.0 + frac * (cur.0 - prev.0);
+                return Some((at - x0).abs());
+            }
+            prev = cur;
+        }
+        None
+    };
+    let walls = period.is_none();
+    let width = match (side(-1), side(1)) {
+        (Some(l), Some(r)) => l + r,
+        (None, Some(r)) if walls => 2.0 * r,
+        (Some(l), None) if walls => 2.0 * l,
+        _ => f64::NAN,
+    };
+    Some(Peak {
+        index,
+        value,
+        x: xpk,
+        width,
+        mean,
+    })
+}
+
+/// The node spacing around node `j` of increasing nodes `x` (half the two gaps beside it;
+/// `period`: the line's length when periodic).
+pub fn spacing_at(x: &[f64], j: usize, period: Option<f64>) -> f64 {
+    let n = x.len();
+    if n < 2 {
+        return 1.0;
+    }
+    let gap = |k: usize| -> Option<f64> {
+        if k + 1 < n {
+            Some(x[k + 1] - x[k])
+        } else {
+            period.map(|l| x[0] + l - x[n - 1])
+        }
+    };
+    let before = if j == 0 { gap(n - 1) } else { gap(j - 1) };
+    match (before, gap(j.min(n - 1))) {
+        (Some(a), Some(b)) => 0.5 * (a + b),
+        (Some(a), None) | (None, Some(a)) => a,
+        (None, None) => 1.0,
+    }
+}
+
 /// The largest deviation of `u` from its mean, of either sign: the peak of `u` or of `−u`,
 /// whichever stands further from the mean. `value` is the signed extreme (a minimum for a
 /// downward spike); `width` and `x` are those of the deviation.
 pub fn extreme_peak(u: &[f64], x: &[f64], periodic: bool) -> Option<Peak> {
     let n = u.len().max(1) as f64;
     let mean = u.iter().sum::<f64>() / n;
+    extreme_of(u, mean, |v| peak(v, x, periodic))
+}
+
+/// [`extreme_peak`] on the nodes of a moving mesh (see [`peak_on_nodes`]).
+pub fn extreme_peak_on_nodes(u: &[f64], x: &[f64], period: Option<f64>) -> Option<Peak> {
+    let mean = peak_on_nodes(u, x, period)?.mean;
+    extreme_of(u, mean, |v| peak_on_nodes(v, x, period))
+}
+
+/// The peak of `u` or of `−u` (by `find`), whichever extreme stands further from `mean`.
+fn extreme_of(u: &[f64], mean: f64, find: impl Fn(&[f64]) -> Option<Peak>) -> Option<Peak> {
     let (lo, hi) = u
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
@@ -102,13 +227,13 @@ pub fn extreme_peak(u: &[f64], x: &[f64], periodic: bool) -> Option<Peak> {
         });
     if mean - lo > hi - mean {
         let neg: Vec<f64> = u.iter().map(|v| -v).collect();
-        peak(&neg, x, periodic).map(|p| Peak {
+        find(&neg).map(|p| Peak {
             value: -p.value,
             mean: -p.mean,
             ..p
         })
     } else {
-        peak(u, x, periodic)
+        find(u)
     }
 }
 
@@ -132,6 +257,47 @@ mod tests {
         // half maximum above the mean: exp(-d²/2s²) = (1 + mean/5)/2
         let want = 2.0 * s * (-2.0 * ((1.0 + mean / 5.0) / 2.0).ln()).sqrt();
         assert!((p.width - want).abs() < 0.01, "{} vs {want}", p.width);
+    }
+
+    #[test]
+    fn a_peak_on_nodes_gathered_around_it_has_the_gaussians_width_and_place() {
+        // 300 nodes on a period of 40, gathered around x = 12.34 (spacing 0.02 there, 0.3
+        // far away), and a Gaussian of width 0.2 that a uniform grid of 300 would not resolve
+        let (n, l, x0, s) = (300, 40.0, 12.34, 0.2);
+        let xi: Vec<f64> = (0..n).map(|j| j as f64 / n as f64).collect();
+        let c = x0 / l;
+        let x: Vec<f64> = xi
+            .iter()
+            .map(|&t| {
+                l * (t - 0.9 / (2.0 * std::f64::consts::PI)
+                    * (2.0 * std::f64::consts::PI * (t - c)).sin())
+            })
+            .map(|v| v.rem_euclid(l))
+            .collect();
+        let mut x = x;
+        x.sort_by(f64::total_cmp);
+        let u: Vec<f64> = x
+            .iter()
+            .map(|&xi| {
+                let d = (xi - x0 + l / 2.0).rem_euclid(l) - l / 2.0;
+                1.0 + 5.0 * (-d * d / (2.0 * s * s)).exp()
+            })
+            .collect();
+        let p = peak_on_nodes(&u, &x, Some(l)).expect("peak");
+        assert!((p.x - x0).abs() < 1e-3, "{p:?}");
+        // the mean is the integral over the period: 1 + 5 s √(2π) / L
+        let mean = 1.0 + 5.0 * s * (2.0 * std::f64::consts::PI).sqrt() / l;
+        assert!((p.mean - mean).abs() < 1e-4, "{} vs {mean}", p.mean);
+        let half = 0.5 * (6.0 + mean);
+        let want = 2.0 * s * (2.0 * (5.0 / (half - 1.0)).ln()).sqrt();
+        assert!(
+            (p.width - want).abs() < 2e-3 * want,
+            "{} vs {want}",
+            p.width
+        );
+        // the spacing there is the gathered one
+        let h = spacing_at(&x, p.index, Some(l));
+        assert!(h < 0.05, "{h}");
     }
 
     #[test]

@@ -629,9 +629,9 @@ fn convergence_cmd(
 ) -> anyhow::Result<ExitCode> {
     let scene = stresslet_scene::load(scene, set).map_err(input)?;
     for m in methods {
-        if m != "spectral" && m != "fv" {
+        if !["spectral", "fv", "moving"].contains(&m.as_str()) {
             return Err(input(format!(
-                "--methods {m}: unknown (known: spectral, fv)"
+                "--methods {m}: unknown (known: spectral, fv, moving)"
             )));
         }
     }
@@ -1126,6 +1126,11 @@ fn plot_run(
     // not fit in memory); a line's or a plane's series is read whole
     let solid = !frames.z.is_empty();
     let data = frames.read(!solid).map_err(input)?;
+    // a moving mesh's snapshots: a profile is drawn on its own nodes, a kymograph or a movie
+    // from the snapshots resampled onto a fine uniform grid of the line
+    let raw = data;
+    let uniform = raw.on_uniform_grid(raw.x.len().max(1024));
+    let data = uniform.as_ref().unwrap_or(&raw);
     let plane = data.is_plane();
     let kind = kind.unwrap_or(if plane || solid {
         PlotKind::Snapshot
@@ -1294,14 +1299,11 @@ fn plot_run(
                     }
                     PlotKind::Snapshot => {
                         let p = target(stem)?;
-                        plot::profile(
-                            &p,
-                            &data.x,
-                            &snaps[k],
-                            &sym,
-                            &format!("{sym}(x) at t = {tk}"),
-                            None,
-                        )?;
+                        let (x, u) = match (raw.mesh.get(k), raw.field(name)) {
+                            (Some(nodes), Some(values)) => (nodes, &values[k]),
+                            _ => (&data.x, &snaps[k]),
+                        };
+                        plot::profile(&p, x, u, &sym, &format!("{sym}(x) at t = {tk}"), None)?;
                         p
                     }
                     _ => {

@@ -24,6 +24,8 @@ pub struct Progress {
     t_prev: f64,
     calls: u64,
     calls_at_line: u64,
+    /// the time and the wall clock at the last plain line (a run by time)
+    t_at_line: Option<(f64, f64)>,
 }
 
 fn plain_interval() -> Option<Duration> {
@@ -74,6 +76,7 @@ impl Progress {
             t_prev: f64::NAN,
             calls: 0,
             calls_at_line: 0,
+            t_at_line: None,
         }
     }
 
@@ -101,11 +104,18 @@ impl Progress {
         if self.due() {
             let wall = self.start.elapsed().as_secs_f64();
             let since = self.last_line_rate();
-            let eta = if t > t0 {
+            // the mean pace since the start, or the last interval's when that is slower: a
+            // run whose steps shrink (a collapse) is further from its end than its mean says
+            let mean = if t > t0 {
                 wall * (t_end - t) / (t - t0)
             } else {
                 f64::NAN
             };
+            let recent = match self.t_at_line.replace((t, wall)) {
+                Some((t1, w1)) if t > t1 => (wall - w1) * (t_end - t) / (t - t1),
+                _ => f64::NAN,
+            };
+            let eta = if recent > mean { recent } else { mean };
             eprintln!(
                 "progress: t = {t:.6e} of {t_end:e} ({:.1} %), dt = {dt:.3e}, {since:.0} steps/s, ETA {}",
                 100.0 * t / t_end,

@@ -24,6 +24,8 @@ pub struct RunWriter {
     /// bytes kept free on the disk for the final state, checkpoint and summary: an append
     /// that would eat into them is refused (see [`RunWriter::set_reserve`])
     reserve: u64,
+    /// whether each snapshot has its own node positions (`/mesh/x`: a moving mesh)
+    mesh: bool,
 }
 
 pub(crate) fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> IoError + '_ {
@@ -225,6 +227,40 @@ impl RunWriter {
         Ok(w)
     }
 
+    /// As [`RunWriter::create`], for a run on a moving mesh: each snapshot's node positions go
+    /// to `/mesh/x` (snapshots × nodes, a row per snapshot beside the fields' row, with `/t`
+    /// and `/x` as its dimension scales), and `/x` holds the starting grid the nodes were
+    /// spread from. The field values of snapshot k are at the nodes `/mesh/x[k]`.
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] if the file cannot be created.
+    pub fn create_moving(
+        path: &Path,
+        grid: &stresslet_model::Grid,
+        field_names: &[&str],
+        diag_names: &[&str],
+        scene_toml: &str,
+        version: &str,
+    ) -> Result<Self, IoError> {
+        let axes: Vec<&[f64]> = grid.axes().iter().map(Vec::as_slice).collect();
+        let w = Self::create_inner(
+            path,
+            &axes,
+            (field_names, diag_names),
+            scene_toml,
+            version,
+            true,
+        )?;
+        let domain = serde_json::to_string(grid.domain()).unwrap_or_default();
+        write_str_attr(w.f()?, "domain", &domain).map_err(h5err(path))?;
+        Ok(w)
+    }
+
+    /// Whether each snapshot carries its own node positions (`/mesh/x`).
+    pub fn has_mesh(&self) -> bool {
+        self.mesh
+    }
+
     /// Stamps the file with the identity of the run that writes it (`/run_id`, bytes): a resume
     /// checks it against the checkpoint's, so another run's file is never continued.
     ///
@@ -268,6 +304,25 @@ impl RunWriter {
         scene_toml: &str,
         version: &str,
     ) -> Result<Self, IoError> {
+        Self::create_inner(
+            path,
+            axes,
+            (field_names, diag_names),
+            scene_toml,
+            version,
+            false,
+        )
+    }
+
+    /// [`RunWriter::create_with`], and `/mesh/x` when `mesh` (see [`RunWriter::create_moving`]).
+    fn create_inner(
+        path: &Path,
+        axes: &[&[f64]],
+        (field_names, diag_names): (&[&str], &[&str]),
+        scene_toml: &str,
+        version: &str,
+        mesh: bool,
+    ) -> Result<Self, IoError> {
         let e = h5err(path);
         let file = write_options().create(path).map_err(&e)?;
         let shape: Vec<usize> = axes.iter().rev().map(|a| a.len()).collect();
@@ -303,10 +358,25 @@ impl RunWriter {
         // t and the axes as dimension scales of the fields, so netCDF readers (and ParaView's
         // XDMF reader, through the sidecar) see coordinates
         let dims = self::axes(shape.len());
-        let attached: Vec<(String, Vec<&str>)> = field_names
+        let mut attached: Vec<(String, Vec<&str>)> = field_names
             .iter()
             .map(|name| (format!("/fields/{name}"), dims.clone()))
             .collect();
+        if mesh {
+            let g = file.create_group("mesh").map_err(&e)?;
+            g.new_dataset::<f64>()
+                .shape(extents.clone())
+                .chunk(chunk.clone())
+                .create("x")
+                .map_err(&e)?;
+            write_str_attr(
+                &g,
+                "description",
+                "node positions of each snapshot (row k: the nodes of /t[k]); the fields' values are at these nodes",
+            )
+            .map_err(&e)?;
+            attached.push(("/mesh/x".into(), dims.clone()));
+        }
         scales::attach(&file, &dims, &attached).map_err(&e)?;
         // and each series linked at the top, beside its coordinates, where
         // `xarray.open_dataset(run.h5, engine="h5netcdf")` finds both (the same dataset)
@@ -326,7 +396,9 @@ impl RunWriter {
         }
         write_str_attr(&file, "scene", scene_toml).map_err(&e)?;
         write_str_attr(&file, "version", version).map_err(&e)?;
-        Self::assemble(file, path, nx, field_names, diag_names, (0, 0), shape)
+        let mut w = Self::assemble(file, path, nx, field_names, diag_names, (0, 0), shape)?;
+        w.mesh = mesh;
+        Ok(w)
     }
 
     /// Reopens the run file of an interrupted run to continue it: the snapshots and diagnostic
@@ -391,6 +463,19 @@ impl RunWriter {
             cut[0] = nt;
             ds.resize(cut).map_err(&e)?;
         }
+        let mesh = match file.dataset("mesh/x") {
+            Ok(ds) => {
+                let shape = ds.shape();
+                let have = shape.first().copied().unwrap_or(0);
+                if have < nt {
+                    return Err(short("/mesh/x", have, nt));
+                }
+                ds.resize([nt, shape.get(1).copied().unwrap_or(0)])
+                    .map_err(&e)?;
+                true
+            }
+            Err(_) => false,
+        };
         for name in diag_names {
             let ds = file
                 .dataset(&format!("diagnostics/{name}"))
@@ -400,7 +485,9 @@ impl RunWriter {
             }
             ds.resize(nd).map_err(&e)?;
         }
-        Self::assemble(file, path, nx, field_names, diag_names, (nt, nd), spatial)
+        let mut w = Self::assemble(file, path, nx, field_names, diag_names, (nt, nd), spatial)?;
+        w.mesh = mesh;
+        Ok(w)
     }
 
     /// The writer over an open file with `counts = (snapshots, diagnostic rows)` written.
@@ -427,6 +514,7 @@ impl RunWriter {
             nd: counts.1,
             shape,
             reserve: 0,
+            mesh: false,
         })
     }
 
@@ -462,10 +550,58 @@ impl RunWriter {
     /// # Errors
     /// [`IoError::Hdf5`] on write failure.
     pub fn append_snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), IoError> {
+        self.append_snapshot_on(t, fields, None)
+    }
+
+    /// Appends one snapshot with the node positions it was computed on (`mesh`: required by,
+    /// and only by, a file made by [`RunWriter::create_moving`]).
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] on write failure; [`IoError::Format`] when the nodes are missing, not
+    /// wanted, or of the wrong count.
+    pub fn append_snapshot_on(
+        &mut self,
+        t: f64,
+        fields: &[Vec<f64>],
+        mesh: Option<&[f64]>,
+    ) -> Result<(), IoError> {
         let e = h5err(&self.path);
-        let bytes = 8 * (1 + self.nx * self.names.len()) as u64;
-        self.ensure_space(bytes)?;
+        let fmt = format_err(&self.path);
+        match (self.mesh, mesh) {
+            (true, Some(x)) if x.len() == self.nx => {}
+            (true, Some(x)) => {
+                return Err(fmt(format!(
+                    "a snapshot on {} nodes, the file holds {} a snapshot",
+                    x.len(),
+                    self.nx
+                )))
+            }
+            (true, None) => {
+                return Err(fmt(
+                    "a snapshot without its node positions in a moving-mesh run file".into(),
+                ))
+            }
+            (false, Some(_)) => {
+                return Err(fmt(
+                    "node positions for a run file on a fixed grid (made without /mesh/x)".into(),
+                ))
+            }
+            (false, None) => {}
+        }
+        let rows = 1 + self.nx * (self.names.len() + usize::from(self.mesh));
+        self.ensure_space(8 * rows as u64)?;
         let n = self.nt;
+        if let Some(x) = mesh {
+            let ds = self.f()?.dataset("mesh/x").map_err(&e)?;
+            ds.resize([n + 1, self.nx]).map_err(&e)?;
+            let view = ndarray::ArrayView2::from_shape((1, self.nx), x).map_err(|err| {
+                IoError::Format {
+                    path: self.path.display().to_string(),
+                    message: err.to_string(),
+                }
+            })?;
+            ds.write_slice(view, s![n..n + 1, ..]).map_err(&e)?;
+        }
         // the fields first, then the time: a reader that trusts /t never sees a time whose
         // fields were not written
         for (name, f) in self.names.iter().zip(fields) {
@@ -586,6 +722,7 @@ impl RunWriter {
                     .iter()
                     .map(|(name, _)| (format!("/final/{name}"), dims[1..].to_vec())),
             )
+            .chain(self.mesh.then(|| ("/mesh/x".to_string(), dims.clone())))
             .collect();
         scales::attach(self.f()?, &dims, &attached).map_err(&e)?;
         if g.attr("t").is_err() {
@@ -709,9 +846,44 @@ pub struct RunData {
     pub z: Vec<f64>,
     /// The run's domain (`None` in files written before it was recorded).
     pub domain: Option<stresslet_model::Domain>,
+    /// On a moving mesh (`/mesh/x`), each snapshot's node positions, `mesh[k][j]` (empty on a
+    /// fixed grid, or when the snapshots were not read).
+    pub mesh: Vec<Vec<f64>>,
+    /// Whether the run is on a moving mesh (the file has `/mesh/x`).
+    pub moving: bool,
 }
 
 impl RunData {
+    /// A moving-mesh run's snapshots resampled onto `m` equally spaced points of its periodic
+    /// line (linear between the nodes: what a picture of the whole line can show), as a run on
+    /// that fixed grid; `None` for a run on a fixed grid, or whose line length is not known.
+    pub fn on_uniform_grid(&self, m: usize) -> Option<RunData> {
+        if !self.moving || self.mesh.len() != self.t.len() || m == 0 {
+            return None;
+        }
+        let l = self.domain?.periods().first().copied().flatten()?;
+        let xs: Vec<f64> = (0..m).map(|j| j as f64 * l / m as f64).collect();
+        let fields = self
+            .fields
+            .iter()
+            .map(|(name, snaps)| {
+                let resampled = snaps
+                    .iter()
+                    .zip(&self.mesh)
+                    .map(|(u, nodes)| resample_periodic(nodes, u, l, &xs))
+                    .collect();
+                (name.clone(), resampled)
+            })
+            .collect();
+        Some(RunData {
+            x: xs,
+            fields,
+            mesh: vec![],
+            moving: false,
+            ..self.clone()
+        })
+    }
+
     /// Whether the run lies on a plane (its recorded domain; older files: a `/y` axis).
     pub fn is_plane(&self) -> bool {
         self.domain.map_or(!self.y.is_empty(), |d| d.dim() == 2)
@@ -869,6 +1041,30 @@ fn read_opened(file: &hdf5::File, path: &Path, snapshots: bool) -> Result<RunDat
         let names: Vec<String> = fields.iter().map(|(n, _)| n.clone()).collect();
         t.truncate(readable_snapshots(&group, &names, t.len()));
     }
+    let moving = file.dataset("mesh/x").is_ok();
+    let mut mesh = vec![];
+    if moving && snapshots {
+        let ds = file.dataset("mesh/x").map_err(&e)?;
+        check_numeric(&ds, file_len(path)).map_err(|m| fmt(format!("/mesh/x {m}")))?;
+        let shape = ds.shape();
+        if shape.get(1) != Some(&x.len()) {
+            return Err(fmt(format!(
+                "/mesh/x has shape {shape:?}, expected (nt, {})",
+                x.len()
+            )));
+        }
+        for k in 0..t.len().min(shape[0]) {
+            match read_frame(&ds, k, &shape[1..]) {
+                Ok(v) => mesh.push(v),
+                Err(_) => break,
+            }
+        }
+        // a snapshot without its nodes cannot be placed: the series ends before it
+        t.truncate(mesh.len());
+        for (_, s) in fields.iter_mut() {
+            s.truncate(mesh.len());
+        }
+    }
     let mut diagnostics = vec![];
     if let Ok(g) = file.group("diagnostics") {
         for name in g.member_names().map_err(&e)? {
@@ -902,7 +1098,40 @@ fn read_opened(file: &hdf5::File, path: &Path, snapshots: bool) -> Result<RunDat
         domain: read_str_attr(file, "domain").and_then(|d| serde_json::from_str(&d).ok()),
         y,
         z,
+        mesh,
+        moving,
     })
+}
+
+/// Values `u` at increasing `nodes` of a periodic line of length `l`, linearly interpolated
+/// at the points `xs` (in [0, l)).
+pub fn resample_periodic(nodes: &[f64], u: &[f64], l: f64, xs: &[f64]) -> Vec<f64> {
+    let n = nodes.len().min(u.len());
+    if n == 0 {
+        return vec![f64::NAN; xs.len()];
+    }
+    // the nodes from the first one at or after 0, one period long
+    let mut pts: Vec<(f64, f64)> = (0..n).map(|j| (nodes[j].rem_euclid(l), u[j])).collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (first, last) = (pts[0], pts[n - 1]);
+    let mut ring = Vec::with_capacity(n + 2);
+    ring.push((last.0 - l, last.1));
+    ring.extend(pts);
+    ring.push((first.0 + l, first.1));
+    let mut i = 0;
+    xs.iter()
+        .map(|&x| {
+            while i + 2 < ring.len() && ring[i + 1].0 < x {
+                i += 1;
+            }
+            let ((xa, a), (xb, b)) = (ring[i], ring[i + 1]);
+            if xb > xa {
+                a + (b - a) * ((x - xa) / (xb - xa)).clamp(0.0, 1.0)
+            } else {
+                a
+            }
+        })
+        .collect()
 }
 
 /// A run file opened to read one snapshot of one field at a time: a 3D run's whole series
@@ -920,6 +1149,8 @@ pub struct RunFrames {
     pub t: Vec<f64>,
     /// the fields, in file order
     pub names: Vec<String>,
+    /// whether each snapshot has its own node positions (`/mesh/x`, a moving mesh)
+    pub moving: bool,
 }
 
 impl RunFrames {
@@ -952,12 +1183,14 @@ impl RunFrames {
             }
         }
         t.truncate(readable_snapshots(&group, &names, t.len()));
+        let moving = file.dataset("mesh/x").is_ok();
         Ok(RunFrames {
             y,
             z,
             x,
             t,
             names,
+            moving,
             path: path.to_path_buf(),
             file,
         })
@@ -970,6 +1203,27 @@ impl RunFrames {
     /// As [`read_run`].
     pub fn read(&self, snapshots: bool) -> Result<RunData, IoError> {
         read_opened(&self.file, &self.path, snapshots)
+    }
+
+    /// The node positions of snapshot `k` of a run on a moving mesh (`/mesh/x[k]`).
+    ///
+    /// # Errors
+    /// [`IoError::Format`] on a fixed grid's file, or when there is no such snapshot.
+    pub fn nodes(&self, k: usize) -> Result<Vec<f64>, IoError> {
+        let fmt = format_err(&self.path);
+        let ds = self
+            .file
+            .dataset("mesh/x")
+            .map_err(|_| fmt("no /mesh/x dataset: the run is on a fixed grid".into()))?;
+        check_numeric(&ds, file_len(&self.path)).map_err(|m| fmt(format!("/mesh/x {m}")))?;
+        let shape = ds.shape();
+        if shape.len() != 2 || shape[1] != self.x.len() || shape[0] <= k {
+            return Err(fmt(format!(
+                "/mesh/x has shape {shape:?}, expected (nt > {k}, {})",
+                self.x.len()
+            )));
+        }
+        read_frame(&ds, k, &shape[1..]).map_err(h5err(&self.path))
     }
 
     /// Snapshot `k` of field `name`, flattened row-major (x fastest).

@@ -87,6 +87,12 @@ pub trait Stepper: Send {
     fn x(&self) -> &[f64] {
         self.grid().x()
     }
+    /// Whether the points move with the solution (a moving mesh): the values of
+    /// [`Stepper::fields_into`] are then at [`Stepper::x`], which changes from step to step,
+    /// and every snapshot is written with its own node positions.
+    fn nodes_move(&self) -> bool {
+        false
+    }
     /// The model being solved.
     fn model(&self) -> &dyn crate::Model;
     /// Takes one accepted step, never past `t_stop`.

@@ -69,6 +69,18 @@ fn main() {
             start.elapsed().as_secs_f64()
         );
         if st.t() >= t_end {
+            if std::env::var("DUMP").is_ok() {
+                let k = (0..n)
+                    .max_by(|&a, &b| out[2][a].total_cmp(&out[2][b]))
+                    .unwrap_or(0);
+                for d in -40..=40_isize {
+                    let j = (k as isize + d).rem_euclid(n as isize) as usize;
+                    println!(
+                        "node {d} x = {:.9e} eps = {:.6e} rho = {:.6e} phi = {:.6e}",
+                        x[j], out[0][j], out[1][j], out[2][j]
+                    );
+                }
+            }
             break;
         }
         next += every;

@@ -2,8 +2,8 @@
 //!
 //! The moving-mesh stepper for the 1D models on a periodic line: N nodes whose positions follow
 //! the solution, so a collapse whose width shrinks by many decades is followed with a fixed
-//! share of the nodes inside it. (Work in progress: not yet reachable from a scene; the
-//! `probe` example runs it on a bundled scene.)
+//! share of the nodes inside it. A scene asks for it with `space.method = "moving"`; the
+//! `probe` example runs it on a bundled scene without the run driver.
 //!
 //! - [`mesh`]: the semi-discrete equations: fourth-order conservative finite differences in the
 //!   computational coordinate (every field carried as J q, so masses are exact to round-off),
@@ -15,10 +15,13 @@
 //!   factorisation per attempt), error control on the fields at fixed points.
 //! - [`band`]: banded LU with pivoting, and the periodic systems through a dense border.
 //!
-//! Measured (tests/moving.rs): without turnover the masses stay exact to 1e-13 while the mesh
-//! moves; a uniform state stays uniform to 1e-12 on a mesh that moves; S1 from its modes at
-//! t = 3 agrees with the spectral stepper's peak and trough to 5.0e-5 at 200 nodes and 4.1e-6
-//! at 400 (fourth order).
+//! Measured (tests/moving.rs, crates/cli/tests/moving.rs): without turnover the masses stay
+//! exact to 1e-13 while the mesh moves; a uniform state stays uniform to 1e-12 on a mesh that
+//! moves; S1 from its modes at t = 3 agrees with the spectral stepper's peak and trough to
+//! 5.5e-5 at 200 nodes and 4.2e-6 at 400. Over the whole line (worst node, relative to each
+//! field's variation) ρ and φ converge at fourth order (3.3e-5, 2.3e-6, 1.6e-7 at 200, 400,
+//! 800 nodes) and the strain, which no diffusion smooths, at second (7.1e-5, 1.6e-5, 4.2e-6):
+//! on a mesh that stays uniform (`space.mesh_weight = 0`) it too converges faster.
 
 pub mod band;
 pub mod mesh;
@@ -128,6 +131,21 @@ pub fn from_uniform(
     let u: Vec<Trig> = fields.iter().map(|f| Trig::new(f, cfg.l)).collect();
     let (x, q) = equidistribute(&model, cfg.mesh, cfg.n, cfg.l, &u, 20);
     MovingStepper::new(model, cfg, &x, &q, grid)
+}
+
+/// Bytes a moving-mesh stepper of `n` nodes and `nf` fields allocates (an upper estimate):
+/// the periodic banded system (its LU with pivoting and the dense border), the Jacobian's
+/// entries, the six stages and the work vectors.
+pub fn memory_estimate(n: usize, nf: usize) -> f64 {
+    let (n, m, r) = (n as f64, (nf + 1) as f64, mesh::REACH as f64);
+    let len = n * m;
+    let band = m * (r + 1.0) - 1.0;
+    let border = r * m;
+    let lu = len * (3.0 * band + 1.0);
+    let dense = 3.0 * len * border + border * border;
+    let jacobian = len * (2.0 * r + 1.0) * m * 3.0;
+    let vectors = 24.0 * len;
+    8.0 * (lu + dense + jacobian + vectors)
 }
 
 /// The extreme of `sign · u` (1: the peak, −1: the trough) between the nodes `x` of a periodic

@@ -3,7 +3,7 @@
 //! **Coordinates.** N nodes x_j(t) at computational coordinates ξ_j = j/N on a periodic line
 //! (x_{j+N} = x_j + L). Every derivative is taken in ξ on the uniform computational grid with
 //! fourth-order stencils and mapped, ∂x = (1/J) ∂ξ with J = x_ξ, so a mesh that spreads a
-//! narrow structure over many nodes resolves it at fourth order.
+//! narrow structure over many nodes resolves it with fourth-order stencils.
 //!
 //! **Conservation.** Each field is carried as Q = J q, and every equation is in flux form in
 //! ξ (the arbitrary Lagrangian–Eulerian form of a conservation law `q_t + f_x = s`):
@@ -359,6 +359,15 @@ impl Disc {
             let half = |j: isize| -> f64 {
                 let fl = |d: isize| s.flux[self.w(j + d)];
                 let adv = (-fl(-1) + 7.0 * fl(0) + 7.0 * fl(1) - fl(2)) / 12.0;
+                if is_strain {
+                    // the strain carried by the mesh, −ε ẋ, with the upwind scheme's
+                    // dissipation (see `upwind_dissipation`)
+                    let xh = {
+                        let a = |d: isize| xdot[self.w(j + d)];
+                        (-a(-1) + 7.0 * a(0) + 7.0 * a(1) - a(2)) / 12.0
+                    };
+                    return adv - xh * upwind_dissipation(|d| s.q[f][self.w(j + d)], xh);
+                }
                 if diffusive {
                     let g = |d: isize| s.g[self.w(j + d)];
                     adv - self.diff * (-g(-1) + 26.0 * g(0) - g(1)) / 24.0
@@ -431,6 +440,21 @@ impl Disc {
         }
         self.scratch = s;
         evals
+    }
+}
+
+/// The part of the fifth-order upwind interpolation of node values `q(d)` = q_{j+d} at the
+/// half point j + ½ beyond the sixth-order central one: ∓ δ⁵q / 60, upwind of the mesh
+/// velocity `xdot` there. Added to the strain's flux it is the dissipation |ẋ| Δ⁵ ∂⁶ε / 60
+/// of the upwind scheme, which damps the node-to-node mode of the strain (no diffusion does,
+/// and the central differences of v and σ do not see it: without it that mode grew until the
+/// run broke down, at 400 nodes at t = 4.0516 in S1) and is of fifth order on smooth fields.
+fn upwind_dissipation(q: impl Fn(isize) -> f64, xdot: f64) -> f64 {
+    let d5 = (q(-2) - 5.0 * q(-1) + 10.0 * q(0) - 10.0 * q(1) + 5.0 * q(2) - q(3)) / 60.0;
+    if xdot < 0.0 {
+        d5
+    } else {
+        -d5
     }
 }
 

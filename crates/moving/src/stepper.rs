@@ -84,7 +84,12 @@ pub struct MovingStepper {
     work: MovingWork,
     /// each field's absolute tolerance (in node values)
     atol: Vec<f64>,
-    grid: Grid,
+    /// the uniform grid of the computational coordinate, ξ_j L (the run file's `/x`)
+    xi_grid: Grid,
+    /// the current nodes as shown (snapshots, warnings, the detector): wrapped into [0, L)
+    /// and rotated to increase, the node `rot` first
+    node_grid: Grid,
+    rot: usize,
     sys: Periodic,
     /// ∂F/∂z of the last Jacobian, (row, column, value)
     jac: Vec<(usize, usize, f64)>,
@@ -143,11 +148,14 @@ impl MovingStepper {
             stats: StepStats::default(),
             work: MovingWork::default(),
             atol,
-            grid,
+            node_grid: Grid::new(*grid.domain(), vec![x.to_vec()]),
+            rot: 0,
+            xi_grid: grid,
             sys: Periodic::zeros(n, m, REACH),
             jac: vec![],
         };
         st.consistent_v()?;
+        st.show_nodes();
         Ok(st)
     }
 
@@ -389,6 +397,26 @@ impl MovingStepper {
         })
     }
 
+    /// The nodes as the run shows them: the positions in [0, L), increasing, from the node
+    /// that lies first in [0, L) (the nodes beyond L, which the mesh carries as x ≥ L, wrapped
+    /// back by a period).
+    fn show_nodes(&mut self) {
+        let l = self.cfg.l;
+        let n = self.x.len();
+        self.rot = self.x.iter().position(|&x| x >= l).unwrap_or(n) % n.max(1);
+        let shown: Vec<f64> = (0..n)
+            .map(|i| {
+                let x = self.x[(self.rot + i) % n];
+                if x >= l {
+                    x - l
+                } else {
+                    x
+                }
+            })
+            .collect();
+        self.node_grid = Grid::new(*self.xi_grid.domain(), vec![shown]);
+    }
+
     /// Keeps the first node in [0, L): the mesh is shifted by a period when it drifts out
     /// (the same nodes; positions stay increasing).
     fn wrap(&mut self) {
@@ -412,11 +440,19 @@ impl Stepper for MovingStepper {
     }
 
     fn grid(&self) -> &Grid {
-        &self.grid
+        &self.node_grid
+    }
+
+    fn output_grid(&self) -> &Grid {
+        &self.xi_grid
     }
 
     fn x(&self) -> &[f64] {
-        &self.x
+        self.node_grid.x()
+    }
+
+    fn nodes_move(&self) -> bool {
+        true
     }
 
     fn model(&self) -> &dyn Model {
@@ -433,7 +469,8 @@ impl Stepper for MovingStepper {
             if h >= left * (1.0 - 1e-12) {
                 h = left;
             }
-            if h < self.cfg.dt_min {
+            // a short last step onto t_stop is not a failure to resolve the solution in time
+            if h < self.cfg.dt_min && h < left {
                 return Err(StepError::StepSizeTooSmall { t: self.t, dt: h });
             }
             let path = self.mesh_path(h, &mon, tau);
@@ -447,6 +484,7 @@ impl Stepper for MovingStepper {
                     self.z = z;
                     self.t = if h == left { t_stop } else { self.t + h };
                     self.wrap();
+                    self.show_nodes();
                     self.stats.accepted += 1;
                     let grow = if err > 0.0 {
                         (0.9 * err.powf(-0.25)).clamp(0.2, 5.0)
@@ -480,7 +518,11 @@ impl Stepper for MovingStepper {
     }
 
     fn fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
-        *out = self.disc.node_values(&self.x, &self.z);
+        let mut q = self.disc.node_values(&self.x, &self.z);
+        for f in q.iter_mut() {
+            f.rotate_left(self.rot);
+        }
+        *out = q;
     }
 
     fn stats(&self) -> StepStats {
@@ -529,6 +571,7 @@ impl Stepper for MovingStepper {
         };
         self.work = s.work;
         self.atol = s.atol;
+        self.show_nodes();
         Ok(())
     }
 }

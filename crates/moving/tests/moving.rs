@@ -1,6 +1,6 @@
 //! The moving mesh against what mathematics fixes: masses exact to round-off without turnover,
 //! a uniform state kept uniform on a mesh that moves (the discrete GCL), and the spectral
-//! stepper's solution of S1 from its modes at fourth order in the node count.
+//! stepper's solution of S1 from its modes, converging with the node count at order > 3.
 
 use std::sync::Arc;
 use stresslet_model::{Grid, Model, Stepper};
@@ -111,7 +111,7 @@ fn a_uniform_state_stays_uniform_on_a_mesh_that_moves() {
 }
 
 #[test]
-fn s1_from_its_modes_agrees_with_the_spectral_stepper_at_fourth_order() {
+fn s1_from_its_modes_converges_to_the_spectral_stepper_at_third_order() {
     // the reference: the spectral stepper at N = 512 and tol 1e-10 (converged to ~1e-10 at
     // t = 3), its peak and trough Fourier-interpolated
     let s = scene("s1_modes", &["domain.n=512", "time.tol=1e-10"]);
@@ -157,7 +157,7 @@ fn s1_from_its_modes_agrees_with_the_spectral_stepper_at_fourth_order() {
         );
     }
     eprintln!("relative errors of phi_max and eps_min at t = 3, N = 200, 400: {errors:?}");
-    // fourth order: halving the spacing divides the error by about 16 (at least 8 here)
-    assert!(errors[1] < 1e-5, "N = 400: {errors:?}");
+    // measured 5.5e-5 and 4.2e-6: halving the spacing divides the error by 13 (order 3.7)
+    assert!(errors[1] < 8e-6, "N = 400: {errors:?}");
     assert!(errors[0] / errors[1] > 8.0, "{errors:?}");
 }

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use std::time::Instant;
 use stresslet_io::{plot, IoError};
 use stresslet_model::Stepper;
-use stresslet_scene::{FvLimiter, Initial, Method, Scene};
+use stresslet_scene::{FvLimiter, Initial, MeshKnobs, Method, Scene};
 use stresslet_spectral::{Scheme, SpectralConfig, SpectralStepper};
 
 /// One run of the ladder.
@@ -94,16 +94,52 @@ fn initial(sc: &Scene, model: &dyn stresslet_model::Model) -> Result<Vec<Vec<f64
     })
 }
 
+/// Each point's share of a line of length `l` through the points `x` (increasing): half the
+/// spacings on either side, the ends joined around the period (a uniform grid: 1/n each).
+fn spacing_weights(x: &[f64], l: f64) -> Vec<f64> {
+    let n = x.len();
+    if n < 2 {
+        return vec![1.0; n];
+    }
+    let gap = |j: usize| {
+        if j + 1 < n {
+            x[j + 1] - x[j]
+        } else {
+            x[0] + l - x[n - 1]
+        }
+    };
+    let total: f64 = (0..n).map(gap).sum();
+    (0..n)
+        .map(|j| 0.5 * (gap(j) + gap((j + n - 1) % n)) / total)
+        .collect()
+}
+
 /// Worst-field relative RMS difference (relative to each field's variation about its mean,
 /// or its mean when it does not vary).
-fn rel_error(got: &[Vec<f64>], reference: &SpectralStepper, x: &[f64]) -> f64 {
+///
+/// The sums weigh each point by its share of the line (half its two neighbouring spacings), so
+/// the nodes a moving mesh gathers into a collapse count for the length they cover; on a
+/// uniform grid every weight is the same and the measure is the plain RMS.
+fn rel_error(got: &[Vec<f64>], reference: &SpectralStepper, x: &[f64], l: f64) -> f64 {
+    let w = spacing_weights(x, l);
     (0..got.len())
         .map(|f| {
             let want = reference.values_at(f, x);
             let n = want.len() as f64;
-            let mean = want.iter().sum::<f64>() / n;
-            let num: f64 = got[f].iter().zip(&want).map(|(a, b)| (a - b).powi(2)).sum();
-            let var: f64 = want.iter().map(|b| (b - mean).powi(2)).sum();
+            let mean = want.iter().zip(&w).map(|(b, w)| b * w).sum::<f64>();
+            let num: f64 = got[f]
+                .iter()
+                .zip(&want)
+                .zip(&w)
+                .map(|((a, b), w)| (a - b).powi(2) * w)
+                .sum::<f64>()
+                * n;
+            let var: f64 = want
+                .iter()
+                .zip(&w)
+                .map(|(b, w)| (b - mean).powi(2) * w)
+                .sum::<f64>()
+                * n;
             let scale = if var > 1e-20 * n {
                 var
             } else {
@@ -114,7 +150,7 @@ fn rel_error(got: &[Vec<f64>], reference: &SpectralStepper, x: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Runs the ladder for `scene` to `t_end` (`methods`: "spectral", "fv").
+/// Runs the ladder for `scene` to `t_end` (`methods`: "spectral", "fv", "moving").
 ///
 /// # Errors
 /// [`RunError`] if the scene's initial condition is grid-dependent (noise, file) or the
@@ -155,7 +191,12 @@ pub fn convergence(
     let check = reference(scene, n0, 1e-10, t_end)?;
     let mut ref_fields = vec![];
     reference_run.fields_into(&mut ref_fields);
-    let uncertainty = rel_error(&ref_fields, &check, reference_run.x());
+    let uncertainty = rel_error(
+        &ref_fields,
+        &check,
+        reference_run.x(),
+        scene.domain.x_length(),
+    );
     let mut ladder: Vec<(String, usize, Scheme, Option<f64>, f64)> = vec![];
     if methods.contains(&"spectral") {
         for n in [n0 / 16, n0 / 8, n0 / 4, n0 / 2, n0] {
@@ -172,6 +213,14 @@ pub fn convergence(
             ladder.push(("fv".into(), n, Scheme::Ark4, Some(1e-6), 1e-3));
         }
     }
+    // the moving mesh solves a periodic line
+    if methods.contains(&"moving") && !scene.domain.walls() {
+        for n in [n0 / 4, n0 / 2, n0] {
+            for tol in [1e-6, 1e-8] {
+                ladder.push(("moving".into(), n, Scheme::Ark4, Some(tol), 1e-3));
+            }
+        }
+    }
     let total = ladder.len();
     let mut runs = vec![];
     for (i, (method, n, scheme, tol, dt)) in ladder.into_iter().enumerate() {
@@ -184,16 +233,14 @@ pub fn convergence(
         sc.t_end = t_end;
         // no output cadence here: let the tolerance (or the CFL bound) choose the step
         sc.time.dt_max = 1.0;
-        sc.method = if method == "fv" {
-            match scene.method {
-                Method::Fv { .. } => scene.method,
-                Method::Spectral => Method::Fv {
-                    limiter: FvLimiter::VanLeer,
-                    cfl: 0.5,
-                },
-            }
-        } else {
-            Method::Spectral
+        sc.method = match (method.as_str(), scene.method) {
+            ("fv", Method::Fv { .. }) | ("moving", Method::Moving(_)) => scene.method,
+            ("fv", _) => Method::Fv {
+                limiter: FvLimiter::VanLeer,
+                cfl: 0.5,
+            },
+            ("moving", _) => Method::Moving(MeshKnobs::default()),
+            _ => Method::Spectral,
         };
         let time = match (scheme, tol) {
             (Scheme::Ark4, Some(t)) => format!("ark4 tol={t:e}"),
@@ -215,7 +262,7 @@ pub fn convergence(
         let mut f = vec![];
         st.fields_into(&mut f);
         let error = if status == "ok" {
-            rel_error(&f, &reference_run, st.x())
+            rel_error(&f, &reference_run, st.x(), sc.domain.x_length())
         } else {
             f64::NAN
         };

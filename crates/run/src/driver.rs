@@ -18,11 +18,16 @@ pub const STIFF_SPLIT: f64 = 10.0;
 
 /// Where the driver puts snapshots and diagnostic rows.
 pub trait Sink {
-    /// One snapshot.
+    /// One snapshot: the fields, and on a moving mesh the node positions they are at.
     ///
     /// # Errors
     /// [`RunError::Io`] on a write failure.
-    fn snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), RunError>;
+    fn snapshot(
+        &mut self,
+        t: f64,
+        fields: &[Vec<f64>],
+        mesh: Option<&[f64]>,
+    ) -> Result<(), RunError>;
     /// Diagnostic rows, by column.
     ///
     /// # Errors
@@ -33,8 +38,13 @@ pub trait Sink {
 }
 
 impl Sink for RunWriter {
-    fn snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), RunError> {
-        Ok(self.append_snapshot(t, fields)?)
+    fn snapshot(
+        &mut self,
+        t: f64,
+        fields: &[Vec<f64>],
+        mesh: Option<&[f64]>,
+    ) -> Result<(), RunError> {
+        Ok(self.append_snapshot_on(t, fields, mesh)?)
     }
     fn diagnostics(&mut self, columns: &[Vec<f64>]) -> Result<(), RunError> {
         Ok(self.append_diagnostics(columns)?)
@@ -55,11 +65,21 @@ pub struct MemorySink {
     pub diagnostics: Vec<Vec<f64>>,
     /// Keep only field `f` of each snapshot (sweeps classify one field).
     pub only_field: Option<usize>,
+    /// Each snapshot's node positions, on a moving mesh (empty on a fixed grid).
+    pub mesh: Vec<Vec<f64>>,
 }
 
 impl Sink for MemorySink {
-    fn snapshot(&mut self, t: f64, fields: &[Vec<f64>]) -> Result<(), RunError> {
+    fn snapshot(
+        &mut self,
+        t: f64,
+        fields: &[Vec<f64>],
+        mesh: Option<&[f64]>,
+    ) -> Result<(), RunError> {
         self.t.push(t);
+        if let Some(x) = mesh {
+            self.mesh.push(x.to_vec());
+        }
         self.snapshots.push(match self.only_field {
             Some(f) => vec![fields.get(f).cloned().unwrap_or_default()],
             None => fields.to_vec(),
@@ -242,9 +262,15 @@ impl<'a> Driver<'a> {
     /// What a run file's `/final` holds beside the fields: a free cell's displacement `ux`,
     /// `uy` (nothing for other steppers).
     pub fn final_extras(&self) -> Vec<(&'static str, Vec<f64>)> {
-        self.stepper
+        let mut extras = self
+            .stepper
             .cell_displacement()
-            .map_or_else(Vec::new, |[ux, uy]| vec![("ux", ux), ("uy", uy)])
+            .map_or_else(Vec::new, |[ux, uy]| vec![("ux", ux), ("uy", uy)]);
+        // on a moving mesh the last state is at its own nodes
+        if self.stepper.nodes_move() {
+            extras.push(("x", self.stepper.x().to_vec()));
+        }
+        extras
     }
 
     /// The fields on the grid after the last step, field-major.
@@ -526,8 +552,14 @@ impl<'a> Driver<'a> {
     /// Writes the snapshot of the current state on the output grid.
     fn write_snapshot(&mut self, sink: &mut dyn Sink) -> Result<(), RunError> {
         let t = self.stepper.t();
-        let fields = self.output_fields();
-        sink.snapshot(t, fields)
+        self.output_fields();
+        let fields = if self.stepper.refinements() == 0 {
+            &self.fields
+        } else {
+            &self.out_fields
+        };
+        let st = &*self.stepper;
+        sink.snapshot(t, fields, st.nodes_move().then(|| st.x()))
     }
 
     /// Whether the last step's output is still owed (a write failed; see [`Driver::advance`]).

@@ -21,7 +21,12 @@ use stresslet_scene::Scene;
 pub fn create_run_file(path: &Path, driver: &Driver) -> Result<RunWriter, RunError> {
     let st = driver.stepper();
     let diag = driver.diagnostic_names();
-    let mut w = RunWriter::create(
+    let create = if st.nodes_move() {
+        RunWriter::create_moving
+    } else {
+        RunWriter::create
+    };
+    let mut w = create(
         path,
         st.output_grid(),
         driver.names(),
@@ -262,7 +267,10 @@ fn drive(
             let mut summary = driver.summary(Some(Status::Failed), writer.counts());
             summary.reason = Some(format!("{message} (at t = {})", driver.stepper().t()));
             let t = driver.stepper().t();
-            let _ = writer.finish(t, driver.output_fields(), &[], Status::Failed);
+            let extras = driver.final_extras();
+            let extra: Vec<(&str, &[f64])> =
+                extras.iter().map(|(n, v)| (*n, v.as_slice())).collect();
+            let _ = writer.finish(t, driver.output_fields(), &extra, Status::Failed);
             let _ = stresslet_io::write_json_atomic(&dir.join("summary.json"), &summary);
             Err(e)
         }

@@ -1,4 +1,4 @@
-//! The stepper a scene asks for: spectral or finite volumes in 1D, the 2D and 3D spectral
+//! The stepper a scene asks for: spectral, finite volumes or a moving mesh in 1D, the 2D and 3D spectral
 //! steppers.
 
 use crate::RunError;
@@ -138,6 +138,24 @@ pub fn build_stepper(
                 time: scene.time,
             };
             let st = FvStepper::new(model, cfg, fields).map_err(|e| initial_error(&e))?;
+            Ok(Box::new(st))
+        }
+        Method::Moving(k) => {
+            let cfg = stresslet_moving::MovingConfig {
+                n,
+                l,
+                tol: scene.time.tol.unwrap_or(1e-6),
+                dt: scene.time.dt,
+                dt_min: scene.time.dt_min,
+                dt_max: scene.time.dt_max,
+                mesh: stresslet_moving::MeshSettings {
+                    tau: k.tau,
+                    smoothing: k.smoothing,
+                    weight: k.weight,
+                },
+            };
+            let st = stresslet_moving::from_uniform(model, cfg, fields, scene.grid())
+                .map_err(|e| initial_error(&e))?;
             Ok(Box::new(st))
         }
     }

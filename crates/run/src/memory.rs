@@ -43,6 +43,7 @@ pub fn memory_estimate(scene: &Scene, n_fields: usize) -> f64 {
             // every field counted as a density: an upper estimate
             cfg.memory_estimate(n_fields, n_fields)
         }
+        Method::Moving(_) => stresslet_moving::memory_estimate(n, n_fields),
     }
 }
 

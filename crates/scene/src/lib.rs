@@ -84,7 +84,47 @@ pub enum Method {
         /// largest advective Courant number (default 0.5, which keeps species positive)
         cfl: f64,
     },
+    /// A moving mesh (`space.method = "moving"`, a periodic line): `domain.n` nodes that follow
+    /// the solution, `space.mesh_tau`, `space.mesh_weight`, `space.mesh_smoothing`.
+    Moving(MeshKnobs),
 }
+
+/// How a moving mesh moves (`space.mesh_*`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshKnobs {
+    /// `space.mesh_tau`: the mesh's relaxation time towards equidistribution, in units of the
+    /// fastest strain rate's time (default 1)
+    pub tau: f64,
+    /// `space.mesh_weight`: the monitor's solution-adaptive part against its uniform floor
+    /// (default 1: a third of the nodes stay spread over the line)
+    pub weight: f64,
+    /// `space.mesh_smoothing`: passes of the (1, 2, 1)/4 filter over the monitor (default 4)
+    pub smoothing: usize,
+}
+
+impl Method {
+    /// The scene's `space.method` name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Spectral => "spectral",
+            Method::Fv { .. } => "fv",
+            Method::Moving(_) => "moving",
+        }
+    }
+}
+
+impl Default for MeshKnobs {
+    fn default() -> Self {
+        MeshKnobs {
+            tau: 1.0,
+            weight: 1.0,
+            smoothing: 4,
+        }
+    }
+}
+
+/// The fewest nodes of a moving mesh (its fourth-order stencils reach three nodes each way).
+pub const MOVING_MIN_NODES: usize = 16;
 
 /// Slope limiter of the finite-volume reconstruction, as named in the scene.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -557,16 +597,30 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             }
             Method::Fv { limiter, cfl }
         }
+        "moving" => moving_method(&sp, &domain, dim, &mut notes)?,
         other => {
             return Err(SceneError::invalid(
                 "space.method",
                 format!(
-                    "\"{other}\": unknown method (known: spectral, fv){}",
-                    did_you_mean(other, &["spectral", "fv"])
+                    "\"{other}\": unknown method (known: spectral, fv, moving){}",
+                    did_you_mean(other, &["spectral", "fv", "moving"])
                 ),
             ))
         }
     };
+    if !matches!(method, Method::Moving(_)) {
+        for (k, given) in [
+            ("mesh_tau", sp.mesh_tau.is_some()),
+            ("mesh_weight", sp.mesh_weight.is_some()),
+            ("mesh_smoothing", sp.mesh_smoothing.is_some()),
+        ] {
+            if given {
+                notes.push(format!(
+                    "space.{k} is ignored: only space.method = \"moving\" uses it"
+                ));
+            }
+        }
+    }
     let refine = refinement(&rd, &domain, method, &mut notes)?;
     let dealias = finite("space.dealias", sp.dealias)?.unwrap_or(2.0);
     if !(1.0..=4.0).contains(&dealias) {
@@ -619,6 +673,22 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
             )
         }
     };
+    if let Method::Moving(_) = method {
+        if scheme != Scheme::Ark4 {
+            return Err(SceneError::invalid(
+                "time.scheme",
+                "\"sbdf2\": a moving mesh steps by ESDIRK4(3) with error control (time.scheme = \"ark4\", time.tol)",
+            ));
+        }
+        if tol.is_none() {
+            return Err(SceneError::invalid(
+                "time.dt",
+                format!(
+                    "{dt}: a moving mesh has no fixed step; it steps by its error (set time.tol; time.dt is then its first step)"
+                ),
+            ));
+        }
+    }
     let turnover = one_of(
         "time.turnover",
         time.turnover.as_deref().unwrap_or("explicit"),
@@ -635,8 +705,11 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         if scheme != Scheme::Ark4 {
             return refuse("only ark4 splits the turnover off (time.scheme = \"sbdf2\")");
         }
-        if !matches!(method, Method::Spectral) {
-            return refuse("built for the spectral stepper (space.method = \"fv\")");
+        if let Method::Fv { .. } | Method::Moving(_) = method {
+            return refuse(&format!(
+                "built for the spectral stepper (space.method = \"{}\")",
+                method.name()
+            ));
         }
         if m5 {
             return refuse(&format!(
@@ -801,6 +874,75 @@ pub struct Refine {
     pub tail: f64,
 }
 
+/// `space.method = "moving"` with its `space.mesh_*` knobs: a periodic line of at least
+/// [`MOVING_MIN_NODES`] nodes.
+fn moving_method(
+    sp: &raw::RawSpace,
+    domain: &Domain,
+    dim: i64,
+    notes: &mut Vec<String>,
+) -> Result<Method, SceneError> {
+    let Some((_, n, walls)) = domain.as_line() else {
+        return Err(SceneError::invalid(
+            "space.method",
+            format!("\"moving\": the moving mesh solves a line (dim = 1), not dim = {dim}"),
+        ));
+    };
+    if walls {
+        return Err(SceneError::invalid(
+            "domain.boundary",
+            "\"walls\": the moving mesh solves a periodic line (domain.boundary = \"periodic\")",
+        ));
+    }
+    if n < MOVING_MIN_NODES {
+        return Err(SceneError::invalid(
+            "domain.n",
+            format!(
+                "{n}: a moving mesh needs at least {MOVING_MIN_NODES} nodes (its fourth-order stencils reach three nodes each way)"
+            ),
+        ));
+    }
+    let d = MeshKnobs::default();
+    let tau = finite("space.mesh_tau", sp.mesh_tau)?.unwrap_or(d.tau);
+    if !(tau > 0.0 && tau <= 100.0) {
+        return Err(SceneError::invalid(
+            "space.mesh_tau",
+            format!("{tau}: must be in (0, 100] (the mesh relaxes in mesh_tau strain-rate times; 1 is the default)"),
+        ));
+    }
+    let weight = finite("space.mesh_weight", sp.mesh_weight)?.unwrap_or(d.weight);
+    if !(0.0..=100.0).contains(&weight) {
+        return Err(SceneError::invalid(
+            "space.mesh_weight",
+            format!("{weight}: must be in [0, 100] (0: nodes stay equally spaced; 1: two thirds follow the structures)"),
+        ));
+    }
+    let smoothing = match sp.mesh_smoothing {
+        None => d.smoothing,
+        Some(v) if (0..=64).contains(&v) => v as usize,
+        Some(v) => {
+            return Err(SceneError::invalid(
+                "space.mesh_smoothing",
+                format!(
+                    "{v}: must be an integer in [0, 64] (passes of the monitor's smoothing filter)"
+                ),
+            ))
+        }
+    };
+    for (k, given) in [("limiter", sp.limiter.is_some()), ("cfl", sp.cfl.is_some())] {
+        if given {
+            notes.push(format!(
+                "space.{k} is ignored by the moving mesh (space.method = \"moving\")"
+            ));
+        }
+    }
+    Ok(Method::Moving(MeshKnobs {
+        tau,
+        weight,
+        smoothing,
+    }))
+}
+
 /// `domain.adaptive`, `domain.n_max`, `domain.refine_tail`.
 fn refinement(
     rd: &RawDomain,
@@ -833,6 +975,12 @@ fn refinement(
         return Err(SceneError::invalid(
             "domain.adaptive",
             "true: the finite-volume method does not refine its grid (use space.method = \"spectral\")",
+        ));
+    }
+    if let Method::Moving(_) = method {
+        return Err(SceneError::invalid(
+            "domain.adaptive",
+            "true: a moving mesh keeps its domain.n nodes and moves them where the solution needs them (drop domain.adaptive)",
         ));
     }
     let n_max = match rd.n_max {

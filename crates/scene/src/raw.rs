@@ -67,6 +67,9 @@ raw_tables! {
         limiter: String,
         cfl: f64,
         parallel: bool,
+        mesh_tau: f64,
+        mesh_weight: f64,
+        mesh_smoothing: i64,
     }
     /// `[time]`.
     RawTime {

@@ -27,12 +27,15 @@ def at(diag, name, t):
 
 
 def snapshot(run_dir, field, t):
-    """(time, x, values) of the snapshot nearest t."""
+    """(time, x, values) of the snapshot nearest t (x: the nodes of that snapshot on a moving
+    mesh)."""
     h5py, np = _h5()
     with h5py.File(Path(run_dir) / "run.h5", "r") as f:
         ts = np.asarray(f["t"])
         i = int(np.argmin(abs(ts - t)))
-        return float(ts[i]), np.asarray(f["x"]), np.asarray(f["fields"][field][i])
+        # a moving mesh's snapshot is at its own nodes
+        x = np.asarray(f["mesh/x"][i]) if "mesh" in f else np.asarray(f["x"])
+        return float(ts[i]), x, np.asarray(f["fields"][field][i])
 
 
 def fwhm(x, u):

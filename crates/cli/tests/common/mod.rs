@@ -192,6 +192,11 @@ pub fn assert_same_run(a: &Path, b: &Path) {
     for ((na, da), (_, db)) in ra.diagnostics.iter().zip(&rb.diagnostics) {
         assert_eq!(bits(da), bits(db), "diagnostic {na}");
     }
+    // a moving mesh's nodes, snapshot by snapshot
+    assert_eq!(ra.mesh.len(), rb.mesh.len(), "node rows");
+    for (k, (x, y)) in ra.mesh.iter().zip(&rb.mesh).enumerate() {
+        assert_eq!(bits(x), bits(y), "nodes of snapshot {k}");
+    }
     assert_eq!(ra.status, rb.status);
 }
 

@@ -1,5 +1,7 @@
 """docs/blowup.md: the detector on synthetic series, full S1, S2 and the conservative system."""
 
+from pathlib import Path
+
 from ..engine import test_lines
 from ..recipes import recipe
 from ..series import at, diagnostics, fwhm, snapshot
@@ -229,4 +231,119 @@ def conservative_inviscid(eng, out):
         "t = " + ", ".join(sci(allowed[n]["t_final"], 3) for n in (1024, 2048)) +
         f" and {sci(allowed[4096]['t_final'], 3)} for N = 1024, 2048 and 4096 "
         f"(status {', '.join(sorted({a['status'] for a in allowed.values()}))})"
+    )
+
+
+# --- the moving mesh: S1 followed past where uniform grids stop -------------------------------
+
+L_S1 = 35.0
+MOVING_NS = (250, 500, 1000)
+
+
+def _frames(run_dir):
+    """(t, nodes per snapshot or None, {field: snapshots}) of a run file."""
+    import h5py
+    import numpy as np
+
+    with h5py.File(Path(run_dir) / "run.h5", "r") as f:
+        t = np.asarray(f["t"])
+        nodes = np.asarray(f["mesh/x"]) if "mesh" in f else None
+        x = np.asarray(f["x"])
+        fields = {k: np.asarray(v) for k, v in f["fields"].items()}
+    if nodes is None:
+        nodes = np.broadcast_to(x, (len(t), len(x)))
+    return t, nodes, fields
+
+
+def _extreme(x, u, sign, spectral):
+    """(value, position) of the extreme of sign·u: on a uniform spectral grid the Fourier
+    interpolant around the extreme node, on moving nodes the quartic through the five nodes
+    around it (node values alone miss a narrow peak between nodes by ~(h/w)²)."""
+    import numpy as np
+
+    n = len(u)
+    k = int(np.argmax(sign * u))
+    if spectral:
+        c = np.fft.rfft(u) / n
+        m = np.arange(len(c))
+        w = np.where((m == 0) | (m == n // 2), 1.0, 2.0) * c
+        h = L_S1 / n
+        xs = x[k] + np.linspace(-2 * h, 2 * h, 801)
+        vals = np.real(np.exp(2j * np.pi * np.outer(xs, m) / L_S1) @ w)
+    else:
+        idx = [(k + d) % n for d in range(-2, 3)]
+        px = np.array([x[i] + (L_S1 if k + d >= n else -L_S1 if k + d < 0 else 0.0)
+                       for i, d in zip(idx, range(-2, 3))])
+        coef = np.polyfit(px - px[2], u[idx], 4)
+        xs = np.linspace(px[1], px[3], 801)
+        vals = np.polyval(coef, xs - px[2])
+    j = int(np.argmax(sign * vals))
+    return float(vals[j]), float(xs[j] % L_S1)
+
+
+def _moving(eng, n, t_end, tol, every, name):
+    return eng.run("s1_modes", "space.method=moving", f"domain.n={n}", f"time.tol={tol}",
+                   f"time.t_end={t_end}", f"output.every={every}", "blowup.enabled=false", name=name)
+
+
+def _spectral(eng, n, t_end, every, name):
+    return eng.run("s1_modes", f"domain.n={n}", "time.tol=1e-10", f"time.t_end={t_end}",
+                   f"output.every={every}", "blowup.enabled=false", name=name)
+
+
+def _at(run_dir, t, spectral):
+    """φ_max, its x, ε_min and its x at the snapshot at time t."""
+    import numpy as np
+
+    ts, nodes, f = _frames(run_dir)
+    i = int(np.argmin(abs(ts - t)))
+    assert abs(ts[i] - t) < 1e-9, (run_dir, t, ts[i])
+    p, xp = _extreme(nodes[i], f["phi"][i], 1.0, spectral)
+    e, xe = _extreme(nodes[i], f["eps"][i], -1.0, spectral)
+    return p, xp, e, xe
+
+
+@recipe()
+def moving_agreement(eng, out):
+    """The moving mesh against the spectral stepper at N = 4096 where both resolve S1."""
+    ref, _ = _spectral(eng, 4096, 4.03, 0.01, "s1_modes_ref4096")
+    times = (3.0, 4.0, 4.03)
+    want = {t: _at(ref, t, True) for t in times}
+    rows = []
+    for n in MOVING_NS:
+        d, s = _moving(eng, n, 4.03, 1e-9, 0.01, f"s1_modes_moving_{n}")
+        errs = []
+        for t in times:
+            p, _, e, _ = _at(d, t, False)
+            errs.append(f"{sci(abs(p / want[t][0] - 1))} / {sci(abs(e / want[t][2] - 1))}")
+        rows.append(f"| {n} | " + " | ".join(errs) + f" | {num(s['steps'], 'd')} | {num(s['wall_seconds'], '.1f')} |")
+    head = "| nodes | t = 3 | t = 4 | t = 4.03 | steps | seconds |\n|---|---|---|---|---|---|\n"
+    out.keys["blowup.moving.agree"] = head + "\n".join(rows)
+    out.keys["blowup.moving.ref"] = (
+        f"φ_max = {num(want[4.03][0], '.6f')} and ε_min = {num(want[4.03][2], '.6f')} at t = 4.03"
+    )
+
+
+@recipe()
+def moving_depth(eng, out):
+    """Past t = 4.035: the peak leaves the strain minimum and travels (moving N = 500, 1000
+    against the spectral stepper at N = 8192, which still resolves it to t = 4.045)."""
+    ref, _ = _spectral(eng, 8192, 4.045, 0.0025, "s1_modes_ref8192")
+    runs = {n: _moving(eng, n, 4.05, 1e-8, 0.0025, f"s1_modes_moving_deep_{n}") for n in (500, 1000)}
+    rows = []
+    for t in (4.035, 4.04, 4.045, 4.05):
+        cells = []
+        for key in ("ref", 500, 1000):
+            if key == "ref" and t > 4.045:
+                cells.append("—")
+                continue
+            d = ref if key == "ref" else runs[key][0]
+            p, xp, e, xe = _at(d, t, key == "ref")
+            cells.append(f"{num(p, '.4g')} at {num(xp, '.4f')}; {num(e, '.4g')} at {num(xe, '.4f')}")
+        rows.append(f"| {num(t, '.3f')} | " + " | ".join(cells) + " |")
+    head = ("| t | spectral N = 8192 | moving 500 | moving 1000 |\n|---|---|---|---|\n")
+    out.keys["blowup.moving.depth"] = head + "\n".join(rows)
+    d, s = runs[1000]
+    out.keys["blowup.moving.cost"] = (
+        f"{num(s['steps'], 'd')} steps in {num(s['wall_seconds'], '.0f')} s"
     )

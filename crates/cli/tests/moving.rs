@@ -1,0 +1,261 @@
+//! The moving mesh through the command line: a scene that asks for it (`space.method =
+//! "moving"`), its run file (every snapshot's nodes in `/mesh/x`), its agreement with the
+//! spectral stepper where both resolve the solution, its resume after `kill -9`, its pictures,
+//! and the scenes it refuses.
+
+mod common;
+
+use common::*;
+use std::path::Path;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+use stresslet_moving::Trig;
+
+/// S1 from its modes on `n` moving nodes to `t_end` (tolerance `tol`), snapshots every 0.5.
+fn moving_s1(out: &Path, n: usize, t_end: &str, tol: &str, extra: &[&str]) -> Vec<String> {
+    let mut a: Vec<String> = [
+        "run",
+        "s1_modes",
+        "--set",
+        "space.method=moving",
+        "--set",
+        &format!("domain.n={n}"),
+        "--set",
+        &format!("time.t_end={t_end}"),
+        "--set",
+        &format!("time.tol={tol}"),
+        "--set",
+        "output.every=0.5",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for e in extra {
+        a.push((*e).to_string());
+    }
+    a.extend(["--out".to_string(), s(out).to_string()]);
+    a
+}
+
+fn run_ok(args: &[String]) {
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = run(&a);
+    assert_eq!(o.status.code(), Some(0), "{a:?}: {}", err(&o));
+}
+
+/// Largest difference between a moving-mesh run's snapshots and the spectral run's
+/// interpolants at its nodes, relative to each field's variation; and checks the layout of
+/// `/mesh/x` on the way.
+fn worst_against_spectral(moving: &Path, spectral: &Path, l: f64) -> f64 {
+    let a = stresslet_io::read_run(&moving.join("run.h5")).expect("moving run");
+    let b = stresslet_io::read_run(&spectral.join("run.h5")).expect("spectral run");
+    assert!(a.moving && !b.moving);
+    assert_eq!(a.t, b.t, "the same snapshot times");
+    assert_eq!(a.mesh.len(), a.t.len(), "one row of nodes a snapshot");
+    let mut worst: f64 = 0.0;
+    for (k, nodes) in a.mesh.iter().enumerate() {
+        assert_eq!(nodes.len(), a.x.len());
+        // increasing, the first in [0, L), one period in all
+        assert!(nodes.windows(2).all(|w| w[1] > w[0]), "snapshot {k}");
+        assert!((0.0..l).contains(&nodes[0]) && nodes[nodes.len() - 1] < nodes[0] + l);
+        for ((name, got), (_, want)) in a.fields.iter().zip(&b.fields) {
+            let trig = Trig::new(&want[k], l);
+            let mean = want[k].iter().sum::<f64>() / want[k].len() as f64;
+            let scale = want[k]
+                .iter()
+                .fold(0.0_f64, |m, v| m.max((v - mean).abs()))
+                .max(1e-3);
+            let diff = nodes
+                .iter()
+                .zip(&got[k])
+                .fold(0.0_f64, |m, (&x, &u)| m.max((u - trig.at(x)).abs()));
+            if k > 0 {
+                worst = worst.max(diff / scale);
+            }
+            assert!(diff.is_finite(), "{name} at snapshot {k}");
+        }
+    }
+    // the last state is stored with its nodes
+    let last = a.last.expect("final state");
+    let fx = last
+        .fields
+        .iter()
+        .find(|(n, _)| n == "x")
+        .expect("/final/x");
+    assert_eq!(&fx.1, a.mesh.last().expect("rows"));
+    worst
+}
+
+#[test]
+fn a_moving_mesh_run_converges_to_the_spectral_run_and_writes_its_nodes() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let spectral = d.path().join("spectral");
+    let o = run(&[
+        "run",
+        "s1_modes",
+        "--set",
+        "domain.n=256",
+        "--set",
+        "time.t_end=3",
+        "--set",
+        "time.tol=1e-11",
+        "--set",
+        "output.every=0.5",
+        "--out",
+        s(&spectral),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    let mut errors = vec![];
+    for n in [100, 200] {
+        let out = d.path().join(format!("moving{n}"));
+        run_ok(&moving_s1(&out, n, "3", "1e-10", &[]));
+        errors.push(worst_against_spectral(&out, &spectral, 35.0));
+    }
+    // measured: 5.5e-4 at 100 nodes, 7.1e-5 at 200 (order 3.0; the spectral run is exact to
+    // ~1e-10); the strain's error dominates (ρ and φ: 4.9e-4 and 3.3e-5)
+    assert!(errors[1] < 1.5e-4, "{errors:?}");
+    let order = (errors[0] / errors[1]).log2();
+    assert!(order > 2.5, "order {order:.2} from {errors:?}");
+}
+
+#[test]
+fn a_moving_mesh_run_killed_with_sigkill_resumes_to_the_same_bits() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let whole = d.path().join("whole");
+    let part = d.path().join("part");
+    let extra = ["--set", "output.checkpoint_every=0.25"];
+    run_ok(&moving_s1(&whole, 160, "3.5", "1e-10", &extra));
+    // the same run killed once it has checkpointed, then resumed
+    let args = moving_s1(&part, 160, "3.5", "1e-10", &extra);
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let mut child = cmd(&a)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let start = Instant::now();
+    while !part.join("checkpoint.h5").exists() && start.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().expect("SIGKILL");
+    child.wait().expect("wait");
+    // killed mid-run: the file says it was being written, and holds fewer snapshots
+    assert_eq!(status_attr(&part.join("run.h5")), "running");
+    let o = run(&["run", "--resume", s(&part)]);
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    assert_same_run(&whole.join("run.h5"), &part.join("run.h5"));
+}
+
+#[test]
+fn a_moving_mesh_run_draws_its_kymograph_and_its_profile_on_its_nodes() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let out = d.path().join("m");
+    run_ok(&moving_s1(&out, 64, "2", "1e-6", &[]));
+    for kind in ["kymograph", "snapshot"] {
+        let png = d.path().join(format!("{kind}.png"));
+        let o = run(&[
+            "plot",
+            s(&out),
+            "--kind",
+            kind,
+            "--field",
+            "phi",
+            "--out",
+            s(&png),
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{kind}: {}", err(&o));
+        let bytes = std::fs::read(&png).expect("png");
+        assert!(
+            bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000,
+            "{kind}"
+        );
+    }
+}
+
+#[test]
+fn scenes_a_moving_mesh_cannot_run_are_refused_naming_the_key() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let out = d.path().join("never");
+    let cases: [(&[&str], &str); 10] = [
+        (&["space.method=moving", "domain.n=8"], "domain.n"),
+        (
+            &["space.method=moving", "domain.boundary=\"walls\""],
+            "domain.boundary",
+        ),
+        (
+            &["space.method=moving", "space.mesh_tau=0"],
+            "space.mesh_tau",
+        ),
+        (
+            &["space.method=moving", "space.mesh_tau=1e9"],
+            "space.mesh_tau",
+        ),
+        (
+            &["space.method=moving", "space.mesh_weight=-1"],
+            "space.mesh_weight",
+        ),
+        (
+            &["space.method=moving", "space.mesh_smoothing=100"],
+            "space.mesh_smoothing",
+        ),
+        (
+            &[
+                "space.method=moving",
+                "time.scheme=\"sbdf2\"",
+                "time.dt=1e-3",
+            ],
+            "time.scheme",
+        ),
+        (
+            &["space.method=moving", "domain.adaptive=true"],
+            "domain.adaptive",
+        ),
+        (
+            &["space.method=moving", "time.turnover=\"split\""],
+            "time.turnover",
+        ),
+        (&["space.method=\"movng\""], "space.method"),
+    ];
+    for (sets, key) in cases {
+        let mut a = vec!["run", "s1_modes"];
+        for s in sets {
+            a.extend(["--set", s]);
+        }
+        a.extend(["--out", s(&out)]);
+        let o = run(&a);
+        assert_eq!(o.status.code(), Some(2), "{sets:?}: {}", err(&o));
+        assert!(err(&o).contains(key), "{sets:?}: {}", err(&o));
+        assert!(!out.exists(), "{sets:?} wrote something");
+    }
+    // a fixed step without a tolerance: a moving mesh steps by its error
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenes/s1_modes.toml");
+    let text = std::fs::read_to_string(scene).expect("s1_modes.toml");
+    assert!(text.contains("tol = 1e-6"));
+    let fixed = d.path().join("fixed.toml");
+    std::fs::write(&fixed, text.replace("tol = 1e-6", "dt = 1e-3")).expect("write");
+    let o = run(&[
+        "run",
+        s(&fixed),
+        "--set",
+        "space.method=moving",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(
+        err(&o).contains("time.dt") && err(&o).contains("time.tol"),
+        "{}",
+        err(&o)
+    );
+    // a plane on a moving mesh
+    let o = run(&[
+        "run",
+        "chains_2d",
+        "--set",
+        "space.method=moving",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("space.method"), "{}", err(&o));
+}
