@@ -126,6 +126,10 @@ pub struct Detector {
     /// the next one must fall below by the cadence (checkpointed after the evidence)
     #[serde(skip)]
     dense_gap: Option<f64>,
+    /// whether the stop asked for at the last step was for lost resolution (a run that hands
+    /// over to a moving mesh then goes on: see [`Observer::outgrown`])
+    #[serde(skip)]
+    lost_resolution: bool,
     /// the densified output time asked for last (checkpointed with `dense_gap`)
     #[serde(skip)]
     asked: std::cell::Cell<Option<f64>>,
@@ -159,6 +163,7 @@ impl Detector {
             evidence: Evidence::default(),
             refits: 0,
             dense_gap: None,
+            lost_resolution: false,
             asked: std::cell::Cell::new(None),
         }
     }
@@ -405,6 +410,11 @@ impl Observer for Detector {
         if !self.cfg.enabled {
             return Control::Continue;
         }
+        self.lost_resolution = false;
+        // a moving mesh has no finer grid to check a fit against: its fits stand alone
+        if view.stepper.nodes_move() {
+            self.n_max = None;
+        }
         // a densified snapshot was reached: the next must come closer to t0
         if let (Some(at), Some(e)) = (self.asked.get(), self.estimate()) {
             if view.t >= at {
@@ -576,6 +586,7 @@ impl Observer for Detector {
             if at.tail.is_none() && nonlinear && self.resolved_once && at.width_cells < 2.0 {
                 // no spectrum to look at (finite volumes): a nonlinear peak narrower than two
                 // cells is no longer resolved
+                self.lost_resolution = true;
                 return Control::Stop {
                     status: Status::Unresolved,
                     reason: format!(
@@ -589,6 +600,7 @@ impl Observer for Detector {
             match tail {
                 Some(tail) if tail <= self.cfg.max_tail => self.resolved_once = true,
                 Some(tail) if self.resolved_once => {
+                    self.lost_resolution = true;
                     return Control::Stop {
                         status: Status::Unresolved,
                         reason: format!(
@@ -603,6 +615,7 @@ impl Observer for Detector {
             return Control::Continue;
         }
         if at.width_cells < self.cfg.min_cells {
+            self.lost_resolution = true;
             return self.stop_with(
                 format!(
                     "the {name} peak is {:.2} grid cells wide (blowup.min_cells = {})",
@@ -613,6 +626,7 @@ impl Observer for Detector {
             );
         }
         if let Some(tail) = at.tail.filter(|&v| v > self.cfg.max_tail) {
+            self.lost_resolution = true;
             return self.stop_with(
                 format!(
                     "{:.2e} of the {name} spectrum is in the top third of the modes (blowup.max_tail = {:.1e}): resolution is being lost",
@@ -635,6 +649,19 @@ impl Observer for Detector {
             }
         }
         Control::Continue
+    }
+
+    /// A stop for lost resolution is forgotten when the run goes on on a moving mesh: the
+    /// samples and fits so far carry on, the last fit at the finest uniform grid kept to check
+    /// the moving mesh's against.
+    fn outgrown(&mut self) -> bool {
+        if !std::mem::take(&mut self.lost_resolution) {
+            return false;
+        }
+        self.stop = None;
+        self.evidence.verdict = None;
+        self.resolved_steps = 0;
+        true
     }
 
     /// The next snapshot comes when the time left to t0 has fallen by the cadence below what

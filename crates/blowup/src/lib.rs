@@ -90,6 +90,22 @@ pub fn collapse(
     t_from: f64,
     period: Option<f64>,
 ) -> Collapse {
+    let xs = vec![x; t.len()];
+    collapse_on_nodes(e, t, &xs, fields, t_from, period, false)
+}
+
+/// [`collapse`] of snapshots each on its own points `xs[k]` (a moving mesh's nodes, with
+/// `moving`: the mean is then the profile's integral over the line, not the nodes' average,
+/// which the nodes gathered in the collapse would bias).
+pub fn collapse_on_nodes(
+    e: &Estimate,
+    t: &[f64],
+    xs: &[&[f64]],
+    fields: &[Vec<f64>],
+    t_from: f64,
+    period: Option<f64>,
+    moving: bool,
+) -> Collapse {
     let mut out = Collapse {
         t: vec![],
         xi: vec![],
@@ -101,7 +117,12 @@ pub fn collapse(
             continue;
         }
         let tau = e.t0 - tk;
-        let mean = fields[k].iter().sum::<f64>() / fields[k].len().max(1) as f64;
+        let x = xs[k];
+        let nodes_mean = moving
+            .then(|| profile::peak_on_nodes(&fields[k], x, period).map(|p| p.mean))
+            .flatten();
+        let mean = nodes_mean
+            .unwrap_or_else(|| fields[k].iter().sum::<f64>() / fields[k].len().max(1) as f64);
         let mut pts: Vec<(f64, f64)> = x
             .iter()
             .zip(&fields[k])

@@ -259,3 +259,145 @@ fn scenes_a_moving_mesh_cannot_run_are_refused_naming_the_key() {
     assert_eq!(o.status.code(), Some(2), "{}", err(&o));
     assert!(err(&o).contains("space.method"), "{}", err(&o));
 }
+
+/// S1 from its modes, adaptive from 128 to 512 points, to `t_end`, with `extra` settings.
+fn adaptive_s1(out: &Path, t_end: &str, extra: &[&str]) -> Vec<String> {
+    let mut a: Vec<String> = [
+        "run",
+        "s1_modes",
+        "--set",
+        "domain.n=128",
+        "--set",
+        "domain.adaptive=true",
+        "--set",
+        "domain.n_max=512",
+        "--set",
+        &format!("time.t_end={t_end}"),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for e in extra {
+        a.push((*e).to_string());
+    }
+    a.extend(["--out".to_string(), s(out).to_string()]);
+    a
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary"))
+        .expect("json")
+}
+
+#[test]
+fn an_adaptive_run_that_outgrows_its_finest_grid_goes_on_on_a_moving_mesh() {
+    let d = tempfile::tempdir().expect("tempdir");
+    // without the hand-off: the finest grid (512) loses the collapse before t = 4
+    let stop = d.path().join("stop");
+    let a = adaptive_s1(&stop, "4.03", &[]);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    let o = run(&a);
+    assert!(matches!(o.status.code(), Some(4 | 5)), "{}", err(&o));
+    let stopped = summary(&stop);
+    let t_stop = stopped["t_final"].as_f64().expect("t");
+    assert!(t_stop < 4.0, "{t_stop}");
+    // with it: the same run to the same step, then 512 moving nodes to t = 4.03
+    let moved = d.path().join("moved");
+    run_ok(&adaptive_s1(
+        &moved,
+        "4.03",
+        &["--set", "domain.outgrow=moving"],
+    ));
+    let sm = summary(&moved);
+    assert_eq!(sm["status"], "completed");
+    let w = sm["warnings"]
+        .as_array()
+        .expect("warnings")
+        .iter()
+        .find(|w| w["kind"] == "handoff")
+        .expect("a handoff entry")
+        .clone();
+    assert_eq!(w["t"].as_f64(), Some(t_stop), "{w}");
+    assert_eq!(
+        (w["working_n"].as_u64(), w["nodes"].as_u64()),
+        (Some(512), Some(512))
+    );
+    // φ_max at t = 4.03 against the spectral stepper at N = 4096 (80.316560, docs/blowup.md)
+    let phi = sm["phi_max"].as_f64().expect("phi_max");
+    assert!((phi / 80.316560 - 1.0).abs() < 1e-3, "{phi}");
+    // the file: the handoff attribute, a row of nodes a snapshot, the grid's points before
+    let data = stresslet_io::read_run(&moved.join("run.h5")).expect("read");
+    assert!(data.moving && data.mesh.len() == data.t.len());
+    let before = data.t.iter().filter(|&&t| t <= t_stop).count();
+    assert!(before > 10 && before < data.t.len());
+    for (k, row) in data.mesh.iter().enumerate() {
+        assert_eq!(row.len(), 128);
+        if k < before {
+            assert_eq!(bits(row), bits(&data.x), "snapshot {k} before the hand-off");
+        }
+    }
+    assert_ne!(bits(data.mesh.last().expect("rows")), bits(&data.x));
+    let f = hdf5::File::open(moved.join("run.h5")).expect("h5");
+    let attr: hdf5::types::VarLenUnicode = f
+        .attr("handoff")
+        .expect("handoff attribute")
+        .read_scalar()
+        .expect("string");
+    assert!(attr.as_str().contains("\"nodes\":512"), "{}", attr.as_str());
+    // stopped after the hand-off and resumed: the same run to the bit
+    let part = d.path().join("part");
+    run_ok(&adaptive_s1(
+        &part,
+        "4.0",
+        &[
+            "--set",
+            "domain.outgrow=moving",
+            "--set",
+            "output.checkpoint_every=1",
+        ],
+    ));
+    let o = run(&["run", "--resume", s(&part), "--t-end", "4.03"]);
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    assert_same_run(&moved.join("run.h5"), &part.join("run.h5"));
+}
+
+#[test]
+fn a_hand_off_a_scene_cannot_make_is_refused_naming_domain_outgrow() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let out = d.path().join("never");
+    let cases: [(&str, &[&str]); 5] = [
+        ("s1_modes", &["domain.outgrow=moving"]),
+        (
+            "s1_modes",
+            &["domain.adaptive=true", "domain.outgrow=\"grow\""],
+        ),
+        (
+            "s1_modes",
+            &[
+                "domain.adaptive=true",
+                "domain.boundary=\"walls\"",
+                "domain.outgrow=moving",
+            ],
+        ),
+        ("s8", &["domain.adaptive=true", "domain.outgrow=moving"]),
+        (
+            "chains_2d",
+            &["domain.adaptive=true", "domain.outgrow=moving"],
+        ),
+    ];
+    for (scene, sets) in cases {
+        let mut a = vec!["run", scene];
+        for s in sets {
+            a.extend(["--set", s]);
+        }
+        a.extend(["--out", s(&out)]);
+        let o = run(&a);
+        assert_eq!(o.status.code(), Some(2), "{scene} {sets:?}: {}", err(&o));
+        assert!(
+            err(&o).contains("domain.outgrow"),
+            "{scene} {sets:?}: {}",
+            err(&o)
+        );
+        assert!(!out.exists());
+    }
+}

@@ -261,6 +261,64 @@ impl RunWriter {
         self.mesh
     }
 
+    /// From here on each snapshot has its own nodes: a run on a fixed grid handed over to a
+    /// moving mesh. `/mesh/x` is created with a row of the grid's points `x` for each snapshot
+    /// so far (where they were computed), and the file's `handoff` attribute says where and
+    /// when (`handoff`: one line of JSON).
+    ///
+    /// # Errors
+    /// [`IoError::Hdf5`] on write failure; [`IoError::Format`] if the file has nodes already
+    /// or `x` is not the grid's size.
+    pub fn begin_mesh(&mut self, x: &[f64], handoff: &str) -> Result<(), IoError> {
+        let e = h5err(&self.path);
+        let fmt = format_err(&self.path);
+        if self.mesh || self.shape.len() != 1 || x.len() != self.nx {
+            return Err(fmt(format!(
+                "cannot begin a moving mesh of {} nodes on a file of shape {:?}{}",
+                x.len(),
+                self.shape,
+                if self.mesh { " that has one" } else { "" }
+            )));
+        }
+        self.ensure_space(8 * (self.nt * self.nx) as u64)?;
+        let (nt, n) = (self.nt, self.nx);
+        let f = self.f()?;
+        let g = match f.group("mesh") {
+            Ok(g) => g,
+            Err(_) => f.create_group("mesh").map_err(&e)?,
+        };
+        let ds = g
+            .new_dataset::<f64>()
+            .shape([hdf5::Extent::from(0..), hdf5::Extent::from(n)])
+            .chunk([1, n])
+            .create("x")
+            .map_err(&e)?;
+        ds.resize([nt, n]).map_err(&e)?;
+        for k in 0..nt {
+            let view =
+                ndarray::ArrayView2::from_shape((1, n), x).map_err(|err| fmt(err.to_string()))?;
+            ds.write_slice(view, s![k..k + 1, ..]).map_err(&e)?;
+        }
+        write_str_attr(
+            &g,
+            "description",
+            "node positions of each snapshot (row k: the nodes of /t[k]); the fields' values are at these nodes",
+        )
+        .map_err(&e)?;
+        write_str_attr(f, "handoff", handoff).map_err(&e)?;
+        let dims = self::axes(1);
+        let attached: Vec<(String, Vec<&str>)> = self
+            .names
+            .iter()
+            .map(|name| (format!("/fields/{name}"), dims.clone()))
+            .chain(std::iter::once(("/mesh/x".to_string(), dims.clone())))
+            .collect();
+        scales::attach(f, &dims, &attached).map_err(&e)?;
+        f.flush().map_err(&e)?;
+        self.mesh = true;
+        Ok(())
+    }
+
     /// Stamps the file with the identity of the run that writes it (`/run_id`, bytes): a resume
     /// checks it against the checkpoint's, so another run's file is never continued.
     ///

@@ -49,6 +49,12 @@ pub trait Observer {
     fn on_failure(&mut self, _err: &StepError) -> Option<(Status, String)> {
         None
     }
+    /// The run outgrew its finest grid and goes on on a moving mesh (`domain.outgrow =
+    /// "moving"`) if the stop this observer asked for at the last step was for lost resolution:
+    /// such an observer forgets that stop and returns `true`; any other returns `false`.
+    fn outgrown(&mut self) -> bool {
+        false
+    }
     /// A named entry for `summary.json` (e.g. `("blowup", {...})`), if the observer has one.
     fn report(&self) -> Option<(String, serde_json::Value)> {
         None

@@ -107,6 +107,11 @@ pub trait Stepper: Send {
     fn output_grid(&self) -> &crate::Grid {
         self.grid()
     }
+    /// Where the values of [`Stepper::output_fields_into`] are: the output grid's points, or
+    /// on a moving mesh the nodes written.
+    fn output_x(&self) -> &[f64] {
+        self.output_grid().x()
+    }
     /// The fields on [`Stepper::output_grid`] (the working solution sampled there).
     fn output_fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
         self.fields_into(out);

@@ -84,8 +84,16 @@ pub struct MovingStepper {
     work: MovingWork,
     /// each field's absolute tolerance (in node values)
     atol: Vec<f64>,
-    /// the uniform grid of the computational coordinate, ξ_j L (the run file's `/x`)
+    /// the grid snapshots are written on: the uniform computational coordinate ξ_j L of the
+    /// nodes written (every `stride`-th; the run file's `/x`)
     xi_grid: Grid,
+    /// the domain of all the nodes
+    node_domain: stresslet_model::Domain,
+    /// snapshots hold every `stride`-th node (a run handed over from an adaptive grid keeps
+    /// its starting grid's snapshot size)
+    stride: usize,
+    /// the nodes written, in snapshot order
+    out_x: Vec<f64>,
     /// the current nodes as shown (snapshots, warnings, the detector): wrapped into [0, L)
     /// and rotated to increase, the node `rot` first
     node_grid: Grid,
@@ -150,6 +158,9 @@ impl MovingStepper {
             atol,
             node_grid: Grid::new(*grid.domain(), vec![x.to_vec()]),
             rot: 0,
+            node_domain: *grid.domain(),
+            stride: 1,
+            out_x: x.to_vec(),
             xi_grid: grid,
             sys: Periodic::zeros(n, m, REACH),
             jac: vec![],
@@ -202,6 +213,18 @@ impl MovingStepper {
             .jacobian(x, xdot, &self.z, f0, |r, c, v| jac.push((r, c, v)));
         self.stats.rhs_evals += evals;
         self.work.jacobians += 1;
+    }
+
+    /// Continues another stepper's run from its time `t`, its next step `dt` and its work so
+    /// far (a run handed over to the moving mesh keeps its clock and its step counts).
+    pub fn continuing(mut self, t: f64, dt: f64, stats: StepStats) -> Self {
+        self.t = t;
+        self.h = dt.clamp(self.cfg.dt_min, self.cfg.dt_max);
+        self.stats = StepStats {
+            rhs_evals: stats.rhs_evals + self.stats.rhs_evals,
+            ..stats
+        };
+        self
     }
 
     /// The model.
@@ -414,7 +437,27 @@ impl MovingStepper {
                 }
             })
             .collect();
-        self.node_grid = Grid::new(*self.xi_grid.domain(), vec![shown]);
+        self.out_x = shown.iter().step_by(self.stride).copied().collect();
+        self.node_grid = Grid::new(self.node_domain, vec![shown]);
+    }
+
+    /// Snapshots of every `n / out.len()`-th node, written on `out`'s points as their
+    /// computational coordinate (a run handed over from an adaptive grid keeps its snapshot
+    /// size, as the adaptive grid wrote its starting grid's points).
+    ///
+    /// # Errors
+    /// A message when the node count is not a multiple of `out`'s.
+    pub fn writing_on(mut self, out: Grid) -> Result<Self, String> {
+        let (n, m) = (self.x.len(), out.len());
+        if m == 0 || !n.is_multiple_of(m) {
+            return Err(format!(
+                "{n} nodes cannot be written on {m} snapshot points (not a multiple)"
+            ));
+        }
+        self.stride = n / m;
+        self.xi_grid = out;
+        self.show_nodes();
+        Ok(self)
     }
 
     /// Keeps the first node in [0, L): the mesh is shifted by a period when it drifts out
@@ -523,6 +566,19 @@ impl Stepper for MovingStepper {
             f.rotate_left(self.rot);
         }
         *out = q;
+    }
+
+    fn output_fields_into(&mut self, out: &mut Vec<Vec<f64>>) {
+        self.fields_into(out);
+        if self.stride > 1 {
+            for f in out.iter_mut() {
+                *f = f.iter().step_by(self.stride).copied().collect();
+            }
+        }
+    }
+
+    fn output_x(&self) -> &[f64] {
+        &self.out_x
     }
 
     fn stats(&self) -> StepStats {

@@ -3,7 +3,8 @@
 
 use crate::RunError;
 use std::path::{Path, PathBuf};
-use stresslet_blowup::{collapse, estimate, profile::extreme_peak, Estimate, Sample};
+use stresslet_blowup::profile::{extreme_peak, extreme_peak_on_nodes, Peak};
+use stresslet_blowup::{collapse_on_nodes, estimate, Estimate, Sample};
 use stresslet_io::{plot, read_run, write_json_atomic, write_tables, IoError};
 
 /// Options of the re-analysis.
@@ -89,14 +90,22 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
             format!("no field `{field}` (the file has {})", have.join(", ")),
         )
     })?;
-    let x = &data.x;
     let periodic = period.is_some();
+    // each snapshot's points: the grid's, or a moving mesh's nodes of that snapshot
+    let x_of = |k: usize| -> &[f64] { data.mesh.get(k).map_or(&data.x, Vec::as_slice) };
+    let peak_of = |u: &[f64], k: usize| -> Option<Peak> {
+        if data.moving {
+            extreme_peak_on_nodes(u, x_of(k), period)
+        } else {
+            extreme_peak(u, &data.x, periodic)
+        }
+    };
     // every accepted step from the diagnostics (value, position), widths from the snapshots
     let mut samples: Vec<Sample> = vec![];
     // the side of the extreme (a peak of u, or a downward spike) as the last snapshot shows it
     let downward = snaps
         .last()
-        .and_then(|u| extreme_peak(u, x, periodic))
+        .and_then(|u| peak_of(u, snaps.len() - 1))
         .is_some_and(|p| p.value < p.mean);
     let column = if downward { "min" } else { "max" };
     if let (Some(t), Some(v)) = (
@@ -123,7 +132,7 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
         }
     }
     for (k, &tk) in data.t.iter().enumerate() {
-        if let Some(pk) = extreme_peak(&snaps[k], x, periodic) {
+        if let Some(pk) = peak_of(&snaps[k], k) {
             samples.push(Sample {
                 t: tk,
                 value: pk.value,
@@ -173,13 +182,14 @@ pub fn analyse_blowup(run: &Path, opts: &BlowupOptions) -> Result<BlowupAnalysis
     let in_fit: Vec<usize> = (0..data.t.len())
         .filter(|&k| data.t[k] <= e.t_last * (1.0 + 1e-12))
         .collect();
-    let c = collapse(
+    let c = collapse_on_nodes(
         &e,
         &in_fit.iter().map(|&k| data.t[k]).collect::<Vec<_>>(),
-        x,
+        &in_fit.iter().map(|&k| x_of(k)).collect::<Vec<_>>(),
         &in_fit.iter().map(|&k| snaps[k].clone()).collect::<Vec<_>>(),
         e.t_first,
         period,
+        data.moving,
     );
     let tau: Vec<f64> = samples.iter().map(|s| e.t0 - s.t).collect();
     let vals: Vec<f64> = samples.iter().map(Sample::height).collect();

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use stresslet_io::{Checkpoint, RunWriter, Summary};
 use stresslet_model::{Control, Observer, Status, StepError, StepView, Stepper, StepperState};
-use stresslet_scene::{Method, Scene, Turnover};
+use stresslet_scene::{Method, Outgrow, Scene, Turnover};
 
 /// Local turnover rate × dt beyond which a split run is in a stiff state: the explicit ARK4
 /// bound is about 4.3, and the splitting's error there is no longer what its step control
@@ -35,6 +35,13 @@ pub trait Sink {
     fn diagnostics(&mut self, columns: &[Vec<f64>]) -> Result<(), RunError>;
     /// Snapshots and diagnostic rows held so far.
     fn counts(&self) -> (usize, usize);
+    /// From the next snapshot on, each comes with its nodes (a run handed over to a moving
+    /// mesh); the snapshots so far were at the grid's points `x`. `handoff` says where and
+    /// when (one line of JSON).
+    ///
+    /// # Errors
+    /// [`RunError::Io`] on a write failure.
+    fn begin_mesh(&mut self, x: &[f64], handoff: &str) -> Result<(), RunError>;
 }
 
 impl Sink for RunWriter {
@@ -51,6 +58,9 @@ impl Sink for RunWriter {
     }
     fn counts(&self) -> (usize, usize) {
         (self.snapshots(), self.diagnostic_rows())
+    }
+    fn begin_mesh(&mut self, x: &[f64], handoff: &str) -> Result<(), RunError> {
+        Ok(RunWriter::begin_mesh(self, x, handoff)?)
     }
 }
 
@@ -95,6 +105,10 @@ impl Sink for MemorySink {
     }
     fn counts(&self) -> (usize, usize) {
         (self.t.len(), self.diagnostics.first().map_or(0, Vec::len))
+    }
+    fn begin_mesh(&mut self, x: &[f64], _handoff: &str) -> Result<(), RunError> {
+        self.mesh = vec![x.to_vec(); self.t.len()];
+        Ok(())
     }
 }
 
@@ -268,7 +282,7 @@ impl<'a> Driver<'a> {
             .map_or_else(Vec::new, |[ux, uy]| vec![("ux", ux), ("uy", uy)]);
         // on a moving mesh the last state is at its own nodes
         if self.stepper.nodes_move() {
-            extras.push(("x", self.stepper.x().to_vec()));
+            extras.push(("x", self.stepper.output_x().to_vec()));
         }
         extras
     }
@@ -415,6 +429,20 @@ impl<'a> Driver<'a> {
                         stop = Some((status, reason));
                     }
                 }
+                // an adaptive run that outgrew its finest grid goes on on a moving mesh, its
+                // snapshot at the hand-off written on the grid it leaves
+                let mut handoff = None;
+                if self.scene.outgrow == Outgrow::Moving && !st.nodes_move() {
+                    if let Some((Status::Unresolved | Status::Blowup, _)) = &stop {
+                        let mut outgrown = false;
+                        for o in self.observers.iter_mut() {
+                            outgrown |= o.outgrown();
+                        }
+                        if outgrown {
+                            handoff = stop.take().map(|(_, why)| why);
+                        }
+                    }
+                }
                 let mut evidence = None;
                 if stop.is_none() {
                     let steps = st.stats().accepted as u64;
@@ -432,7 +460,7 @@ impl<'a> Driver<'a> {
                         evidence = Some(at);
                     }
                 }
-                let output = rep.t >= target || write_anyway || stop.is_some();
+                let output = rep.t >= target || write_anyway || stop.is_some() || handoff.is_some();
                 let t_now = st.t();
                 // how the run ends is decided before anything is written, so a failed write
                 // (a full disk) leaves a state the checkpoint holds completely
@@ -454,6 +482,9 @@ impl<'a> Driver<'a> {
                     self.flush_pending(sink)?;
                 } else if self.diag.pending() >= 512 {
                     self.diag.write_into(sink)?;
+                }
+                if let Some(why) = handoff {
+                    self.hand_over(sink, &why)?;
                 }
                 Ok(self.end.is_none())
             }
@@ -477,6 +508,32 @@ impl<'a> Driver<'a> {
                 Ok(false)
             }
         }
+    }
+
+    /// Continues the run on a moving mesh (`domain.outgrow = "moving"`): the detector stopped
+    /// it for lost resolution (`why`) at its finest grid. The run file gains `/mesh/x` from
+    /// here on and says where and when (its `handoff` attribute), as the summary's warnings do.
+    fn hand_over(&mut self, sink: &mut dyn Sink, why: &str) -> Result<(), RunError> {
+        let t = self.stepper.t();
+        let working = self.stepper.grid().domain().nx();
+        let grid_x = self.stepper.output_grid().x().to_vec();
+        let next = crate::factory::hand_over(&self.scene, &mut *self.stepper)?;
+        self.stepper = next;
+        self.stepper.fields_into(&mut self.fields);
+        let nodes = self.stepper.x().len();
+        let note = serde_json::json!({
+            "kind": "handoff",
+            "t": t,
+            "working_n": working,
+            "nodes": nodes,
+            "message": format!(
+                "at t = {}, the adaptive grid of {working} points no longer resolved the solution ({why}); the run went on on a moving mesh of {nodes} nodes (domain.outgrow = \"moving\")",
+                stresslet_model::short_time(t)
+            ),
+        });
+        sink.begin_mesh(&grid_x, &note.to_string())?;
+        self.warnings.push(note);
+        Ok(())
     }
 
     /// Steps until `t_stop` (at most the run's end), the run ends, or `interrupt` is set. Steps
@@ -542,24 +599,30 @@ impl<'a> Driver<'a> {
     /// The current fields on the output grid (the run file's grid): the working fields
     /// themselves unless the stepper has refined its grid.
     pub fn output_fields(&mut self) -> &[Vec<f64>] {
-        if self.stepper.refinements() == 0 {
+        if !self.subsampled() {
             return &self.fields;
         }
         self.stepper.output_fields_into(&mut self.out_fields);
         &self.out_fields
     }
 
+    /// Whether snapshots are a sample of the working state (a refined grid's, or some of a
+    /// moving mesh's nodes) rather than all of it.
+    fn subsampled(&self) -> bool {
+        self.stepper.refinements() > 0 || self.stepper.output_x().len() != self.stepper.x().len()
+    }
+
     /// Writes the snapshot of the current state on the output grid.
     fn write_snapshot(&mut self, sink: &mut dyn Sink) -> Result<(), RunError> {
         let t = self.stepper.t();
         self.output_fields();
-        let fields = if self.stepper.refinements() == 0 {
-            &self.fields
-        } else {
+        let fields = if self.subsampled() {
             &self.out_fields
+        } else {
+            &self.fields
         };
         let st = &*self.stepper;
-        sink.snapshot(t, fields, st.nodes_move().then(|| st.x()))
+        sink.snapshot(t, fields, st.nodes_move().then(|| st.output_x()))
     }
 
     /// Whether the last step's output is still owed (a write failed; see [`Driver::advance`]).

@@ -152,7 +152,13 @@ pub fn resume_to(opts: RunOptions, t_end: Option<f64>) -> Result<Summary, RunErr
     let fields: Vec<Vec<f64>> = (0..model.n_fields())
         .map(|f| fields.iter().map(|s| s[f]).collect())
         .collect();
-    let stepper = build_stepper(&scene, model, &fields)?;
+    // a run that had handed over to a moving mesh resumes on one
+    let handed = ck.stepper_kind == "moving" && scene.outgrow == stresslet_scene::Outgrow::Moving;
+    let stepper = if handed {
+        build_stepper(&scene.handed_over(), model, &fields)?
+    } else {
+        build_stepper(&scene, model, &fields)?
+    };
     let prepared = Prepared {
         scene,
         stepper,

@@ -141,22 +141,62 @@ pub fn build_stepper(
             Ok(Box::new(st))
         }
         Method::Moving(k) => {
-            let cfg = stresslet_moving::MovingConfig {
-                n,
-                l,
-                tol: scene.time.tol.unwrap_or(1e-6),
-                dt: scene.time.dt,
-                dt_min: scene.time.dt_min,
-                dt_max: scene.time.dt_max,
-                mesh: stresslet_moving::MeshSettings {
-                    tau: k.tau,
-                    smoothing: k.smoothing,
-                    weight: k.weight,
-                },
-            };
-            let st = stresslet_moving::from_uniform(model, cfg, fields, scene.grid())
-                .map_err(|e| initial_error(&e))?;
+            let st = moving_stepper(scene, k, model, fields).map_err(|e| initial_error(&e))?;
             Ok(Box::new(st))
         }
     }
+}
+
+/// A moving-mesh stepper for a line scene, from fields on any uniform grid of the period
+/// (their trigonometric interpolants are evaluated at the nodes): `domain.n` nodes, or for an
+/// adaptive scene handing over `domain.n_max`, written every `n_max / n`-th.
+fn moving_stepper(
+    scene: &Scene,
+    k: stresslet_scene::MeshKnobs,
+    model: Arc<dyn Model>,
+    fields: &[Vec<f64>],
+) -> Result<stresslet_moving::MovingStepper, String> {
+    let (l, n, _) = scene
+        .domain
+        .as_line()
+        .ok_or_else(|| "the moving mesh solves a line".to_string())?;
+    let mut nodes = scene.clone();
+    // a hand-over takes as many nodes as the finest grid had points
+    let n_nodes = scene.refine.map_or(n, |r| r.n_max);
+    nodes.domain = scene.domain.with_counts(&[n_nodes]);
+    let cfg = stresslet_moving::MovingConfig {
+        n: n_nodes,
+        l,
+        tol: scene.time.tol.unwrap_or(1e-6),
+        dt: scene.time.dt,
+        dt_min: scene.time.dt_min,
+        dt_max: scene.time.dt_max,
+        mesh: stresslet_moving::MeshSettings {
+            tau: k.tau,
+            smoothing: k.smoothing,
+            weight: k.weight,
+        },
+    };
+    stresslet_moving::from_uniform(model, cfg, fields, nodes.grid())?.writing_on(scene.grid())
+}
+
+/// The moving mesh an adaptive run hands over to when it outgrows its finest grid
+/// (`domain.outgrow = "moving"`): `domain.n_max` nodes (snapshots keep every
+/// `n_max / n`-th, on the starting grid's size) spread by the monitor of the working grid's
+/// state, that state's Fourier series evaluated at them, the run's time, next step and
+/// work carried on.
+///
+/// # Errors
+/// [`RunError::Initial`] if the moving mesh cannot start from that state.
+pub fn hand_over(scene: &Scene, from: &mut dyn Stepper) -> Result<Box<dyn Stepper>, RunError> {
+    let mut fields = vec![];
+    from.fields_into(&mut fields);
+    let model = scene.build_model()?;
+    let st = moving_stepper(scene, stresslet_scene::MeshKnobs::default(), model, &fields).map_err(
+        |e| RunError::Initial {
+            key: "domain.outgrow".into(),
+            message: format!("the moving mesh cannot take over at t = {}: {e}", from.t()),
+        },
+    )?;
+    Ok(Box::new(st.continuing(from.t(), from.dt(), from.stats())))
 }

@@ -89,6 +89,17 @@ pub enum Method {
     Moving(MeshKnobs),
 }
 
+/// What an adaptive run does when it would outgrow `domain.n_max` (`domain.outgrow`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Outgrow {
+    /// `"stop"` (default): the run ends `unresolved`, saying to raise `domain.n_max`.
+    #[default]
+    Stop,
+    /// `"moving"`: the run goes on on a moving mesh of `domain.n` nodes (the default mesh
+    /// settings), started from the Fourier series of its finest grid evaluated at the nodes.
+    Moving,
+}
+
 /// How a moving mesh moves (`space.mesh_*`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeshKnobs {
@@ -233,6 +244,9 @@ pub struct Scene {
     pub two_d: Option<TwoD>,
     /// `domain.adaptive`: the refinement of an adaptive run (`None`: the grid is fixed)
     pub refine: Option<Refine>,
+    /// `domain.outgrow`: what an adaptive run does when its finest grid no longer resolves
+    /// the solution.
+    pub outgrow: Outgrow,
     /// `time.max_steps`: the most steps an adaptive run may take. It stops as `stalled` when
     /// its steps reach this, or when at the steady pace of its last steps it would (see
     /// [`MAX_STEPS_DEFAULT`]). Fixed-step runs are bounded by [`MAX_STEPS`] when they load.
@@ -622,6 +636,7 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         }
     }
     let refine = refinement(&rd, &domain, method, &mut notes)?;
+    let outgrow = outgrow(&rd, &domain, method, refine.is_some())?;
     let dealias = finite("space.dealias", sp.dealias)?.unwrap_or(2.0);
     if !(1.0..=4.0).contains(&dealias) {
         return Err(SceneError::invalid(
@@ -853,6 +868,7 @@ fn validate(raw: RawScene, stem: &str, toml_text: String) -> Result<Scene, Scene
         notes,
         two_d,
         refine,
+        outgrow,
         max_steps,
     })
 }
@@ -943,6 +959,48 @@ fn moving_method(
     }))
 }
 
+/// `domain.outgrow`: `"stop"` (default) or `"moving"`, which needs an adaptive spectral run
+/// on a periodic line (the moving mesh's domain).
+fn outgrow(
+    rd: &RawDomain,
+    domain: &Domain,
+    method: Method,
+    adaptive: bool,
+) -> Result<Outgrow, SceneError> {
+    let key = "domain.outgrow";
+    match rd.outgrow.as_deref() {
+        None | Some("stop") => Ok(Outgrow::Stop),
+        Some("moving") => {
+            let refuse = |why: &str| Err(SceneError::invalid(key, format!("\"moving\": {why}")));
+            if !adaptive {
+                return refuse(
+                    "only an adaptive run (domain.adaptive = true) outgrows its finest grid",
+                );
+            }
+            if !matches!(method, Method::Spectral) {
+                return refuse(&format!(
+                    "hands an adaptive spectral run over (space.method = \"{}\")",
+                    method.name()
+                ));
+            }
+            match domain.as_line() {
+                Some((_, _, false)) => Ok(Outgrow::Moving),
+                Some((_, _, true)) => {
+                    refuse("the moving mesh solves a periodic line (domain.boundary = \"walls\")")
+                }
+                None => refuse("the moving mesh solves a line (dim = 1)"),
+            }
+        }
+        Some(other) => Err(SceneError::invalid(
+            key,
+            format!(
+                "\"{other}\": unknown (known: stop, moving){}",
+                did_you_mean(other, &["stop", "moving"])
+            ),
+        )),
+    }
+}
+
 /// `domain.adaptive`, `domain.n_max`, `domain.refine_tail`.
 fn refinement(
     rd: &RawDomain,
@@ -1031,11 +1089,20 @@ fn domain_keys(rd: &RawDomain, dim: usize) -> Result<(), SceneError> {
         ("adaptive", rd.adaptive.is_some()),
         ("n_max", rd.n_max.is_some()),
         ("refine_tail", rd.refine_tail.is_some()),
+        ("outgrow", rd.outgrow.is_some()),
     ];
     let allowed: &[&str] = match dim {
         3 => &["Lx", "Ly", "Lz", "nx", "ny", "nz"],
         2 => &["Lx", "Ly", "nx", "ny", "adaptive", "n_max", "refine_tail"],
-        _ => &["L", "n", "boundary", "adaptive", "n_max", "refine_tail"],
+        _ => &[
+            "L",
+            "n",
+            "boundary",
+            "adaptive",
+            "n_max",
+            "refine_tail",
+            "outgrow",
+        ],
     };
     for (k, set) in given {
         if set && !allowed.contains(&k) {
@@ -1500,6 +1567,17 @@ impl Scene {
         )
     }
 
+    /// The scene an adaptive run continues with when it outgrows its finest grid on a moving
+    /// mesh (`domain.outgrow = "moving"`): the same physics and output on `domain.n_max`
+    /// moving nodes (`refine` keeps that count) with the default mesh settings.
+    pub fn handed_over(&self) -> Scene {
+        Scene {
+            method: Method::Moving(MeshKnobs::default()),
+            outgrow: Outgrow::Stop,
+            ..self.clone()
+        }
+    }
+
     /// The cell mask of a 2D scene on its grid (`None` without a cell).
     pub fn cell_mask(&self) -> Option<Vec<f64>> {
         self.two_d.as_ref()?.mask(&self.grid())
@@ -1533,7 +1611,7 @@ mod serde_scene_tests {
         for (set, starts) in [
             (
                 "domain.nx=16",
-                "domain.nx: unknown key for a 1D scene (allowed here: L, n, boundary, adaptive, n_max, refine_tail)",
+                "domain.nx: unknown key for a 1D scene (allowed here: L, n, boundary, adaptive, n_max, refine_tail, outgrow)",
             ),
             ("cell.radius=1.0", "cell: only a 2D scene"),
             (

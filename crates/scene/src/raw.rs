@@ -59,6 +59,7 @@ raw_tables! {
         adaptive: bool,
         n_max: i64,
         refine_tail: f64,
+        outgrow: String,
     }
     /// `[space]`.
     RawSpace {
@@ -367,7 +368,7 @@ mod tests {
         let e = err::<RawDomain>("bondary = \"walls\"", "domain");
         assert_eq!(
             e,
-            "domain.bondary: unknown key (allowed here: L, n, boundary, Lx, Ly, Lz, nx, ny, nz, adaptive, n_max, refine_tail); did you mean \"boundary\"?"
+            "domain.bondary: unknown key (allowed here: L, n, boundary, Lx, Ly, Lz, nx, ny, nz, adaptive, n_max, refine_tail, outgrow); did you mean \"boundary\"?"
         );
         let e = err::<RawDomain>("n = 2.5", "domain");
         assert_eq!(
