@@ -319,6 +319,14 @@ def moving_agreement(eng, out):
         rows.append(f"| {n} | " + " | ".join(errs) + f" | {num(s['steps'], 'd')} | {num(s['wall_seconds'], '.1f')} |")
     head = "| nodes | t = 3 | t = 4 | t = 4.03 | steps | seconds |\n|---|---|---|---|---|---|\n"
     out.keys["blowup.moving.agree"] = head + "\n".join(rows)
+    # the window fit and the collapse on the moving nodes (the re-analysis reads /mesh/x)
+    fit_dir, fit = eng.blowup(d, "--range", "1,8", name=f"s1_modes_moving_{MOVING_NS[-1]}_fit")
+    e = fit["estimate"]
+    out.keys["blowup.moving.fit"] = (
+        f"t0 = {pm(e['t0'], e['t0_err'], '.4f', '.1g')}, p = {pm(e['p'], e['p_err'], '.3f', '.2g')} "
+        f"and r = {pm(e['r'], e['r_err'], '.3f', '.2g')}"
+    )
+    out.image(fit_dir / "blowup.png", "img/blowup_s1_moving.png")
     out.keys["blowup.moving.ref"] = (
         f"φ_max = {num(want[4.03][0], '.6f')} and ε_min = {num(want[4.03][2], '.6f')} at t = 4.03"
     )
@@ -346,4 +354,21 @@ def moving_depth(eng, out):
     d, s = runs[1000]
     out.keys["blowup.moving.cost"] = (
         f"{num(s['steps'], 'd')} steps in {num(s['wall_seconds'], '.0f')} s"
+    )
+
+
+@recipe(fast=True)
+def moving_handoff(eng, out):
+    """An adaptive run that outgrows n_max = 512, with and without the hand-off."""
+    base = ("domain.n=128", "domain.adaptive=true", "domain.n_max=512", "time.t_end=4.03")
+    _, stop = eng.run("s1_modes", *base, name="s1_modes_adaptive_512")
+    _, moved = eng.run("s1_modes", *base, "domain.outgrow=moving", name="s1_modes_handoff_512")
+    ref, _ = _spectral(eng, 4096, 4.03, 0.01, "s1_modes_ref4096")
+    want = _at(ref, 4.03, True)[0]
+    w = next(w for w in moved["warnings"] if w["kind"] == "handoff")
+    out.keys["blowup.handoff"] = (
+        f"stops with status `{stop['status']}` at t = {num(stop['t_final'], '.4f')}; with "
+        f"`domain.outgrow = \"moving\"` the same run hands over at t = {num(w['t'], '.4f')} to "
+        f"{num(w['nodes'], 'd')} moving nodes and reaches t = 4.03 ({num(moved['wall_seconds'], '.1f')} s in all), "
+        f"its φ_max there within {sci(abs(moved['phi_max'] / want - 1))} of the spectral stepper's at N = 4096"
     )
