@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 fn item01_force_into_a_running_directory_is_refused_and_the_running_run_survives() {
     let d = tempfile::tempdir().expect("tempdir");
     let out = d.path().join("D");
-    let first = cmd(&[
+    let first = spawn_quiet(&[
         "run",
         "travelling",
         "--set",
@@ -22,15 +22,8 @@ fn item01_force_into_a_running_directory_is_refused_and_the_running_run_survives
         "time.t_end=300",
         "--out",
         s(&out),
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .spawn()
-    .expect("spawn");
-    let start = Instant::now();
-    while !out.join("run.h5").exists() && start.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    ]);
+    wait_until_exists(&out.join("run.h5"), 20);
     let o = run(&[
         "run",
         "s3",

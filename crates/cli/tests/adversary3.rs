@@ -31,14 +31,6 @@ const BRANCH: [&str; 13] = [
 
 /// The binary under test started with `args`, its output discarded (a run to act on while it
 /// goes).
-fn spawn_quiet(args: &[&str]) -> std::process::Child {
-    cmd(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn")
-}
-
 fn branch(out: &Path, extra: &[&str]) -> Output {
     let mut a: Vec<&str> = BRANCH.to_vec();
     a.push("3");

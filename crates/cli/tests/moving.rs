@@ -7,34 +7,29 @@ mod common;
 
 use common::*;
 use std::path::Path;
-use std::process::Stdio;
-use std::time::{Duration, Instant};
 use stresslet_moving::Trig;
+
+/// `stresslet run SCENE --set K=V … EXTRA --out OUT`, as owned strings.
+fn run_args(scene: &str, sets: &[String], extra: &[&str], out: &Path) -> Vec<String> {
+    let mut a = vec!["run".to_string(), scene.to_string()];
+    for kv in sets {
+        a.extend(["--set".to_string(), kv.clone()]);
+    }
+    a.extend(extra.iter().map(|e| (*e).to_string()));
+    a.extend(["--out".to_string(), s(out).to_string()]);
+    a
+}
 
 /// S1 from its modes on `n` moving nodes to `t_end` (tolerance `tol`), snapshots every 0.5.
 fn moving_s1(out: &Path, n: usize, t_end: &str, tol: &str, extra: &[&str]) -> Vec<String> {
-    let mut a: Vec<String> = [
-        "run",
-        "s1_modes",
-        "--set",
-        "space.method=moving",
-        "--set",
-        &format!("domain.n={n}"),
-        "--set",
-        &format!("time.t_end={t_end}"),
-        "--set",
-        &format!("time.tol={tol}"),
-        "--set",
-        "output.every=0.5",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for e in extra {
-        a.push((*e).to_string());
-    }
-    a.extend(["--out".to_string(), s(out).to_string()]);
-    a
+    let sets = [
+        "space.method=moving".to_string(),
+        format!("domain.n={n}"),
+        format!("time.t_end={t_end}"),
+        format!("time.tol={tol}"),
+        "output.every=0.5".to_string(),
+    ];
+    run_args("s1_modes", &sets, extra, out)
 }
 
 fn run_ok(args: &[String]) {
@@ -128,15 +123,8 @@ fn a_moving_mesh_run_killed_with_sigkill_resumes_to_the_same_bits() {
     // the same run killed once it has checkpointed, then resumed
     let args = moving_s1(&part, 160, "3.5", "1e-10", &extra);
     let a: Vec<&str> = args.iter().map(String::as_str).collect();
-    let mut child = cmd(&a)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn");
-    let start = Instant::now();
-    while !part.join("checkpoint.h5").exists() && start.elapsed() < Duration::from_secs(120) {
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let mut child = spawn_quiet(&a);
+    wait_until_exists(&part.join("checkpoint.h5"), 120);
     child.kill().expect("SIGKILL");
     child.wait().expect("wait");
     // killed mid-run: the file says it was being written, and holds fewer snapshots
@@ -262,26 +250,13 @@ fn scenes_a_moving_mesh_cannot_run_are_refused_naming_the_key() {
 
 /// S1 from its modes, adaptive from 128 to 512 points, to `t_end`, with `extra` settings.
 fn adaptive_s1(out: &Path, t_end: &str, extra: &[&str]) -> Vec<String> {
-    let mut a: Vec<String> = [
-        "run",
-        "s1_modes",
-        "--set",
-        "domain.n=128",
-        "--set",
-        "domain.adaptive=true",
-        "--set",
-        "domain.n_max=512",
-        "--set",
-        &format!("time.t_end={t_end}"),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for e in extra {
-        a.push((*e).to_string());
-    }
-    a.extend(["--out".to_string(), s(out).to_string()]);
-    a
+    let sets = [
+        "domain.n=128".to_string(),
+        "domain.adaptive=true".to_string(),
+        "domain.n_max=512".to_string(),
+        format!("time.t_end={t_end}"),
+    ];
+    run_args("s1_modes", &sets, extra, out)
 }
 
 fn summary(dir: &Path) -> serde_json::Value {

@@ -220,11 +220,14 @@ impl RunWriter {
         scene_toml: &str,
         version: &str,
     ) -> Result<Self, IoError> {
-        let axes: Vec<&[f64]> = grid.axes().iter().map(Vec::as_slice).collect();
-        let w = Self::create_with(path, &axes, field_names, diag_names, scene_toml, version)?;
-        let domain = serde_json::to_string(grid.domain()).unwrap_or_default();
-        write_str_attr(w.f()?, "domain", &domain).map_err(h5err(path))?;
-        Ok(w)
+        Self::create_on(
+            path,
+            grid,
+            (field_names, diag_names),
+            scene_toml,
+            version,
+            false,
+        )
     }
 
     /// As [`RunWriter::create`], for a run on a moving mesh: each snapshot's node positions go
@@ -242,15 +245,27 @@ impl RunWriter {
         scene_toml: &str,
         version: &str,
     ) -> Result<Self, IoError> {
-        let axes: Vec<&[f64]> = grid.axes().iter().map(Vec::as_slice).collect();
-        let w = Self::create_inner(
+        Self::create_on(
             path,
-            &axes,
+            grid,
             (field_names, diag_names),
             scene_toml,
             version,
             true,
-        )?;
+        )
+    }
+
+    /// [`RunWriter::create`] (`mesh`: [`RunWriter::create_moving`]).
+    fn create_on(
+        path: &Path,
+        grid: &stresslet_model::Grid,
+        names: (&[&str], &[&str]),
+        scene_toml: &str,
+        version: &str,
+        mesh: bool,
+    ) -> Result<Self, IoError> {
+        let axes: Vec<&[f64]> = grid.axes().iter().map(Vec::as_slice).collect();
+        let w = Self::create_inner(path, &axes, names, scene_toml, version, mesh)?;
         let domain = serde_json::to_string(grid.domain()).unwrap_or_default();
         write_str_attr(w.f()?, "domain", &domain).map_err(h5err(path))?;
         Ok(w)
@@ -352,8 +367,8 @@ impl RunWriter {
         crate::files::ensure_space(dir, bytes.saturating_add(16 * 1024), self.reserve)
     }
 
-    /// `/x` (and `/y`, `/z`) from `axes`, x first: the snapshots are arrays with the axes
-    /// in reverse order (x fastest).
+    /// [`RunWriter::create_inner`] without a mesh, from bare axes (the tests' files).
+    #[cfg(test)]
     fn create_with(
         path: &Path,
         axes: &[&[f64]],
@@ -372,7 +387,9 @@ impl RunWriter {
         )
     }
 
-    /// [`RunWriter::create_with`], and `/mesh/x` when `mesh` (see [`RunWriter::create_moving`]).
+    /// `/x` (and `/y`, `/z`) from `axes`, x first: the snapshots are arrays with the axes
+    /// in reverse order (x fastest); and `/mesh/x` when `mesh` (see
+    /// [`RunWriter::create_moving`]).
     fn create_inner(
         path: &Path,
         axes: &[&[f64]],

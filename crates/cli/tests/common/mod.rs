@@ -98,6 +98,23 @@ pub fn code_within(args: &[&str], secs: u64) -> Option<i32> {
     st.and_then(|s| s.code())
 }
 
+/// `stresslet ARGS` started in the background with its output discarded.
+pub fn spawn_quiet(args: &[&str]) -> Child {
+    cmd(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn")
+}
+
+/// Waits until `path` exists (a background run has written it), at most `secs` seconds.
+pub fn wait_until_exists(path: &Path, secs: u64) {
+    let start = Instant::now();
+    while !path.exists() && start.elapsed() < Duration::from_secs(secs) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 /// A small S1 run (n = 64) to `t_end` with checkpoints every `every`, which must succeed.
 pub fn s1_checkpointed(out: &Path, t_end: &str, every: &str) {
     let o = run(&[
