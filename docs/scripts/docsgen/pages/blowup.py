@@ -5,7 +5,7 @@ from pathlib import Path
 from ..engine import test_lines
 from ..recipes import recipe
 from ..series import at, diagnostics, fwhm, snapshot
-from ..values import num, pm, sci
+from ..values import num, pm, sci, wall
 
 NS = (512, 1024, 2048, 4096)
 
@@ -316,7 +316,7 @@ def moving_agreement(eng, out):
         for t in times:
             p, _, e, _ = _at(d, t, False)
             errs.append(f"{sci(abs(p / want[t][0] - 1))} / {sci(abs(e / want[t][2] - 1))}")
-        rows.append(f"| {n} | " + " | ".join(errs) + f" | {num(s['steps'], 'd')} | {num(s['wall_seconds'], '.1f')} |")
+        rows.append(f"| {n} | " + " | ".join(errs) + f" | {num(s['steps'], 'd')} | {wall(s['wall_seconds'], '.1f')} |")
     head = "| nodes | t = 3 | t = 4 | t = 4.03 | steps | seconds |\n|---|---|---|---|---|---|\n"
     out.keys["blowup.moving.agree"] = head + "\n".join(rows)
     # the window fit and the collapse on the moving nodes (the re-analysis reads /mesh/x)
@@ -353,7 +353,7 @@ def moving_depth(eng, out):
     out.keys["blowup.moving.depth"] = head + "\n".join(rows)
     d, s = runs[1000]
     out.keys["blowup.moving.cost"] = (
-        f"{num(s['steps'], 'd')} steps in {num(s['wall_seconds'], '.0f')} s"
+        f"{num(s['steps'], 'd')} steps in {wall(s['wall_seconds'], '.0f')} s"
     )
 
 
@@ -369,6 +369,6 @@ def moving_handoff(eng, out):
     out.keys["blowup.handoff"] = (
         f"stops with status `{stop['status']}` at t = {num(stop['t_final'], '.4f')}; with "
         f"`domain.outgrow = \"moving\"` the same run hands over at t = {num(w['t'], '.4f')} to "
-        f"{num(w['nodes'], 'd')} moving nodes and reaches t = 4.03 ({num(moved['wall_seconds'], '.1f')} s in all), "
+        f"{num(w['nodes'], 'd')} moving nodes and reaches t = 4.03 ({wall(moved['wall_seconds'], '.1f')} s in all), "
         f"its φ_max there within {sci(abs(moved['phi_max'] / want - 1))} of the spectral stepper's at N = 4096"
     )
