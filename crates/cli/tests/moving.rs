@@ -205,15 +205,7 @@ fn scenes_a_moving_mesh_cannot_run_are_refused_naming_the_key() {
         (&["space.method=\"movng\""], "space.method"),
     ];
     for (sets, key) in cases {
-        let mut a = vec!["run", "s1_modes"];
-        for s in sets {
-            a.extend(["--set", s]);
-        }
-        a.extend(["--out", s(&out)]);
-        let o = run(&a);
-        assert_eq!(o.status.code(), Some(2), "{sets:?}: {}", err(&o));
-        assert!(err(&o).contains(key), "{sets:?}: {}", err(&o));
-        assert!(!out.exists(), "{sets:?} wrote something");
+        assert_refused("s1_modes", sets, &[key], &out);
     }
     // a fixed step without a tolerance: a moving mesh steps by its error
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenes/s1_modes.toml");
@@ -221,31 +213,34 @@ fn scenes_a_moving_mesh_cannot_run_are_refused_naming_the_key() {
     assert!(text.contains("tol = 1e-6"));
     let fixed = d.path().join("fixed.toml");
     std::fs::write(&fixed, text.replace("tol = 1e-6", "dt = 1e-3")).expect("write");
-    let o = run(&[
-        "run",
+    assert_refused(
         s(&fixed),
-        "--set",
-        "space.method=moving",
-        "--out",
-        s(&out),
-    ]);
-    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
-    assert!(
-        err(&o).contains("time.dt") && err(&o).contains("time.tol"),
-        "{}",
-        err(&o)
+        &["space.method=moving"],
+        &["time.dt", "time.tol"],
+        &out,
     );
     // a plane on a moving mesh
-    let o = run(&[
-        "run",
+    assert_refused(
         "chains_2d",
-        "--set",
-        "space.method=moving",
-        "--out",
-        s(&out),
-    ]);
-    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
-    assert!(err(&o).contains("space.method"), "{}", err(&o));
+        &["space.method=moving"],
+        &["space.method"],
+        &out,
+    );
+}
+
+/// `stresslet run SCENE --set …` exits 2 naming every one of `keys`, and writes nothing.
+fn assert_refused(scene: &str, sets: &[&str], keys: &[&str], out: &Path) {
+    let mut a = vec!["run", scene];
+    for kv in sets {
+        a.extend(["--set", kv]);
+    }
+    a.extend(["--out", s(out)]);
+    let o = run(&a);
+    assert_eq!(o.status.code(), Some(2), "{scene} {sets:?}: {}", err(&o));
+    for key in keys {
+        assert!(err(&o).contains(key), "{scene} {sets:?}: {}", err(&o));
+    }
+    assert!(!out.exists(), "{scene} {sets:?} wrote something");
 }
 
 /// S1 from its modes, adaptive from 128 to 512 points, to `t_end`, with `extra` settings.
@@ -361,18 +356,6 @@ fn a_hand_off_a_scene_cannot_make_is_refused_naming_domain_outgrow() {
         ),
     ];
     for (scene, sets) in cases {
-        let mut a = vec!["run", scene];
-        for s in sets {
-            a.extend(["--set", s]);
-        }
-        a.extend(["--out", s(&out)]);
-        let o = run(&a);
-        assert_eq!(o.status.code(), Some(2), "{scene} {sets:?}: {}", err(&o));
-        assert!(
-            err(&o).contains("domain.outgrow"),
-            "{scene} {sets:?}: {}",
-            err(&o)
-        );
-        assert!(!out.exists());
+        assert_refused(scene, sets, &["domain.outgrow"], &out);
     }
 }
